@@ -1,0 +1,409 @@
+//! The cost J, its feasibility and the report metrics (SPEC §6; paper eqs. 21–24).
+//!
+//! Sampled after each RK4 step k = 1..N (the state at the end of the step, rudder clamped):
+//!
+//! ```text
+//! J = (1/N) Σ_k ( λ1 y_e² + λ2 φ_e² + λ3 δ̃² + λ4 r² + λ5 (δ/δ_max)² ),   |y_e| ≤ D after t_D
+//! Δ_k = δ_k − δ_{k−1} [deg],  ρ_k = [Δ_k Δ_{k−1} < 0],  M_k = Σ_{l<n} ρ_{k−l} |Δ_{k−l}|
+//! δ̃ = max(0, M − M̄)/M̄  ("excess", default)   or   (M − M̄)/M̄  ("two-sided", the paper)
+//! ```
+//!
+//! y_e [m], φ_e [rad], r [rad/s], so λ1 [1/m²], λ2 [1/rad²], λ4 [s²/rad²], λ3 and λ5 [-].
+//!
+//! Feasibility: a run *runs away* (and stops at once) when at a step end |y_e| > D_runaway,
+//! u < 0.1 U0, u > 2 U0, |v| > U0, |r| > r_max or 1 − κ y_e < 0.05, each written so a NaN also
+//! trips it on the CPU; the sample that ran away is not accumulated. A run is infeasible when it
+//! runs away or when |y_e| > D at any sample with t ≥ t_D. The violation for Deb's rules is
+//! (1/N) Σ_k max(0, |y_e,k| − D_k) with D_k = D_runaway before t_D and D after, plus D_runaway for
+//! every step a runaway run did not run. Divergence is found by magnitude: no NaN reaches a
+//! result.
+
+use serde::{Deserialize, Serialize};
+
+use crate::real::{Mask, Real, Scalar};
+
+/// Largest chattering window [steps] (the GPU keeps the window in a fixed-size array).
+pub const MAX_CHATTER_WINDOW: usize = 128;
+
+/// How the chattering measure is penalised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ChatterPenalty {
+    /// max(0, M − M̄)/M̄: chattering below the target costs nothing (default).
+    Excess,
+    /// (M − M̄)/M̄, the paper's eq. 22 taken literally.
+    TwoSided,
+}
+
+/// Cost constants in the working precision (see [`crate::scenario::CostSpec`] for the file
+/// fields and their defaults).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostConsts<T> {
+    /// λ1..λ5.
+    pub weights: [T; 5],
+    /// Chattering window n [steps].
+    pub window: usize,
+    /// Target chattering M̄ [deg].
+    pub chatter_target_deg: T,
+    /// Penalise chattering below M̄ too.
+    pub two_sided: bool,
+    /// δ_max [rad], the scale of the λ5 term.
+    pub max_rudder: T,
+    /// Track bound D after t_D [m].
+    pub track_bound: T,
+    /// First step index k with t_k ≥ t_D.
+    pub bound_from_step: usize,
+    /// Runaway cross-track distance D_runaway [m].
+    pub runaway_track: T,
+    /// Runaway bounds on surge: u < lo or u > hi [m/s].
+    pub surge_limits: [T; 2],
+    /// Runaway bound on |v| [m/s].
+    pub max_sway: T,
+    /// Runaway bound on |r| [rad/s].
+    pub max_yaw_rate: T,
+    /// Runaway bound on 1 − κ y_e (near a circle's centre).
+    pub min_path_scale: T,
+    /// Settling threshold on |y_e| [m].
+    pub settle_threshold: T,
+    /// N, the number of steps.
+    pub steps: usize,
+    /// Step length dt [s] (for metrics in seconds).
+    pub dt: f64,
+}
+
+/// The five weighted terms of J, each already divided by N.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CostTerms {
+    /// λ1 mean y_e².
+    pub track: f64,
+    /// λ2 mean φ_e².
+    pub heading: f64,
+    /// λ3 mean δ̃².
+    pub chatter: f64,
+    /// λ4 mean r².
+    pub yaw_rate: f64,
+    /// λ5 mean (δ/δ_max)².
+    pub rudder: f64,
+}
+
+impl CostTerms {
+    /// The terms in order λ1..λ5.
+    pub fn as_array(&self) -> [f64; 5] {
+        [
+            self.track,
+            self.heading,
+            self.chatter,
+            self.yaw_rate,
+            self.rudder,
+        ]
+    }
+    /// J: the sum of the terms.
+    pub fn total(&self) -> f64 {
+        self.track + self.heading + self.chatter + self.yaw_rate + self.rudder
+    }
+}
+
+/// What one run scores: J, its terms, feasibility and the metrics of SPEC §6.
+/// Metrics that do not exist for a run (after settling when it never settles) are `None`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CostSummary {
+    /// J.
+    #[serde(rename = "J")]
+    pub j: f64,
+    /// Its terms.
+    pub terms: CostTerms,
+    /// Feasible (no runaway, |y_e| ≤ D after t_D).
+    pub feasible: bool,
+    /// The run ran away and stopped early.
+    pub runaway: bool,
+    /// Constraint violation for Deb's rules [m].
+    pub violation: f64,
+    /// Steps run (N unless it ran away).
+    pub steps_run: usize,
+    /// Largest |δ| [deg].
+    pub max_rudder_deg: f64,
+    /// Settling time [s].
+    pub settling_time_s: Option<f64>,
+    /// RMS |y_e| after settling [m].
+    pub rms_ye_after_settling_m: Option<f64>,
+    /// Largest |y_e| after settling [m].
+    pub max_ye_after_settling_m: Option<f64>,
+    /// RMS |y_e| over the last third of the run [m].
+    pub rms_ye_last_third_m: Option<f64>,
+    /// Largest |y_e| over the last third [m].
+    pub max_ye_last_third_m: Option<f64>,
+    /// Mean |φ_e| after settling [deg].
+    pub mean_abs_phie_after_settling_deg: Option<f64>,
+    /// Rudder reversals per minute.
+    pub reversals_per_min: f64,
+    /// Σ ρ_k |Δ_k| [deg].
+    pub chatter_total_deg: f64,
+}
+
+/// A compensated (Kahan) running sum, so `f32` totals over 10⁴ steps keep their digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KahanSum<T> {
+    sum: T,
+    compensation: T,
+}
+
+impl<T: Real> KahanSum<T> {
+    /// An empty sum.
+    pub fn new() -> Self {
+        KahanSum {
+            sum: T::zero(),
+            compensation: T::zero(),
+        }
+    }
+    /// Adds `x`.
+    #[inline(always)]
+    pub fn add(&mut self, x: T) {
+        let y = x - self.compensation;
+        let t = self.sum + y;
+        self.compensation = (t - self.sum) - y;
+        self.sum = t;
+    }
+    /// The total.
+    pub fn value(&self) -> T {
+        self.sum
+    }
+}
+
+impl<T: Real> Default for KahanSum<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// One sample of the cost: the state at a step end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CostSample<T> {
+    /// y_e [m].
+    pub y_e: T,
+    /// φ_e [rad].
+    pub phi_e: T,
+    /// δ [rad], clamped.
+    pub delta: T,
+    /// u [m/s].
+    pub u: T,
+    /// v [m/s].
+    pub v: T,
+    /// r [rad/s].
+    pub r: T,
+    /// κ of the active leg [1/m].
+    pub curvature: T,
+}
+
+/// Running state of the cost over one run. Everything is a lane value (no branches), so the
+/// same update serves scalar runs and lockstep batches, and the WGSL twin mirrors it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostAccumulator<T: Real> {
+    terms: [KahanSum<T>; 5],
+    violation: KahanSum<T>,
+    /// Not run away yet.
+    pub alive: T::Mask,
+    /// Ever |y_e| > D after t_D.
+    pub bound_broken: T::Mask,
+    steps_run: T,
+    prev_delta_deg: T,
+    prev_increment: T,
+    window: Vec<T>,
+    chatter_now: T,
+    reversals: T,
+    chatter_total: KahanSum<T>,
+    max_abs_delta: T,
+    last_exceed_step: T,
+    after_sum_y2: KahanSum<T>,
+    after_max_y: T,
+    after_sum_phi: KahanSum<T>,
+    last_third_sum_y2: KahanSum<T>,
+    last_third_max_y: T,
+}
+
+/// Cost state frozen at a step (for snapshots).
+pub type CostState<T> = CostAccumulator<T>;
+
+impl<T: Real> CostAccumulator<T> {
+    /// A fresh accumulator; `initial_delta` is δ_0 [rad].
+    pub fn new(c: &CostConsts<T>, initial_delta: T, alive: T::Mask) -> Self {
+        let bound_broken = alive.and(alive.not());
+        CostAccumulator {
+            terms: [KahanSum::new(); 5],
+            violation: KahanSum::new(),
+            alive,
+            bound_broken,
+            steps_run: T::zero(),
+            prev_delta_deg: initial_delta * T::from_f64(180.0 / std::f64::consts::PI),
+            prev_increment: T::zero(),
+            window: vec![T::zero(); c.window],
+            chatter_now: T::zero(),
+            reversals: T::zero(),
+            chatter_total: KahanSum::new(),
+            max_abs_delta: T::zero(),
+            last_exceed_step: T::zero(),
+            after_sum_y2: KahanSum::new(),
+            after_max_y: T::zero(),
+            after_sum_phi: KahanSum::new(),
+            last_third_sum_y2: KahanSum::new(),
+            last_third_max_y: T::zero(),
+        }
+    }
+
+    /// The current chattering measure M [deg] (after the last sample).
+    pub fn chatter_measure(&self) -> T {
+        self.chatter_now
+    }
+
+    /// True for lanes that ran away at this sample (given the bounds of `c`).
+    #[inline(always)]
+    pub fn runs_away(c: &CostConsts<T>, s: &CostSample<T>) -> T::Mask {
+        let within = s
+            .y_e
+            .abs()
+            .le(c.runaway_track)
+            .and(s.u.ge(c.surge_limits[0]))
+            .and(s.u.le(c.surge_limits[1]))
+            .and(s.v.abs().le(c.max_sway))
+            .and(s.r.abs().le(c.max_yaw_rate))
+            .and((T::one() - s.curvature * s.y_e).ge(c.min_path_scale));
+        within.not()
+    }
+
+    /// Accumulates sample `k` (1-based step index). Lanes that run away here, or did before,
+    /// accumulate nothing.
+    #[inline(always)]
+    pub fn update(&mut self, c: &CostConsts<T>, k: usize, s: &CostSample<T>) {
+        let zero = T::zero();
+        let one = T::one();
+        let live = self.alive.and(Self::runs_away(c, s).not());
+        let keep = |new: T, old: T| T::select(live, new, old);
+
+        // Chattering: reversals of the rudder increments, summed over the last n steps.
+        let delta_deg = s.delta * T::from_f64(180.0 / std::f64::consts::PI);
+        let increment = delta_deg - self.prev_delta_deg;
+        let reversal = (increment * self.prev_increment).lt(zero);
+        let chatter_step = T::select(reversal, increment.abs(), zero);
+        let slot = (k - 1) % c.window;
+        self.window[slot] = keep(chatter_step, self.window[slot]);
+        let mut measure = zero;
+        for &w in &self.window {
+            measure += w;
+        }
+        self.chatter_now = keep(measure, self.chatter_now);
+        let excess = (measure - c.chatter_target_deg) / c.chatter_target_deg;
+        let chatter_index = if c.two_sided {
+            excess
+        } else {
+            excess.max(zero)
+        };
+
+        let y2 = s.y_e * s.y_e;
+        let rudder_nd = s.delta / c.max_rudder;
+        let term_values = [
+            c.weights[0] * y2,
+            c.weights[1] * s.phi_e * s.phi_e,
+            c.weights[2] * chatter_index * chatter_index,
+            c.weights[3] * s.r * s.r,
+            c.weights[4] * rudder_nd * rudder_nd,
+        ];
+        for (sum, value) in self.terms.iter_mut().zip(term_values) {
+            sum.add(T::select(live, value, zero));
+        }
+
+        // Constraint: D_runaway before t_D, D after.
+        let abs_y = s.y_e.abs();
+        let bound = if k >= c.bound_from_step {
+            c.track_bound
+        } else {
+            c.runaway_track
+        };
+        let over = (abs_y - bound).max(zero);
+        self.violation.add(T::select(live, over, zero));
+        self.bound_broken = self.bound_broken.or(live.and(over.gt(zero)));
+
+        // Metrics.
+        self.reversals += T::select(live.and(reversal), one, zero);
+        self.chatter_total.add(T::select(live, chatter_step, zero));
+        self.max_abs_delta = keep(self.max_abs_delta.max(delta_deg.abs()), self.max_abs_delta);
+        let k_t = T::from_f64(k as f64);
+        let exceed = live.and(abs_y.ge(c.settle_threshold));
+        self.last_exceed_step = T::select(exceed, k_t, self.last_exceed_step);
+        let reset = |sum: &mut KahanSum<T>, add: T| {
+            let mut kept = *sum;
+            kept.add(T::select(live, add, zero));
+            *sum = KahanSum {
+                sum: T::select(exceed, zero, kept.sum),
+                compensation: T::select(exceed, zero, kept.compensation),
+            };
+        };
+        reset(&mut self.after_sum_y2, y2);
+        reset(&mut self.after_sum_phi, s.phi_e.abs());
+        self.after_max_y = T::select(
+            exceed,
+            zero,
+            keep(self.after_max_y.max(abs_y), self.after_max_y),
+        );
+        if k > (2 * c.steps) / 3 {
+            self.last_third_sum_y2.add(T::select(live, y2, zero));
+            self.last_third_max_y = keep(self.last_third_max_y.max(abs_y), self.last_third_max_y);
+        }
+
+        self.prev_delta_deg = keep(delta_deg, self.prev_delta_deg);
+        self.prev_increment = keep(increment, self.prev_increment);
+        self.steps_run += T::select(live, one, zero);
+        self.alive = live;
+    }
+}
+
+impl<T: Scalar> CostAccumulator<T> {
+    /// The summary after the run (call after the last sample, or after a runaway).
+    pub fn finish(&self, c: &CostConsts<T>) -> CostSummary {
+        let n = c.steps as f64;
+        let steps_run = self.steps_run.to_f64().round() as usize;
+        let runaway = !self.alive;
+        let feasible = !runaway && !self.bound_broken;
+        let term = |i: usize| self.terms[i].value().to_f64() / n;
+        let terms = CostTerms {
+            track: term(0),
+            heading: term(1),
+            chatter: term(2),
+            yaw_rate: term(3),
+            rudder: term(4),
+        };
+        let missing = (c.steps - steps_run.min(c.steps)) as f64;
+        let violation = (self.violation.value().to_f64() + missing * c.runaway_track.to_f64()) / n;
+        let k_star = self.last_exceed_step.to_f64().round() as usize;
+        let settled = feasible && k_star < c.steps;
+        let after_count = (c.steps - k_star.min(c.steps)) as f64;
+        let after = |v: f64| settled.then_some(v);
+        let last_third_count = (c.steps - (2 * c.steps) / 3) as f64;
+        let reached_end = !runaway;
+        let minutes = steps_run.max(1) as f64 * c.dt / 60.0;
+        CostSummary {
+            j: terms.total(),
+            terms,
+            feasible,
+            runaway,
+            violation,
+            steps_run,
+            max_rudder_deg: self.max_abs_delta.to_f64(),
+            settling_time_s: after(if k_star == 0 {
+                0.0
+            } else {
+                (k_star + 1) as f64 * c.dt
+            }),
+            rms_ye_after_settling_m: after(
+                (self.after_sum_y2.value().to_f64() / after_count).sqrt(),
+            ),
+            max_ye_after_settling_m: after(self.after_max_y.to_f64()),
+            rms_ye_last_third_m: reached_end
+                .then(|| (self.last_third_sum_y2.value().to_f64() / last_third_count).sqrt()),
+            max_ye_last_third_m: reached_end.then(|| self.last_third_max_y.to_f64()),
+            mean_abs_phie_after_settling_deg: after(
+                (self.after_sum_phi.value().to_f64() / after_count).to_degrees(),
+            ),
+            reversals_per_min: self.reversals.to_f64() / minutes,
+            chatter_total_deg: self.chatter_total.value().to_f64(),
+        }
+    }
+}

@@ -1,0 +1,90 @@
+//! Batch evaluation: the seam between the optimiser and the backends.
+//!
+//! An [`Evaluator`] takes a flat batch of genomes (rows × [`Evaluator::genes`], row-major) and
+//! writes one [`CostSummary`] per row. The CPU backend ([`cpu`]) and the GPU backend implement
+//! it; the optimiser sees only `&mut dyn Evaluator`. Input checks and evaluation counting
+//! happen once, in [`Counted`], not in each backend.
+
+pub mod cpu;
+
+use crate::cost::CostSummary;
+use crate::error::{Error, Result};
+
+pub use cpu::CpuEvaluator;
+
+/// Number of genes of an ISMC genome (k0..k5).
+pub const GENES: usize = 6;
+
+/// Evaluates a batch of candidate genomes.
+pub trait Evaluator {
+    /// Backend and device, for reports (e.g. `cpu-f64 (2 threads)`).
+    fn describe(&self) -> String;
+
+    /// Genes per row.
+    fn genes(&self) -> usize {
+        GENES
+    }
+
+    /// Scores `genomes.len() / genes()` rows into `out` (same length). Implementations may
+    /// assume the batch was checked by [`Counted`].
+    fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()>;
+}
+
+/// Wraps an evaluator: checks every batch once and counts evaluations.
+pub struct Counted<'a> {
+    inner: &'a mut dyn Evaluator,
+    evaluations: u64,
+}
+
+impl<'a> Counted<'a> {
+    /// Wraps `inner`.
+    pub fn new(inner: &'a mut dyn Evaluator) -> Self {
+        Counted {
+            inner,
+            evaluations: 0,
+        }
+    }
+
+    /// Evaluations so far.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+
+    /// The wrapped backend's description.
+    pub fn describe(&self) -> String {
+        self.inner.describe()
+    }
+
+    /// Checks shape and finiteness, then evaluates; returns one summary per row.
+    pub fn evaluate(&mut self, genomes: &[f64]) -> Result<Vec<CostSummary>> {
+        let genes = self.inner.genes();
+        if genes == 0 || genomes.len() % genes != 0 {
+            return Err(Error::Invalid(format!(
+                "a batch of {} numbers is not a whole number of {genes}-gene genomes",
+                genomes.len()
+            )));
+        }
+        if let Some(i) = genomes.iter().position(|g| !g.is_finite()) {
+            return Err(Error::Invalid(format!(
+                "genome {} gene {} is {}: genes must be finite",
+                i / genes,
+                i % genes,
+                genomes[i]
+            )));
+        }
+        let rows = genomes.len() / genes;
+        let mut out = vec![CostSummary::default(); rows];
+        self.inner.evaluate(genomes, &mut out)?;
+        if let Some(bad) = out
+            .iter()
+            .position(|r| !(r.j.is_finite() && r.violation.is_finite()))
+        {
+            return Err(Error::Runtime(format!(
+                "backend {} returned a non-finite cost for genome {bad}",
+                self.inner.describe()
+            )));
+        }
+        self.evaluations += rows as u64;
+        Ok(out)
+    }
+}

@@ -1,0 +1,20 @@
+//! detune: tunes ship path-tracking controllers.
+//!
+//! A 3-DoF MMG ship ([`ship`]) in wind, waves and current ([`env`]) follows a path ([`path`])
+//! under an iterative sliding-mode controller ([`control`]); the closed loop is integrated by
+//! [`sim`] and scored by [`cost`]. Batches of controller gains are evaluated through the
+//! [`eval::Evaluator`] seam. The contract is the project's SPEC (model, controller, cost,
+//! optimiser and scenario); module docs cite its sections.
+
+pub mod control;
+pub mod cost;
+pub mod env;
+pub mod error;
+pub mod eval;
+pub mod path;
+pub mod real;
+pub mod scenario;
+pub mod ship;
+pub mod sim;
+
+pub use error::{Error, Result};

@@ -1,0 +1,2 @@
+//! The `detune` command line.
+fn main() {}

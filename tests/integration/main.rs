@@ -1,0 +1,1 @@
+//! Integration tests: one binary, so the heavy dependencies link once.
