@@ -355,14 +355,47 @@ impl<T: Real> CostAccumulator<T> {
     }
 }
 
-impl<T: Scalar> CostAccumulator<T> {
-    /// The summary after the run (call after the last sample, or after a runaway).
-    pub fn finish(&self, c: &CostConsts<T>) -> CostSummary {
-        let n = c.steps as f64;
-        let steps_run = self.steps_run.to_f64().round() as usize;
-        let runaway = !self.alive;
-        let feasible = !runaway && !self.bound_broken;
-        let term = |i: usize| self.terms[i].value().to_f64() / n;
+/// The raw totals of a run's cost accumulator, in `f64`: what a backend hands back so one
+/// function ([`CostTotals::summary`]) turns them into J and the metrics on every backend.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CostTotals {
+    /// Σ of each weighted term (not yet divided by N).
+    pub term_sums: [f64; 5],
+    /// Σ max(0, |y_e| − D_k) over the steps run [m].
+    pub violation_sum: f64,
+    /// The run ran away.
+    pub runaway: bool,
+    /// |y_e| > D at some sample after t_D.
+    pub bound_broken: bool,
+    /// Steps run.
+    pub steps_run: usize,
+    /// Number of rudder reversals.
+    pub reversals: f64,
+    /// Σ ρ_k |Δ_k| [deg].
+    pub chatter_total_deg: f64,
+    /// Largest |δ| [deg].
+    pub max_abs_delta_deg: f64,
+    /// k*, the last sample with |y_e| ≥ the settling threshold (0: none).
+    pub last_exceed_step: usize,
+    /// Σ y_e² after k* [m²].
+    pub after_sum_y2: f64,
+    /// max |y_e| after k* [m].
+    pub after_max_y: f64,
+    /// Σ |φ_e| after k* [rad].
+    pub after_sum_abs_phi: f64,
+    /// Σ y_e² over the last third [m²].
+    pub last_third_sum_y2: f64,
+    /// max |y_e| over the last third [m].
+    pub last_third_max_y: f64,
+}
+
+impl CostTotals {
+    /// J, its terms, feasibility, violation and the metrics of SPEC §6. `steps` is N,
+    /// `runaway_track` D_runaway [m], `dt` the step [s].
+    pub fn summary(&self, steps: usize, runaway_track: f64, dt: f64) -> CostSummary {
+        let n = steps as f64;
+        let feasible = !self.runaway && !self.bound_broken;
+        let term = |i: usize| self.term_sums[i] / n;
         let terms = CostTerms {
             track: term(0),
             heading: term(1),
@@ -370,40 +403,66 @@ impl<T: Scalar> CostAccumulator<T> {
             yaw_rate: term(3),
             rudder: term(4),
         };
-        let missing = (c.steps - steps_run.min(c.steps)) as f64;
-        let violation = (self.violation.value().to_f64() + missing * c.runaway_track.to_f64()) / n;
-        let k_star = self.last_exceed_step.to_f64().round() as usize;
-        let settled = feasible && k_star < c.steps;
-        let after_count = (c.steps - k_star.min(c.steps)) as f64;
+        let missing = (steps - self.steps_run.min(steps)) as f64;
+        let violation = (self.violation_sum + missing * runaway_track) / n;
+        let k_star = self.last_exceed_step.min(steps);
+        let settled = feasible && k_star < steps;
+        let after_count = (steps - k_star) as f64;
         let after = |v: f64| settled.then_some(v);
-        let last_third_count = (c.steps - (2 * c.steps) / 3) as f64;
-        let reached_end = !runaway;
-        let minutes = steps_run.max(1) as f64 * c.dt / 60.0;
+        let last_third_count = (steps - (2 * steps) / 3) as f64;
+        let reached_end = !self.runaway;
+        let minutes = self.steps_run.max(1) as f64 * dt / 60.0;
         CostSummary {
             j: terms.total(),
             terms,
             feasible,
-            runaway,
+            runaway: self.runaway,
             violation,
-            steps_run,
-            max_rudder_deg: self.max_abs_delta.to_f64(),
+            steps_run: self.steps_run,
+            max_rudder_deg: self.max_abs_delta_deg,
             settling_time_s: after(if k_star == 0 {
                 0.0
             } else {
-                (k_star + 1) as f64 * c.dt
+                (k_star + 1) as f64 * dt
             }),
-            rms_ye_after_settling_m: after(
-                (self.after_sum_y2.value().to_f64() / after_count).sqrt(),
-            ),
-            max_ye_after_settling_m: after(self.after_max_y.to_f64()),
+            rms_ye_after_settling_m: after((self.after_sum_y2 / after_count).sqrt()),
+            max_ye_after_settling_m: after(self.after_max_y),
             rms_ye_last_third_m: reached_end
-                .then(|| (self.last_third_sum_y2.value().to_f64() / last_third_count).sqrt()),
-            max_ye_last_third_m: reached_end.then(|| self.last_third_max_y.to_f64()),
+                .then(|| (self.last_third_sum_y2 / last_third_count).sqrt()),
+            max_ye_last_third_m: reached_end.then_some(self.last_third_max_y),
             mean_abs_phie_after_settling_deg: after(
-                (self.after_sum_phi.value().to_f64() / after_count).to_degrees(),
+                (self.after_sum_abs_phi / after_count).to_degrees(),
             ),
-            reversals_per_min: self.reversals.to_f64() / minutes,
-            chatter_total_deg: self.chatter_total.value().to_f64(),
+            reversals_per_min: self.reversals / minutes,
+            chatter_total_deg: self.chatter_total_deg,
         }
+    }
+}
+
+impl<T: Scalar> CostAccumulator<T> {
+    /// The raw totals in `f64`.
+    pub fn totals(&self) -> CostTotals {
+        CostTotals {
+            term_sums: self.terms.map(|s| s.value().to_f64()),
+            violation_sum: self.violation.value().to_f64(),
+            runaway: !self.alive,
+            bound_broken: self.bound_broken,
+            steps_run: self.steps_run.to_f64().round() as usize,
+            reversals: self.reversals.to_f64(),
+            chatter_total_deg: self.chatter_total.value().to_f64(),
+            max_abs_delta_deg: self.max_abs_delta.to_f64(),
+            last_exceed_step: self.last_exceed_step.to_f64().round() as usize,
+            after_sum_y2: self.after_sum_y2.value().to_f64(),
+            after_max_y: self.after_max_y.to_f64(),
+            after_sum_abs_phi: self.after_sum_phi.value().to_f64(),
+            last_third_sum_y2: self.last_third_sum_y2.value().to_f64(),
+            last_third_max_y: self.last_third_max_y.to_f64(),
+        }
+    }
+
+    /// The summary after the run (call after the last sample, or after a runaway).
+    pub fn finish(&self, c: &CostConsts<T>) -> CostSummary {
+        self.totals()
+            .summary(c.steps, c.runaway_track.to_f64(), c.dt)
     }
 }

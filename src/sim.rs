@@ -57,7 +57,7 @@ impl<T: Real> State<T> {
 
     /// The classical RK4 combination `self + dt/6 (k1 + 2 k2 + 2 k3 + k4)`.
     #[inline(always)]
-    fn rk4_combine(&self, k: [&State<T>; 4], dt: T) -> State<T> {
+    pub fn rk4_combine(&self, k: [&State<T>; 4], dt: T) -> State<T> {
         let w = dt / T::from_f64(6.0);
         let two = T::from_f64(2.0);
         let f = |a: T, b: T, c: T, d: T| a + two * b + two * c + d;
