@@ -6,6 +6,9 @@
 //! [`eval::Evaluator`] seam. The contract is the project's SPEC (model, controller, cost,
 //! optimiser and scenario); module docs cite its sections.
 
+pub mod cli;
+pub mod commands;
+pub mod config;
 pub mod control;
 pub mod cost;
 pub mod env;
@@ -13,6 +16,7 @@ pub mod error;
 pub mod eval;
 pub mod path;
 pub mod real;
+pub mod report;
 pub mod scenario;
 pub mod ship;
 pub mod sim;

@@ -1,2 +1,26 @@
-//! The `detune` command line.
-fn main() {}
+//! The `detune` command line: parse, run, map errors to exit codes (2: usage or
+//! configuration, 1: runtime).
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = detune::cli::Cli::parse();
+    match detune::commands::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            let mut source = std::error::Error::source(&err);
+            while let Some(cause) = source {
+                eprintln!("  caused by: {cause}");
+                source = cause.source();
+            }
+            if err.is_usage() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! Validated configuration built from raw flags ([`crate::cli`]) and files, before any work
+//! runs. Every error names the flag or file field and its allowed range.
+
+use crate::cli::ScenarioArgs;
+use crate::error::{Error, Result};
+use crate::scenario::{load_scenario, validate_gains, Scenario};
+use crate::ship::load_ship;
+
+/// Loads the scenario named by the flags, applies `--ship`, `--duration` and `--dt`, and
+/// validates the result.
+pub fn scenario_from_args(args: &ScenarioArgs) -> Result<Scenario> {
+    let (mut spec, base) = load_scenario(&args.scenario)?;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && (10.0..=1e5).contains(&d)) {
+            return Err(Error::field("--duration", d, "[10, 100000] s"));
+        }
+        spec.simulation.duration_s = d;
+        // Keep t_D inside a shortened run rather than rejecting the shorter run.
+        spec.cost.track_bound_after_s = spec.cost.track_bound_after_s.min(d);
+    }
+    if let Some(dt) = args.dt {
+        if !(dt.is_finite() && (0.001..=1.0).contains(&dt)) {
+            return Err(Error::field("--dt", dt, "[0.001, 1] s"));
+        }
+        spec.simulation.dt_s = dt;
+    }
+    let ship = match &args.ship {
+        Some(name) => {
+            spec.ship = name.clone();
+            Some(load_ship(name, None)?)
+        }
+        None => None,
+    };
+    Scenario::resolve(spec, ship, base.as_deref())
+}
+
+/// Parses `--gains k0,k1,k2,k3,k4,k5`.
+pub fn parse_gains(text: &str) -> Result<[f64; 6]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 6 {
+        return Err(Error::field(
+            "--gains",
+            text,
+            format!(
+                "six comma-separated numbers k0,k1,k2,k3,k4,k5 (got {})",
+                parts.len()
+            ),
+        ));
+    }
+    let mut k = [0.0; 6];
+    for (i, p) in parts.iter().enumerate() {
+        k[i] = p
+            .parse::<f64>()
+            .map_err(|_| Error::field(format!("--gains k{i}"), p, "a number"))?;
+    }
+    validate_gains("--gains", &k)?;
+    Ok(k)
+}
