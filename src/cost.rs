@@ -466,3 +466,125 @@ impl<T: Scalar> CostAccumulator<T> {
             .summary(c.steps, c.runaway_track.to_f64(), c.dt)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn consts(window: usize, steps: usize) -> CostConsts<f64> {
+        CostConsts {
+            weights: [1.0, 0.0, 1.0, 0.0, 0.0],
+            window,
+            chatter_target_deg: 0.1,
+            two_sided: false,
+            max_rudder: 35f64.to_radians(),
+            track_bound: 100.0,
+            bound_from_step: 3,
+            runaway_track: 1000.0,
+            surge_limits: [1.0, 20.0],
+            max_sway: 10.0,
+            max_yaw_rate: 0.05,
+            min_path_scale: 0.05,
+            settle_threshold: 50.0,
+            steps,
+            dt: 0.5,
+        }
+    }
+
+    fn sample(y_e: f64, delta_deg: f64) -> CostSample<f64> {
+        CostSample {
+            y_e,
+            phi_e: 0.0,
+            delta: delta_deg.to_radians(),
+            u: 10.0,
+            v: 0.0,
+            r: 0.0,
+            curvature: 0.0,
+        }
+    }
+
+    /// Reversals are steps whose increment changes sign; M sums their |Δ| over the last n
+    /// steps (paper eqs. 23–24).
+    #[test]
+    fn chattering_window_counts_reversals_only() {
+        let c = consts(3, 8);
+        let mut acc = CostAccumulator::new(&c, 0.0, true);
+        // δ: 0 → 1 → 0.5 → 1.5 → 1.5 → 1.0 → 2.0 → 3.0 → 4.0
+        // Δ:    1   −0.5   1     0    −0.5   1     1     1
+        // ρ:    0    1     1     0     0     1     0     0   (0 · x is not a reversal)
+        let deltas = [1.0, 0.5, 1.5, 1.5, 1.0, 2.0, 3.0, 4.0];
+        let want_m = [0.0, 0.5, 1.5, 1.5, 1.0, 1.0, 1.0, 1.0];
+        for (k, (&d, &m)) in deltas.iter().zip(&want_m).enumerate() {
+            acc.update(&c, k + 1, &sample(0.0, d));
+            assert!(
+                (acc.chatter_measure() - m).abs() < 1e-9,
+                "k={} M={}",
+                k + 1,
+                acc.chatter_measure()
+            );
+        }
+        let s = acc.finish(&c);
+        assert!((s.chatter_total_deg - 2.5).abs() < 1e-9);
+        assert!((s.reversals_per_min - 3.0 / (8.0 * 0.5 / 60.0)).abs() < 1e-9);
+        // Excess penalty: Σ ((M − 0.1)/0.1)⁺² / N.
+        let want: f64 = want_m
+            .iter()
+            .map(|m: &f64| ((m - 0.1) / 0.1).max(0.0).powi(2))
+            .sum::<f64>()
+            / 8.0;
+        assert!((s.terms.chatter - want).abs() < 1e-9);
+    }
+
+    /// The track bound D applies only from t_D; before it only the runaway bound does.
+    #[test]
+    fn track_bound_applies_after_t_d_only() {
+        let c = consts(3, 4);
+        let mut acc = CostAccumulator::new(&c, 0.0, true);
+        acc.update(&c, 1, &sample(500.0, 0.0));
+        acc.update(&c, 2, &sample(150.0, 0.0));
+        assert_eq!(acc.totals().violation_sum, 0.0);
+        acc.update(&c, 3, &sample(150.0, 0.0));
+        acc.update(&c, 4, &sample(20.0, 0.0));
+        let s = acc.finish(&c);
+        assert!(!s.feasible && !s.runaway);
+        assert!((s.violation - 50.0 / 4.0).abs() < 1e-12);
+        assert_eq!(
+            s.settling_time_s, None,
+            "infeasible runs report no settling"
+        );
+    }
+
+    /// A runaway stops accumulation at once, is not counted, and is charged D_runaway for
+    /// every step it did not run; a NaN state counts as a runaway.
+    #[test]
+    fn runaway_is_charged_and_nan_trips_it() {
+        let c = consts(3, 5);
+        let mut acc = CostAccumulator::new(&c, 0.0, true);
+        acc.update(&c, 1, &sample(10.0, 0.0));
+        acc.update(&c, 2, &sample(f64::NAN, 0.0));
+        assert!(!acc.alive);
+        let s = acc.finish(&c);
+        assert!(s.runaway && !s.feasible);
+        assert_eq!(s.steps_run, 1);
+        assert!((s.j - 100.0 / 5.0).abs() < 1e-12);
+        assert!((s.violation - 4.0 * 1000.0 / 5.0).abs() < 1e-9);
+        assert!(s.j.is_finite() && s.rms_ye_last_third_m.is_none());
+    }
+
+    /// Settling: t_s is the time of the sample after the last one with |y_e| ≥ threshold, and
+    /// the after-settling statistics use only the samples after it.
+    #[test]
+    fn settling_metrics_follow_the_last_exceedance() {
+        let c = consts(3, 6);
+        let mut acc = CostAccumulator::new(&c, 0.0, true);
+        for (k, y) in [80.0, 60.0, 10.0, 55.0, 3.0, 4.0].iter().enumerate() {
+            acc.update(&c, k + 1, &sample(*y, 0.0));
+        }
+        let s = acc.finish(&c);
+        assert_eq!(s.settling_time_s, Some(5.0 * 0.5));
+        assert!((s.max_ye_after_settling_m.unwrap() - 4.0).abs() < 1e-12);
+        assert!((s.rms_ye_after_settling_m.unwrap() - (12.5f64).sqrt()).abs() < 1e-12);
+        // Last third: samples k > ⌊2·6/3⌋ = 4.
+        assert!((s.rms_ye_last_third_m.unwrap() - (12.5f64).sqrt()).abs() < 1e-12);
+    }
+}

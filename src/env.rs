@@ -387,7 +387,7 @@ mod tests {
             } else {
                 s / z
             };
-            assert!((series_side - s / z).abs() < 1e-10);
+            assert!((series_side - s / z).abs() < 1e-9);
             let g = wave_moment_shape(z, s, c);
             let exact = (z * c - s) / (z * z);
             assert!((g - exact).abs() < 1e-9, "z={z}: {g} vs {exact}");

@@ -353,7 +353,7 @@ impl<T: Scalar> Run<T> {
         if S::RECORDS && self.step == 0 {
             self.emit(p, gains, sink);
         }
-        let end = (self.step + max_steps).min(p.steps);
+        let end = self.step.saturating_add(max_steps).min(p.steps);
         while self.step < end && self.cost.alive {
             let leg = &p.legs[self.leg];
             self.state = rk4_step(p, leg, gains, &self.state, self.step);

@@ -1,1 +1,5 @@
 //! Integration tests: one binary, so the heavy dependencies link once.
+
+mod closed_loop;
+mod common;
+mod controller;
