@@ -32,11 +32,11 @@ pub struct ScenarioArgs {
     #[arg(long)]
     pub ship: Option<String>,
     /// Run length [s] (overrides the scenario's simulation.duration_s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// RK4 time step [s] (overrides simulation.dt_s). The chattering window is in steps, so
     /// dt changes M and J.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub dt: Option<f64>,
 }
 

@@ -41,6 +41,14 @@ pub enum Error {
         /// What the parser said.
         message: String,
     },
+    /// An input file (scenario, ship, settings) that cannot be read.
+    #[error("cannot read {path}: {source}")]
+    InputFile {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
     /// An inconsistent combination of inputs.
     #[error("{0}")]
     Invalid(String),
@@ -88,11 +96,23 @@ impl Error {
         }
     }
 
+    /// An input file that cannot be read.
+    pub fn input_file(path: &Path, source: std::io::Error) -> Self {
+        Error::InputFile {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
     /// True for errors the user's input caused (exit code 2).
     pub fn is_usage(&self) -> bool {
         matches!(
             self,
-            Error::Field { .. } | Error::Unknown { .. } | Error::Parse { .. } | Error::Invalid(_)
+            Error::Field { .. }
+                | Error::Unknown { .. }
+                | Error::Parse { .. }
+                | Error::InputFile { .. }
+                | Error::Invalid(_)
         )
     }
 }

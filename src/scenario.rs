@@ -291,7 +291,7 @@ impl ScenarioSpec {
 
     /// Reads a scenario TOML file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::input_file(path, e))?;
         Self::from_toml(&text, path)
     }
 

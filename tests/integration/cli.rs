@@ -1,0 +1,232 @@
+//! The `detune` binary as users meet it: output keys, files, and a clear error (exit code 2,
+//! the field named) for every bad input.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use clap::CommandFactory;
+
+fn detune(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_detune"))
+        .args(args)
+        .output()
+        .expect("run detune")
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("detune-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Asserts exit code 2 and that stderr names every `needle`.
+fn assert_usage_error(args: &[&str], needles: &[&str]) {
+    let out = detune(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: stderr {stderr}");
+    for n in needles {
+        assert!(
+            stderr.contains(n),
+            "{args:?}: stderr does not name {n:?}: {stderr}"
+        );
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn clap_definition_is_consistent() {
+    detune::cli::Cli::command().debug_assert();
+}
+
+#[test]
+fn simulate_json_has_the_documented_keys() {
+    let out = detune(&["simulate", "--baseline", "--duration", "120", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "J",
+        "gains",
+        "terms",
+        "feasible",
+        "violation",
+        "max_rudder_deg",
+        "settling_time_s",
+        "rms_ye_after_settling_m",
+        "max_ye_after_settling_m",
+        "rms_ye_last_third_m",
+        "max_ye_last_third_m",
+        "mean_abs_phie_after_settling_deg",
+        "reversals_per_min",
+        "chatter_total_deg",
+        "propeller_rps",
+        "dt_s",
+        "duration_s",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    for key in ["track", "heading", "chatter", "yaw_rate", "rudder"] {
+        assert!(v["terms"].get(key).is_some(), "missing terms.{key}");
+    }
+    assert_eq!(v["gains"].as_array().unwrap().len(), 6);
+    assert_eq!(v["duration_s"].as_f64(), Some(120.0));
+    // 120 s is inside the approach: the ship has not settled, so the metric is null.
+    assert!(v["settling_time_s"].is_null());
+}
+
+#[test]
+fn simulate_out_writes_summary_and_trajectory() {
+    let dir = temp_dir("simulate-out");
+    let d = dir.to_str().unwrap();
+    let out = detune(&[
+        "simulate",
+        "--gains",
+        "0.0015,8,0.005,0.002,0.4,20",
+        "--duration",
+        "60",
+        "--out",
+        d,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("max |rudder|") && text.contains("RMS |y_e| last third"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    assert!(csv.starts_with("t_s,x_m,y_m,psi_deg"));
+    assert_eq!(csv.lines().count(), 1 + 601, "header + samples k = 0..=600");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!(json["J"].as_f64().unwrap() > 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_flags_name_the_flag_and_range() {
+    assert_usage_error(&["simulate", "--dt", "0"], &["--dt", "[0.001, 1]"]);
+    assert_usage_error(&["simulate", "--dt", "abc"], &["--dt"]);
+    assert_usage_error(&["simulate", "--duration", "-5"], &["--duration"]);
+    assert_usage_error(&["simulate", "--gains", "1,2,3"], &["--gains", "six"]);
+    assert_usage_error(
+        &["simulate", "--gains", "0.001,8,0.005,0.5,0.4,20"],
+        &["k3", "k4"],
+    );
+    assert_usage_error(&["simulate", "--gains", "0.001,8,x,0.002,0.4,20"], &["k2"]);
+    assert_usage_error(
+        &["simulate", "--gains", "0.001,8,-1,0.002,0.4,20"],
+        &["k2", "> 0"],
+    );
+    assert_usage_error(
+        &["simulate", "--ship", "titanic"],
+        &["titanic", "container5446", "kvlcc2"],
+    );
+    assert_usage_error(
+        &["simulate", "--scenario", "nowhere"],
+        &["nowhere", "paper-circle"],
+    );
+    assert_usage_error(
+        &["simulate", "--gains", "1,1,1,1,1,1", "--baseline"],
+        &["--baseline"],
+    );
+    assert_usage_error(&["frobnicate"], &["frobnicate"]);
+}
+
+#[test]
+fn missing_and_malformed_files_are_clear() {
+    let dir = temp_dir("bad-files");
+    assert_usage_error(
+        &[
+            "simulate",
+            "--scenario",
+            dir.join("absent.toml").to_str().unwrap(),
+        ],
+        &["absent.toml"],
+    );
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let base = "name = \"t\"\n[path]\nkind = \"circle\"\ncenter_m = [2000.0, 2000.0]\nradius_m = 2000.0\ndirection = \"clockwise\"\n";
+    let syntax = write("syntax.toml", "name = \n");
+    assert_usage_error(&["simulate", "--scenario", &syntax], &["syntax.toml"]);
+    let unknown = write(
+        "unknown.toml",
+        &format!("{base}[wind]\nspeed_ms = 10.0\nfrom_deg = 0.0\ngusts = 3\n"),
+    );
+    assert_usage_error(&["simulate", "--scenario", &unknown], &["gusts"]);
+    let wind = write(
+        "wind.toml",
+        &format!("{base}[wind]\nspeed_ms = 99.0\nfrom_deg = 0.0\n"),
+    );
+    assert_usage_error(
+        &["simulate", "--scenario", &wind],
+        &["wind.speed_ms", "[0, 60]"],
+    );
+    let unit = write(
+        "unit.toml",
+        &format!("{base}[waves]\nheight_m = 2.0\nfrequency = {{ value = 0.6, unit = \"rpm\" }}\n"),
+    );
+    assert_usage_error(&["simulate", "--scenario", &unit], &["rpm"]);
+    let radius = write(
+        "radius.toml",
+        &base.replace("radius_m = 2000.0", "radius_m = 1.0"),
+    );
+    assert_usage_error(&["simulate", "--scenario", &radius], &["path.radius_m"]);
+    let bounds = write(
+        "bounds.toml",
+        &format!("{base}[controller]\nlower = [5e-4, 1.0, 0.002, 0.06, 0.05, 5.0]\n"),
+    );
+    assert_usage_error(
+        &["simulate", "--scenario", &bounds],
+        &["controller.lower[3]"],
+    );
+    let window = write(
+        "window.toml",
+        &format!("{base}[cost]\nchatter_window_steps = 0\n"),
+    );
+    assert_usage_error(
+        &["simulate", "--scenario", &window],
+        &["cost.chatter_window_steps"],
+    );
+    let ship = write("ship.toml", "name = \"x\"\n");
+    assert_usage_error(
+        &["simulate", "--ship", &ship],
+        &["ship.toml", "missing field"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_scenario_file_round_trips_and_runs() {
+    let dir = temp_dir("roundtrip");
+    let spec = detune::scenario::ScenarioSpec::builtin("paper-circle").unwrap();
+    let text = spec.to_toml().unwrap();
+    let back =
+        detune::scenario::ScenarioSpec::from_toml(&text, std::path::Path::new("x.toml")).unwrap();
+    assert_eq!(back, spec);
+    let p = dir.join("paper.toml");
+    std::fs::write(&p, text).unwrap();
+    let a = detune(&[
+        "simulate",
+        "--scenario",
+        p.to_str().unwrap(),
+        "--duration",
+        "100",
+        "--json",
+    ]);
+    let b = detune(&["simulate", "--duration", "100", "--json"]);
+    let ja: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
+    let jb: serde_json::Value = serde_json::from_slice(&b.stdout).unwrap();
+    assert_eq!(ja["J"], jb["J"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
