@@ -20,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Run one controller on a scenario and print the SPEC §6 metrics.
     Simulate(SimulateArgs),
+    /// Print a preset ship or a built-in scenario as TOML (a starting point for your own files).
+    Show(ShowArgs),
 }
 
 /// Scenario selection shared by every closed-loop command.
@@ -58,4 +60,22 @@ pub struct SimulateArgs {
     /// Print the summary as JSON on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// What `detune show` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShowKind {
+    /// A ship preset (container5446, kvlcc2).
+    Ship,
+    /// A built-in scenario (paper-circle, ...).
+    Scenario,
+}
+
+/// `detune show`.
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    /// Ship or scenario.
+    pub kind: ShowKind,
+    /// Its name.
+    pub name: String,
 }

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::cli::{Cli, Command, SimulateArgs};
+use crate::cli::{Cli, Command, ShowArgs, ShowKind, SimulateArgs};
 use crate::config::{parse_gains, scenario_from_args};
 use crate::error::{Error, Result};
 use crate::report::summary::{write_atomic, RunSummary};
@@ -13,6 +13,7 @@ use crate::sim::{simulate, SimParams, Trajectory};
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(args) => simulate_command(&args),
+        Command::Show(args) => show_command(&args),
     }
 }
 
@@ -55,4 +56,15 @@ fn simulate_command(args: &SimulateArgs) -> Result<()> {
     } else {
         print_stdout(&summary.table())
     }
+}
+
+fn show_command(args: &ShowArgs) -> Result<()> {
+    let text = match args.kind {
+        ShowKind::Ship => {
+            let ship = crate::ship::presets::preset(&args.name)?;
+            toml::to_string(&ship).map_err(|e| Error::Runtime(format!("cannot write TOML: {e}")))?
+        }
+        ShowKind::Scenario => crate::scenario::ScenarioSpec::builtin(&args.name)?.to_toml()?,
+    };
+    print_stdout(&text)
 }

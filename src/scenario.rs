@@ -305,7 +305,7 @@ impl ScenarioSpec {
 
     /// The scenario as TOML text (round-trips through [`ScenarioSpec::from_toml`]).
     pub fn to_toml(&self) -> Result<String> {
-        toml::to_string_pretty(self).map_err(|e| Error::Runtime(format!("cannot write TOML: {e}")))
+        toml::to_string(self).map_err(|e| Error::Runtime(format!("cannot write TOML: {e}")))
     }
 }
 

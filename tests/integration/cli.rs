@@ -230,3 +230,34 @@ fn a_scenario_file_round_trips_and_runs() {
     assert_eq!(ja["J"], jb["J"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The example files are what `detune show` prints, so the docs cannot drift from the code.
+#[test]
+fn examples_match_the_presets_and_run() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (kind, name, file) in [
+        ("ship", "kvlcc2", "examples/kvlcc2.toml"),
+        ("ship", "container5446", "examples/container5446.toml"),
+        ("scenario", "paper-circle", "examples/paper-circle.toml"),
+    ] {
+        let shown = detune(&["show", kind, name]);
+        assert!(shown.status.success());
+        let file_text = std::fs::read_to_string(root.join(file)).unwrap();
+        assert_eq!(
+            String::from_utf8_lossy(&shown.stdout),
+            file_text,
+            "{file} is stale: regenerate with detune show {kind} {name}"
+        );
+    }
+    let ship = root.join("examples/kvlcc2.toml");
+    let parsed = detune::ship::load_ship(ship.to_str().unwrap(), None).unwrap();
+    assert_eq!(parsed, detune::ship::presets::kvlcc2());
+    let wp = root.join("examples/waypoints.toml");
+    let out = detune(&["simulate", "--scenario", wp.to_str().unwrap(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_usage_error(&["show", "ship", "titanic"], &["titanic"]);
+}
