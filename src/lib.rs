@@ -8,6 +8,7 @@
 
 pub mod control;
 pub mod cost;
+pub mod de;
 pub mod env;
 pub mod error;
 pub mod eval;

@@ -1,0 +1,90 @@
+//! Deb's feasibility rules (Deb 2000, §3; SPEC §6): a feasible candidate beats an infeasible
+//! one; of two infeasible ones the smaller violation wins; of two feasible ones the smaller J.
+//! J of an infeasible run is never compared: a run that stopped early has a small partial J.
+
+use crate::cost::CostSummary;
+
+/// True when `a` is strictly better than `b`.
+pub fn deb_better(a: &CostSummary, b: &CostSummary) -> bool {
+    match (a.feasible, b.feasible) {
+        (true, false) => true,
+        (false, true) => false,
+        (true, true) => a.j < b.j,
+        (false, false) => a.violation < b.violation,
+    }
+}
+
+/// DE's selection: true when the trial replaces its parent, i.e. it is at least as good.
+/// Ties go to the trial (SPEC §6: J(trial) ≤ J(parent)), which lets the population drift across
+/// plateaus instead of freezing on them.
+pub fn deb_replaces(trial: &CostSummary, parent: &CostSummary) -> bool {
+    !deb_better(parent, trial)
+}
+
+/// Index of the best member, the lowest index among equals, so ties never depend on anything
+/// but the population itself.
+pub(super) fn best_index(costs: &[CostSummary]) -> usize {
+    let mut best = 0;
+    for (i, c) in costs.iter().enumerate().skip(1) {
+        if deb_better(c, &costs[best]) {
+            best = i;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cost(j: f64, feasible: bool, violation: f64) -> CostSummary {
+        CostSummary {
+            j,
+            feasible,
+            violation,
+            ..CostSummary::default()
+        }
+    }
+
+    #[test]
+    fn feasible_beats_infeasible_whatever_the_j() {
+        let good = cost(100.0, true, 0.0);
+        let cheap_but_broken = cost(0.001, false, 0.5);
+        assert!(deb_better(&good, &cheap_but_broken));
+        assert!(!deb_better(&cheap_but_broken, &good));
+        assert!(deb_replaces(&good, &cheap_but_broken));
+        assert!(!deb_replaces(&cheap_but_broken, &good));
+    }
+
+    #[test]
+    fn infeasible_pairs_compare_violation_not_j() {
+        let a = cost(5.0, false, 1.0);
+        let b = cost(0.1, false, 2.0);
+        assert!(deb_better(&a, &b));
+        assert!(deb_replaces(&a, &b));
+        assert!(!deb_replaces(&b, &a));
+    }
+
+    /// J(trial) ≤ J(parent) replaces: the paper's "f = 1/J" reading would invert this.
+    #[test]
+    fn feasible_pairs_compare_j_and_ties_go_to_the_trial() {
+        let low = cost(1.0, true, 0.0);
+        let high = cost(2.0, true, 0.0);
+        assert!(deb_replaces(&low, &high));
+        assert!(!deb_replaces(&high, &low));
+        assert!(deb_replaces(&low, &low));
+        assert!(!deb_better(&low, &low));
+    }
+
+    #[test]
+    fn best_index_takes_the_first_of_equals() {
+        let c = [
+            cost(0.0, false, 3.0),
+            cost(2.0, true, 0.0),
+            cost(1.0, true, 0.0),
+            cost(1.0, true, 0.0),
+        ];
+        assert_eq!(best_index(&c), 2);
+        assert_eq!(best_index(&c[..1]), 0);
+    }
+}

@@ -1,0 +1,193 @@
+//! The whole optimiser state, serialisable, for checkpoint and resume.
+//!
+//! A checkpoint is JSON. Floats survive the round trip bit for bit (`serde_json`'s
+//! `float_roundtrip` parser), so a run resumed from the state after generation g ends exactly
+//! where the uninterrupted run does.
+
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::bounds::Bounds;
+use super::observer::GenerationStats;
+use super::rng::RngState;
+use super::settings::DeSettings;
+use crate::cost::CostSummary;
+use crate::error::{Error, Result};
+
+/// Version of the checkpoint layout; a file with another version is refused.
+pub const STATE_FORMAT: u32 = 1;
+
+/// The best member at the last improvement that counted for the stagnation rule.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stagnation {
+    /// Generations since that improvement.
+    pub generations: usize,
+    /// Its feasibility.
+    pub feasible: bool,
+    /// Its J.
+    #[serde(rename = "J")]
+    pub j: f64,
+    /// Its violation.
+    pub violation: f64,
+}
+
+impl Stagnation {
+    /// A fresh counter at `best`.
+    pub(super) fn at(best: &CostSummary) -> Self {
+        Stagnation {
+            generations: 0,
+            feasible: best.feasible,
+            j: best.j,
+            violation: best.violation,
+        }
+    }
+
+    /// Counts one generation ending with `best`: an improvement by more than `tol` relative
+    /// (J for feasible, violation for infeasible, or becoming feasible) resets the counter.
+    pub(super) fn update(&mut self, best: &CostSummary, tol: f64) {
+        let improved = match (best.feasible, self.feasible) {
+            (true, false) => true,
+            (false, true) => false,
+            (true, true) => self.j - best.j > tol * self.j.abs(),
+            (false, false) => self.violation - best.violation > tol * self.violation.abs(),
+        };
+        if improved {
+            *self = Stagnation::at(best);
+        } else {
+            self.generations += 1;
+        }
+    }
+}
+
+/// Everything a run needs to continue exactly where it was.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeState {
+    /// [`STATE_FORMAT`].
+    pub format: u32,
+    /// The caller's digest of what is being optimised (scenario, ship); resume refuses another.
+    pub digest: String,
+    /// The settings the run was started with.
+    pub settings: DeSettings,
+    /// The search box.
+    pub bounds: Bounds,
+    /// Generations completed (0: only the initial population).
+    pub generation: usize,
+    /// Evaluations so far.
+    pub evaluations: u64,
+    /// Members, one row of genes each.
+    pub population: Vec<Vec<f64>>,
+    /// Score of each member.
+    pub costs: Vec<CostSummary>,
+    /// jDE's [F, CR] of each member; empty for the other strategies.
+    pub control: Vec<[f64; 2]>,
+    /// Index of the best member (Deb's rules, first of equals).
+    pub best: usize,
+    /// The stagnation counter.
+    pub stagnation: Stagnation,
+    /// The optimiser's generator.
+    pub rng: RngState,
+    /// One entry per generation so far, from generation 0.
+    pub history: Vec<GenerationStats>,
+}
+
+impl DeState {
+    /// Writes the state to `path` so that a crash at any moment leaves either the old file or
+    /// the new one: a temporary file in the same folder (same file system, so the rename is
+    /// atomic), flushed to disk, then renamed over `path`, then the folder flushed.
+    pub fn save_atomic(&self, path: &Path) -> Result<()> {
+        let name = path.file_name().ok_or_else(|| {
+            Error::Invalid(format!(
+                "checkpoint path `{}` does not name a file",
+                path.display()
+            ))
+        })?;
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let tmp = dir.join(format!(
+            ".{}.tmp-{}",
+            name.to_string_lossy(),
+            std::process::id()
+        ));
+        let json = serde_json::to_vec(self)
+            .map_err(|e| Error::Runtime(format!("cannot encode the DE state: {e}")))?;
+        let written = (|| {
+            let mut f = File::create(&tmp)?;
+            f.write_all(&json)?;
+            f.sync_all()
+        })();
+        if let Err(e) = written.and_then(|()| fs::rename(&tmp, path)) {
+            // The temporary file is garbage either way; its removal error would hide the cause.
+            let _ = fs::remove_file(&tmp);
+            return Err(Error::io(path, e));
+        }
+        // The rename is durable only once the folder entry is; not every platform can open a
+        // folder for syncing, and the data itself is already safe, so this is best effort.
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+
+    /// Reads a state written by [`DeState::save_atomic`].
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let state: DeState = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            message: format!("not a DE checkpoint: {e}"),
+        })?;
+        if state.format != STATE_FORMAT {
+            return Err(Error::Parse {
+                path: path.to_path_buf(),
+                message: format!(
+                    "DE checkpoint format {} is not the supported format {STATE_FORMAT}",
+                    state.format
+                ),
+            });
+        }
+        Ok(state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cost(j: f64, feasible: bool, violation: f64) -> CostSummary {
+        CostSummary {
+            j,
+            feasible,
+            violation,
+            ..CostSummary::default()
+        }
+    }
+
+    #[test]
+    fn stagnation_counts_only_relative_improvements_above_tol() {
+        let mut s = Stagnation::at(&cost(1.0, true, 0.0));
+        s.update(&cost(0.9999, true, 0.0), 1e-3);
+        assert_eq!(s.generations, 1, "1e-4 relative is below tol");
+        s.update(&cost(0.9995, true, 0.0), 1e-3);
+        assert_eq!(s.generations, 2);
+        s.update(&cost(0.9989, true, 0.0), 1e-3);
+        assert_eq!(s.generations, 0, "creeping gains add up against the reference");
+        assert_eq!(s.j, 0.9989);
+    }
+
+    #[test]
+    fn becoming_feasible_counts_and_infeasible_compares_violation() {
+        let mut s = Stagnation::at(&cost(0.0, false, 10.0));
+        s.update(&cost(0.0, false, 9.0), 0.01);
+        assert_eq!(s.generations, 0);
+        s.update(&cost(0.0, false, 8.999), 0.01);
+        assert_eq!(s.generations, 1);
+        s.update(&cost(50.0, true, 0.0), 0.01);
+        assert_eq!((s.generations, s.feasible), (0, true));
+    }
+}
