@@ -11,6 +11,7 @@ pub mod commands;
 pub mod config;
 pub mod control;
 pub mod cost;
+pub mod de;
 pub mod env;
 pub mod error;
 pub mod eval;
