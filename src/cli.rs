@@ -20,6 +20,10 @@ pub struct Cli {
 pub enum Command {
     /// Run one controller on a scenario and print the SPEC §6 metrics.
     Simulate(SimulateArgs),
+    /// Tune the ISMC gains k0..k5 with differential evolution.
+    Tune(TuneArgs),
+    /// The paper's experiment: baseline ISMC vs DE-tuned ISMC on one scenario, side by side.
+    Compare(TuneArgs),
     /// Print a preset ship or a built-in scenario as TOML (a starting point for your own files).
     Show(ShowArgs),
 }
@@ -40,6 +44,10 @@ pub struct ScenarioArgs {
     /// dt changes M and J.
     #[arg(long, allow_negative_numbers = true)]
     pub dt: Option<f64>,
+    /// Rudder-effort weight λ5 of the (δ/δ_max)² term (overrides cost.lambda[4]; the paper's J
+    /// has none, 0).
+    #[arg(long, allow_negative_numbers = true)]
+    pub rudder_weight: Option<f64>,
 }
 
 /// `detune simulate`.
@@ -78,4 +86,81 @@ pub struct ShowArgs {
     pub kind: ShowKind,
     /// Its name.
     pub name: String,
+}
+
+/// Which evaluator runs the batches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendChoice {
+    /// The GPU when an adapter exists, else the CPU (f64).
+    Auto,
+    /// The CPU, f64 (the reference).
+    Cpu,
+    /// The CPU, f32 (the GPU's precision).
+    CpuF32,
+    /// The GPU (WGSL compute shader).
+    Gpu,
+}
+
+/// `detune tune` and `detune compare`.
+#[derive(Debug, Args)]
+pub struct TuneArgs {
+    /// The scenario (a scenario file may carry a `[de]` table of DE settings).
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Population size NP (default 60).
+    #[arg(long)]
+    pub pop: Option<usize>,
+    /// Generations G (default 50, the paper's).
+    #[arg(long)]
+    pub generations: Option<usize>,
+    /// Differential weight F (default 0.35, the paper's).
+    #[arg(long)]
+    pub f: Option<f64>,
+    /// Crossover rate CR (default 0.85, the paper's).
+    #[arg(long)]
+    pub cr: Option<f64>,
+    /// Mutation strategy: rand1bin (paper), best1bin, current-to-best1bin, jde.
+    #[arg(long)]
+    pub strategy: Option<String>,
+    /// Seed of the optimiser's random generator (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Initial population: random (paper), lhs, sobol.
+    #[arg(long)]
+    pub init: Option<String>,
+    /// Start from a purely random population, as in the paper (default: the baseline gains are
+    /// member 0, so the tune never returns worse than the baseline).
+    #[arg(long)]
+    pub no_baseline: bool,
+    /// Stop when the best J has not improved (relatively, by --stagnation-tol) for this many
+    /// generations.
+    #[arg(long)]
+    pub stagnation: Option<usize>,
+    /// Relative improvement that counts for --stagnation (default 1e-6).
+    #[arg(long)]
+    pub stagnation_tol: Option<f64>,
+    /// Stop as soon as a feasible member reaches this J.
+    #[arg(long)]
+    pub target_j: Option<f64>,
+    /// Evaluator: auto (GPU if found, else CPU), cpu, cpu-f32, gpu.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub backend: BackendChoice,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run folder (default: a new folder under runs/).
+    #[arg(long, conflicts_with = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run saved in this folder (same scenario and settings).
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+    /// Print the summary as JSON on stdout (progress still goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Print the effective scenario and DE settings as TOML (a file that round-trips) and exit.
+    #[arg(long)]
+    pub print_config: bool,
+    /// Do not write figures.
+    #[arg(long)]
+    pub no_plots: bool,
 }

@@ -24,6 +24,12 @@ pub fn scenario_from_args(args: &ScenarioArgs) -> Result<Scenario> {
         }
         spec.simulation.dt_s = dt;
     }
+    if let Some(w) = args.rudder_weight {
+        if !(w.is_finite() && (0.0..=1e6).contains(&w)) {
+            return Err(Error::field("--rudder-weight", w, "[0, 1e6]"));
+        }
+        spec.cost.lambda[4] = w;
+    }
     let ship = match &args.ship {
         Some(name) => {
             spec.ship = name.clone();

@@ -224,6 +224,9 @@ pub struct ScenarioSpec {
     /// Cost.
     #[serde(default)]
     pub cost: CostSpec,
+    /// DE settings for `detune tune` (absent: the defaults, overridden by flags).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub de: Option<crate::de::DeSettings>,
 }
 
 fn default_ship() -> String {
@@ -277,6 +280,7 @@ impl ScenarioSpec {
             controller: ControllerSpec::default(),
             simulation: SimulationSpec::default(),
             cost: CostSpec::default(),
+            de: None,
         })
     }
 

@@ -202,7 +202,12 @@ impl Optimizer {
     /// `strategy`, `seed`, `init`, `include_baseline`, `initial_population`); the stopping rules
     /// of `settings` (`generations`, stagnation, target) replace the saved ones, so a finished
     /// run can be extended.
-    pub fn resume(settings: DeSettings, bounds: Bounds, digest: &str, state: DeState) -> Result<Self> {
+    pub fn resume(
+        settings: DeSettings,
+        bounds: Bounds,
+        digest: &str,
+        state: DeState,
+    ) -> Result<Self> {
         settings.validate()?;
         bounds.validate()?;
         let refuse = |what: String| {
@@ -363,7 +368,13 @@ impl Optimizer {
         }
         let sampled = np - x.len() / d;
         let rng_before = self.rng.clone();
-        init::sample(self.settings.init, &self.bounds, sampled, &mut self.rng, &mut x);
+        init::sample(
+            self.settings.init,
+            &self.bounds,
+            sampled,
+            &mut self.rng,
+            &mut x,
+        );
         let t1 = Instant::now();
         let costs = match evaluate(eval, &x, np, d) {
             Ok(c) => c,

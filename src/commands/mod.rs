@@ -1,5 +1,7 @@
 //! The subcommands: each turns validated configuration into work and output.
 
+pub mod tune;
+
 use std::io::Write;
 use std::path::Path;
 
@@ -14,6 +16,8 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(args) => simulate_command(&args),
         Command::Show(args) => show_command(&args),
+        Command::Tune(args) => tune::tune_command(&args, false),
+        Command::Compare(args) => tune::tune_command(&args, true),
     }
 }
 

@@ -1,0 +1,548 @@
+//! `detune tune` and `detune compare`: DE over the ISMC gains, every generation one batch, with
+//! checkpoints, progress, and the outputs of SPEC §9.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::{ensure_dir, print_stdout};
+use crate::cli::{BackendChoice, TuneArgs};
+use crate::config::scenario_from_args;
+use crate::de::{
+    Bounds, DeResult, DeSettings, DeState, GenerationStats, Init, Observer, Optimizer, StopReason,
+    Strategy,
+};
+use crate::error::{Error, Result};
+use crate::eval::{Counted, CpuEvaluator, Evaluator};
+use crate::report::summary::{write_atomic, RunSummary};
+use crate::scenario::Scenario;
+use crate::sim::{simulate, SimParams, Trajectory};
+
+/// Name of the checkpoint file in a run folder.
+pub const CHECKPOINT: &str = "checkpoint.json";
+
+/// DE settings: the scenario's `[de]` table (or the defaults) with the flags on top.
+pub fn de_settings(sc: &Scenario, args: &TuneArgs) -> Result<DeSettings> {
+    let mut s = sc.spec.de.clone().unwrap_or_default();
+    if let Some(v) = args.pop {
+        s.pop = v;
+    }
+    if let Some(v) = args.generations {
+        s.generations = v;
+    }
+    if let Some(v) = args.f {
+        s.f = v;
+    }
+    if let Some(v) = args.cr {
+        s.cr = v;
+    }
+    if let Some(v) = &args.strategy {
+        s.strategy = v.parse::<Strategy>()?;
+    }
+    if let Some(v) = args.seed {
+        s.seed = v;
+    }
+    if let Some(v) = &args.init {
+        s.init = v.parse::<Init>()?;
+    }
+    if args.no_baseline {
+        s.include_baseline = false;
+    }
+    if let Some(v) = args.stagnation {
+        s.stagnation_generations = Some(v);
+    }
+    if let Some(v) = args.stagnation_tol {
+        s.stagnation_tol = v;
+    }
+    if let Some(v) = args.target_j {
+        s.target_j = Some(v);
+    }
+    s.validate()?;
+    Ok(s)
+}
+
+/// A stable 64-bit FNV-1a digest, in hex.
+fn fnv1a(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// What a checkpoint is tied to: the scenario (without its `[de]` table), the ship data and the
+/// backend kind (backends differ in precision, so a resume must use the same one).
+pub fn run_digest(sc: &Scenario, backend: &str) -> Result<String> {
+    let mut spec = sc.spec.clone();
+    spec.de = None;
+    let ship = toml::to_string(&sc.ship)
+        .map_err(|e| Error::Runtime(format!("cannot encode ship: {e}")))?;
+    Ok(format!(
+        "scenario {} ship {} backend {}",
+        fnv1a(&spec.to_toml()?),
+        fnv1a(&ship),
+        backend
+    ))
+}
+
+/// The evaluator for a `--backend` choice. `auto` falls back to the CPU with a note on stderr.
+pub fn make_evaluator(
+    choice: BackendChoice,
+    sc: &Scenario,
+    threads: usize,
+) -> Result<Box<dyn Evaluator>> {
+    match choice {
+        BackendChoice::Cpu => Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?)),
+        BackendChoice::CpuF32 => Ok(Box::new(CpuEvaluator::<f32>::new(sc, threads)?)),
+        BackendChoice::Gpu => gpu_evaluator(sc),
+        BackendChoice::Auto => match gpu_evaluator(sc) {
+            Ok(gpu) => Ok(gpu),
+            Err(e) => {
+                eprintln!("note: no GPU backend ({e}); using the CPU (f64)");
+                Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?))
+            }
+        },
+    }
+}
+
+fn gpu_evaluator(_sc: &Scenario) -> Result<Box<dyn Evaluator>> {
+    Err(Error::Runtime(
+        "the GPU backend is not built into this version of detune".into(),
+    ))
+}
+
+/// Backend kind name for digests and file names (`cpu-f64`, `cpu-f32`, `gpu`).
+fn backend_kind(describe: &str) -> &str {
+    describe.split_whitespace().next().unwrap_or(describe)
+}
+
+/// Progress: an indicatif bar on a terminal, plain lines otherwise (both on stderr).
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    total: usize,
+    steps_per_eval: u64,
+    started: Instant,
+    first_evals: Option<u64>,
+}
+
+impl Progress {
+    fn new(total: usize, steps_per_eval: u64, quiet_bar: bool) -> Self {
+        let bar = (std::io::stderr().is_terminal() && !quiet_bar).then(|| {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "gen {pos:>3}/{len} [{bar:30}] {msg} ETA {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            bar
+        });
+        Progress {
+            bar,
+            total,
+            steps_per_eval,
+            started: Instant::now(),
+            first_evals: None,
+        }
+    }
+}
+
+impl Observer for Progress {
+    fn generation(&mut self, s: &GenerationStats) {
+        let first = *self
+            .first_evals
+            .get_or_insert(s.evaluations - s.population as u64);
+        let elapsed = self.started.elapsed().as_secs_f64().max(1e-9);
+        let rate = (s.evaluations - first) as f64 / elapsed;
+        let mean = s
+            .mean_feasible_j
+            .map_or("n/a".to_string(), |m| format!("{m:.3}"));
+        let msg = format!(
+            "best J {:.4}{} | mean J {mean} | feasible {}/{} | {:.0} evals/s ({:.2e} steps/s)",
+            s.best_j,
+            if s.best_feasible { "" } else { " (infeasible)" },
+            s.feasible,
+            s.population,
+            rate,
+            rate * self.steps_per_eval as f64
+        );
+        match &self.bar {
+            Some(bar) => {
+                bar.set_position(s.generation as u64);
+                bar.set_message(msg);
+            }
+            None => eprintln!("gen {:>3}/{} {msg}", s.generation, self.total),
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        if let Some(bar) = &self.bar {
+            bar.finish();
+        }
+    }
+}
+
+/// What `summary.json` of a tune holds beyond the run summary of the best gains.
+#[derive(Debug, Serialize)]
+struct TuneSummary<'a> {
+    /// The best gains re-simulated on the CPU f64 reference.
+    #[serde(flatten)]
+    best: &'a RunSummary,
+    /// J of the best gains as the tuning backend computed it.
+    backend_j: f64,
+    /// The baseline gains on the same reference.
+    baseline: &'a RunSummary,
+    /// DE settings.
+    de: &'a DeSettings,
+    /// Backend and device that evaluated the generations.
+    tuning_backend: String,
+    /// Why the run ended.
+    stop: StopReason,
+    /// Generations completed.
+    generations: usize,
+    /// Evaluations.
+    evaluations: u64,
+    /// Wall time of the DE run in this process [s].
+    wall_time_s: f64,
+    /// Wall time spent in batch evaluation [s].
+    evaluation_time_s: f64,
+    /// Instance-steps per second of batch evaluation.
+    instance_steps_per_s: f64,
+    /// DE overhead (trial construction + selection) per candidate [µs].
+    de_overhead_us_per_candidate: f64,
+    /// Run folder.
+    run_dir: String,
+}
+
+fn default_run_dir(sc: &Scenario, settings: &DeSettings, command: &str) -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let base = PathBuf::from("runs");
+    let stem = format!("{command}-{}-seed{}-{secs}", sc.spec.name, settings.seed);
+    let mut dir = base.join(&stem);
+    let mut n = 1;
+    while dir.exists() {
+        n += 1;
+        dir = base.join(format!("{stem}-{n}"));
+    }
+    dir
+}
+
+/// Runs `detune tune` (or `compare`, which adds the side-by-side table).
+pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
+    let sc = scenario_from_args(&args.scenario)?;
+    let settings = de_settings(&sc, args)?;
+    let bounds = Bounds::ismc(&sc.spec.controller)?;
+    if args.print_config {
+        let mut spec = sc.spec.clone();
+        spec.de = Some(settings);
+        return print_stdout(&spec.to_toml()?);
+    }
+    if let Some(t) = args.threads {
+        if t == 0 || t > 1024 {
+            return Err(Error::field("--threads", t, "1 to 1024"));
+        }
+    }
+    let threads = args.threads.unwrap_or(0);
+
+    let resume_state = match &args.resume {
+        Some(dir) => {
+            let path = dir.join(CHECKPOINT);
+            if !path.exists() {
+                return Err(Error::field(
+                    "--resume",
+                    dir.display(),
+                    format!("a run folder holding {CHECKPOINT}"),
+                ));
+            }
+            Some(DeState::load(&path)?)
+        }
+        None => None,
+    };
+
+    let mut backend = make_evaluator(args.backend, &sc, threads)?;
+    let described = backend.describe();
+    let digest = run_digest(&sc, backend_kind(&described))?;
+    let baseline = sc.spec.controller.baseline_gains;
+    let mut optimizer = match resume_state {
+        Some(state) => Optimizer::resume(settings.clone(), bounds, &digest, state)?,
+        None => Optimizer::new(settings.clone(), bounds, Some(&baseline))?.with_digest(digest),
+    };
+
+    let dir = match (&args.resume, &args.out) {
+        (Some(d), _) | (None, Some(d)) => d.clone(),
+        (None, None) => default_run_dir(&sc, &settings, if compare { "compare" } else { "tune" }),
+    };
+    ensure_dir(&dir)?;
+    let mut config = sc.spec.clone();
+    config.de = Some(settings.clone());
+    write_atomic(&dir.join("config.toml"), config.to_toml()?.as_bytes())?;
+    eprintln!(
+        "{} {} on {}: NP {} x G {}, {} steps per run, backend {described}; run folder {}",
+        if compare { "compare:" } else { "tune:" },
+        settings.strategy,
+        sc.spec.name,
+        settings.pop,
+        settings.generations,
+        sc.steps(),
+        dir.display()
+    );
+
+    let started = Instant::now();
+    let result = {
+        let mut counted = Counted::new(backend.as_mut());
+        let mut progress = Progress::new(
+            settings.generations,
+            sc.steps() as u64,
+            args.json && !compare,
+        );
+        optimizer.run(&mut counted, &mut progress, Some(&dir.join(CHECKPOINT)))?
+    };
+    let wall = started.elapsed().as_secs_f64();
+    finish(
+        &sc, &settings, &result, &described, wall, &dir, args, compare,
+    )
+}
+
+#[allow(
+    clippy::too_many_arguments,
+    reason = "one call site; the pieces of one finished run"
+)]
+fn finish(
+    sc: &Scenario,
+    settings: &DeSettings,
+    result: &DeResult,
+    backend: &str,
+    wall: f64,
+    dir: &Path,
+    args: &TuneArgs,
+    compare: bool,
+) -> Result<()> {
+    let gains: [f64; 6] = std::array::from_fn(|i| result.best_genome[i]);
+    let baseline_gains = sc.spec.controller.baseline_gains;
+    let params = SimParams::<f64>::new(sc)?;
+    let mut best_traj = Trajectory::default();
+    let best_cost = simulate(&params, &gains, &mut best_traj);
+    let mut base_traj = Trajectory::default();
+    let base_cost = simulate(&params, &baseline_gains, &mut base_traj);
+    let best = RunSummary::new(
+        sc,
+        gains,
+        best_cost,
+        "cpu-f64 (reference re-run of the best gains)",
+    );
+    let base = RunSummary::new(sc, baseline_gains, base_cost, "cpu-f64");
+
+    let eval_time: f64 = result.history.iter().map(|h| h.timing.evaluate_s).sum();
+    let overhead: f64 = result.history.iter().map(|h| h.timing.overhead_s()).sum();
+    let evaluated: u64 = result.history.iter().map(|h| h.population as u64).sum();
+    let steps = sc.steps() as f64;
+    let summary = TuneSummary {
+        best: &best,
+        backend_j: result.best.j,
+        baseline: &base,
+        de: settings,
+        tuning_backend: backend.to_string(),
+        stop: result.stop,
+        generations: result.generations,
+        evaluations: result.evaluations,
+        wall_time_s: wall,
+        evaluation_time_s: eval_time,
+        instance_steps_per_s: if eval_time > 0.0 {
+            evaluated as f64 * steps / eval_time
+        } else {
+            0.0
+        },
+        de_overhead_us_per_candidate: if evaluated > 0 {
+            overhead / evaluated as f64 * 1e6
+        } else {
+            0.0
+        },
+        run_dir: dir.display().to_string(),
+    };
+
+    let json = serde_json::to_string_pretty(&summary)
+        .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    write_atomic(
+        &dir.join("history.csv"),
+        history_csv(&result.history).as_bytes(),
+    )?;
+    let csv = |t: &Trajectory, name: &str| -> Result<()> {
+        let mut buf = Vec::new();
+        t.write_csv(&mut buf)
+            .map_err(|e| Error::io(&dir.join(name), e))?;
+        write_atomic(&dir.join(name), &buf)
+    };
+    csv(&best_traj, "trajectory.csv")?;
+    csv(&base_traj, "baseline_trajectory.csv")?;
+    // FIGURES
+
+    if args.json {
+        return print_stdout(&(json + "\n"));
+    }
+    let mut text = String::new();
+    if compare {
+        text.push_str(&comparison_table(&base, &best));
+    } else {
+        text.push_str(&best.table());
+    }
+    text.push_str(&format!(
+        "\nDE {} NP {} F {} CR {} seed {}: {} generations, {} evaluations, {} ({:.1} s, {:.2e} instance-steps/s on {backend})\nrun folder: {}\n",
+        settings.strategy,
+        settings.pop,
+        settings.f,
+        settings.cr,
+        settings.seed,
+        result.generations,
+        result.evaluations,
+        result.stop,
+        wall,
+        summary.instance_steps_per_s,
+        dir.display()
+    ));
+    print_stdout(&text)
+}
+
+/// `history.csv`: one row per generation.
+fn history_csv(history: &[GenerationStats]) -> String {
+    let mut s = String::from(
+        "generation,best_J,mean_feasible_J,feasible,population,best_feasible,k0,k1,k2,k3,k4,k5,evaluations,trials_s,evaluate_s,select_s\n",
+    );
+    for h in history {
+        let g = &h.best_genome;
+        s.push_str(&format!(
+            "{},{:.9e},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{},{:.6},{:.6},{:.6}\n",
+            h.generation,
+            h.best_j,
+            h.mean_feasible_j.map_or(String::new(), |m| format!("{m:.9e}")),
+            h.feasible,
+            h.population,
+            h.best_feasible,
+            g[0],
+            g[1],
+            g[2],
+            g[3],
+            g[4],
+            g[5],
+            h.evaluations,
+            h.timing.trials_s,
+            h.timing.evaluate_s,
+            h.timing.select_s
+        ));
+    }
+    s
+}
+
+/// The paper's comparison, baseline ISMC vs DE-ISMC, one metric per row.
+pub fn comparison_table(base: &RunSummary, best: &RunSummary) -> String {
+    let (a, b) = (&base.cost, &best.cost);
+    let opt = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.2}"));
+    let rows: Vec<(&str, String, String)> = vec![
+        (
+            "max |rudder| [deg]",
+            format!("{:.2}", a.max_rudder_deg),
+            format!("{:.2}", b.max_rudder_deg),
+        ),
+        (
+            "settling time [s]",
+            opt(a.settling_time_s),
+            opt(b.settling_time_s),
+        ),
+        (
+            "RMS |y_e| after settling [m]",
+            opt(a.rms_ye_after_settling_m),
+            opt(b.rms_ye_after_settling_m),
+        ),
+        (
+            "max |y_e| after settling [m]",
+            opt(a.max_ye_after_settling_m),
+            opt(b.max_ye_after_settling_m),
+        ),
+        (
+            "RMS |y_e| last third [m]",
+            opt(a.rms_ye_last_third_m),
+            opt(b.rms_ye_last_third_m),
+        ),
+        (
+            "max |y_e| last third [m]",
+            opt(a.max_ye_last_third_m),
+            opt(b.max_ye_last_third_m),
+        ),
+        (
+            "mean |phi_e| after settling [deg]",
+            opt(a.mean_abs_phie_after_settling_deg),
+            opt(b.mean_abs_phie_after_settling_deg),
+        ),
+        (
+            "rudder reversals [1/min]",
+            format!("{:.2}", a.reversals_per_min),
+            format!("{:.2}", b.reversals_per_min),
+        ),
+        (
+            "chattering sum M [deg]",
+            format!("{:.3}", a.chatter_total_deg),
+            format!("{:.3}", b.chatter_total_deg),
+        ),
+        ("J", format!("{:.4}", a.j), format!("{:.4}", b.j)),
+        (
+            "  track (λ1 y_e²)",
+            format!("{:.4}", a.terms.track),
+            format!("{:.4}", b.terms.track),
+        ),
+        (
+            "  heading (λ2 φ_e²)",
+            format!("{:.4}", a.terms.heading),
+            format!("{:.4}", b.terms.heading),
+        ),
+        (
+            "  chatter (λ3 δ̃²)",
+            format!("{:.4}", a.terms.chatter),
+            format!("{:.4}", b.terms.chatter),
+        ),
+        (
+            "  yaw rate (λ4 r²)",
+            format!("{:.4}", a.terms.yaw_rate),
+            format!("{:.4}", b.terms.yaw_rate),
+        ),
+        (
+            "  rudder (λ5 (δ/δmax)²)",
+            format!("{:.4}", a.terms.rudder),
+            format!("{:.4}", b.terms.rudder),
+        ),
+        ("feasible", a.feasible.to_string(), b.feasible.to_string()),
+    ];
+    let mut s = format!(
+        "{} ({}, dt {} s, {} s)\n{:<36} {:>16} {:>16}\n",
+        base.scenario, base.ship, base.dt_s, base.duration_s, "", "ISMC (baseline)", "DE-ISMC"
+    );
+    for (name, x, y) in rows {
+        s.push_str(&format!("{name:<36} {x:>16} {y:>16}\n"));
+    }
+    let fmt_gains = |g: &[f64; 6]| {
+        g.iter()
+            .map(|k| format!("{k:.4e}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    s.push_str(&format!(
+        "gains baseline: {}\ngains DE:       {}\n",
+        fmt_gains(&base.gains),
+        fmt_gains(&best.gains)
+    ));
+    if base.cost.terms.rudder == 0.0 && best.cost.max_rudder_deg > base.cost.max_rudder_deg {
+        s.push_str(
+            "note: this J has no rudder-effort term (λ5 = 0), so DE is free to use more rudder \
+             to cut the approach error; rerun with --rudder-weight to trade tracking for rudder.\n",
+        );
+    }
+    s
+}
