@@ -114,10 +114,10 @@ pub struct TuneArgs {
     #[arg(long)]
     pub generations: Option<usize>,
     /// Differential weight F (default 0.35, the paper's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub f: Option<f64>,
     /// Crossover rate CR (default 0.85, the paper's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub cr: Option<f64>,
     /// Mutation strategy: rand1bin (paper), best1bin, current-to-best1bin, jde.
     #[arg(long)]
@@ -137,10 +137,10 @@ pub struct TuneArgs {
     #[arg(long)]
     pub stagnation: Option<usize>,
     /// Relative improvement that counts for --stagnation (default 1e-6).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub stagnation_tol: Option<f64>,
     /// Stop as soon as a feasible member reaches this J.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub target_j: Option<f64>,
     /// Evaluator: auto (GPU if found, else CPU), cpu, cpu-f32, gpu.
     #[arg(long, value_enum, default_value = "auto")]

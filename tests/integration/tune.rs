@@ -1,0 +1,258 @@
+//! `detune tune` end to end: outputs, config round trip, bad input, and a real kill -9 of a
+//! child process followed by --resume, which must end exactly as an uninterrupted run.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn detune(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_detune"))
+        .args(args)
+        .output()
+        .expect("run detune")
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("detune-tune-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A small, fast tune: 150 s runs (t_D moved inside), NP 8.
+const SMALL: &[&str] = &[
+    "tune",
+    "--backend",
+    "cpu",
+    "--duration",
+    "150",
+    "--pop",
+    "8",
+    "--seed",
+    "11",
+    "--no-plots",
+];
+
+fn small(extra: &[&str]) -> Vec<String> {
+    SMALL.iter().chain(extra).map(|s| s.to_string()).collect()
+}
+
+fn run(args: &[String]) -> Output {
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    detune(&refs)
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn tune_writes_its_outputs_and_never_loses_to_the_baseline() {
+    let dir = temp_dir("outputs");
+    let out = run(&small(&[
+        "--generations",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+        "--threads",
+        "2",
+    ]));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "summary.json",
+        "history.csv",
+        "trajectory.csv",
+        "baseline_trajectory.csv",
+        "config.toml",
+        "checkpoint.json",
+    ] {
+        assert!(dir.join(f).exists(), "missing {f}");
+    }
+    let s = summary(&dir);
+    for key in [
+        "J",
+        "gains",
+        "terms",
+        "feasible",
+        "baseline",
+        "de",
+        "tuning_backend",
+        "evaluations",
+        "instance_steps_per_s",
+        "wall_time_s",
+        "seed",
+    ] {
+        if key == "seed" {
+            assert!(s["de"].get("seed").is_some());
+        } else {
+            assert!(s.get(key).is_some(), "summary lacks {key}");
+        }
+    }
+    assert!(s["J"].as_f64().unwrap() <= s["baseline"]["J"].as_f64().unwrap() + 1e-12);
+    let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    assert_eq!(history.lines().count(), 1 + 4, "header + generations 0..=3");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn print_config_round_trips() {
+    let dir = temp_dir("config");
+    let out = run(&small(&[
+        "--print-config",
+        "--strategy",
+        "jde",
+        "--f",
+        "0.5",
+        "--cr",
+        "0.9",
+    ]));
+    assert!(out.status.success());
+    let file = dir.join("effective.toml");
+    std::fs::write(&file, &out.stdout).unwrap();
+    let again = detune(&[
+        "tune",
+        "--scenario",
+        file.to_str().unwrap(),
+        "--print-config",
+    ]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&again.stdout)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("strategy = \"jde\""));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_tune_flags_are_usage_errors_and_write_nothing() {
+    let dir = temp_dir("bad");
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--pop", "3"], &["--pop"]),
+        (&["--generations", "0"], &["--generations"]),
+        (&["--f", "0"], &["--f"]),
+        (&["--cr", "1.5"], &["--cr"]),
+        (&["--strategy", "best2exp"], &["best2exp", "rand1bin"]),
+        (&["--init", "grid"], &["grid"]),
+        (&["--threads", "0"], &["--threads"]),
+        (&["--rudder-weight", "-1"], &["--rudder-weight"]),
+        (&["--stagnation-tol", "-1"], &["stagnation"]),
+        (&["--backend", "tpu"], &["tpu"]),
+    ];
+    for (i, (extra, needles)) in cases.iter().enumerate() {
+        let out_dir = dir.join(format!("case{i}"));
+        let mut args = small(extra);
+        args.push("--out".into());
+        args.push(out_dir.to_str().unwrap().into());
+        let out = run(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
+        for n in *needles {
+            assert!(
+                stderr.contains(n),
+                "{extra:?}: stderr does not name {n:?}: {stderr}"
+            );
+        }
+        assert!(!out_dir.exists(), "{extra:?} created the run folder");
+    }
+    let missing = run(&small(&[
+        "--resume",
+        dir.join("nothing-here").to_str().unwrap(),
+    ]));
+    assert_eq!(missing.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A run killed with SIGKILL at an arbitrary moment and resumed ends with exactly the result of
+/// an uninterrupted run with the same seed; resuming with other settings is refused.
+#[test]
+fn kill_9_and_resume_end_exactly_as_an_uninterrupted_run() {
+    let dir = temp_dir("kill");
+    let whole = dir.join("whole");
+    let killed = dir.join("killed");
+    let generations = ["--generations", "8"];
+    let out = run(&small(
+        &[&generations[..], &["--out", whole.to_str().unwrap()]].concat(),
+    ));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let args = small(&[&generations[..], &["--out", killed.to_str().unwrap()]].concat());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_detune"))
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it once a few generations are checkpointed (or after a timeout, wherever it is).
+    let started = Instant::now();
+    loop {
+        let gen = std::fs::read_to_string(killed.join("checkpoint.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["generation"].as_u64());
+        if gen.is_some_and(|g| g >= 3) || started.elapsed() > Duration::from_secs(120) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(
+        !status.success(),
+        "the child finished before it was killed; make the run longer"
+    );
+
+    let mut refused = args.clone();
+    refused.retain(|a| a != "--out" && a != killed.to_str().unwrap());
+    refused.extend([
+        "--resume".to_string(),
+        killed.to_str().unwrap().to_string(),
+        "--f".into(),
+        "0.5".into(),
+    ]);
+    let out = run(&refused);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("resume"));
+
+    let mut resume = args.clone();
+    resume.retain(|a| a != "--out" && a != killed.to_str().unwrap());
+    resume.extend(["--resume".to_string(), killed.to_str().unwrap().to_string()]);
+    let out = run(&resume);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let (a, b) = (summary(&whole), summary(&killed));
+    assert_eq!(a["gains"], b["gains"]);
+    assert_eq!(a["J"], b["J"]);
+    assert_eq!(a["evaluations"], b["evaluations"]);
+    let strip = |p: &Path| -> Vec<String> {
+        // The history must agree on everything but the wall times (the last three columns).
+        std::fs::read_to_string(p.join("history.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.rsplitn(4, ',').last().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(strip(&whole), strip(&killed));
+    let _ = std::fs::remove_dir_all(&dir);
+}
