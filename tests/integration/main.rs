@@ -1,1 +1,6 @@
 //! Integration tests: one binary, so the heavy dependencies link once.
+
+#[macro_use]
+mod common;
+
+mod validation;

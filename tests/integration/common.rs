@@ -1,0 +1,84 @@
+//! Helpers shared by the integration tests: a tolerance assertion that prints both values and
+//! the relative error, and access to the reference data in `tests/data/`.
+
+use std::path::PathBuf;
+
+/// Asserts |got − want| ≤ abs + rel·|want|, printing both values, the difference and the
+/// relative error; an optional trailing format string says what was compared.
+#[macro_export]
+macro_rules! assert_close {
+    ($got:expr, $want:expr, $rel:expr, $abs:expr $(,)?) => {
+        $crate::assert_close!($got, $want, $rel, $abs, "{}", stringify!($got))
+    };
+    ($got:expr, $want:expr, $rel:expr, $abs:expr, $($what:tt)+) => {{
+        let (got, want): (f64, f64) = ($got, $want);
+        let (rel, abs): (f64, f64) = ($rel, $abs);
+        let diff = (got - want).abs();
+        let allowed = abs + rel * want.abs();
+        // Written as !(≤) so a NaN fails too.
+        if !(diff <= allowed) {
+            panic!(
+                "{}: got {:e}, want {:e}: |diff| {:e} > allowed {:e} (rel {:e}, abs {:e}); \
+                 relative error {:e}",
+                format_args!($($what)+),
+                got,
+                want,
+                diff,
+                allowed,
+                rel,
+                abs,
+                diff / want.abs(),
+            );
+        }
+    }};
+}
+
+/// The path of a file in `tests/data/`.
+pub(crate) fn data_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join("data")
+        .join(name)
+}
+
+/// The text of a file in `tests/data/`.
+pub(crate) fn read_data(name: &str) -> String {
+    let path = data_path(name);
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A JSON file of `tests/data/`.
+pub(crate) fn read_json(name: &str) -> serde_json::Value {
+    serde_json::from_str(&read_data(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// A number inside a JSON value, by a path of keys.
+pub(crate) fn json_f64(v: &serde_json::Value, keys: &[&str]) -> f64 {
+    let mut cur = v;
+    for k in keys {
+        cur = &cur[*k];
+    }
+    cur.as_f64()
+        .unwrap_or_else(|| panic!("no number at {keys:?}"))
+}
+
+/// A CSV file of `tests/data/` as a header and rows of numbers.
+pub(crate) fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = read_data(name);
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap_or_else(|| panic!("{name}: empty"))
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.trim().parse::<f64>().unwrap_or_else(|e| panic!("{name}: {x}: {e}")))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
