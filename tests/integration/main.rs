@@ -3,4 +3,5 @@
 #[macro_use]
 mod common;
 
+mod physics;
 mod validation;
