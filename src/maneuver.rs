@@ -397,8 +397,8 @@ fn open_loop_rates<T: Real>(
 /// (t_k = k·dt): the stages see δ(t_k), δ(t_k + dt/2) (twice) and δ(t_k + dt) from `rudder`,
 /// which is then moved to the step end; the returned state carries that δ.
 ///
-/// `env` may hold any sea (the manoeuvres use [`still_water`]), so the physics tests can put
-/// the same open-loop ship in wind, waves or current.
+/// `env` may hold any sea (the manoeuvres use [`still_water`]): the same open-loop ship can be
+/// put in wind, waves or current.
 #[inline(always)]
 pub fn open_loop_step<T: Real>(
     ship: &MmgConsts<T>,
@@ -411,8 +411,20 @@ pub fn open_loop_step<T: Real>(
     let half = dt * T::from_f64(0.5);
     let t0 = T::from_f64(k as f64) * dt;
     let k1 = open_loop_rates(ship, env, s, rudder.at(T::zero()), t0);
-    let k2 = open_loop_rates(ship, env, &s.add_scaled(&k1, half), rudder.at(half), t0 + half);
-    let k3 = open_loop_rates(ship, env, &s.add_scaled(&k2, half), rudder.at(half), t0 + half);
+    let k2 = open_loop_rates(
+        ship,
+        env,
+        &s.add_scaled(&k1, half),
+        rudder.at(half),
+        t0 + half,
+    );
+    let k3 = open_loop_rates(
+        ship,
+        env,
+        &s.add_scaled(&k2, half),
+        rudder.at(half),
+        t0 + half,
+    );
     let k4 = open_loop_rates(ship, env, &s.add_scaled(&k3, dt), rudder.at(dt), t0 + dt);
     let mut next = s.rk4_combine([&k1, &k2, &k3, &k4], dt);
     rudder.advance(dt);
@@ -423,9 +435,10 @@ pub fn open_loop_step<T: Real>(
 /// The sea of the standard manoeuvres: no wind, waves or current, and no air resistance.
 ///
 /// [`Disturbances::calm`] is still air, and the wind model forms the relative wind from the
-/// ship's own velocity, so a moving ship would still feel a head wind of its own speed (about
-/// 1 % of the hull resistance on these ships). The MMG standard method's manoeuvring
-/// predictions, and the reference numbers, are hull + propeller + rudder only.
+/// ship's own velocity, so a moving ship would still feel a head wind of its own speed (0.9 %
+/// of the hull resistance for KVLCC2 at 15.5 kn, 2.2 % for container5446 at 20 kn). The MMG
+/// standard method's manoeuvring predictions, and the reference numbers, are hull + propeller
+/// + rudder only.
 pub fn still_water<T: Real>(ship: &ShipParams) -> EnvConsts<T> {
     let mut env = EnvConsts::new(&Disturbances::calm(), ship);
     env.wind_factors = [T::zero(); 3];
@@ -707,7 +720,10 @@ fn turning_metrics(h: &[ManeuverSample], lpp: f64, u0: f64) -> Result<TurningMet
     let t90 = need(at(quarter, |s| s.t), 90.0, "t90")?;
     let t180 = need(at(half, |s| s.t), 180.0, "t180")?;
     if turned < full {
-        return Err(too_short(360.0, "the steady turn (averaged over the last 360 deg)"));
+        return Err(too_short(
+            360.0,
+            "the steady turn (averaged over the last 360 deg)",
+        ));
     }
 
     let (mut n, mut speed, mut yaw, mut drift) = (0usize, 0.0, 0.0, 0.0);
@@ -839,11 +855,17 @@ mod tests {
         let ship = crate::ship::presets::kvlcc2();
         let bad = TurningOptions::for_ship(&ship).with_rudder(50.0);
         let msg = turning(&ship, &bad).unwrap_err().to_string();
-        assert!(msg.contains("turning.rudder_deg") && msg.contains("35"), "{msg}");
+        assert!(
+            msg.contains("turning.rudder_deg") && msg.contains("35"),
+            "{msg}"
+        );
         let mut bad = ZigzagOptions::for_ship(&ship, 10.0);
         bad.dt_s = 2.0;
         let msg = zigzag(&ship, &bad).unwrap_err().to_string();
-        assert!(msg.contains("zigzag.dt_s") && msg.contains("[0.001, 1]"), "{msg}");
+        assert!(
+            msg.contains("zigzag.dt_s") && msg.contains("[0.001, 1]"),
+            "{msg}"
+        );
         let mut bad = TurningOptions::for_ship(&ship);
         bad.speed_kn = f64::NAN;
         assert!(turning(&ship, &bad).is_err());
@@ -851,5 +873,58 @@ mod tests {
         short.run_length_s = Some(100.0);
         let msg = turning(&ship, &short).unwrap_err().to_string();
         assert!(msg.contains("run_length_s"), "{msg}");
+    }
+
+    #[test]
+    fn csv_keeps_every_stride_th_sample_and_the_last() {
+        let sample = |t: f64| ManeuverSample {
+            t,
+            x: 0.0,
+            y: 0.0,
+            psi: 0.0,
+            u: 1.0,
+            v: 0.0,
+            r: 0.0,
+            delta: 0.0,
+        };
+        let series = ManeuverSeries {
+            samples: (0..5).map(|k| sample(f64::from(k))).collect(),
+        };
+        let mut out = Vec::new();
+        series.write_csv(&mut out, 3).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let times: Vec<&str> = text.lines().skip(1).map(|l| &l[..5]).collect();
+        assert_eq!(text.lines().next(), Some(ManeuverSeries::CSV_HEADER));
+        assert_eq!(times, ["0.000", "3.000", "4.000"]);
+    }
+
+    #[test]
+    fn results_serialise_with_the_documented_keys() {
+        let ship = crate::ship::presets::kvlcc2();
+        let turn = serde_json::to_value(turning(&ship, &TurningOptions::for_ship(&ship)).unwrap())
+            .unwrap();
+        for key in [
+            "advance_m",
+            "transfer_m",
+            "tactical_diameter_m",
+            "steady_diameter_m",
+            "speed_loss_pct",
+            "propeller_rps",
+        ] {
+            assert!(turn[key].is_number(), "turning result lacks {key}");
+        }
+        let zz =
+            serde_json::to_value(zigzag(&ship, &ZigzagOptions::for_ship(&ship, 10.0)).unwrap())
+                .unwrap();
+        for key in [
+            "first_overshoot_deg",
+            "second_overshoot_deg",
+            "first_reversal_s",
+            "second_reversal_s",
+            "third_reversal_s",
+            "propeller_rps",
+        ] {
+            assert!(zz[key].is_number(), "zig-zag result lacks {key}");
+        }
     }
 }

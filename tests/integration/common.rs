@@ -15,8 +15,9 @@ macro_rules! assert_close {
         let (rel, abs): (f64, f64) = ($rel, $abs);
         let diff = (got - want).abs();
         let allowed = abs + rel * want.abs();
-        // Written as !(≤) so a NaN fails too.
-        if !(diff <= allowed) {
+        // A NaN compares false, so it fails too.
+        let within = diff <= allowed;
+        if !within {
             panic!(
                 "{}: got {:e}, want {:e}: |diff| {:e} > allowed {:e} (rel {:e}, abs {:e}); \
                  relative error {:e}",
@@ -76,7 +77,11 @@ pub(crate) fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
             l.split(',')
-                .map(|x| x.trim().parse::<f64>().unwrap_or_else(|e| panic!("{name}: {x}: {e}")))
+                .map(|x| {
+                    x.trim()
+                        .parse::<f64>()
+                        .unwrap_or_else(|e| panic!("{name}: {x}: {e}"))
+                })
                 .collect()
         })
         .collect();

@@ -7,8 +7,7 @@ use detune::env::{wave_forces, wind_forces, Disturbances, EnvConsts, GRAVITY};
 use detune::maneuver::{self, open_loop_step, still_water, RudderRamp, TurningOptions};
 use detune::scenario::KNOT;
 use detune::ship::{
-    accelerations, mmg_forces, presets, self_propulsion_rps, MassProperties, MmgConsts,
-    ShipParams,
+    accelerations, mmg_forces, presets, self_propulsion_rps, MassProperties, MmgConsts, ShipParams,
 };
 use detune::sim::{plant_rates, State};
 use nalgebra::Vector3;
@@ -97,12 +96,20 @@ fn still_air_drags_a_moving_ship() {
         let env = EnvConsts::<f64>::new(&calm, &ship);
         let p = plant_rates(&c, &env, &straight(u0), 0.0, 0.0);
         let mp = MassProperties::of(&ship);
-        let drag = -calm.wind.coefficients[0] * 0.5 * calm.wind.air_density
+        let drag = -calm.wind.coefficients[0]
+            * 0.5
+            * calm.wind.air_density
             * ship.wind_area_front
             * u0
             * u0;
         assert!(p.acc[0] < 0.0);
-        assert_close!(p.acc[0], drag / (mp.mass + mp.added_mass_x), 1e-9, 0.0, "u̇ in still air");
+        assert_close!(
+            p.acc[0],
+            drag / (mp.mass + mp.added_mass_x),
+            1e-9,
+            0.0,
+            "u̇ in still air"
+        );
         assert_close!(p.acc[1], 0.0, 0.0, 1e-15, "v̇ in still air");
         assert_close!(p.acc[2], 0.0, 0.0, 1e-15, "ṙ in still air");
         let run = run_open_loop(&ship, &c, &env, straight(u0), 0.0, 0.1, 6000);
@@ -129,7 +136,15 @@ fn rudder_to_starboard_turns_to_starboard() {
         let (u0, c) = trial(&ship);
         for rudder in [10.0, -10.0] {
             let sign = rudder / 10.0;
-            let run = run_open_loop(&ship, &c, &still_water(&ship), straight(u0), rudder, 0.05, 1200);
+            let run = run_open_loop(
+                &ship,
+                &c,
+                &still_water(&ship),
+                straight(u0),
+                rudder,
+                0.05,
+                1200,
+            );
             for (k, s) in run.iter().enumerate().skip(1) {
                 assert!(
                     sign * s.r > 0.0,
@@ -140,8 +155,19 @@ fn rudder_to_starboard_turns_to_starboard() {
                 );
             }
             let end = run[run.len() - 1];
-            assert!(sign * end.psi > 5f64.to_radians(), "{}: ψ(60 s) = {}", ship.name, end.psi);
-            assert_close!(end.delta, rudder.to_radians(), 1e-15, 0.0, "δ holds at the command");
+            assert!(
+                sign * end.psi > 5f64.to_radians(),
+                "{}: ψ(60 s) = {}",
+                ship.name,
+                end.psi
+            );
+            assert_close!(
+                end.delta,
+                rudder.to_radians(),
+                1e-15,
+                0.0,
+                "δ holds at the command"
+            );
         }
     }
 }
@@ -170,7 +196,11 @@ fn symmetric_ship_turns_mirror_each_other() {
         for (g, w, what) in [
             (b.advance_m, a.advance_m, "advance"),
             (b.transfer_m, a.transfer_m, "transfer"),
-            (b.tactical_diameter_m, a.tactical_diameter_m, "tactical diameter"),
+            (
+                b.tactical_diameter_m,
+                a.tactical_diameter_m,
+                "tactical diameter",
+            ),
             (b.steady_diameter_m, a.steady_diameter_m, "steady diameter"),
             (b.speed_loss_pct, a.speed_loss_pct, "speed loss"),
             (b.t90_s, a.t90_s, "t90"),
@@ -339,9 +369,18 @@ fn wind_pushes_the_way_it_blows() {
         let env = EnvConsts::<f64>::new(&d, &ship);
         let head = plant_rates(&c, &env, &s, 0.0, 0.0).acc[0];
         let calm = plant_rates(&c, &still, &s, 0.0, 0.0).acc[0];
-        assert!(head < calm && calm < 0.0, "ψ {psi_deg}: u̇ {head} vs still air {calm}");
+        assert!(
+            head < calm && calm < 0.0,
+            "ψ {psi_deg}: u̇ {head} vs still air {calm}"
+        );
         let at_rest = wind_forces(&env, 0.0, 0.0, cp, sp);
-        assert_close!(at_rest[0], -cx * q * ship.wind_area_front, 1e-9, 0.0, "head wind X");
+        assert_close!(
+            at_rest[0],
+            -cx * q * ship.wind_area_front,
+            1e-9,
+            0.0,
+            "head wind X"
+        );
         assert_close!(at_rest[1], 0.0, 0.0, 1e-6, "head wind Y");
 
         for (offset, sign, side) in [(90.0, -1.0, "starboard"), (-90.0, 1.0, "port")] {
@@ -356,7 +395,11 @@ fn wind_pushes_the_way_it_blows() {
                 "beam wind from {side}, ψ {psi_deg}: Y"
             );
             let moving = wind_forces(&env, u0, 0.0, cp, sp);
-            assert!(sign * moving[1] > 0.0, "moving, wind from {side}: Y = {}", moving[1]);
+            assert!(
+                sign * moving[1] > 0.0,
+                "moving, wind from {side}: Y = {}",
+                moving[1]
+            );
         }
     }
 }
@@ -374,13 +417,28 @@ fn current_carries_the_ship_over_ground() {
     d.current.towards_deg = 160.0;
     let mut env = EnvConsts::<f64>::new(&d, &ship);
     env.wind_factors = [0.0; 3];
-    let (vn, ve) = (2.5 * 160f64.to_radians().cos(), 2.5 * 160f64.to_radians().sin());
+    let (vn, ve) = (
+        2.5 * 160f64.to_radians().cos(),
+        2.5 * 160f64.to_radians().sin(),
+    );
     for psi_deg in [0.0_f64, 75.0, 250.0] {
         let mut at_rest = straight(0.0);
         at_rest.psi = psi_deg.to_radians();
         let p = plant_rates(&c, &env, &at_rest, 0.0, 0.0);
-        assert_close!(p.position[0], vn, 1e-12, 0.0, "ẋ at rest in the water, ψ {psi_deg}");
-        assert_close!(p.position[1], ve, 1e-12, 0.0, "ẏ at rest in the water, ψ {psi_deg}");
+        assert_close!(
+            p.position[0],
+            vn,
+            1e-12,
+            0.0,
+            "ẋ at rest in the water, ψ {psi_deg}"
+        );
+        assert_close!(
+            p.position[1],
+            ve,
+            1e-12,
+            0.0,
+            "ẏ at rest in the water, ψ {psi_deg}"
+        );
     }
     let dt = 0.05;
     let calm = run_open_loop(&ship, &c, &still_water(&ship), straight(u0), 35.0, dt, 6000);
@@ -452,13 +510,21 @@ fn first_order_wave_force_is_periodic_in_the_encounter_phase() {
     let f = |x: f64, y: f64, t: f64| wave_forces(&env, x, y, cp, sp, t);
     let scale: [f64; 3] = (0..64).fold([0.0; 3], |acc, i| {
         let g = f(0.0, 0.0, f64::from(i) * 0.2);
-        [acc[0].max(g[0].abs()), acc[1].max(g[1].abs()), acc[2].max(g[2].abs())]
+        [
+            acc[0].max(g[0].abs()),
+            acc[1].max(g[1].abs()),
+            acc[2].max(g[2].abs()),
+        ]
     });
-    assert!(scale.iter().all(|&s| s > 0.0), "no first-order force: {scale:?}");
+    assert!(
+        scale.iter().all(|&s| s > 0.0),
+        "no first-order force: {scale:?}"
+    );
     let period = std::f64::consts::TAU / omega;
     let wavelength = std::f64::consts::TAU / k;
     let (vel_n, vel_e) = (10.0 * cp, 10.0 * sp);
-    let encounter = std::f64::consts::TAU / (omega - k * (vel_n * mu.cos() + vel_e * mu.sin())).abs();
+    let encounter =
+        std::f64::consts::TAU / (omega - k * (vel_n * mu.cos() + vel_e * mu.sin())).abs();
     for i in 0..40 {
         let t = 17.0 + 23.7 * f64::from(i);
         let (x, y) = (vel_n * t, vel_e * t);
@@ -469,13 +535,35 @@ fn first_order_wave_force_is_periodic_in_the_encounter_phase() {
         let sailed = f(vel_n * te, vel_e * te, te);
         for j in 0..3 {
             let tol = 1e-9 * scale[j];
-            assert_close!(later[j], base[j], 0.0, tol, "one wave period later, component {j}");
-            assert_close!(shifted[j], base[j], 0.0, tol, "one wavelength on, component {j}");
-            assert_close!(sailed[j], base[j], 0.0, tol, "one encounter period on, component {j}");
+            assert_close!(
+                later[j],
+                base[j],
+                0.0,
+                tol,
+                "one wave period later, component {j}"
+            );
+            assert_close!(
+                shifted[j],
+                base[j],
+                0.0,
+                tol,
+                "one wavelength on, component {j}"
+            );
+            assert_close!(
+                sailed[j],
+                base[j],
+                0.0,
+                tol,
+                "one encounter period on, component {j}"
+            );
         }
     }
     // A quarter encounter period on, the phase has moved: the force is not a constant.
-    let quarter = f(vel_n * 0.25 * encounter, vel_e * 0.25 * encounter, 0.25 * encounter);
+    let quarter = f(
+        vel_n * 0.25 * encounter,
+        vel_e * 0.25 * encounter,
+        0.25 * encounter,
+    );
     let start = f(0.0, 0.0, 0.0);
     assert!((quarter[0] - start[0]).abs() > 1e-3 * scale[0]);
 }

@@ -26,7 +26,13 @@ fn kvlcc2_self_propulsion_rate_at_15_5_kn() {
     let n = self_propulsion_rps(&ship, kvlcc2_u0()).unwrap();
     assert_close!(n, 1.7785106, 1e-6, 0.0, "n_P [rps]");
     let (_, rows) = read_csv("force_check_kvlcc2_full.csv");
-    assert_close!(n, rows[0][4], 1e-12, 0.0, "n_P against the reference's bisection");
+    assert_close!(
+        n,
+        rows[0][4],
+        1e-12,
+        0.0,
+        "n_P against the reference's bisection"
+    );
 }
 
 /// Every intermediate quantity of the force model and the x_G-coupled equations of motion at
@@ -44,8 +50,8 @@ fn kvlcc2_force_check_every_intermediate_quantity() {
             .unwrap_or_else(|| panic!("no column {name}"))
     };
     let names = [
-        "U", "beta", "w_P", "J", "K_T", "u_R", "v_R", "alpha_R", "F_N", "X_H", "Y_H", "N_H",
-        "X_P", "X_R", "Y_R", "N_R", "X", "Y", "N", "du", "dv", "dr",
+        "U", "beta", "w_P", "J", "K_T", "u_R", "v_R", "alpha_R", "F_N", "X_H", "Y_H", "N_H", "X_P",
+        "X_R", "Y_R", "N_R", "X", "Y", "N", "du", "dv", "dr",
     ];
     let computed: Vec<Vec<f64>> = rows
         .iter()
@@ -118,8 +124,22 @@ fn check_turning(case: &str, side: &str, got: &maneuver::TurningResult) {
         want("steady_diam_kin_m")
     );
     // Acceptance tolerances of validation.md §2.3.
-    assert_close!(got.advance_m, want("advance_m"), 0.0, 0.5, "{}", what("advance"));
-    assert_close!(got.transfer_m, want("transfer_m"), 0.0, 0.5, "{}", what("transfer"));
+    assert_close!(
+        got.advance_m,
+        want("advance_m"),
+        0.0,
+        0.5,
+        "{}",
+        what("advance")
+    );
+    assert_close!(
+        got.transfer_m,
+        want("transfer_m"),
+        0.0,
+        0.5,
+        "{}",
+        what("transfer")
+    );
     assert_close!(
         got.tactical_diameter_m,
         want("tactical_m"),
@@ -139,8 +159,22 @@ fn check_turning(case: &str, side: &str, got: &maneuver::TurningResult) {
     // The same model, integrator and measures: the secondary values agree as closely.
     assert_close!(got.t90_s, want("t90_s"), 0.0, 0.01, "{}", what("t90"));
     assert_close!(got.t180_s, want("t180_s"), 0.0, 0.01, "{}", what("t180"));
-    assert_close!(got.speed_loss_pct, want("speed_loss_pct"), 0.0, 0.01, "{}", what("loss"));
-    assert_close!(got.steady_speed_ms, want("steady_U_ms"), 0.0, 1e-4, "{}", what("U_s"));
+    assert_close!(
+        got.speed_loss_pct,
+        want("speed_loss_pct"),
+        0.0,
+        0.01,
+        "{}",
+        what("loss")
+    );
+    assert_close!(
+        got.steady_speed_ms,
+        want("steady_U_ms"),
+        0.0,
+        1e-4,
+        "{}",
+        what("U_s")
+    );
     assert_close!(
         got.steady_yaw_rate_degs,
         want("steady_r_degps"),
@@ -175,7 +209,10 @@ fn check_turning(case: &str, side: &str, got: &maneuver::TurningResult) {
 fn kvlcc2_turning_circles_case_a() {
     let ship = presets::kvlcc2();
     let opts = TurningOptions::for_ship(&ship);
-    assert_eq!((opts.speed_kn, opts.rudder_rate_degs, opts.dt_s), (15.5, 1.76, 0.05));
+    assert_eq!(
+        (opts.speed_kn, opts.rudder_rate_degs, opts.dt_s),
+        (15.5, 1.76, 0.05)
+    );
     for (rudder, side) in [(35.0, "turn_+35"), (-35.0, "turn_-35")] {
         let got = maneuver::turning(&ship, &opts.clone().with_rudder(rudder)).unwrap();
         check_turning(CASE_A, side, &got);
@@ -223,7 +260,16 @@ fn kvlcc2_turning_time_series_case_a() {
         let (header, rows) = read_csv(file);
         assert_eq!(
             header,
-            ["t_s", "u_ms", "v_ms", "r_rads", "x_m", "y_m", "psi_deg", "delta_deg"]
+            [
+                "t_s",
+                "u_ms",
+                "v_ms",
+                "r_rads",
+                "x_m",
+                "y_m",
+                "psi_deg",
+                "delta_deg"
+            ]
         );
         let every = 20; // 1 s at dt = 0.05 s
         let ours: Vec<_> = run.series.samples.iter().step_by(every).collect();
@@ -266,7 +312,12 @@ fn kvlcc2_turning_time_series_case_a() {
 fn kvlcc2_zigzag_against_reference() {
     let ship = presets::kvlcc2();
     let refs = read_json("zigzag_kvlcc2_reference.json");
-    for (case, a) in [("+10/10", 10.0), ("-10/10", -10.0), ("+20/20", 20.0), ("-20/20", -20.0)] {
+    for (case, a) in [
+        ("+10/10", 10.0),
+        ("-10/10", -10.0),
+        ("+20/20", 20.0),
+        ("-20/20", -20.0),
+    ] {
         let got = maneuver::zigzag(&ship, &ZigzagOptions::for_ship(&ship, a)).unwrap();
         let want = |k: &str| json_f64(&refs, &["cases", case, k]);
         eprintln!(
@@ -280,7 +331,11 @@ fn kvlcc2_zigzag_against_reference() {
         let pairs = [
             (got.first_overshoot_deg, "first_overshoot_deg", 1e-3),
             (got.second_overshoot_deg, "second_overshoot_deg", 1e-3),
-            (got.first_reversal_s, "t_first_execute_to_psi_threshold_s", 1e-6),
+            (
+                got.first_reversal_s,
+                "t_first_execute_to_psi_threshold_s",
+                1e-6,
+            ),
             (got.second_reversal_s, "t_second_reversal_s", 1e-6),
             (got.third_reversal_s, "t_third_reversal_s", 1e-6),
             (got.first_peak_s, "t_first_overshoot_peak_s", 1e-6),
@@ -294,7 +349,13 @@ fn kvlcc2_zigzag_against_reference() {
         let switches = refs["cases"][case]["switches_s"].as_array().unwrap();
         assert_eq!(got.reversals_s.len(), switches.len(), "{case}: reversals");
         for (g, w) in got.reversals_s.iter().zip(switches) {
-            assert_close!(*g, w.as_f64().unwrap(), 0.0, 1e-6, "zig-zag {case} reversal");
+            assert_close!(
+                *g,
+                w.as_f64().unwrap(),
+                0.0,
+                1e-6,
+                "zig-zag {case} reversal"
+            );
         }
     }
 }
@@ -334,8 +395,20 @@ fn container5446_is_kcs_by_froude_similarity() {
                 want("speed_loss_pct")
             );
             let half_unit = 5e-4;
-            assert_close!(got.advance_l, want("advance_L"), 0.0, half_unit, "{key} AD/L");
-            assert_close!(got.transfer_l, want("transfer_L"), 0.0, half_unit, "{key} TR/L");
+            assert_close!(
+                got.advance_l,
+                want("advance_L"),
+                0.0,
+                half_unit,
+                "{key} AD/L"
+            );
+            assert_close!(
+                got.transfer_l,
+                want("transfer_L"),
+                0.0,
+                half_unit,
+                "{key} TR/L"
+            );
             assert_close!(
                 got.tactical_diameter_l,
                 want("tactical_L"),
@@ -382,8 +455,20 @@ fn kvlcc2_turning_in_f32_within_acceptance() {
             "f32 {side}: advance {:.4}, TD {:.4}, steady D {:.4} m",
             got.advance_m, got.tactical_diameter_m, got.steady_diameter_m
         );
-        assert_close!(got.advance_m, want("advance_m"), 0.0, 0.5, "f32 {side} advance");
-        assert_close!(got.tactical_diameter_m, want("tactical_m"), 0.0, 0.5, "f32 {side} TD");
+        assert_close!(
+            got.advance_m,
+            want("advance_m"),
+            0.0,
+            0.5,
+            "f32 {side} advance"
+        );
+        assert_close!(
+            got.tactical_diameter_m,
+            want("tactical_m"),
+            0.0,
+            0.5,
+            "f32 {side} TD"
+        );
         assert_close!(
             got.steady_diameter_m,
             want("steady_diam_kin_m"),
