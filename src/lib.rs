@@ -15,6 +15,7 @@ pub mod de;
 pub mod env;
 pub mod error;
 pub mod eval;
+pub mod maneuver;
 pub mod path;
 pub mod real;
 pub mod report;

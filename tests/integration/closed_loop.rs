@@ -5,7 +5,6 @@ use detune::cost::CostSummary;
 use detune::eval::{Counted, CpuEvaluator, Evaluator};
 use detune::sim::{simulate, NoSink, Run, SimParams, Trajectory};
 
-use crate::assert_close;
 use crate::common::{builtin, TestRng};
 
 /// The paper's claim for its hand-tuned ISMC, made precise (SPEC §4, issue acceptance): on the

@@ -1,7 +1,11 @@
 //! Integration tests: one binary, so the heavy dependencies link once.
 
+#[macro_use]
+mod common;
+
 mod cli;
 mod closed_loop;
-mod common;
 mod controller;
+mod physics;
 mod tune;
+mod validation;

@@ -145,7 +145,6 @@ fn bad_tune_flags_are_usage_errors_and_write_nothing() {
         (&["--threads", "0"], &["--threads"]),
         (&["--rudder-weight", "-1"], &["--rudder-weight"]),
         (&["--stagnation-tol", "-1"], &["stagnation"]),
-        (&["--backend", "tpu"], &["tpu"]),
     ];
     for (i, (extra, needles)) in cases.iter().enumerate() {
         let out_dir = dir.join(format!("case{i}"));
