@@ -24,6 +24,9 @@ pub enum Command {
     Tune(TuneArgs),
     /// The paper's experiment: baseline ISMC vs DE-tuned ISMC on one scenario, side by side.
     Compare(TuneArgs),
+    /// Standard IMO manoeuvres (turning circle, zig-zag) with a prescribed rudder, calm water.
+    #[command(subcommand)]
+    Maneuver(ManeuverCommand),
     /// Print a preset ship or a built-in scenario as TOML (a starting point for your own files).
     Show(ShowArgs),
 }
@@ -163,4 +166,58 @@ pub struct TuneArgs {
     /// Do not write figures.
     #[arg(long)]
     pub no_plots: bool,
+}
+
+/// `detune maneuver ...`.
+#[derive(Debug, Subcommand)]
+pub enum ManeuverCommand {
+    /// Turning circle: rudder ramped to --rudder from a straight run.
+    Turning(TurningArgs),
+    /// |A|/|A| zig-zag: rudder ±|A|, heading threshold ±|A|, starboard first if A > 0.
+    Zigzag(ZigzagArgs),
+}
+
+/// Options shared by the manoeuvres.
+#[derive(Debug, Clone, Args)]
+pub struct ManeuverCommon {
+    /// Ship preset (container5446, kvlcc2) or a ship TOML file.
+    #[arg(long, default_value = "container5446")]
+    pub ship: String,
+    /// Approach speed [kn]; default: the ship's trial speed (kvlcc2 15.5, container5446 20).
+    #[arg(long)]
+    pub speed_kn: Option<f64>,
+    /// Rudder rate [deg/s]; default: the ship's (kvlcc2 1.76, container5446 2.32).
+    #[arg(long)]
+    pub rudder_rate: Option<f64>,
+    /// RK4 time step [s].
+    #[arg(long, default_value_t = 0.05)]
+    pub dt: f64,
+    /// Write the time series (CSV) and the result (JSON) into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `detune maneuver turning`.
+#[derive(Debug, Args)]
+pub struct TurningArgs {
+    /// Rudder angle [deg]; positive turns to starboard.
+    #[arg(long, allow_negative_numbers = true)]
+    pub rudder: f64,
+    /// Common options.
+    #[command(flatten)]
+    pub common: ManeuverCommon,
+}
+
+/// `detune maneuver zigzag`.
+#[derive(Debug, Args)]
+pub struct ZigzagArgs {
+    /// Rudder angle and heading threshold A [deg]; A > 0 starts to starboard.
+    #[arg(long, allow_negative_numbers = true)]
+    pub angle: f64,
+    /// Common options.
+    #[command(flatten)]
+    pub common: ManeuverCommon,
 }

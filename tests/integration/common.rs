@@ -91,7 +91,7 @@ pub(crate) fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
 use detune::scenario::{Scenario, ScenarioSpec};
 
 /// A built-in scenario, resolved, with an optional shorter duration.
-pub fn builtin(name: &str, duration_s: Option<f64>) -> Scenario {
+pub(crate) fn builtin(name: &str, duration_s: Option<f64>) -> Scenario {
     let mut spec = ScenarioSpec::builtin(name).expect("built-in scenario");
     if let Some(d) = duration_s {
         spec.simulation.duration_s = d;
@@ -101,11 +101,11 @@ pub fn builtin(name: &str, duration_s: Option<f64>) -> Scenario {
 }
 
 /// A small seeded generator for test inputs (SplitMix64), so tests need no RNG crate setup.
-pub struct TestRng(pub u64);
+pub(crate) struct TestRng(pub u64);
 
 impl TestRng {
     /// Next value in [0, 1).
-    pub fn next_f64(&mut self) -> f64 {
+    pub(crate) fn next_f64(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -115,7 +115,7 @@ impl TestRng {
     }
 
     /// A gain vector uniform in the scenario's DE box, with k3 ≤ k4 repaired by swapping.
-    pub fn gains_in(&mut self, lower: &[f64; 6], upper: &[f64; 6]) -> [f64; 6] {
+    pub(crate) fn gains_in(&mut self, lower: &[f64; 6], upper: &[f64; 6]) -> [f64; 6] {
         let mut k = [0.0; 6];
         for i in 0..6 {
             k[i] = lower[i] + self.next_f64() * (upper[i] - lower[i]);
