@@ -13,6 +13,7 @@ pub mod error;
 pub mod eval;
 pub mod path;
 pub mod real;
+pub mod report;
 pub mod scenario;
 pub mod ship;
 pub mod sim;

@@ -1,0 +1,9 @@
+//! What a run leaves behind for a person to read (SPEC §9).
+//!
+//! [`plot`] draws the report figures, the counterparts of the source paper's Figs. 4–8: the DE
+//! fitness curve, the trajectory against the reference path, the tracking errors y_e and φ_e,
+//! the rudder angle δ and the gains k0..k5. Every figure is written twice, as a PNG for slides
+//! and documents and as an SVG for print, with an embedded font so the output does not depend
+//! on the fonts installed on the machine.
+
+pub mod plot;
