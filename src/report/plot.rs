@@ -262,11 +262,13 @@ pub fn write_errors(dir: &Path, scenario: &str, series: &[Series<'_>]) -> Result
             y_range: padded(include_zero(ye_b), 0.06),
             y_desc: "Cross-track error yₑ [m]",
             curves: y_e,
+            zero_line: true,
         },
         bottom: Panel {
             y_range: padded(include_zero(phi_b), 0.06),
             y_desc: "Heading error φₑ [deg]",
             curves: phi_e,
+            zero_line: true,
         },
     };
     write_figure(dir, ERRORS, &fig)
@@ -294,7 +296,7 @@ pub fn write_rudder(
     };
     let mut legend = series_legend(series, &delta);
     legend.push(LegendEntry::line(
-        format!("±δ_max = {}°", fmt_plain(max_rudder_deg)),
+        format!("±δₘₐₓ = {}°", fmt_plain(max_rudder_deg)),
         LIMIT_PEN,
     ));
     let fig = RudderFigure {
@@ -305,6 +307,7 @@ pub fn write_rudder(
             y_range: padded(d, 0.08),
             y_desc: "Rudder angle δ [deg]",
             curves: delta,
+            zero_line: true,
         },
         max_rudder_deg,
     };
@@ -335,6 +338,7 @@ pub fn write_gains(
                 y_range: padded(y, 0.08),
                 y_desc: GAIN_LABELS[k],
                 curves,
+                zero_line: false,
             }
         })
         .collect();
@@ -363,7 +367,8 @@ pub fn write_gains(
         GainAxis::Time => ("time", "Time t [s]"),
     };
     let fig = GainsFigure {
-        title: format!("ISMC gains k0…k5 vs {what} — {scenario}"),
+        title: format!("ISMC gains k₀…k₅ vs {what} — {scenario}"),
+        integer_x: axis == GainAxis::Generation,
         legend,
         x_desc,
         x_range: if axis == GainAxis::Time {
@@ -399,13 +404,16 @@ const MAX_TIME_POINTS: usize = 2400;
 const MAX_XY_POINTS: usize = 4000;
 
 const GAIN_LABELS: [&str; 6] = [
-    "k0 [1/m]",
-    "k1 [m/s]",
-    "k2 [rad/s]",
-    "k3 [1/s]",
-    "k4 [1/s²]",
-    "k5 [s]",
+    "k₀ [1/m]",
+    "k₁ [m/s]",
+    "k₂ [rad/s]",
+    "k₃ [1/s]",
+    "k₄ [1/s²]",
+    "k₅ [s]",
 ];
+
+/// Points in data coordinates.
+type Points = Vec<(f64, f64)>;
 
 /// A line to draw, in data coordinates; non-finite points split it into pieces.
 struct Curve {
@@ -605,10 +613,7 @@ fn thin(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
 }
 
 /// The reference path in (east, north) and the polyline's waypoints.
-fn reference_path(
-    path: &PathSpec,
-    tracks: &[Vec<(f64, f64)>],
-) -> Result<(Vec<(f64, f64)>, Vec<(f64, f64)>)> {
+fn reference_path(path: &PathSpec, tracks: &[Vec<(f64, f64)>]) -> Result<(Points, Points)> {
     // Validates the path the same way the simulator does.
     path.legs::<f64>()?;
     let track_points = || tracks.iter().flatten().copied().filter(|p| finite(*p));
@@ -713,12 +718,12 @@ const SIZE: (u32, u32) = (1200, 800);
 const SUPERSAMPLE: u32 = 2;
 
 /// Font sizes at output scale [px].
-const TITLE_PT: f64 = 26.0;
-const LEGEND_PT: f64 = 18.0;
-const DESC_PT: f64 = 20.0;
-const TICK_PT: f64 = 17.0;
-const SMALL_DESC_PT: f64 = 16.0;
-const SMALL_TICK_PT: f64 = 14.0;
+const TITLE_PT: u32 = 26;
+const LEGEND_PT: u32 = 18;
+const DESC_PT: u32 = 20;
+const TICK_PT: u32 = 17;
+const SMALL_DESC_PT: u32 = 16;
+const SMALL_TICK_PT: u32 = 14;
 
 /// The registered name of the embedded font: plotters' `FontFamily::SansSerif` looks it up.
 const FONT: &str = "sans-serif";
@@ -750,6 +755,8 @@ fn series_pen(i: usize) -> Pen {
 #[derive(Debug, Clone, Copy)]
 struct Theme {
     scale: u32,
+    /// Drawn by plotters' own rasteriser (not an SVG viewer).
+    bitmap: bool,
 }
 
 impl Theme {
@@ -759,8 +766,18 @@ impl Theme {
     fn pxi(self, v: u32) -> i32 {
         i32::try_from(self.px(v)).unwrap_or(i32::MAX)
     }
-    fn font(self, size: f64) -> TextStyle<'static> {
-        TextStyle::from((FONT, size * f64::from(self.scale)).into_font())
+    fn font(self, size: u32) -> TextStyle<'static> {
+        TextStyle::from((FONT, f64::from(self.px(size))).into_font())
+    }
+    /// How far to move vertically centred text down [px]. Plotters' ab_glyph path centres the
+    /// font's whole line box, which puts digits and capitals about a fifth of the font size
+    /// above the tick or legend line they label; SVG viewers centre on the x-height already.
+    fn text_shift(self, size: u32) -> i32 {
+        if self.bitmap {
+            i32::try_from(self.px(size) / 5).unwrap_or(0)
+        } else {
+            0
+        }
     }
     fn style(self, pen: Pen) -> ShapeStyle {
         ShapeStyle {
@@ -856,9 +873,15 @@ fn write_figure(dir: &Path, name: &str, fig: &impl Figure) -> Result<()> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        fig.draw(&root, Theme { scale: 1 })
-            .and_then(|()| Ok(root.present()?))
-            .map_err(|e| failed(&svg_path, e))?;
+        fig.draw(
+            &root,
+            Theme {
+                scale: 1,
+                bitmap: false,
+            },
+        )
+        .and_then(|()| Ok(root.present()?))
+        .map_err(|e| failed(&svg_path, e))?;
     }
     std::fs::write(&svg_path, svg).map_err(|e| Error::io(&svg_path, e))?;
 
@@ -868,9 +891,15 @@ fn write_figure(dir: &Path, name: &str, fig: &impl Figure) -> Result<()> {
     let mut big = vec![255u8; 3 * pixels(big_size)];
     {
         let root = BitMapBackend::with_buffer(&mut big, big_size).into_drawing_area();
-        fig.draw(&root, Theme { scale: SUPERSAMPLE })
-            .and_then(|()| Ok(root.present()?))
-            .map_err(|e| failed(&png_path, e))?;
+        fig.draw(
+            &root,
+            Theme {
+                scale: SUPERSAMPLE,
+                bitmap: true,
+            },
+        )
+        .and_then(|()| Ok(root.present()?))
+        .map_err(|e| failed(&png_path, e))?;
     }
     let small = downsample(&big, SIZE, SUPERSAMPLE);
     save_png(&png_path, &small)
@@ -963,11 +992,12 @@ fn frame<DB: DrawingBackend>(
             + spacing * u32::try_from(row.len().saturating_sub(1)).unwrap_or(0);
         let mut x = i32::try_from(w.saturating_sub(total) / 2).unwrap_or(0);
         let y = i32::try_from(row_h * u32::try_from(r).unwrap_or(0) + row_h / 2).unwrap_or(0);
+        let text_y = y + th.text_shift(LEGEND_PT);
         for &(i, item_w) in row {
             let e = &legend[i];
             draw_glyph(&strip, th, &e.glyph, (x, y), glyph_w)?;
             let tx = x + i32::try_from(glyph_w + gap).unwrap_or(0);
-            strip.draw_text(&e.label, &font, (tx, y))?;
+            strip.draw_text(&e.label, &font, (tx, text_y))?;
             x += i32::try_from(item_w + spacing).unwrap_or(0);
         }
     }
@@ -1037,11 +1067,15 @@ struct AxesSpec<'s> {
     /// Smaller fonts and label areas for a grid of small panels.
     compact: bool,
     y_log: bool,
+    /// Generations: no tick between two integers.
+    x_integer: bool,
+    /// The same tick spacing on both axes (an equal-scale map).
+    same_step: bool,
 }
 
 impl AxesSpec<'_> {
     fn left(&self, th: Theme) -> u32 {
-        th.px(if self.compact { 86 } else { 100 })
+        th.px(if self.compact { 74 } else { 86 })
     }
     fn bottom(&self, th: Theme) -> u32 {
         match (self.x_labels, self.compact) {
@@ -1095,13 +1129,26 @@ where
         .y_label_area_size(spec.left(th))
         .build_cartesian_2d(x, y)?;
     let (pw, ph) = spec.plot_px(th, area.dim_in_pixel());
-    // About one tick label per 110 px across and 55 px up, at output scale.
-    let nx = usize::try_from(pw / th.px(110)).unwrap_or(3).clamp(3, 11);
-    let ny = usize::try_from(ph / th.px(55)).unwrap_or(3).clamp(3, 11);
+    // About one tick label per 100 px across (70 in small panels) and 40 px up.
+    let across = th.px(if spec.compact { 70 } else { 100 });
+    let mut nx = usize::try_from(pw / across).unwrap_or(3).clamp(3, 11);
+    let mut ny = usize::try_from(ph / th.px(40)).unwrap_or(3).clamp(3, 11);
     let xr = chart.x_range();
     let yr = chart.y_range();
-    let x_step = tick_step(xr.start, xr.end, nx);
-    let y_step = tick_step(yr.start, yr.end, ny);
+    if spec.x_integer {
+        while nx > 2 && tick_step(xr.start, xr.end, nx) < 1.0 {
+            nx -= 1;
+        }
+    }
+    let mut x_step = tick_step(xr.start, xr.end, nx);
+    let mut y_step = tick_step(yr.start, yr.end, ny);
+    if spec.same_step {
+        // Asking for exactly as many labels as the coarser step gives makes plotters pick it.
+        let step = x_step.max(y_step);
+        (x_step, y_step) = (step, step);
+        nx = tick_count(xr.start, xr.end, step);
+        ny = tick_count(yr.start, yr.end, step);
+    }
     let fmt_x = |v: &f64| {
         if spec.x_labels {
             fmt_tick(*v, x_step)
@@ -1128,6 +1175,7 @@ where
         .bold_line_style(GRID.stroke_width(th.px(1)))
         .axis_style(BLACK.stroke_width(th.px(1)))
         .set_all_tick_mark_size(th.px(5))
+        .y_label_offset(th.text_shift(tick_pt))
         .label_style(th.font(tick_pt))
         .axis_desc_style(th.font(desc_pt))
         .x_label_formatter(&fmt_x)
@@ -1144,7 +1192,8 @@ where
     Ok(chart)
 }
 
-/// Draws a curve, one piece per run of finite points.
+/// Draws a curve, one piece per run of finite points; a lone point (a one-generation history,
+/// a sample between two gaps) becomes a dot, since a one-point line draws nothing.
 fn draw_curve<DB, X, Y>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
     th: Theme,
@@ -1158,6 +1207,11 @@ where
 {
     let style = th.style(pen);
     for piece in points.split(|p| !finite(*p)).filter(|s| !s.is_empty()) {
+        if let [p] = piece {
+            let dot = Circle::new(*p, th.px(pen.width + 2), pen.color.filled());
+            chart.draw_series(std::iter::once(dot))?;
+            continue;
+        }
         let pts = piece.iter().copied();
         match pen.dash {
             Dash::Solid => {
@@ -1196,13 +1250,11 @@ fn tick_step(a: f64, b: f64, n: usize) -> f64 {
     if !(span > 0.0 && span.is_finite()) {
         return 1.0;
     }
-    let count = |step: f64| (hi / step).floor() - (lo / step).ceil() + 1.0;
     let mut step = 10f64.powf(span.log10().ceil() + 1.0);
-    let n = n as f64;
     for _ in 0..64 {
         let mut smaller = None;
         for m in [0.5, 0.2, 0.1] {
-            if count(step * m) <= n {
+            if tick_count(lo, hi, step * m) <= n {
                 smaller = Some(step * m);
             }
         }
@@ -1212,6 +1264,20 @@ fn tick_step(a: f64, b: f64, n: usize) -> f64 {
         }
     }
     step
+}
+
+/// Number of multiples of `step` in `[a, b]`.
+fn tick_count(a: f64, b: f64, step: f64) -> usize {
+    let (lo, hi) = (a.min(b), a.max(b));
+    let (first, last) = ((lo / step).ceil(), (hi / step).floor());
+    let mut n = 0;
+    let mut k = first;
+    // Counting instead of casting; capped, since only "more than the labels asked for" matters.
+    while k <= last && n < 1000 {
+        n += 1;
+        k += 1.0;
+    }
+    n
 }
 
 /// A linear-axis tick label with the decimals the step needs, and a true minus sign.
@@ -1290,6 +1356,8 @@ impl Figure for FitnessFigure {
             x_labels: true,
             compact: false,
             y_log: self.log,
+            x_integer: true,
+            same_step: false,
         };
         let x = self.x_range.clone();
         if self.log {
@@ -1333,6 +1401,8 @@ impl Figure for TrajectoryFigure {
             x_labels: true,
             compact: false,
             y_log: false,
+            x_integer: false,
+            same_step: true,
         };
         let (east, north) = equal_scale(
             &self.east,
@@ -1369,6 +1439,8 @@ struct Panel {
     y_range: Range<f64>,
     y_desc: &'static str,
     curves: Vec<Curve>,
+    /// A reference line at y = 0 (errors, rudder); gains are never near it.
+    zero_line: bool,
 }
 
 impl Panel {
@@ -1387,7 +1459,7 @@ impl Panel {
             ..spec
         };
         let mut chart = axes(area, th, &spec, x.clone(), self.y_range.clone())?;
-        if self.y_range.start < 0.0 && self.y_range.end > 0.0 {
+        if self.zero_line && self.y_range.start < 0.0 && self.y_range.end > 0.0 {
             draw_hline(&mut chart, th, ZERO_PEN, x, 0.0)?;
         }
         extra(&mut chart)?;
@@ -1415,6 +1487,8 @@ impl Figure for ErrorsFigure {
             x_labels,
             compact: false,
             y_log: false,
+            x_integer: false,
+            same_step: false,
         };
         // Equal plot heights: the lower panel also holds the time axis labels.
         let (_, h) = body.dim_in_pixel();
@@ -1444,6 +1518,8 @@ impl Figure for RudderFigure {
             x_labels: true,
             compact: false,
             y_log: false,
+            x_integer: false,
+            same_step: false,
         };
         let limit = self.max_rudder_deg;
         self.panel.draw(&body, th, &self.t, spec, |chart| {
@@ -1455,6 +1531,7 @@ impl Figure for RudderFigure {
 
 struct GainsFigure {
     title: String,
+    integer_x: bool,
     legend: Vec<LegendEntry>,
     x_desc: &'static str,
     x_range: Range<f64>,
@@ -1471,6 +1548,8 @@ impl Figure for GainsFigure {
             x_labels,
             compact: true,
             y_log: false,
+            x_integer: self.integer_x,
+            same_step: false,
         };
         let extra = spec(true).bottom(th) - spec(false).bottom(th);
         let (upper, lower) = body.split_vertically(h.saturating_sub(extra) / 2);

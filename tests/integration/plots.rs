@@ -14,9 +14,9 @@ use detune::scenario::{Scenario, ScenarioSpec};
 use detune::sim::{simulate, SimParams, Trajectory, TrajectoryRow};
 use detune::Error;
 
-/// Gains that track the paper circle more tightly than the hand-tuned baseline does; any
-/// second controller serves here, the figures only need two different runs.
-const TUNED: [f64; 6] = [0.003, 10.0, 0.006, 0.004, 0.5, 30.0];
+/// A second gain set, with a lower J than the baseline's over the shortened run (from a short
+/// random search); the figures only need two different runs.
+const TUNED: [f64; 6] = [0.0017, 8.7, 0.0061, 0.0037, 0.65, 80.0];
 
 /// A folder for one test's figures, removed on drop unless `DETUNE_PLOTS_DIR` is set.
 struct OutDir {
@@ -215,12 +215,12 @@ fn every_figure_is_a_nonblank_png_and_svg() {
     assert!(svg.contains("best J") && svg.contains("mean J"));
     let svg = check_figure(dir, plot::GAINS, blank);
     for unit in [
-        "k0 [1/m]",
-        "k1 [m/s]",
-        "k2 [rad/s]",
-        "k3 [1/s]",
-        "k4 [1/s²]",
-        "k5 [s]",
+        "k₀ [1/m]",
+        "k₁ [m/s]",
+        "k₂ [rad/s]",
+        "k₃ [1/s]",
+        "k₄ [1/s²]",
+        "k₅ [s]",
     ] {
         assert!(svg.contains(unit), "gains figure lacks the axis `{unit}`");
     }
