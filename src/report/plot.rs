@@ -170,16 +170,11 @@ pub fn write_fitness(dir: &Path, scenario: &str, runs: &[FitnessSeries<'_>]) -> 
     } else {
         padded(y, 0.05)
     };
-    let x_range = if x.hi > x.lo {
-        x.lo..x.hi
-    } else {
-        (x.lo - 1.0)..(x.hi + 1.0)
-    };
     let fig = FitnessFigure {
         title: format!("DE fitness per generation — {scenario}"),
         legend,
         curves,
-        x_range,
+        x_range: exact_span(x),
         y_range,
         log,
     };
@@ -249,15 +244,18 @@ pub fn write_trajectory(
 pub fn write_errors(dir: &Path, scenario: &str, series: &[Series<'_>]) -> Result<()> {
     let y_e = time_curves(series, |r| r.y_e);
     let phi_e = time_curves(series, |r| r.phi_e_deg);
-    let (t, ye_b) = bounds_of(y_e.iter().map(|c| c.points.as_slice()))
+    let (t, _) = bounds_of(y_e.iter().chain(&phi_e).map(|c| c.points.as_slice()))
         .ok_or_else(|| no_data(ERRORS, series.is_empty()))?;
-    // φ_e may be all NaN while y_e is not; that panel then shows an empty default range.
-    let phi_b = bounds_of(phi_e.iter().map(|c| c.points.as_slice()))
-        .map_or(Bounds { lo: -1.0, hi: 1.0 }, |b| b.1);
+    // One error may be all NaN while the other is not; its panel then shows a default range.
+    let value_bounds = |curves: &[Curve]| {
+        bounds_of(curves.iter().map(|c| c.points.as_slice()))
+            .map_or(Bounds { lo: -1.0, hi: 1.0 }, |b| b.1)
+    };
+    let (ye_b, phi_b) = (value_bounds(&y_e), value_bounds(&phi_e));
     let fig = ErrorsFigure {
         title: format!("Path-tracking errors — {scenario}"),
         legend: series_legend(series, &y_e),
-        t: time_range(t),
+        t: exact_span(t),
         top: Panel {
             y_range: padded(include_zero(ye_b), 0.06),
             y_desc: "Cross-track error yₑ [m]",
@@ -302,7 +300,7 @@ pub fn write_rudder(
     let fig = RudderFigure {
         title: format!("Rudder angle — {scenario}"),
         legend,
-        t: time_range(t),
+        t: exact_span(t),
         panel: Panel {
             y_range: padded(d, 0.08),
             y_desc: "Rudder angle δ [deg]",
@@ -371,11 +369,7 @@ pub fn write_gains(
         integer_x: axis == GainAxis::Generation,
         legend,
         x_desc,
-        x_range: if axis == GainAxis::Time {
-            time_range(x)
-        } else {
-            padded_x(x)
-        },
+        x_range: exact_span(x),
         panels,
     };
     write_figure(dir, GAINS, &fig)
@@ -417,7 +411,7 @@ type Points = Vec<(f64, f64)>;
 
 /// A line to draw, in data coordinates; non-finite points split it into pieces.
 struct Curve {
-    points: Vec<(f64, f64)>,
+    points: Points,
     pen: Pen,
 }
 
@@ -477,18 +471,14 @@ fn padded(b: Bounds, frac: f64) -> Range<f64> {
     }
 }
 
-/// A generation axis: exact ends, or ±1 around a single generation.
-fn padded_x(b: Bounds) -> Range<f64> {
+/// A time or generation axis: exactly the recorded span, so the curves start and end at the
+/// frame; ±1 around a single value.
+fn exact_span(b: Bounds) -> Range<f64> {
     if b.hi > b.lo {
         b.lo..b.hi
     } else {
         (b.lo - 1.0)..(b.hi + 1.0)
     }
-}
-
-/// A time axis: exactly the recorded span (the curves start and end at the frame).
-fn time_range(b: Bounds) -> Range<f64> {
-    padded_x(b)
 }
 
 /// Error axes keep zero in view: "how far from zero" is what the reader looks for.
@@ -620,10 +610,14 @@ fn reference_path(path: &PathSpec, tracks: &[Vec<(f64, f64)>]) -> Result<(Points
     // Along-track extent of the tracks on the line through `p` (north, east) heading `h` [rad].
     let along = |p: [f64; 2], h: f64| -> Option<Bounds> {
         let (s, c) = h.sin_cos();
-        let values: Vec<(f64, f64)> = track_points()
-            .map(|(e, n)| ((n - p[0]) * c + (e - p[1]) * s, 0.0))
-            .collect();
-        bounds_of([values.as_slice()]).map(|b| b.0)
+        track_points()
+            .map(|(e, n)| (n - p[0]) * c + (e - p[1]) * s)
+            .fold(None, |b, d| {
+                Some(b.map_or(Bounds { lo: d, hi: d }, |b: Bounds| Bounds {
+                    lo: b.lo.min(d),
+                    hi: b.hi.max(d),
+                }))
+            })
     };
     let at = |p: [f64; 2], h: f64, d: f64| (p[1] + d * h.sin(), p[0] + d * h.cos());
     Ok(match path {
@@ -955,7 +949,10 @@ fn frame<DB: DrawingBackend>(
     head.draw_text(
         title,
         &th.font(TITLE_PT).pos(center),
-        (i32::try_from(w / 2).unwrap_or(0), th.pxi(28)),
+        (
+            i32::try_from(w / 2).unwrap_or(0),
+            th.pxi(26) + th.text_shift(TITLE_PT),
+        ),
     )?;
 
     let font = th.font(LEGEND_PT).pos(Pos::new(HPos::Left, VPos::Center));
