@@ -7,5 +7,6 @@ mod cli;
 mod closed_loop;
 mod controller;
 mod physics;
+mod plots;
 mod tune;
 mod validation;
