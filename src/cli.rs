@@ -71,6 +71,9 @@ pub struct SimulateArgs {
     /// Print the summary as JSON on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// With --out, do not write figures.
+    #[arg(long)]
+    pub no_plots: bool,
 }
 
 /// What `detune show` prints.

@@ -1,5 +1,6 @@
 //! The subcommands: each turns validated configuration into work and output.
 
+pub mod figures;
 pub mod tune;
 
 use std::io::Write;
@@ -56,6 +57,21 @@ fn simulate_command(args: &SimulateArgs) -> Result<()> {
             .write_csv(&mut csv)
             .map_err(|e| Error::io(&dir.join("trajectory.csv"), e))?;
         write_atomic(&dir.join("trajectory.csv"), &csv)?;
+        if !args.no_plots {
+            let label = if args.gains.is_some() {
+                "ISMC (given gains)"
+            } else {
+                "ISMC (baseline gains)"
+            };
+            figures::write_runs(
+                dir,
+                &sc,
+                &[crate::report::plot::Series {
+                    label,
+                    traj: &trajectory,
+                }],
+            )?;
+        }
     }
     if args.json {
         print_stdout(&(summary.to_json()? + "\n"))

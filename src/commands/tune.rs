@@ -384,7 +384,9 @@ fn finish(
     };
     csv(&best_traj, "trajectory.csv")?;
     csv(&base_traj, "baseline_trajectory.csv")?;
-    // FIGURES
+    if !args.no_plots {
+        super::figures::write_tune_figures(dir, sc, result, &base_traj, &best_traj)?;
+    }
 
     if args.json {
         return print_stdout(&(json + "\n"));
