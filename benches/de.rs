@@ -2,6 +2,10 @@
 //! per element is the optimiser's own overhead per candidate (trial construction, the batch
 //! check in `Counted`, selection and statistics), which should stay flat in NP and well under
 //! 1 µs.
+#![allow(
+    missing_docs,
+    reason = "criterion_group! generates an undocumented function"
+)]
 
 use std::hint::black_box;
 

@@ -153,7 +153,7 @@ impl Bounds {
             let (lo, hi) = (self.lower[j], self.upper[j]);
             if *t > hi {
                 *t = lerp(hi, parent[j], uniform(rng), lo, hi);
-            } else if !(*t >= lo) {
+            } else if t.is_nan() || *t < lo {
                 *t = lerp(lo, parent[j], uniform(rng), lo, hi);
             }
         }

@@ -166,7 +166,11 @@ mod tests {
             for (k, vk) in v.iter().enumerate() {
                 let m = vk >> (SOBOL_BITS - 1 - k);
                 assert_eq!(m & 1, 1, "dim {j} m_{k}");
-                assert_eq!(vk & ((1u32 << (SOBOL_BITS - 1 - k)) - 1), 0, "dim {j} v_{k}");
+                assert_eq!(
+                    vk & ((1u32 << (SOBOL_BITS - 1 - k)) - 1),
+                    0,
+                    "dim {j} v_{k}"
+                );
             }
         }
     }

@@ -202,7 +202,12 @@ impl Optimizer {
     /// `strategy`, `seed`, `init`, `include_baseline`, `initial_population`); the stopping rules
     /// of `settings` (`generations`, stagnation, target) replace the saved ones, so a finished
     /// run can be extended.
-    pub fn resume(settings: DeSettings, bounds: Bounds, digest: &str, state: DeState) -> Result<Self> {
+    pub fn resume(
+        settings: DeSettings,
+        bounds: Bounds,
+        digest: &str,
+        state: DeState,
+    ) -> Result<Self> {
         settings.validate()?;
         bounds.validate()?;
         let refuse = |what: String| {
@@ -363,7 +368,13 @@ impl Optimizer {
         }
         let sampled = np - x.len() / d;
         let rng_before = self.rng.clone();
-        init::sample(self.settings.init, &self.bounds, sampled, &mut self.rng, &mut x);
+        init::sample(
+            self.settings.init,
+            &self.bounds,
+            sampled,
+            &mut self.rng,
+            &mut x,
+        );
         let t1 = Instant::now();
         let costs = match evaluate(eval, &x, np, d) {
             Ok(c) => c,
@@ -520,7 +531,8 @@ impl Optimizer {
     /// Runs to a stop: initialises if needed, then steps until [`Optimizer::stop_reason`] or
     /// the observer says stop. The observer sees generation 0 and every later generation (a
     /// resumed run reports only the generations it runs). With `checkpoint`, the state is saved
-    /// atomically after every generation, generation 0 included.
+    /// atomically after every generation, generation 0 included, before the observer hears of
+    /// it: a generation that was reported is on disk.
     pub fn run(
         &mut self,
         eval: &mut Counted<'_>,
@@ -529,8 +541,8 @@ impl Optimizer {
     ) -> Result<DeResult> {
         if self.pop.is_none() {
             let stats = self.initialize(eval)?;
-            observer.generation(&stats);
             self.save(checkpoint)?;
+            observer.generation(&stats);
         }
         let stop = loop {
             if let Some(reason) = self.stop_reason() {
@@ -540,8 +552,8 @@ impl Optimizer {
                 break StopReason::Requested;
             }
             let stats = self.step(eval)?;
-            observer.generation(&stats);
             self.save(checkpoint)?;
+            observer.generation(&stats);
         };
         self.result(stop)
             .ok_or_else(|| Error::Runtime("the DE run ended without a population".into()))

@@ -273,18 +273,33 @@ impl DeSettings {
     /// The first setting that shapes the trajectory of a run and differs between `self` and
     /// `other`, as (field, this value, other value). The stopping rules (`generations`,
     /// stagnation, target) are not compared: a resumed run may be extended or cut short.
-    pub(super) fn trajectory_difference(&self, other: &DeSettings) -> Option<(&'static str, String, String)> {
+    pub(super) fn trajectory_difference(
+        &self,
+        other: &DeSettings,
+    ) -> Option<(&'static str, String, String)> {
         let pair = |a: &dyn fmt::Debug, b: &dyn fmt::Debug| (format!("{a:?}"), format!("{b:?}"));
         let checks: [(&'static str, bool, (String, String)); 8] = [
             ("--pop", self.pop == other.pop, pair(&self.pop, &other.pop)),
-            ("--f", self.f.to_bits() == other.f.to_bits(), pair(&self.f, &other.f)),
-            ("--cr", self.cr.to_bits() == other.cr.to_bits(), pair(&self.cr, &other.cr)),
+            (
+                "--f",
+                self.f.to_bits() == other.f.to_bits(),
+                pair(&self.f, &other.f),
+            ),
+            (
+                "--cr",
+                self.cr.to_bits() == other.cr.to_bits(),
+                pair(&self.cr, &other.cr),
+            ),
             (
                 "--strategy",
                 self.strategy == other.strategy,
                 (self.strategy.to_string(), other.strategy.to_string()),
             ),
-            ("--seed", self.seed == other.seed, pair(&self.seed, &other.seed)),
+            (
+                "--seed",
+                self.seed == other.seed,
+                pair(&self.seed, &other.seed),
+            ),
             (
                 "de.init",
                 self.init == other.init,
@@ -300,7 +315,10 @@ impl DeSettings {
                 self.initial_population == other.initial_population,
                 (
                     format!("{} genomes", self.initial_population.len()),
-                    format!("{} genomes (or other values)", other.initial_population.len()),
+                    format!(
+                        "{} genomes (or other values)",
+                        other.initial_population.len()
+                    ),
                 ),
             ),
         ];

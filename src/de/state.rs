@@ -176,7 +176,10 @@ mod tests {
         s.update(&cost(0.9995, true, 0.0), 1e-3);
         assert_eq!(s.generations, 2);
         s.update(&cost(0.9989, true, 0.0), 1e-3);
-        assert_eq!(s.generations, 0, "creeping gains add up against the reference");
+        assert_eq!(
+            s.generations, 0,
+            "creeping gains add up against the reference"
+        );
         assert_eq!(s.j, 0.9989);
     }
 

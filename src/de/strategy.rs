@@ -134,7 +134,15 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         for i in 0..10 {
             let mut t = vec![0.0; d];
-            build_trial(Strategy::Rand1Bin, [0.5, 0.0], &old, i, &b, &mut rng, &mut t);
+            build_trial(
+                Strategy::Rand1Bin,
+                [0.5, 0.0],
+                &old,
+                i,
+                &b,
+                &mut rng,
+                &mut t,
+            );
             let changed = t.iter().zip(old.row(i)).filter(|(a, b)| a != b).count();
             assert!(changed <= 1, "{changed} genes changed");
         }
@@ -156,7 +164,15 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         for _ in 0..50 {
             let mut t = vec![0.0; d];
-            build_trial(Strategy::Best1Bin, [1.0, 1.0], &old, 0, &b, &mut rng, &mut t);
+            build_trial(
+                Strategy::Best1Bin,
+                [1.0, 1.0],
+                &old,
+                0,
+                &b,
+                &mut rng,
+                &mut t,
+            );
             let ok = (1..4).any(|r1| {
                 (1..4).any(|r2| {
                     r1 != r2 && (0..d).all(|j| t[j] == x[2 + j] + x[r1 * 2 + j] - x[r2 * 2 + j])
