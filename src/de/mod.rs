@@ -260,7 +260,7 @@ impl Optimizer {
         if state.history.len() != state.generation + 1 {
             return corrupt("the history must have one entry per generation from 0");
         }
-        let best = select::best_index(&state.costs);
+        let best = select::Tally::of(&state.costs).best;
         if best != state.best {
             return corrupt("the saved best member is not the best of the saved costs");
         }
@@ -389,7 +389,8 @@ impl Optimizer {
         } else {
             Vec::new()
         };
-        let best = select::best_index(&costs);
+        let tally = select::Tally::of(&costs);
+        let best = tally.best;
         let stagnation = Stagnation::at(&costs[best]);
         let mut pop = Population {
             x,
@@ -406,7 +407,7 @@ impl Optimizer {
             evaluate_s: (t2 - t1).as_secs_f64(),
             select_s: 0.0,
         };
-        let stats = finish_generation(&mut pop, d, times, t2);
+        let stats = finish_generation(&mut pop, d, tally, times, t2);
         self.pop = Some(pop);
         Ok(stats)
     }
@@ -441,20 +442,15 @@ impl Optimizer {
             best: pop.best,
             control: &pop.control,
         };
-        for (i, trial) in trials.chunks_exact_mut(d).enumerate() {
-            let used = strategy::build_trial(
-                settings.strategy,
-                [settings.f, settings.cr],
-                &old,
-                i,
-                bounds,
-                rng,
-                trial,
-            );
-            if jde {
-                trial_control[i] = used;
-            }
-        }
+        strategy::build_trials(
+            settings.strategy,
+            [settings.f, settings.cr],
+            &old,
+            bounds,
+            rng,
+            trials,
+            trial_control,
+        );
         let t1 = Instant::now();
 
         let trial_costs = match evaluate(eval, trials, np, d) {
@@ -466,6 +462,8 @@ impl Optimizer {
         };
         let t2 = Instant::now();
 
+        // Selection and the tally in one pass: at large NP the scores no longer fit in cache.
+        let mut tally = select::Tally::default();
         for (i, (trial, cost)) in trials.chunks_exact(d).zip(trial_costs).enumerate() {
             if deb_replaces(&cost, &pop.costs[i]) {
                 pop.x[i * d..(i + 1) * d].copy_from_slice(trial);
@@ -474,8 +472,9 @@ impl Optimizer {
                     pop.control[i] = trial_control[i];
                 }
             }
+            tally.add(i, &pop.costs);
         }
-        pop.best = select::best_index(&pop.costs);
+        pop.best = tally.best;
         pop.generation += 1;
         pop.evaluations += np as u64;
         pop.stagnation
@@ -485,7 +484,7 @@ impl Optimizer {
             evaluate_s: (t2 - t1).as_secs_f64(),
             select_s: 0.0,
         };
-        Ok(finish_generation(pop, d, times, t2))
+        Ok(finish_generation(pop, d, tally, times, t2))
     }
 
     /// Why the run should stop now, if it should: the target (checked first, so a run that
@@ -601,27 +600,25 @@ fn evaluate(
     Ok(out)
 }
 
-/// Statistics of the population as it now stands, appended to its history. `select_from` is
-/// when selection began, so the selection time includes these statistics.
+/// Statistics of the population as it now stands (`tally` of its scores), appended to its
+/// history. `select_from` is when selection began, so the selection time includes these
+/// statistics.
 fn finish_generation(
     pop: &mut Population,
     d: usize,
+    tally: select::Tally,
     mut times: PhaseTimes,
     select_from: Instant,
 ) -> GenerationStats {
     let best = &pop.costs[pop.best];
-    let (sum, feasible) = pop
-        .costs
-        .iter()
-        .filter(|c| c.feasible)
-        .fold((0.0, 0usize), |(s, n), c| (s + c.j, n + 1));
+    let feasible = tally.feasible;
     let mut stats = GenerationStats {
         generation: pop.generation,
         best_j: best.j,
         best_genome: pop.x[pop.best * d..(pop.best + 1) * d].to_vec(),
         best_feasible: best.feasible,
         best_violation: best.violation,
-        mean_feasible_j: (feasible > 0).then(|| sum / feasible as f64),
+        mean_feasible_j: (feasible > 0).then(|| tally.feasible_j_sum / feasible as f64),
         feasible,
         population: pop.costs.len(),
         evaluations: pop.evaluations,

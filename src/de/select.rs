@@ -21,16 +21,37 @@ pub fn deb_replaces(trial: &CostSummary, parent: &CostSummary) -> bool {
     !deb_better(parent, trial)
 }
 
-/// Index of the best member, the lowest index among equals, so ties never depend on anything
-/// but the population itself.
-pub(super) fn best_index(costs: &[CostSummary]) -> usize {
-    let mut best = 0;
-    for (i, c) in costs.iter().enumerate().skip(1) {
-        if deb_better(c, &costs[best]) {
-            best = i;
+/// One pass over the members' scores: the best member (the lowest index among equals, so ties
+/// depend on nothing but the population) and the sum and count of feasible J, in index order.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Tally {
+    pub(super) best: usize,
+    pub(super) feasible: usize,
+    pub(super) feasible_j_sum: f64,
+}
+
+impl Tally {
+    /// Counts member `i`; members must be added in index order from 0.
+    #[inline]
+    pub(super) fn add(&mut self, i: usize, costs: &[CostSummary]) {
+        let c = &costs[i];
+        if deb_better(c, &costs[self.best]) {
+            self.best = i;
+        }
+        if c.feasible {
+            self.feasible += 1;
+            self.feasible_j_sum += c.j;
         }
     }
-    best
+
+    /// The tally of all of `costs`.
+    pub(super) fn of(costs: &[CostSummary]) -> Self {
+        let mut t = Tally::default();
+        for i in 0..costs.len() {
+            t.add(i, costs);
+        }
+        t
+    }
 }
 
 #[cfg(test)]
@@ -84,7 +105,8 @@ mod tests {
             cost(1.0, true, 0.0),
             cost(1.0, true, 0.0),
         ];
-        assert_eq!(best_index(&c), 2);
-        assert_eq!(best_index(&c[..1]), 0);
+        let t = Tally::of(&c);
+        assert_eq!((t.best, t.feasible, t.feasible_j_sum), (2, 3, 4.0));
+        assert_eq!(Tally::of(&c[..1]).best, 0);
     }
 }

@@ -51,46 +51,72 @@ fn jde_control(old: [f64; 2], rng: &mut ChaCha8Rng) -> [f64; 2] {
     [f, cr]
 }
 
-/// Writes the trial for target `i` into `trial` and returns the [F, CR] it used (jDE keeps
-/// them with the member when the trial wins). Draws, in order: jDE's four uniforms, the donor
-/// indices (rejection sampling), `j_rand`, one crossover uniform per gene, then one uniform per
-/// out-of-bounds gene.
-pub(super) fn build_trial(
+/// Candidates whose donors are drawn together before their trials are built (see
+/// [`build_trials`]): 32 × 3 donor rows stay well inside L1.
+const BLOCK: usize = 32;
+
+/// What is drawn for one candidate before its trial is built.
+#[derive(Debug, Clone, Copy)]
+struct Draw {
+    f: f64,
+    cr: f64,
+    donors: [usize; 3],
+}
+
+/// jDE's parameter update (jDE only) and the donors of target `i`, by rejection sampling.
+fn draw(
     strategy: Strategy,
     f_cr: [f64; 2],
     old: &Frozen<'_>,
     i: usize,
-    bounds: &Bounds,
     rng: &mut ChaCha8Rng,
-    trial: &mut [f64],
-) -> [f64; 2] {
+) -> Draw {
     let [f, cr] = match strategy {
         Strategy::Jde => jde_control(old.control[i], rng),
         _ => f_cr,
     };
     let n = old.len();
+    let r1 = distinct(rng, n, &[i]);
+    let r2 = distinct(rng, n, &[i, r1]);
+    let r3 = if strategy.donors() == 3 {
+        distinct(rng, n, &[i, r1, r2])
+    } else {
+        r2
+    };
+    Draw {
+        f,
+        cr,
+        donors: [r1, r2, r3],
+    }
+}
+
+/// Mutation, binomial crossover and repairs of target `i` from its drawn donors.
+fn build(
+    strategy: Strategy,
+    dr: &Draw,
+    old: &Frozen<'_>,
+    i: usize,
+    bounds: &Bounds,
+    rng: &mut ChaCha8Rng,
+    trial: &mut [f64],
+) {
+    let f = dr.f;
     let target = old.row(i);
+    let [r1, r2, r3] = dr.donors;
     match strategy {
         Strategy::Rand1Bin | Strategy::Jde => {
-            let r1 = distinct(rng, n, &[i]);
-            let r2 = distinct(rng, n, &[i, r1]);
-            let r3 = distinct(rng, n, &[i, r1, r2]);
             let (a, b, c) = (old.row(r1), old.row(r2), old.row(r3));
             for (j, t) in trial.iter_mut().enumerate() {
                 *t = a[j] + f * (b[j] - c[j]);
             }
         }
         Strategy::Best1Bin => {
-            let r1 = distinct(rng, n, &[i]);
-            let r2 = distinct(rng, n, &[i, r1]);
             let (best, b, c) = (old.row(old.best), old.row(r1), old.row(r2));
             for (j, t) in trial.iter_mut().enumerate() {
                 *t = best[j] + f * (b[j] - c[j]);
             }
         }
         Strategy::CurrentToBest1Bin => {
-            let r1 = distinct(rng, n, &[i]);
-            let r2 = distinct(rng, n, &[i, r1]);
             let (best, b, c) = (old.row(old.best), old.row(r1), old.row(r2));
             for (j, t) in trial.iter_mut().enumerate() {
                 *t = target[j] + f * (best[j] - target[j]) + f * (b[j] - c[j]);
@@ -99,14 +125,60 @@ pub(super) fn build_trial(
     }
     let j_rand = index(rng, old.genes);
     for (j, t) in trial.iter_mut().enumerate() {
-        let from_mutant = uniform(rng) < cr || j == j_rand;
+        let from_mutant = uniform(rng) < dr.cr || j == j_rand;
         if !from_mutant {
             *t = target[j];
         }
     }
     bounds.resample_outside(trial, target, rng);
     bounds.repair_order(trial);
-    [f, cr]
+}
+
+/// Builds every trial (row-major into `trials`) from the frozen population and, for jDE,
+/// records the [F, CR] each used in `used` (jDE keeps them with the member when the trial
+/// wins; `used` is empty for the other strategies).
+///
+/// Candidates go in blocks of [`BLOCK`]. For each block, first every candidate's draws in
+/// index order — jDE's four uniforms, then its donors — and then every candidate's trial in
+/// index order — `j_rand`, one crossover uniform per gene, one uniform per out-of-bounds gene.
+/// Drawing a block's donors first lets their rows be fetched from memory all at once, which
+/// keeps the cost per candidate flat once the population outgrows the caches.
+pub(super) fn build_trials(
+    strategy: Strategy,
+    f_cr: [f64; 2],
+    old: &Frozen<'_>,
+    bounds: &Bounds,
+    rng: &mut ChaCha8Rng,
+    trials: &mut [f64],
+    used: &mut [[f64; 2]],
+) {
+    let d = old.genes;
+    let mut draws = [Draw {
+        f: 0.0,
+        cr: 0.0,
+        donors: [0; 3],
+    }; BLOCK];
+    for (b, block) in trials.chunks_mut(BLOCK * d).enumerate() {
+        let first = b * BLOCK;
+        let rows = block.len() / d;
+        // Touching each donor row's first and last gene issues the loads early and
+        // independently of one another; the sum only keeps them from being optimised away.
+        let mut touch = 0.0;
+        for (k, slot) in draws.iter_mut().take(rows).enumerate() {
+            *slot = draw(strategy, f_cr, old, first + k, rng);
+            for r in slot.donors {
+                touch += old.x[r * d] + old.x[r * d + d - 1];
+            }
+        }
+        std::hint::black_box(touch);
+        for (k, trial) in block.chunks_exact_mut(d).enumerate() {
+            let i = first + k;
+            build(strategy, &draws[k], old, i, bounds, rng, trial);
+            if let Some(u) = used.get_mut(i) {
+                *u = [draws[k].f, draws[k].cr];
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -116,7 +188,8 @@ mod tests {
     use super::*;
 
     fn population(n: usize, d: usize) -> Vec<f64> {
-        (0..n * d).map(|k| (k % 97) as f64 / 97.0).collect()
+        let mut rng = ChaCha8Rng::seed_from_u64(123);
+        (0..n * d).map(|_| uniform(&mut rng)).collect()
     }
 
     /// With CR = 0 the trial differs from its target in exactly the j_rand gene.
@@ -132,19 +205,19 @@ mod tests {
         };
         let b = Bounds::new(vec![-10.0; d], vec![10.0; d], None).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        for i in 0..10 {
-            let mut t = vec![0.0; d];
-            build_trial(
-                Strategy::Rand1Bin,
-                [0.5, 0.0],
-                &old,
-                i,
-                &b,
-                &mut rng,
-                &mut t,
-            );
-            let changed = t.iter().zip(old.row(i)).filter(|(a, b)| a != b).count();
-            assert!(changed <= 1, "{changed} genes changed");
+        let mut t = vec![0.0; 10 * d];
+        build_trials(
+            Strategy::Rand1Bin,
+            [0.5, 0.0],
+            &old,
+            &b,
+            &mut rng,
+            &mut t,
+            &mut [],
+        );
+        for (i, trial) in t.chunks_exact(d).enumerate() {
+            let changed = trial.iter().zip(old.row(i)).filter(|(a, b)| a != b).count();
+            assert_eq!(changed, 1, "member {i}");
         }
     }
 
@@ -163,16 +236,17 @@ mod tests {
         let b = Bounds::new(vec![-100.0; d], vec![100.0; d], None).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         for _ in 0..50 {
-            let mut t = vec![0.0; d];
-            build_trial(
+            let mut all = vec![0.0; 4 * d];
+            build_trials(
                 Strategy::Best1Bin,
                 [1.0, 1.0],
                 &old,
-                0,
                 &b,
                 &mut rng,
-                &mut t,
+                &mut all,
+                &mut [],
             );
+            let t = &all[..d];
             let ok = (1..4).any(|r1| {
                 (1..4).any(|r2| {
                     r1 != r2 && (0..d).all(|j| t[j] == x[2 + j] + x[r1 * 2 + j] - x[r2 * 2 + j])

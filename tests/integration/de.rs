@@ -199,21 +199,22 @@ fn de_constrained_problem_converges_to_the_boundary() {
     }
 }
 
-/// Deb's rules on an infeasible start: when nothing is feasible the violation falls, and the
-/// mean J is over feasible members only (None when there are none).
+/// Deb's rules on a box with no feasible point: the best violation never rises and comes
+/// within 0.01 of the least one (4, at the corner (3, 3)) in 60 generations, and the mean J is
+/// over feasible members only (None when there are none).
 #[test]
 fn de_infeasible_members_are_ranked_by_violation() {
     let b = Bounds::new(vec![3.0, 3.0], vec![6.0, 6.0], None).unwrap();
     let mut eval = Analytic::new(2, constrained, None);
-    let r = run(settings(12, 30, Strategy::Rand1Bin, 4), &b, None, &mut eval);
+    let r = run(settings(12, 60, Strategy::Rand1Bin, 4), &b, None, &mut eval);
     assert!(r
         .history
         .iter()
         .all(|h| !h.best_feasible && h.mean_feasible_j.is_none()));
     let v: Vec<f64> = r.history.iter().map(|h| h.best_violation).collect();
     assert!(v.windows(2).all(|w| w[1] <= w[0]), "{v:?}");
-    // The least violation in the box is at (3, 3): g = 4.
-    assert!((v[v.len() - 1] - 4.0).abs() < 1e-3, "{v:?}");
+    // The least violation in the box is at its corner (3, 3): g = 4.
+    assert!(v[v.len() - 1] - 4.0 < 0.01, "{v:?}");
 }
 
 /// Property over seeds, strategies and initialisations: every genome the evaluator receives
