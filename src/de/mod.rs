@@ -28,8 +28,8 @@
 //! # Reproducibility
 //! One seeded `ChaCha8Rng`, used only here, on the host, in a fixed order of draws (each
 //! sampling and trial function states its order); evaluators are deterministic functions of
-//! their inputs. Same seed, settings and evaluator ⇒ the same run bit for bit, whatever the thread
-//! count. [`DeState`] holds everything, the generator's position included, so a resumed run
+//! their inputs. Same seed, settings and evaluator ⇒ the same run bit for bit, whatever the
+//! thread count. [`DeState`] holds everything, the generator's position included, so a resumed run
 //! ends bit-identical to an uninterrupted one.
 
 mod bounds;
@@ -143,7 +143,10 @@ impl Optimizer {
             return Err(Error::field(
                 "de.init",
                 "sobol",
-                format!("random or lhs: the Sobol table covers at most {SOBOL_MAX_GENES} genes, these bounds have {d}"),
+                format!(
+                    "random or lhs: the Sobol table covers at most {SOBOL_MAX_GENES} genes, \
+                     these bounds have {d}"
+                ),
             ));
         }
         let baseline = match baseline {
