@@ -255,3 +255,42 @@ fn kill_9_and_resume_end_exactly_as_an_uninterrupted_run() {
     assert_eq!(strip(&whole), strip(&killed));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// DE settings in a scenario file's `[de]` table are checked like the flags, naming the field.
+#[test]
+fn bad_de_table_fields_are_usage_errors() {
+    let dir = temp_dir("de-table");
+    let base = "name = \"t\"\n[path]\nkind = \"circle\"\ncenter_m = [2000.0, 2000.0]\nradius_m = 2000.0\ndirection = \"clockwise\"\n";
+    let cases = [
+        ("[de]\npop = 2\n", "--pop"),
+        ("[de]\nstrategy = \"best9\"\n", "best9"),
+        ("[de]\nmutation = 0.5\n", "mutation"),
+        (
+            "[de]\ninitial_population = [[1.0, 2.0]]\n",
+            "initial_population",
+        ),
+        ("[de]\nstagnation_tol = -1.0\n", "stagnation_tol"),
+    ];
+    for (i, (table, needle)) in cases.iter().enumerate() {
+        let file = dir.join(format!("s{i}.toml"));
+        std::fs::write(&file, format!("{base}{table}")).unwrap();
+        let out_dir = dir.join(format!("out{i}"));
+        let out = detune(&[
+            "tune",
+            "--scenario",
+            file.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{table}: {stderr}");
+        assert!(
+            stderr.contains(needle),
+            "{table}: stderr does not name {needle}: {stderr}"
+        );
+        assert!(!out_dir.exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
