@@ -27,6 +27,9 @@ pub enum Command {
     /// Standard IMO manoeuvres (turning circle, zig-zag) with a prescribed rudder, calm water.
     #[command(subcommand)]
     Maneuver(ManeuverCommand),
+    /// Re-tune the gains online along the voyage (receding-horizon DE) and compare with fixed
+    /// baseline and offline-tuned gains.
+    Adapt(AdaptArgs),
     /// Print a preset ship or a built-in scenario as TOML (a starting point for your own files).
     Show(ShowArgs),
 }
@@ -223,4 +226,61 @@ pub struct ZigzagArgs {
     /// Common options.
     #[command(flatten)]
     pub common: ManeuverCommon,
+}
+
+/// `detune adapt`.
+#[derive(Debug, Args)]
+pub struct AdaptArgs {
+    /// The scenario (default: paper-circle-changing, whose sea changes at 800 s).
+    #[arg(long, default_value = "paper-circle-changing")]
+    pub scenario: String,
+    /// Ship preset or file; default: the scenario's.
+    #[arg(long)]
+    pub ship: Option<String>,
+    /// Run length [s].
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// RK4 step [s].
+    #[arg(long, allow_negative_numbers = true)]
+    pub dt: Option<f64>,
+    /// Rudder-effort weight λ5.
+    #[arg(long, allow_negative_numbers = true)]
+    pub rudder_weight: Option<f64>,
+    /// Re-tune every S seconds of simulated time (default 50).
+    #[arg(long, allow_negative_numbers = true)]
+    pub retune_every: Option<f64>,
+    /// Horizon of each candidate's run [s] (default 300).
+    #[arg(long, allow_negative_numbers = true)]
+    pub horizon: Option<f64>,
+    /// Population per re-tune (default 20).
+    #[arg(long)]
+    pub pop: Option<usize>,
+    /// Generations per re-tune (default 8).
+    #[arg(long)]
+    pub generations: Option<usize>,
+    /// Seed (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Perturb the optimiser's model by up to this fraction (hull derivatives, wind and current
+    /// speed, wave height), e.g. 0.1 for ±10 %.
+    #[arg(long, allow_negative_numbers = true)]
+    pub model_mismatch: Option<f64>,
+    /// Offline-tuned gains to compare with (default: tune them now on the whole voyage).
+    #[arg(long, value_name = "K0,K1,K2,K3,K4,K5")]
+    pub offline_gains: Option<String>,
+    /// Generations of the offline tune (default 50, NP 60).
+    #[arg(long)]
+    pub offline_generations: Option<usize>,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run folder (default: a new folder under runs/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Do not write figures.
+    #[arg(long)]
+    pub no_plots: bool,
 }

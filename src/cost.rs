@@ -218,6 +218,8 @@ pub struct CostAccumulator<T: Real> {
     after_sum_phi: KahanSum<T>,
     last_third_sum_y2: KahanSum<T>,
     last_third_max_y: T,
+    /// Step the cost counts from (0, or the snapshot a horizon starts at).
+    origin_step: usize,
 }
 
 /// Cost state frozen at a step (for snapshots).
@@ -246,7 +248,25 @@ impl<T: Real> CostAccumulator<T> {
             after_sum_phi: KahanSum::new(),
             last_third_sum_y2: KahanSum::new(),
             last_third_max_y: T::zero(),
+            origin_step: 0,
         }
+    }
+
+    /// Starts a fresh cost from step `origin` on (a re-tuning horizon, SPEC §8): every sum
+    /// and metric restarts, while what describes the rudder's recent motion — the chattering
+    /// window, the last angle and increment — and the runaway flag carry over, so the horizon's
+    /// chattering measure continues the voyage's.
+    pub fn restart_at(&mut self, c: &CostConsts<T>, origin: usize) {
+        let fresh = CostAccumulator::new(c, T::zero(), self.alive);
+        *self = CostAccumulator {
+            alive: self.alive,
+            prev_delta_deg: self.prev_delta_deg,
+            prev_increment: self.prev_increment,
+            window: std::mem::take(&mut self.window),
+            chatter_now: self.chatter_now,
+            origin_step: origin,
+            ..fresh
+        };
     }
 
     /// The current chattering measure M [deg] (after the last sample).
@@ -325,7 +345,9 @@ impl<T: Real> CostAccumulator<T> {
         self.reversals += T::select(live.and(reversal), one, zero);
         self.chatter_total.add(T::select(live, chatter_step, zero));
         self.max_abs_delta = keep(self.max_abs_delta.max(delta_deg.abs()), self.max_abs_delta);
-        let k_t = T::from_f64(k as f64);
+        // Metrics count samples from the origin (a horizon's first sample is 1).
+        let k_rel = k - self.origin_step;
+        let k_t = T::from_f64(k_rel as f64);
         let exceed = live.and(abs_y.ge(c.settle_threshold));
         self.last_exceed_step = T::select(exceed, k_t, self.last_exceed_step);
         let reset = |sum: &mut KahanSum<T>, add: T| {
@@ -343,7 +365,7 @@ impl<T: Real> CostAccumulator<T> {
             zero,
             keep(self.after_max_y.max(abs_y), self.after_max_y),
         );
-        if k > (2 * c.steps) / 3 {
+        if k_rel > (2 * c.steps) / 3 {
             self.last_third_sum_y2.add(T::select(live, y2, zero));
             self.last_third_max_y = keep(self.last_third_max_y.max(abs_y), self.last_third_max_y);
         }

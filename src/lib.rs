@@ -6,6 +6,7 @@
 //! [`eval::Evaluator`] seam. The contract is the project's SPEC (model, controller, cost,
 //! optimiser and scenario); module docs cite its sections.
 
+pub mod adapt;
 pub mod cli;
 pub mod commands;
 pub mod config;
@@ -22,5 +23,6 @@ pub mod report;
 pub mod scenario;
 pub mod ship;
 pub mod sim;
+pub mod voyage;
 
 pub use error::{Error, Result};

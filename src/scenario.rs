@@ -25,7 +25,26 @@ pub const BUILTIN_SCENARIOS: &[&str] = &[
     "paper-circle-wind",
     "paper-circle-current",
     "paper-circle-waves",
+    "paper-circle-changing",
 ];
+
+/// A change of the sea along the voyage: from `at_s` on, each disturbance given here replaces
+/// the one in force (the others stay).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceChange {
+    /// Time the change happens [s] (rounded to the step; after the previous change).
+    pub at_s: f64,
+    /// New wind.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<Wind>,
+    /// New current.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current: Option<Current>,
+    /// New waves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waves: Option<Waves>,
+}
 
 /// Initial state of the ship (paper: at the origin heading north at 20 kn, at rest otherwise).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -224,6 +243,9 @@ pub struct ScenarioSpec {
     /// Cost.
     #[serde(default)]
     pub cost: CostSpec,
+    /// Changes of the sea along the voyage, in time order (`[[changes]]` tables).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub changes: Vec<DisturbanceChange>,
     /// DE settings for `detune tune` (absent: the defaults, overridden by flags).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub de: Option<crate::de::DeSettings>,
@@ -247,8 +269,24 @@ impl ScenarioSpec {
     pub fn builtin(name: &str) -> Result<Self> {
         let paper = Disturbances::paper();
         let calm = Disturbances::calm();
+        let mut changes = Vec::new();
         let sea = match name {
             "paper-circle" => paper.clone(),
+            "paper-circle-changing" => {
+                // Something to adapt to (SPEC §8): at 800 s the wind veers 90° (the waves with
+                // it) and the current doubles.
+                let mut wind = paper.wind.clone();
+                wind.from_deg += 90.0;
+                let mut current = paper.current.clone();
+                current.speed_ms *= 2.0;
+                changes.push(DisturbanceChange {
+                    at_s: 800.0,
+                    wind: Some(wind),
+                    current: Some(current),
+                    waves: None,
+                });
+                paper.clone()
+            }
             "paper-circle-calm" => calm.clone(),
             "paper-circle-wind" => Disturbances {
                 wind: paper.wind.clone(),
@@ -280,6 +318,7 @@ impl ScenarioSpec {
             controller: ControllerSpec::default(),
             simulation: SimulationSpec::default(),
             cost: CostSpec::default(),
+            changes,
             de: None,
         })
     }
@@ -291,6 +330,27 @@ impl ScenarioSpec {
             current: self.current.clone(),
             waves: self.waves.clone(),
         }
+    }
+
+    /// The disturbances in force after each change, with the step each starts at: the first
+    /// entry is the initial sea at step 0.
+    pub fn sea_schedule(&self) -> Vec<(usize, Disturbances)> {
+        let dt = self.simulation.dt_s;
+        let mut sea = self.disturbances();
+        let mut out = vec![(0, sea.clone())];
+        for c in &self.changes {
+            if let Some(w) = &c.wind {
+                sea.wind = w.clone();
+            }
+            if let Some(w) = &c.current {
+                sea.current = w.clone();
+            }
+            if let Some(w) = &c.waves {
+                sea.waves = w.clone();
+            }
+            out.push(((c.at_s / dt).round() as usize, sea.clone()));
+        }
+        out
     }
 
     /// Reads a scenario TOML file.
@@ -432,6 +492,20 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
         "deg/s",
     )?;
     s.disturbances().validate("")?;
+    let mut previous = 0.0;
+    for (i, c) in s.changes.iter().enumerate() {
+        in_range(
+            &format!("changes[{i}].at_s"),
+            c.at_s,
+            previous + s.simulation.dt_s,
+            s.simulation.duration_s,
+            "s (after the previous change, within the run)",
+        )?;
+        previous = c.at_s;
+    }
+    for (i, (_, sea)) in s.sea_schedule().iter().enumerate().skip(1) {
+        sea.validate(&format!("changes[{}].", i - 1))?;
+    }
     s.path.legs::<f64>()?;
 
     let sim = &s.simulation;

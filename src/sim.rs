@@ -99,8 +99,13 @@ pub struct SimParams<T> {
 }
 
 impl<T: Real> SimParams<T> {
-    /// Converts a validated scenario.
+    /// Converts a validated scenario (its initial sea).
     pub fn new(sc: &Scenario) -> Result<Self> {
+        Self::with_sea(sc, &sc.spec.disturbances())
+    }
+
+    /// Converts a validated scenario with the sea `sea` in place of its own.
+    pub fn with_sea(sc: &Scenario, sea: &crate::env::Disturbances) -> Result<Self> {
         let f = T::from_f64;
         let s = &sc.spec;
         let dt = s.simulation.dt_s;
@@ -110,7 +115,7 @@ impl<T: Real> SimParams<T> {
         let max_rudder = s.steering.max_angle_deg.to_radians();
         Ok(SimParams {
             ship: MmgConsts::new(&sc.ship, sc.propeller_rps),
-            env: EnvConsts::new(&s.disturbances(), &sc.ship),
+            env: EnvConsts::new(sea, &sc.ship),
             legs: s.path.legs()?,
             steering: SteeringConsts {
                 max_angle: f(max_rudder),

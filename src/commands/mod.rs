@@ -1,5 +1,6 @@
 //! The subcommands: each turns validated configuration into work and output.
 
+pub mod adapt;
 pub mod figures;
 pub mod tune;
 
@@ -11,7 +12,7 @@ use crate::config::{parse_gains, scenario_from_args};
 use crate::error::{Error, Result};
 use crate::maneuver::{turning_run, zigzag_run, ManeuverSeries, TurningOptions, ZigzagOptions};
 use crate::report::summary::{write_atomic, RunSummary};
-use crate::sim::{simulate, SimParams, Trajectory};
+use crate::sim::Trajectory;
 
 /// Runs the command line.
 pub fn run(cli: Cli) -> Result<()> {
@@ -21,6 +22,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Maneuver(m) => maneuver_command(&m),
         Command::Tune(args) => tune::tune_command(&args, false),
         Command::Compare(args) => tune::tune_command(&args, true),
+        Command::Adapt(args) => adapt::adapt_command(&args),
     }
 }
 
@@ -45,9 +47,9 @@ fn simulate_command(args: &SimulateArgs) -> Result<()> {
         Some(text) => parse_gains(text)?,
         None => sc.spec.controller.baseline_gains,
     };
-    let params = SimParams::<f64>::new(&sc)?;
+    let voyage = crate::voyage::Voyage::<f64>::new(&sc)?;
     let mut trajectory = Trajectory::default();
-    let cost = simulate(&params, &gains, &mut trajectory);
+    let cost = voyage.simulate(&gains, &mut trajectory);
     let summary = RunSummary::new(&sc, gains, cost, "cpu-f64");
     if let Some(dir) = &args.out {
         ensure_dir(dir)?;

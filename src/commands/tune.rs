@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::eval::{Counted, CpuEvaluator, Evaluator};
 use crate::report::summary::{write_atomic, RunSummary};
 use crate::scenario::Scenario;
-use crate::sim::{simulate, SimParams, Trajectory};
+use crate::sim::Trajectory;
 
 /// Name of the checkpoint file in a run folder.
 pub const CHECKPOINT: &str = "checkpoint.json";
@@ -328,11 +328,11 @@ fn finish(
 ) -> Result<()> {
     let gains: [f64; 6] = std::array::from_fn(|i| result.best_genome[i]);
     let baseline_gains = sc.spec.controller.baseline_gains;
-    let params = SimParams::<f64>::new(sc)?;
+    let voyage = crate::voyage::Voyage::<f64>::new(sc)?;
     let mut best_traj = Trajectory::default();
-    let best_cost = simulate(&params, &gains, &mut best_traj);
+    let best_cost = voyage.simulate(&gains, &mut best_traj);
     let mut base_traj = Trajectory::default();
-    let base_cost = simulate(&params, &baseline_gains, &mut base_traj);
+    let base_cost = voyage.simulate(&baseline_gains, &mut base_traj);
     let best = RunSummary::new(
         sc,
         gains,

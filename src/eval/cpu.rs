@@ -8,11 +8,12 @@ use crate::cost::CostSummary;
 use crate::error::{Error, Result};
 use crate::real::Scalar;
 use crate::scenario::Scenario;
-use crate::sim::{simulate, NoSink, SimParams};
+use crate::sim::{NoSink, SimParams};
+use crate::voyage::Voyage;
 
 /// Evaluates ISMC genomes on the CPU in precision `T` (`f64` is the reference).
 pub struct CpuEvaluator<T> {
-    params: SimParams<T>,
+    voyage: Voyage<T>,
     pool: rayon::ThreadPool,
     threads: usize,
 }
@@ -20,27 +21,26 @@ pub struct CpuEvaluator<T> {
 impl<T: Scalar> CpuEvaluator<T> {
     /// A backend for `scenario` on `threads` threads (0: all cores).
     pub fn new(scenario: &Scenario, threads: usize) -> Result<Self> {
-        let params = SimParams::new(scenario)?;
-        Self::from_params(params, threads)
+        Self::from_voyage(Voyage::new(scenario)?, threads)
     }
 
-    /// A backend for prepared parameters.
-    pub fn from_params(params: SimParams<T>, threads: usize) -> Result<Self> {
+    /// A backend for a prepared voyage.
+    pub fn from_voyage(voyage: Voyage<T>, threads: usize) -> Result<Self> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| Error::Runtime(format!("cannot start {threads} CPU threads: {e}")))?;
         let threads = pool.current_num_threads();
         Ok(CpuEvaluator {
-            params,
+            voyage,
             pool,
             threads,
         })
     }
 
-    /// The simulation parameters.
+    /// The simulation parameters at t = 0.
     pub fn params(&self) -> &SimParams<T> {
-        &self.params
+        self.voyage.first()
     }
 
     fn precision() -> &'static str {
@@ -58,14 +58,14 @@ impl<T: Scalar> Evaluator for CpuEvaluator<T> {
     }
 
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
-        let params = &self.params;
+        let voyage = &self.voyage;
         self.pool.install(|| {
             genomes
                 .par_chunks_exact(GENES)
                 .zip(out.par_iter_mut())
                 .for_each(|(genome, slot)| {
                     let gains = std::array::from_fn(|i| T::from_f64(genome[i]));
-                    *slot = simulate(params, &gains, &mut NoSink);
+                    *slot = voyage.simulate(&gains, &mut NoSink);
                 });
         });
         Ok(())
