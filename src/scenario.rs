@@ -498,8 +498,8 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
             &format!("changes[{i}].at_s"),
             c.at_s,
             previous + s.simulation.dt_s,
-            s.simulation.duration_s,
-            "s (after the previous change, within the run)",
+            1e5,
+            "s (after the previous change; a change after the run's end never happens)",
         )?;
         previous = c.at_s;
     }

@@ -3,6 +3,7 @@
 #[macro_use]
 mod common;
 
+mod adapt;
 mod cli;
 mod closed_loop;
 mod controller;
