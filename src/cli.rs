@@ -172,6 +172,19 @@ pub struct TuneArgs {
     /// Do not write figures.
     #[arg(long)]
     pub no_plots: bool,
+    /// Robust tuning: score every candidate over N seas drawn from the scenario's `[ensemble]`
+    /// distributions (defaults around the paper's sea); reports out-of-sample results.
+    #[arg(long)]
+    pub ensemble: Option<usize>,
+    /// Seed of the ensemble draws (default 0).
+    #[arg(long)]
+    pub ensemble_seed: Option<u64>,
+    /// Aggregate of J over the ensemble: mean, worst, worst-decile (default mean).
+    #[arg(long)]
+    pub ensemble_statistic: Option<String>,
+    /// Members of the fresh out-of-sample ensemble (default max(4 N, 32)).
+    #[arg(long)]
+    pub out_of_sample: Option<usize>,
 }
 
 /// `detune maneuver ...`.

@@ -13,6 +13,7 @@ pub mod config;
 pub mod control;
 pub mod cost;
 pub mod de;
+pub mod ensemble;
 pub mod env;
 pub mod error;
 pub mod eval;

@@ -246,6 +246,9 @@ pub struct ScenarioSpec {
     /// Changes of the sea along the voyage, in time order (`[[changes]]` tables).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub changes: Vec<DisturbanceChange>,
+    /// Disturbance ensemble for robust tuning (absent or 0 members: tune on this sea alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ensemble: Option<crate::ensemble::EnsembleSpec>,
     /// DE settings for `detune tune` (absent: the defaults, overridden by flags).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub de: Option<crate::de::DeSettings>,
@@ -319,6 +322,7 @@ impl ScenarioSpec {
             simulation: SimulationSpec::default(),
             cost: CostSpec::default(),
             changes,
+            ensemble: None,
             de: None,
         })
     }
@@ -520,6 +524,9 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
         ));
     }
 
+    if let Some(e) = &s.ensemble {
+        e.validate()?;
+    }
     let c = &s.controller;
     in_range("controller.epsilon", c.epsilon, 0.0, 1.0, "rad/s")?;
     validate_bounds(&c.lower, &c.upper)?;

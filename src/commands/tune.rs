@@ -14,6 +14,7 @@ use crate::de::{
     Bounds, DeResult, DeSettings, DeState, GenerationStats, Init, Observer, Optimizer, StopReason,
     Strategy,
 };
+use crate::ensemble::{EnsembleEvaluator, EnsembleSpec, Statistic};
 use crate::error::{Error, Result};
 use crate::eval::{Counted, CpuEvaluator, Evaluator};
 use crate::report::summary::{write_atomic, RunSummary};
@@ -75,9 +76,10 @@ fn fnv1a(text: &str) -> String {
 
 /// What a checkpoint is tied to: the scenario (without its `[de]` table), the ship data and the
 /// backend kind (backends differ in precision, so a resume must use the same one).
-pub fn run_digest(sc: &Scenario, backend: &str) -> Result<String> {
+pub fn run_digest(sc: &Scenario, backend: &str, ensemble: Option<&EnsembleSpec>) -> Result<String> {
     let mut spec = sc.spec.clone();
     spec.de = None;
+    spec.ensemble = ensemble.cloned();
     let ship = toml::to_string(&sc.ship)
         .map_err(|e| Error::Runtime(format!("cannot encode ship: {e}")))?;
     Ok(format!(
@@ -106,6 +108,65 @@ pub fn make_evaluator(
             }
         },
     }
+}
+
+/// The evaluator for a tune: one scenario, or an ensemble of drawn seas (one evaluator per
+/// member, aggregated on the host).
+fn make_tune_evaluator(
+    choice: BackendChoice,
+    sc: &Scenario,
+    ensemble: Option<&EnsembleSpec>,
+    threads: usize,
+) -> Result<Box<dyn Evaluator>> {
+    let Some(e) = ensemble else {
+        return make_evaluator(choice, sc, threads);
+    };
+    let first = make_evaluator(choice, sc, threads)?;
+    // Auto decided once: every member runs where the first would.
+    let kind = if first.describe().starts_with("gpu") {
+        BackendChoice::Gpu
+    } else if first.describe().starts_with("cpu-f32") {
+        BackendChoice::CpuF32
+    } else {
+        BackendChoice::Cpu
+    };
+    let members = e
+        .draw(sc, e.members, e.seed)?
+        .iter()
+        .map(|m| make_evaluator(kind, m, threads))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Box::new(EnsembleEvaluator::new(members, e.aggregate)?))
+}
+
+/// The ensemble of a tune: the scenario's `[ensemble]` table with the flags on top; `None`
+/// without members.
+pub fn ensemble_spec(sc: &Scenario, args: &TuneArgs) -> Result<Option<EnsembleSpec>> {
+    let mut e = sc.spec.ensemble.clone().unwrap_or_default();
+    if let Some(n) = args.ensemble {
+        if n == 0 {
+            return Err(Error::field("--ensemble", n, "1 to 4096 members"));
+        }
+        e.members = n;
+    }
+    if let Some(s) = args.ensemble_seed {
+        e.seed = s;
+    }
+    if let Some(st) = &args.ensemble_statistic {
+        e.aggregate.statistic = match st.as_str() {
+            "mean" => Statistic::Mean,
+            "worst" => Statistic::Worst,
+            "worst-decile" => Statistic::WorstDecile,
+            _ => {
+                return Err(Error::unknown(
+                    "--ensemble-statistic",
+                    st,
+                    &["mean", "worst", "worst-decile"],
+                ))
+            }
+        };
+    }
+    e.validate()?;
+    Ok((e.members > 0).then_some(e))
 }
 
 fn gpu_evaluator(_sc: &Scenario) -> Result<Box<dyn Evaluator>> {
@@ -241,9 +302,16 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
     let sc = scenario_from_args(&args.scenario)?;
     let settings = de_settings(&sc, args)?;
     let bounds = Bounds::ismc(&sc.spec.controller)?;
+    let ensemble = ensemble_spec(&sc, args)?;
+    if let Some(n) = args.out_of_sample {
+        if !(1..=4096).contains(&n) {
+            return Err(Error::field("--out-of-sample", n, "1 to 4096 members"));
+        }
+    }
     if args.print_config {
         let mut spec = sc.spec.clone();
         spec.de = Some(settings);
+        spec.ensemble = ensemble;
         return print_stdout(&spec.to_toml()?);
     }
     if let Some(t) = args.threads {
@@ -268,9 +336,9 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         None => None,
     };
 
-    let mut backend = make_evaluator(args.backend, &sc, threads)?;
+    let mut backend = make_tune_evaluator(args.backend, &sc, ensemble.as_ref(), threads)?;
     let described = backend.describe();
-    let digest = run_digest(&sc, backend_kind(&described))?;
+    let digest = run_digest(&sc, backend_kind(&described), ensemble.as_ref())?;
     let baseline = sc.spec.controller.baseline_gains;
     let mut optimizer = match resume_state {
         Some(state) => Optimizer::resume(settings.clone(), bounds, &digest, state)?,
@@ -284,6 +352,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
     ensure_dir(&dir)?;
     let mut config = sc.spec.clone();
     config.de = Some(settings.clone());
+    config.ensemble = ensemble.clone();
     write_atomic(&dir.join("config.toml"), config.to_toml()?.as_bytes())?;
     eprintln!(
         "{} {} on {}: NP {} x G {}, {} steps per run, backend {described}; run folder {}",
