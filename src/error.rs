@@ -55,6 +55,9 @@ pub enum Error {
     /// A failure while running (not caused by the inputs).
     #[error("{0}")]
     Runtime(String),
+    /// A failure of the GPU backend (no adapter, validation, device lost, read-back).
+    #[error(transparent)]
+    Gpu(#[from] crate::gpu::GpuError),
 }
 
 impl Error {

@@ -11,6 +11,7 @@ pub mod cost;
 pub mod env;
 pub mod error;
 pub mod eval;
+pub mod gpu;
 pub mod path;
 pub mod real;
 pub mod scenario;

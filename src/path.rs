@@ -203,7 +203,7 @@ pub struct PathErrors<T> {
 
 /// Smallest distance from a circle's centre used in the projection [m]; runs stop long before
 /// (1 − κ y_e < 0.05 is a runaway).
-const MIN_RADIUS: f64 = 1e-3;
+pub const MIN_RADIUS: f64 = 1e-3;
 
 /// Projects the ship position (x, y) with heading (cos ψ, sin ψ) on `leg`.
 #[inline(always)]

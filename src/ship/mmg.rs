@@ -259,9 +259,9 @@ impl MmgConsts<f64> {
 
 /// Smallest speed through the water used to form v' and r' [m/s]. Runs stop long before
 /// (u < 0.1 U0 is a runaway), so it only keeps a dead lane's arithmetic finite.
-const MIN_SPEED: f64 = 1e-3;
+pub const MIN_SPEED: f64 = 1e-3;
 /// Smallest advance ratio in the propeller-race formula (K_T/J² is singular at J = 0).
-const MIN_ADVANCE_RATIO: f64 = 1e-3;
+pub const MIN_ADVANCE_RATIO: f64 = 1e-3;
 
 /// Hull, propeller and rudder forces at midship (reference ship-model.md §1.4–1.6), from the
 /// velocities through the water and the rudder angle.

@@ -1,1 +1,3 @@
 //! Integration tests: one binary, so the heavy dependencies link once.
+mod gpu;
+fn main() {}

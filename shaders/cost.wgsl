@@ -1,0 +1,177 @@
+// Twin of src/cost.rs: the cost J, feasibility, violation and the metrics' raw totals (SPEC §6),
+// accumulated per lane after every step. The update is branch-free on lane values exactly as
+// the Rust one is, so a lane that runs away at a sample updates its sums the same way (Kahan
+// adds of zero included) and then stops.
+
+struct KahanSum {
+    sum: f32,
+    compensation: f32,
+}
+
+struct CostSample {
+    y_e: f32,
+    phi_e: f32,
+    delta: f32,
+    u: f32,
+    v: f32,
+    r: f32,
+    curvature: f32,
+}
+
+// The chattering window lives here, in the lane's private (function) memory.
+struct CostAccumulator {
+    terms: array<KahanSum, 5>,
+    violation: KahanSum,
+    alive: bool,
+    bound_broken: bool,
+    steps_run: u32,
+    prev_delta_deg: f32,
+    prev_increment: f32,
+    window: array<f32, MAX_CHATTER_WINDOW>,
+    chatter_now: f32,
+    reversals: u32,
+    chatter_total: KahanSum,
+    max_abs_delta: f32,
+    last_exceed_step: u32,
+    after_sum_y2: KahanSum,
+    after_max_y: f32,
+    after_sum_phi: KahanSum,
+    last_third_sum_y2: KahanSum,
+    last_third_max_y: f32,
+}
+
+// Twin of `KahanSum::add` (by value: the sum with x added). The summation order is the CPU's,
+// step by step, so the f32 sums over 10⁴ steps agree with the CPU f32 path to the last bits.
+fn kahan_sum_add(s: KahanSum, x: f32) -> KahanSum {
+    let y = x - s.compensation;
+    let t = s.sum + y;
+    return KahanSum(t, (t - s.sum) - y);
+}
+
+// Twin of `CostAccumulator::new` (WGSL zero-initialises the rest).
+fn cost_accumulator_new(initial_delta: f32, alive: bool) -> CostAccumulator {
+    var acc: CostAccumulator;
+    acc.alive = alive;
+    acc.bound_broken = false;
+    acc.prev_delta_deg = initial_delta * RAD_TO_DEG;
+    return acc;
+}
+
+// Twin of `CostAccumulator::runs_away`: divergence found by magnitude at a step end.
+fn cost_accumulator_runs_away(c: CostParams, s: CostSample) -> bool {
+    let within = abs(s.y_e) <= c.runaway_track
+        && s.u >= c.surge_lo
+        && s.u <= c.surge_hi
+        && abs(s.v) <= c.max_sway
+        && abs(s.r) <= c.max_yaw_rate
+        && (1.0 - s.curvature * s.y_e) >= c.min_path_scale;
+    return !within;
+}
+
+// Twin of the `reset` closure in `CostAccumulator::update`: add (if live), then zero the sum
+// and its compensation where `exceed` restarts the after-settling window.
+fn kahan_sum_add_or_reset(s: KahanSum, add: f32, live: bool, exceed: bool) -> KahanSum {
+    let kept = kahan_sum_add(s, select(0.0, add, live));
+    return KahanSum(select(kept.sum, 0.0, exceed), select(kept.compensation, 0.0, exceed));
+}
+
+// Twin of `CostAccumulator::update`: accumulates sample `k` (1-based step index).
+fn cost_accumulator_update(acc: ptr<function, CostAccumulator>, c: CostParams, k: u32, s: CostSample) {
+    let live = (*acc).alive && !cost_accumulator_runs_away(c, s);
+
+    let delta_deg = s.delta * RAD_TO_DEG;
+    let increment = delta_deg - (*acc).prev_delta_deg;
+    let reversal = increment * (*acc).prev_increment < 0.0;
+    let chatter_step = select(0.0, abs(increment), reversal);
+    let slot = (k - 1u) % c.window;
+    (*acc).window[slot] = select((*acc).window[slot], chatter_step, live);
+    // M = Σ of the window, added in index order from zero exactly as the CPU adds it. Entries at
+    // and past `c.window` are never written and stay 0, and x + 0 = x, so adding all
+    // MAX_CHATTER_WINDOW entries gives the CPU's sum bit for bit. It is written out instead of
+    // looped because lavapipe (llvmpipe) caps the loop iterations of one invocation at 65535 in
+    // total, inner loops included: a 50-step inner loop would end a run after ~1260 steps.
+    const_assert MAX_CHATTER_WINDOW == 128u;
+    var measure = 0.0;
+    measure = measure + (*acc).window[0] + (*acc).window[1] + (*acc).window[2] + (*acc).window[3] + (*acc).window[4] + (*acc).window[5] + (*acc).window[6] + (*acc).window[7];
+    measure = measure + (*acc).window[8] + (*acc).window[9] + (*acc).window[10] + (*acc).window[11] + (*acc).window[12] + (*acc).window[13] + (*acc).window[14] + (*acc).window[15];
+    measure = measure + (*acc).window[16] + (*acc).window[17] + (*acc).window[18] + (*acc).window[19] + (*acc).window[20] + (*acc).window[21] + (*acc).window[22] + (*acc).window[23];
+    measure = measure + (*acc).window[24] + (*acc).window[25] + (*acc).window[26] + (*acc).window[27] + (*acc).window[28] + (*acc).window[29] + (*acc).window[30] + (*acc).window[31];
+    measure = measure + (*acc).window[32] + (*acc).window[33] + (*acc).window[34] + (*acc).window[35] + (*acc).window[36] + (*acc).window[37] + (*acc).window[38] + (*acc).window[39];
+    measure = measure + (*acc).window[40] + (*acc).window[41] + (*acc).window[42] + (*acc).window[43] + (*acc).window[44] + (*acc).window[45] + (*acc).window[46] + (*acc).window[47];
+    measure = measure + (*acc).window[48] + (*acc).window[49] + (*acc).window[50] + (*acc).window[51] + (*acc).window[52] + (*acc).window[53] + (*acc).window[54] + (*acc).window[55];
+    measure = measure + (*acc).window[56] + (*acc).window[57] + (*acc).window[58] + (*acc).window[59] + (*acc).window[60] + (*acc).window[61] + (*acc).window[62] + (*acc).window[63];
+    measure = measure + (*acc).window[64] + (*acc).window[65] + (*acc).window[66] + (*acc).window[67] + (*acc).window[68] + (*acc).window[69] + (*acc).window[70] + (*acc).window[71];
+    measure = measure + (*acc).window[72] + (*acc).window[73] + (*acc).window[74] + (*acc).window[75] + (*acc).window[76] + (*acc).window[77] + (*acc).window[78] + (*acc).window[79];
+    measure = measure + (*acc).window[80] + (*acc).window[81] + (*acc).window[82] + (*acc).window[83] + (*acc).window[84] + (*acc).window[85] + (*acc).window[86] + (*acc).window[87];
+    measure = measure + (*acc).window[88] + (*acc).window[89] + (*acc).window[90] + (*acc).window[91] + (*acc).window[92] + (*acc).window[93] + (*acc).window[94] + (*acc).window[95];
+    measure = measure + (*acc).window[96] + (*acc).window[97] + (*acc).window[98] + (*acc).window[99] + (*acc).window[100] + (*acc).window[101] + (*acc).window[102] + (*acc).window[103];
+    measure = measure + (*acc).window[104] + (*acc).window[105] + (*acc).window[106] + (*acc).window[107] + (*acc).window[108] + (*acc).window[109] + (*acc).window[110] + (*acc).window[111];
+    measure = measure + (*acc).window[112] + (*acc).window[113] + (*acc).window[114] + (*acc).window[115] + (*acc).window[116] + (*acc).window[117] + (*acc).window[118] + (*acc).window[119];
+    measure = measure + (*acc).window[120] + (*acc).window[121] + (*acc).window[122] + (*acc).window[123] + (*acc).window[124] + (*acc).window[125] + (*acc).window[126] + (*acc).window[127];
+    (*acc).chatter_now = select((*acc).chatter_now, measure, live);
+    let excess = (measure - c.chatter_target_deg) / c.chatter_target_deg;
+    let chatter_index = select(max(excess, 0.0), excess, c.two_sided != 0u);
+
+    let y2 = s.y_e * s.y_e;
+    let rudder_nd = s.delta / c.max_rudder;
+    (*acc).terms[0] = kahan_sum_add((*acc).terms[0], select(0.0, c.w_track * y2, live));
+    (*acc).terms[1] = kahan_sum_add((*acc).terms[1], select(0.0, c.w_heading * s.phi_e * s.phi_e, live));
+    (*acc).terms[2] = kahan_sum_add((*acc).terms[2], select(0.0, c.w_chatter * chatter_index * chatter_index, live));
+    (*acc).terms[3] = kahan_sum_add((*acc).terms[3], select(0.0, c.w_yaw_rate * s.r * s.r, live));
+    (*acc).terms[4] = kahan_sum_add((*acc).terms[4], select(0.0, c.w_rudder * rudder_nd * rudder_nd, live));
+
+    let abs_y = abs(s.y_e);
+    let bound = select(c.runaway_track, c.track_bound, k >= c.bound_from_step);
+    let over = max(abs_y - bound, 0.0);
+    (*acc).violation = kahan_sum_add((*acc).violation, select(0.0, over, live));
+    (*acc).bound_broken = (*acc).bound_broken || (live && over > 0.0);
+
+    (*acc).reversals += select(0u, 1u, live && reversal);
+    (*acc).chatter_total = kahan_sum_add((*acc).chatter_total, select(0.0, chatter_step, live));
+    (*acc).max_abs_delta = select((*acc).max_abs_delta, max((*acc).max_abs_delta, abs(delta_deg)), live);
+    let exceed = live && abs_y >= c.settle_threshold;
+    (*acc).last_exceed_step = select((*acc).last_exceed_step, k, exceed);
+    (*acc).after_sum_y2 = kahan_sum_add_or_reset((*acc).after_sum_y2, y2, live, exceed);
+    (*acc).after_sum_phi = kahan_sum_add_or_reset((*acc).after_sum_phi, abs(s.phi_e), live, exceed);
+    (*acc).after_max_y = select(
+        select((*acc).after_max_y, max((*acc).after_max_y, abs_y), live),
+        0.0,
+        exceed,
+    );
+    if (k > c.last_third_after) {
+        (*acc).last_third_sum_y2 = kahan_sum_add((*acc).last_third_sum_y2, select(0.0, y2, live));
+        (*acc).last_third_max_y = select((*acc).last_third_max_y, max((*acc).last_third_max_y, abs_y), live);
+    }
+
+    (*acc).prev_delta_deg = select((*acc).prev_delta_deg, delta_deg, live);
+    (*acc).prev_increment = select((*acc).prev_increment, increment, live);
+    (*acc).steps_run += select(0u, 1u, live);
+    (*acc).alive = live;
+}
+
+// Twin of `CostAccumulator::totals`: the raw totals the host turns into J and the metrics with
+// the same `CostTotals::summary` as every backend.
+fn cost_accumulator_totals(acc: CostAccumulator) -> LaneResult {
+    return LaneResult(
+        acc.terms[0].sum,
+        acc.terms[1].sum,
+        acc.terms[2].sum,
+        acc.terms[3].sum,
+        acc.terms[4].sum,
+        acc.violation.sum,
+        select(0u, 1u, !acc.alive),
+        select(0u, 1u, acc.bound_broken),
+        acc.steps_run,
+        acc.reversals,
+        acc.chatter_total.sum,
+        acc.max_abs_delta,
+        acc.last_exceed_step,
+        acc.after_sum_y2.sum,
+        acc.after_max_y,
+        acc.after_sum_phi.sum,
+        acc.last_third_sum_y2.sum,
+        acc.last_third_max_y,
+        0u,
+        0u,
+    );
+}

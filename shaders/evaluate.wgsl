@@ -1,0 +1,88 @@
+// Twin of src/eval/cpu.rs and of `simulate`/`Run::advance` in src/sim.rs: the entry point.
+// One invocation integrates one ship with its controller over the whole run and writes the raw
+// cost totals of its lane; a DE generation is one dispatch (or a few, when the host splits a
+// batch larger than one dispatch can hold).
+
+// Twin of `Run::emit`: writes the sample after step `step` (k = 0: the initial state), with
+// the controller re-evaluated at that state as the CPU's recording sink does.
+fn run_emit(sc: u32, lane: u32, gains: Gains, leg: Leg, s: State, step: u32, chatter: f32) {
+    let t = f32(step) * params[sc].dt;
+    let out = closed_loop_rhs(sc, leg, gains, s, t);
+    let row = lane * (info.record_steps + 1u) + step;
+    trace[row] = TraceRecord(
+        s.x,
+        s.y,
+        s.psi,
+        s.u,
+        s.v,
+        s.r,
+        s.delta,
+        s.integ,
+        out.errors.y_e,
+        out.errors.phi_e,
+        out.control.sigma.x,
+        out.control.sigma.y,
+        out.control.sigma.z,
+        out.control.sigma.w,
+        chatter,
+        1u,
+    );
+}
+
+// Twin of `simulate` with `Run::advance` over the whole run. The fields of the CPU's `Run`
+// (state, active leg, step, cost) are separate locals here.
+//
+// Divergence rule: a lane whose state runs away at a step end (magnitude bounds of
+// `cost_accumulator_runs_away`, never NaN tests) is charged that sample exactly as the CPU
+// charges it and then leaves the loop, as the CPU's `while step < end && alive` does. Leaving
+// is a divergent `break`: the lane waits at the loop exit, which costs its warp nothing (the
+// warp runs as long as its slowest live lane either way), and a warp whose lanes are all dead
+// leaves at once instead of spinning through the remaining steps. A dead lane's state is never
+// integrated again, so it cannot grow into inf or NaN.
+fn simulate(lane: u32, g: Genome) -> LaneResult {
+    let sc = g.scenario;
+    let gains = Gains(g.k0, g.k1, g.k2, g.k3, g.k4, g.k5);
+    let init = params[sc].initial;
+    var state = State(init.x, init.y, init.psi, init.u, init.v, init.r, init.delta, init.integ);
+    var leg_index = 0u;
+    var step = 0u;
+    var cost = cost_accumulator_new(init.delta, true);
+    let base = sc * MAX_LEGS;
+    // Uniform across the dispatch and false unless a test asks for a trace: one compare per step.
+    let recording = lane < info.record_lanes;
+    if (recording) {
+        run_emit(sc, lane, gains, legs[base], state, step, cost.chatter_now);
+    }
+    let steps = params[sc].steps;
+    loop {
+        if (step >= steps || !cost.alive) {
+            break;
+        }
+        let leg = legs[base + leg_index];
+        state = rk4_step(sc, leg, gains, state, step);
+        step += 1u;
+        let e = path_errors(leg, params[sc].min_radius, state.x, state.y, cos(state.psi), sin(state.psi));
+        cost_accumulator_update(
+            &cost,
+            params[sc].cost,
+            step,
+            CostSample(e.y_e, e.phi_e, state.delta, state.u, state.v, state.r, e.curvature),
+        );
+        if (recording && cost.alive && step <= info.record_steps) {
+            run_emit(sc, lane, gains, leg, state, step, cost.chatter_now);
+        }
+        leg_index = next_leg(leg, leg_index, params[sc].leg_count, e.along);
+    }
+    return cost_accumulator_totals(cost);
+}
+
+// Twin of `Evaluator::evaluate` for one lane of the dispatch.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn evaluate(@builtin(global_invocation_id) id: vec3<u32>) {
+    let lane = id.x;
+    // Only the last workgroup has lanes past the end; they exit before any work.
+    if (lane >= info.lane_count) {
+        return;
+    }
+    results[lane] = simulate(info.lane_offset + lane, genomes[lane]);
+}

@@ -1,0 +1,100 @@
+// Twin of src/ship/mmg.rs: MMG standard-method forces at midship and the x_G-coupled equations
+// of motion (Yasukawa & Yoshimura 2015). Symbols and units as in the Rust module doc; every
+// expression keeps the Rust operand order so both round the same way.
+
+struct MmgForces {
+    speed: f32,
+    beta: f32,
+    w_p: f32,
+    advance_ratio: f32,
+    k_t: f32,
+    u_r: f32,
+    v_r: f32,
+    alpha_r: f32,
+    f_n: f32,
+    hull: vec3<f32>,
+    x_p: f32,
+    rudder: vec3<f32>,
+    total: vec3<f32>,
+}
+
+// Twin of `mmg_forces`: hull, propeller and rudder forces from the velocities through the
+// water (u, v, r) and the rudder angle δ.
+fn mmg_forces(c: MmgParams, u: f32, v: f32, r: f32, delta: f32) -> MmgForces {
+    let speed = max(sqrt(u * u + v * v), c.min_speed);
+    let inv_speed = 1.0 / speed;
+    let beta = atan2(-v, u);
+    let v_nd = v * inv_speed;
+    let r_nd = r * c.lpp * inv_speed;
+    let q = c.half_rho_l_d * speed * speed;
+
+    let v2 = v_nd * v_nd;
+    let r2 = r_nd * r_nd;
+    let x_h = q * (-c.r0_nd + c.x_vv * v2 + c.x_vr * v_nd * r_nd + c.x_rr * r2 + c.x_vvvv * v2 * v2);
+    let y_h = q
+        * (c.y_v * v_nd
+            + c.y_r * r_nd
+            + c.y_vvv * v2 * v_nd
+            + c.y_vvr * v2 * r_nd
+            + c.y_vrr * v_nd * r2
+            + c.y_rrr * r2 * r_nd);
+    let n_h = q
+        * c.lpp
+        * (c.n_v * v_nd
+            + c.n_r * r_nd
+            + c.n_vvv * v2 * v_nd
+            + c.n_vvr * v2 * r_nd
+            + c.n_vrr * v_nd * r2
+            + c.n_rrr * r2 * r_nd);
+
+    let beta_p = beta - c.x_p_nd * r_nd;
+    let c2_minus_one = select(c.c2_minus_minus_one, c.c2_plus_minus_one, beta_p > 0.0);
+    let one_minus_wp = c.one_minus_wp0 * (1.0 + (1.0 - exp(-c.c1 * abs(beta_p))) * c2_minus_one);
+    let advance_ratio = u * one_minus_wp * c.inv_n_dp;
+    let k_t = c.kt0 + c.kt1 * advance_ratio + c.kt2 * advance_ratio * advance_ratio;
+    let x_p = c.thrust_factor * k_t;
+
+    let beta_r = beta - c.l_r_nd * r_nd;
+    let gamma_r = select(c.gamma_r_minus, c.gamma_r_plus, beta_r > 0.0);
+    let v_r = speed * gamma_r * beta_r;
+    let j_safe = max(advance_ratio, c.min_advance_ratio);
+    let race = 1.0 + c.kappa_r * (sqrt(1.0 + EIGHT_OVER_PI * k_t / (j_safe * j_safe)) - 1.0);
+    let u_r = c.epsilon_r * u * one_minus_wp * sqrt(c.eta * race * race + (1.0 - c.eta));
+    let alpha_r = delta - atan2(v_r, u_r);
+    let sin_alpha = sin(alpha_r);
+    let f_n = c.rudder_factor * (u_r * u_r + v_r * v_r) * sin_alpha;
+    let sin_delta = sin(delta);
+    let cos_delta = cos(delta);
+    let x_r = -c.one_minus_tr * f_n * sin_delta;
+    let y_r = -c.one_plus_ah * f_n * cos_delta;
+    let n_r = -c.rudder_yaw_arm * f_n * cos_delta;
+
+    return MmgForces(
+        speed,
+        beta,
+        1.0 - one_minus_wp,
+        advance_ratio,
+        k_t,
+        u_r,
+        v_r,
+        alpha_r,
+        f_n,
+        vec3<f32>(x_h, y_h, n_h),
+        x_p,
+        vec3<f32>(x_r, y_r, n_r),
+        vec3<f32>(x_h + x_p + x_r, y_h + y_r, n_h + n_r),
+    );
+}
+
+// Twin of `accelerations`: (u̇, v̇, ṙ) from the total force (X, Y, N) with the precomputed
+// inverse of the constant sway–yaw mass block.
+fn accelerations(c: MmgParams, u: f32, v: f32, r: f32, force: vec3<f32>) -> vec3<f32> {
+    let du = (force.x + c.m_plus_my * v * r + c.xg_m * r * r) / c.m_plus_mx;
+    let b_sway = force.y - c.m_plus_mx * u * r;
+    let b_yaw = force.z - c.xg_m * u * r;
+    return vec3<f32>(
+        du,
+        c.inv_sway_yaw_11 * b_sway + c.inv_sway_yaw_12 * b_yaw,
+        c.inv_sway_yaw_12 * b_sway + c.inv_sway_yaw_22 * b_yaw,
+    );
+}

@@ -1,0 +1,120 @@
+// Twin of src/sim.rs: the closed loop (plant, path errors, ISMC, steering gear) and one
+// classical RK4 step on the full state (x, y, ψ, u, v, r, δ, I) (SPEC §2).
+//
+// The sim-level functions take the scenario index `sc` rather than a copy of `Params`, so each
+// constant is read from the params buffer where it is used (every lane of a scenario reads the
+// same address: a broadcast load) instead of occupying registers for the whole run.
+
+struct State {
+    x: f32,
+    y: f32,
+    psi: f32,
+    u: f32,
+    v: f32,
+    r: f32,
+    delta: f32,
+    integ: f32,
+}
+
+struct PlantRates {
+    position: vec2<f32>,
+    acc: vec3<f32>,
+    heading: vec2<f32>,
+}
+
+struct ClosedLoop {
+    rate: State,
+    errors: PathErrors,
+    control: IsmcOutput,
+    acc: vec3<f32>,
+}
+
+// Twin of `State::add_scaled`: s + h·d.
+fn state_add_scaled(s: State, d: State, h: f32) -> State {
+    return State(
+        s.x + h * d.x,
+        s.y + h * d.y,
+        s.psi + h * d.psi,
+        s.u + h * d.u,
+        s.v + h * d.v,
+        s.r + h * d.r,
+        s.delta + h * d.delta,
+        s.integ + h * d.integ,
+    );
+}
+
+// Twin of `State::rk4_combine`: s + dt/6 (k1 + 2 k2 + 2 k3 + k4).
+fn state_rk4_combine(s: State, k1: State, k2: State, k3: State, k4: State, dt: f32) -> State {
+    let w = dt / 6.0;
+    return State(
+        s.x + w * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
+        s.y + w * (k1.y + 2.0 * k2.y + 2.0 * k3.y + k4.y),
+        s.psi + w * (k1.psi + 2.0 * k2.psi + 2.0 * k3.psi + k4.psi),
+        s.u + w * (k1.u + 2.0 * k2.u + 2.0 * k3.u + k4.u),
+        s.v + w * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
+        s.r + w * (k1.r + 2.0 * k2.r + 2.0 * k3.r + k4.r),
+        s.delta + w * (k1.delta + 2.0 * k2.delta + 2.0 * k3.delta + k4.delta),
+        s.integ + w * (k1.integ + 2.0 * k2.integ + 2.0 * k3.integ + k4.integ),
+    );
+}
+
+// Twin of `plant_rates`: MMG, wind and wave forces, the coupled equations of motion and the
+// ground track with the current added.
+fn plant_rates(ship: MmgParams, env: EnvParams, s: State, delta: f32, t: f32) -> PlantRates {
+    let sin_psi = sin(s.psi);
+    let cos_psi = cos(s.psi);
+    let hydro = mmg_forces(ship, s.u, s.v, s.r, delta).total;
+    let wind = wind_forces(env, s.u, s.v, cos_psi, sin_psi);
+    let wave = wave_forces(env, s.x, s.y, cos_psi, sin_psi, t);
+    let force = hydro + wind + wave;
+    let acc = accelerations(ship, s.u, s.v, s.r, force);
+    return PlantRates(
+        vec2<f32>(
+            s.u * cos_psi - s.v * sin_psi + env.current_n,
+            s.u * sin_psi + s.v * cos_psi + env.current_e,
+        ),
+        acc,
+        vec2<f32>(cos_psi, sin_psi),
+    );
+}
+
+// Twin of `closed_loop_rhs`: the state derivative at one RK4 stage, with the controller
+// evaluated from that stage's state.
+fn closed_loop_rhs(sc: u32, leg: Leg, gains: Gains, s: State, t: f32) -> ClosedLoop {
+    let plant = plant_rates(params[sc].ship, params[sc].env, s, s.delta, t);
+    let cos_psi = plant.heading.x;
+    let sin_psi = plant.heading.y;
+    let errors = path_errors(leg, params[sc].min_radius, s.x, s.y, cos_psi, sin_psi);
+    let current = vec2<f32>(params[sc].env.current_n, params[sc].env.current_e);
+    let rates = error_rates(errors, vec3<f32>(s.u, s.v, s.r), plant.acc, current);
+    let steering = params[sc].steering;
+    let control = ismc_rudder_rate(gains, steering.epsilon, errors, rates, plant.acc.z, s.integ);
+    let delta_dot = steering_gear(steering, s.delta, control.rudder_rate_cmd);
+    let rate = State(
+        plant.position.x,
+        plant.position.y,
+        s.r,
+        plant.acc.x,
+        plant.acc.y,
+        plant.acc.z,
+        delta_dot,
+        control.integrator_rate,
+    );
+    return ClosedLoop(rate, errors, control, plant.acc);
+}
+
+// Twin of `rk4_step`: one step from index k (t_k = f32(k)·dt, never accumulated), stage times
+// t_k, t_k + dt/2, t_k + dt, then the rudder clamp.
+fn rk4_step(sc: u32, leg: Leg, gains: Gains, s: State, k: u32) -> State {
+    let dt = params[sc].dt;
+    let half = dt * 0.5;
+    let t0 = f32(k) * dt;
+    let k1 = closed_loop_rhs(sc, leg, gains, s, t0).rate;
+    let k2 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k1, half), t0 + half).rate;
+    let k3 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k2, half), t0 + half).rate;
+    let k4 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k3, dt), t0 + dt).rate;
+    var next = state_rk4_combine(s, k1, k2, k3, k4, dt);
+    let max_angle = params[sc].steering.max_angle;
+    next.delta = min(max(next.delta, -max_angle), max_angle);
+    return next;
+}

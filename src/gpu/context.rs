@@ -1,0 +1,548 @@
+//! Device setup and the persistent kernel context.
+//!
+//! [`GpuDevice`] opens an adapter and a device (or wraps one a caller made: tests inject their
+//! own) and turns wgpu's asynchronous error reporting into `Result`s: an uncaptured-error
+//! handler and a device-lost callback record what happened, and every operation checks them.
+//! [`GpuContext`] owns the kernel and the buffers, which live across DE generations: the
+//! scenario parameters and legs go up once, and per generation only the genomes go up and the
+//! results come down, plus a 16-byte uniform per dispatch.
+//!
+//! A batch larger than one dispatch can hold (the workgroup-count limit, or the storage binding
+//! size of the genome and result buffers) is split into consecutive dispatches of at most
+//! [`GpuContext::lanes_per_dispatch`] lanes; every lane computes the same thing whichever
+//! dispatch it lands in, so a split batch gives bit-identical results.
+
+use std::sync::{mpsc, Arc, Mutex, PoisonError};
+
+use super::kernel::{binding, Kernel};
+use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord, WORKGROUP_SIZE};
+use super::{AdapterSummary, GpuError};
+
+/// What the device reported asynchronously.
+#[derive(Debug, Default)]
+struct Health {
+    uncaptured: Mutex<Option<String>>,
+    lost: Mutex<Option<String>>,
+}
+
+impl Health {
+    fn take_uncaptured(&self) -> Option<String> {
+        self.uncaptured
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
+    }
+    fn lost(&self) -> Option<String> {
+        self.lost
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+}
+
+/// An open device and its queue, with wgpu's panicking default error handler replaced.
+#[derive(Debug, Clone)]
+pub struct GpuDevice {
+    summary: AdapterSummary,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    health: Arc<Health>,
+}
+
+/// The instance every detune adapter request uses: backends and flags from the environment
+/// (`WGPU_BACKEND`, `WGPU_DEBUG`, ...), no display.
+fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+fn adapter_options() -> wgpu::RequestAdapterOptions<'static, 'static> {
+    wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::from_env()
+            .unwrap_or(wgpu::PowerPreference::HighPerformance),
+        ..Default::default()
+    }
+}
+
+fn backend_env() -> String {
+    match std::env::var("WGPU_BACKEND") {
+        Ok(v) => format!("WGPU_BACKEND={v}"),
+        Err(_) => "WGPU_BACKEND unset".to_string(),
+    }
+}
+
+/// The adapter the backend would use, without opening a device; `None` if there is none.
+pub(super) fn probe_adapter() -> Option<AdapterSummary> {
+    let adapter = pollster::block_on(instance().request_adapter(&adapter_options())).ok()?;
+    Some(AdapterSummary::of(&adapter.get_info()))
+}
+
+impl GpuDevice {
+    /// Opens the preferred adapter (high performance unless `WGPU_POWER_PREF` says otherwise)
+    /// and a device with the adapter's own limits.
+    pub fn request() -> Result<GpuDevice, GpuError> {
+        let adapter = pollster::block_on(instance().request_adapter(&adapter_options()))
+            .map_err(|e| GpuError::NoAdapter(format!("{e}; {}", backend_env())))?;
+        let info = adapter.get_info();
+        let summary = AdapterSummary::of(&info);
+        let desc = wgpu::DeviceDescriptor {
+            label: Some("detune"),
+            required_limits: adapter.limits(),
+            ..Default::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&desc)).map_err(|e| {
+            GpuError::RequestDevice {
+                adapter: summary.to_string(),
+                message: e.to_string(),
+            }
+        })?;
+        Ok(GpuDevice::from_parts(summary, device, queue))
+    }
+
+    /// Wraps a device made elsewhere (e.g. by a test) and installs the error handlers.
+    pub fn from_parts(summary: AdapterSummary, device: wgpu::Device, queue: wgpu::Queue) -> Self {
+        let health = Arc::new(Health::default());
+        let sink = Arc::clone(&health);
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            let mut slot = sink
+                .uncaptured
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
+            slot.get_or_insert_with(|| e.to_string());
+        }));
+        let sink = Arc::clone(&health);
+        device.set_device_lost_callback(move |reason, message| {
+            let mut slot = sink.lost.lock().unwrap_or_else(PoisonError::into_inner);
+            slot.get_or_insert_with(|| format!("{reason:?}: {message}"));
+        });
+        GpuDevice {
+            summary,
+            device,
+            queue,
+            health,
+        }
+    }
+
+    /// The adapter this device was opened on.
+    pub fn summary(&self) -> &AdapterSummary {
+        &self.summary
+    }
+
+    /// The wgpu device.
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    /// The wgpu queue.
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
+    /// An error if the device was lost or reported an error no scope caught.
+    fn check(&self, what: &str) -> Result<(), GpuError> {
+        if let Some(lost) = self.health.lost() {
+            return Err(GpuError::DeviceLost(lost));
+        }
+        if let Some(message) = self.health.take_uncaptured() {
+            return Err(GpuError::Validation {
+                what: what.to_string(),
+                message,
+            });
+        }
+        Ok(())
+    }
+
+    /// Runs `f` inside out-of-memory and validation error scopes.
+    fn scoped<T>(&self, what: &str, f: impl FnOnce() -> T) -> Result<T, GpuError> {
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let value = f();
+        let invalid = pollster::block_on(validation.pop());
+        let out_of_memory = pollster::block_on(oom.pop());
+        if let Some(e) = out_of_memory {
+            return Err(GpuError::OutOfMemory(format!("{what}: {e}")));
+        }
+        if let Some(e) = invalid {
+            return Err(GpuError::Validation {
+                what: what.to_string(),
+                message: e.to_string(),
+            });
+        }
+        self.check(what)?;
+        Ok(value)
+    }
+
+    fn buffer(
+        &self,
+        label: &str,
+        bytes: u64,
+        usage: wgpu::BufferUsages,
+    ) -> Result<wgpu::Buffer, GpuError> {
+        let limit = self.device.limits().max_buffer_size;
+        if bytes > limit {
+            return Err(GpuError::BufferTooLarge {
+                what: label.to_string(),
+                bytes,
+                limit,
+            });
+        }
+        self.scoped(&format!("creating the {label} buffer"), || {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: bytes.max(16),
+                usage,
+                mapped_at_creation: false,
+            })
+        })
+    }
+
+    /// Blocks until `buffer`'s first `bytes` are mapped for reading, then copies them out.
+    fn read_back<T: bytemuck::Pod>(
+        &self,
+        buffer: &wgpu::Buffer,
+        bytes: u64,
+    ) -> Result<Vec<T>, GpuError> {
+        let slice = buffer.slice(..bytes);
+        let (tx, rx) = mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            // The receiver waits below; a send can only fail if it is gone, which it is not.
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Poll(e.to_string()))?;
+        self.check("waiting for the kernel")?;
+        match rx.try_recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(GpuError::Map(e.to_string())),
+            Err(_) => {
+                return Err(GpuError::Map(
+                    "the map callback did not run after the queue was idle".to_string(),
+                ))
+            }
+        }
+        let data = {
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| GpuError::Map(e.to_string()))?;
+            bytemuck::pod_collect_to_vec::<u8, T>(&view)
+        };
+        buffer.unmap();
+        Ok(data)
+    }
+}
+
+/// Per-lane buffers sized for `capacity` lanes, and the bind group that uses them.
+#[derive(Debug)]
+struct LaneBuffers {
+    capacity: usize,
+    genomes: wgpu::Buffer,
+    results: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+}
+
+/// What [`GpuContext::run`] records besides the results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RecordRequest {
+    /// Batch lanes 0..lanes are recorded.
+    pub lanes: usize,
+    /// Steps recorded per lane (samples k = 0..=steps).
+    pub steps: usize,
+}
+
+fn byte_len<T>(n: usize) -> u64 {
+    // usize → u64 never truncates on the targets wgpu supports.
+    (n as u64) * (std::mem::size_of::<T>() as u64)
+}
+
+/// The kernel, its constant inputs and its reusable per-lane buffers on one device.
+#[derive(Debug)]
+pub struct GpuContext {
+    gpu: GpuDevice,
+    kernel: Kernel,
+    scenario_steps: Vec<u32>,
+    params: wgpu::Buffer,
+    legs: wgpu::Buffer,
+    info: wgpu::Buffer,
+    trace_placeholder: wgpu::Buffer,
+    lanes: Option<LaneBuffers>,
+    dispatch_limit: Option<usize>,
+}
+
+impl GpuContext {
+    /// Compiles the kernel and uploads the scenarios: `params[s]` with its `MAX_LEGS` rows
+    /// `legs[s·MAX_LEGS..]`.
+    pub fn new(gpu: GpuDevice, params: &[Params], legs: &[Leg]) -> Result<GpuContext, GpuError> {
+        use super::layout::MAX_LEGS;
+        if params.is_empty() || legs.len() != params.len() * MAX_LEGS {
+            return Err(GpuError::Input(format!(
+                "{} scenarios need {} leg rows, got {}",
+                params.len(),
+                params.len() * MAX_LEGS,
+                legs.len()
+            )));
+        }
+        let kernel = Kernel::new(gpu.device(), &super::kernel::shader_source())?;
+        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        let max_binding = gpu.device().limits().max_storage_buffer_binding_size;
+        for (what, bytes) in [
+            ("params", byte_len::<Params>(params.len())),
+            ("legs", byte_len::<Leg>(legs.len())),
+        ] {
+            if bytes > max_binding {
+                return Err(GpuError::BufferTooLarge {
+                    what: what.to_string(),
+                    bytes,
+                    limit: max_binding,
+                });
+            }
+        }
+        let params_buf = gpu.buffer("params", byte_len::<Params>(params.len()), storage)?;
+        let legs_buf = gpu.buffer("legs", byte_len::<Leg>(legs.len()), storage)?;
+        let info = gpu.buffer(
+            "dispatch info",
+            byte_len::<DispatchInfo>(1),
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        )?;
+        let trace_placeholder =
+            gpu.buffer("trace placeholder", byte_len::<TraceRecord>(1), storage)?;
+        gpu.queue()
+            .write_buffer(&params_buf, 0, bytemuck::cast_slice(params));
+        gpu.queue()
+            .write_buffer(&legs_buf, 0, bytemuck::cast_slice(legs));
+        Ok(GpuContext {
+            gpu,
+            kernel,
+            scenario_steps: params.iter().map(|p| p.steps).collect(),
+            params: params_buf,
+            legs: legs_buf,
+            info,
+            trace_placeholder,
+            lanes: None,
+            dispatch_limit: None,
+        })
+    }
+
+    /// The device.
+    pub fn device(&self) -> &GpuDevice {
+        &self.gpu
+    }
+
+    /// Caps the lanes of one dispatch below the device's own limit (`None`: no cap). Exists so
+    /// tests can exercise the splitting path with small batches.
+    pub fn set_dispatch_limit(&mut self, lanes: Option<usize>) {
+        self.dispatch_limit = lanes.map(|n| n.max(1));
+    }
+
+    /// The most lanes one dispatch runs: limited by the workgroup count per dimension, by the
+    /// storage binding and buffer size of the genome and result buffers, and by
+    /// [`GpuContext::set_dispatch_limit`].
+    pub fn lanes_per_dispatch(&self) -> usize {
+        let limits = self.gpu.device().limits();
+        let by_groups =
+            u64::from(limits.max_compute_workgroups_per_dimension) * u64::from(WORKGROUP_SIZE);
+        let bytes = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let per_lane = std::mem::size_of::<LaneResult>().max(std::mem::size_of::<Genome>()) as u64;
+        let by_binding = bytes / per_lane;
+        let device_limit = usize::try_from(by_groups.min(by_binding).max(1)).unwrap_or(usize::MAX);
+        self.dispatch_limit
+            .map_or(device_limit, |cap| cap.min(device_limit))
+    }
+
+    fn bind_group(
+        &self,
+        genomes: &wgpu::Buffer,
+        results: &wgpu::Buffer,
+        trace: &wgpu::Buffer,
+    ) -> Result<wgpu::BindGroup, GpuError> {
+        fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+            wgpu::BindGroupEntry {
+                binding,
+                resource: buffer.as_entire_binding(),
+            }
+        }
+        self.gpu.scoped("creating the bind group", || {
+            self.gpu
+                .device()
+                .create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("detune evaluate"),
+                    layout: &self.kernel.bind_group_layout,
+                    entries: &[
+                        entry(binding::PARAMS, &self.params),
+                        entry(binding::LEGS, &self.legs),
+                        entry(binding::GENOMES, genomes),
+                        entry(binding::RESULTS, results),
+                        entry(binding::INFO, &self.info),
+                        entry(binding::TRACE, trace),
+                    ],
+                })
+        })
+    }
+
+    /// Makes sure the per-lane buffers hold at least `lanes` lanes (grown, never shrunk).
+    fn ensure_lanes(&mut self, lanes: usize) -> Result<(), GpuError> {
+        if self.lanes.as_ref().is_some_and(|b| b.capacity >= lanes) {
+            return Ok(());
+        }
+        let group = WORKGROUP_SIZE as usize;
+        let capacity = lanes.div_ceil(group) * group;
+        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        let genomes = self
+            .gpu
+            .buffer("genomes", byte_len::<Genome>(capacity), storage)?;
+        let results = self.gpu.buffer(
+            "results",
+            byte_len::<LaneResult>(capacity),
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        )?;
+        let readback = self.gpu.buffer(
+            "results read-back",
+            byte_len::<LaneResult>(capacity),
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        )?;
+        let bind_group = self.bind_group(&genomes, &results, &self.trace_placeholder)?;
+        self.lanes = Some(LaneBuffers {
+            capacity,
+            genomes,
+            results,
+            readback,
+            bind_group,
+        });
+        Ok(())
+    }
+
+    /// Runs every genome of `genomes` (one lane each) and returns one result per genome, in
+    /// order; with `record`, also the trace of the first `record.lanes` lanes,
+    /// `record.steps + 1` rows per lane.
+    pub fn run(
+        &mut self,
+        genomes: &[Genome],
+        record: Option<RecordRequest>,
+    ) -> Result<(Vec<LaneResult>, Vec<TraceRecord>), GpuError> {
+        if genomes.is_empty() {
+            return Ok((Vec::new(), Vec::new()));
+        }
+        if let Some(bad) = genomes
+            .iter()
+            .position(|g| g.scenario as usize >= self.scenario_steps.len())
+        {
+            return Err(GpuError::Input(format!(
+                "genome {bad} names scenario {} of {}",
+                genomes[bad].scenario,
+                self.scenario_steps.len()
+            )));
+        }
+        let to_u32 = |what: &str, n: usize| {
+            u32::try_from(n).map_err(|_| GpuError::Input(format!("{what} = {n} exceeds u32")))
+        };
+        let chunk = self.lanes_per_dispatch().min(genomes.len());
+        self.ensure_lanes(chunk)?;
+
+        let (record_lanes, record_steps, trace) = match record {
+            None | Some(RecordRequest { lanes: 0, .. }) => (0, 0, None),
+            Some(r) => {
+                let lanes = r.lanes.min(genomes.len());
+                let rows = lanes * (r.steps + 1);
+                let bytes = byte_len::<TraceRecord>(rows);
+                let limit = self.gpu.device().limits().max_storage_buffer_binding_size;
+                if bytes > limit {
+                    return Err(GpuError::BufferTooLarge {
+                        what: format!("the trace of {lanes} lanes × {} steps", r.steps),
+                        bytes,
+                        limit,
+                    });
+                }
+                let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
+                let buffer = self.gpu.buffer("trace", bytes, usage)?;
+                let readback = self.gpu.buffer(
+                    "trace read-back",
+                    bytes,
+                    wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                )?;
+                let lanes_buf = self.lanes.as_ref().ok_or_else(|| {
+                    GpuError::Input("lane buffers missing after allocation".to_string())
+                })?;
+                let group = self.bind_group(&lanes_buf.genomes, &lanes_buf.results, &buffer)?;
+                (
+                    to_u32("recorded lanes", lanes)?,
+                    to_u32("recorded steps", r.steps)?,
+                    Some((buffer, readback, bytes, group)),
+                )
+            }
+        };
+
+        let mut results = Vec::with_capacity(genomes.len());
+        for (index, part) in genomes.chunks(chunk).enumerate() {
+            let lanes = self.lanes.as_ref().ok_or_else(|| {
+                GpuError::Input("lane buffers missing after allocation".to_string())
+            })?;
+            let info = DispatchInfo {
+                lane_offset: to_u32("lane offset", index * chunk)?,
+                lane_count: to_u32("lanes", part.len())?,
+                record_lanes,
+                record_steps,
+            };
+            let groups = to_u32("workgroups", part.len().div_ceil(WORKGROUP_SIZE as usize))?;
+            let result_bytes = byte_len::<LaneResult>(part.len());
+            let bind_group = trace.as_ref().map_or(&lanes.bind_group, |t| &t.3);
+            self.gpu.scoped("dispatching the kernel", || {
+                let queue = self.gpu.queue();
+                queue.write_buffer(&lanes.genomes, 0, bytemuck::cast_slice(part));
+                queue.write_buffer(&self.info, 0, bytemuck::bytes_of(&info));
+                let mut encoder =
+                    self.gpu
+                        .device()
+                        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                            label: Some("detune evaluate"),
+                        });
+                {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some("detune evaluate"),
+                        timestamp_writes: None,
+                    });
+                    pass.set_pipeline(&self.kernel.pipeline);
+                    pass.set_bind_group(0, bind_group, &[]);
+                    pass.dispatch_workgroups(groups, 1, 1);
+                }
+                encoder.copy_buffer_to_buffer(&lanes.results, 0, &lanes.readback, 0, result_bytes);
+                queue.submit([encoder.finish()]);
+            })?;
+            results.extend(
+                self.gpu
+                    .read_back::<LaneResult>(&lanes.readback, result_bytes)?,
+            );
+        }
+
+        // A lane that neither ran away nor reached N steps was stopped by the device.
+        for (lane, (g, r)) in genomes.iter().zip(&results).enumerate() {
+            let steps = self.scenario_steps[g.scenario as usize];
+            if r.runaway == 0 && r.steps_run != steps {
+                return Err(GpuError::Truncated {
+                    lane,
+                    steps_run: r.steps_run,
+                    steps,
+                });
+            }
+        }
+
+        let rows = match trace {
+            None => Vec::new(),
+            Some((buffer, readback, bytes, _)) => {
+                self.gpu.scoped("copying the trace", || {
+                    let mut encoder =
+                        self.gpu
+                            .device()
+                            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                                label: Some("detune trace"),
+                            });
+                    encoder.copy_buffer_to_buffer(&buffer, 0, &readback, 0, bytes);
+                    self.gpu.queue().submit([encoder.finish()]);
+                })?;
+                self.gpu.read_back::<TraceRecord>(&readback, bytes)?
+            }
+        };
+        Ok((results, rows))
+    }
+}

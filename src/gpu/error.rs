@@ -1,0 +1,74 @@
+//! The GPU backend's error type, nested in [`crate::Error::Gpu`].
+
+/// Everything that can go wrong in the GPU backend. None of these is a panic: the CLI's
+/// `--backend auto` falls back to the CPU on any of them.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    /// No adapter matched (no driver, no device, or `WGPU_BACKEND` excludes them all).
+    #[error("no GPU adapter found ({0}); WGPU_BACKEND selects the backends, --backend cpu avoids the GPU")]
+    NoAdapter(String),
+    /// The adapter refused to open a device.
+    #[error("cannot open a device on {adapter}: {message}")]
+    RequestDevice {
+        /// The adapter's description.
+        adapter: String,
+        /// What wgpu said.
+        message: String,
+    },
+    /// The WGSL module failed to parse or validate.
+    #[error("the WGSL kernel failed validation: {0}")]
+    Shader(String),
+    /// The compute pipeline failed validation.
+    #[error("the compute pipeline failed validation: {0}")]
+    Pipeline(String),
+    /// A wgpu validation error outside shader and pipeline creation.
+    #[error("GPU validation error while {what}: {message}")]
+    Validation {
+        /// What the backend was doing.
+        what: String,
+        /// What wgpu said.
+        message: String,
+    },
+    /// The device ran out of memory.
+    #[error("out of GPU memory while {0}")]
+    OutOfMemory(String),
+    /// The device was lost (driver reset, removal, or destruction).
+    #[error("the GPU device was lost: {0}")]
+    DeviceLost(String),
+    /// Mapping a read-back buffer failed.
+    #[error("cannot read GPU results back: {0}")]
+    Map(String),
+    /// A buffer would exceed the device's binding or buffer size limit.
+    #[error("{what} needs {bytes} bytes, more than this device binds at once ({limit} bytes)")]
+    BufferTooLarge {
+        /// The buffer.
+        what: String,
+        /// Bytes it would need.
+        bytes: u64,
+        /// The device limit.
+        limit: u64,
+    },
+    /// Waiting for the queue failed.
+    #[error("waiting for the GPU failed: {0}")]
+    Poll(String),
+    /// The device ended a lane's run early without a runaway: a driver cap on loop iterations
+    /// (lavapipe stops after 65535 iterations per invocation, so at most 65535 steps per run).
+    #[error(
+        "lane {lane} stopped after {steps_run} of {steps} steps without running away: the \
+         device cut the kernel's loop short (lavapipe caps a run at 65535 steps)"
+    )]
+    Truncated {
+        /// The lane (batch index).
+        lane: usize,
+        /// Steps it ran.
+        steps_run: u32,
+        /// Steps it should have run.
+        steps: u32,
+    },
+    /// A batch the backend cannot run (malformed or non-finite genomes, bad indices).
+    #[error("bad input for the GPU backend: {0}")]
+    Input(String),
+    /// A scenario the GPU layout cannot hold.
+    #[error("not supported by the GPU backend: {0}")]
+    Unsupported(String),
+}

@@ -1,0 +1,132 @@
+//! The WGSL kernel: the shader files concatenated into one module, and its compute pipeline.
+//!
+//! WGSL has no include mechanism, so the files of `shaders/` are joined in a fixed order (the
+//! structs and constants first, then each physics file, the entry point last). Shader and
+//! pipeline creation run inside validation error scopes: wgpu's default handler would panic on
+//! an invalid module, and the constructor must return an error instead.
+
+use super::GpuError;
+
+/// Name of the compute entry point.
+pub const ENTRY_POINT: &str = "evaluate";
+
+/// The shader files in concatenation order, with their names (for error messages and tests).
+pub const SHADER_FILES: [(&str, &str); 9] = [
+    ("layout.wgsl", include_str!("../../shaders/layout.wgsl")),
+    ("real.wgsl", include_str!("../../shaders/real.wgsl")),
+    ("mmg.wgsl", include_str!("../../shaders/mmg.wgsl")),
+    ("env.wgsl", include_str!("../../shaders/env.wgsl")),
+    ("path.wgsl", include_str!("../../shaders/path.wgsl")),
+    ("ismc.wgsl", include_str!("../../shaders/ismc.wgsl")),
+    ("cost.wgsl", include_str!("../../shaders/cost.wgsl")),
+    ("sim.wgsl", include_str!("../../shaders/sim.wgsl")),
+    ("evaluate.wgsl", include_str!("../../shaders/evaluate.wgsl")),
+];
+
+/// The whole kernel as one WGSL module.
+pub fn shader_source() -> String {
+    let mut src = String::new();
+    for (name, text) in SHADER_FILES {
+        src.push_str("// ---- ");
+        src.push_str(name);
+        src.push_str(" ----\n");
+        src.push_str(text);
+        src.push('\n');
+    }
+    src
+}
+
+/// Binding numbers of group 0 (the WGSL `@binding`s of `evaluate.wgsl`).
+pub mod binding {
+    /// `array<Params>`, read-only storage.
+    pub const PARAMS: u32 = 0;
+    /// `array<Leg>`, read-only storage.
+    pub const LEGS: u32 = 1;
+    /// `array<Genome>`, read-only storage.
+    pub const GENOMES: u32 = 2;
+    /// `array<LaneResult>`, read-write storage.
+    pub const RESULTS: u32 = 3;
+    /// `DispatchInfo`, uniform.
+    pub const INFO: u32 = 4;
+    /// `array<TraceRecord>`, read-write storage.
+    pub const TRACE: u32 = 5;
+}
+
+/// The compiled kernel: its bind group layout and compute pipeline.
+#[derive(Debug, Clone)]
+pub struct Kernel {
+    /// Layout of bind group 0.
+    pub bind_group_layout: wgpu::BindGroupLayout,
+    /// The compute pipeline of [`ENTRY_POINT`].
+    pub pipeline: wgpu::ComputePipeline,
+}
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+impl Kernel {
+    /// Compiles `wgsl` (normally [`shader_source`]) into the kernel's pipeline on `device`.
+    /// A module or pipeline that fails validation is an error, never a panic.
+    pub fn new(device: &wgpu::Device, wgsl: &str) -> Result<Kernel, GpuError> {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("detune evaluate"),
+            source: wgpu::ShaderSource::Wgsl(wgsl.into()),
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader(e.to_string()));
+        }
+
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("detune evaluate"),
+            entries: &[
+                storage_entry(binding::PARAMS, true),
+                storage_entry(binding::LEGS, true),
+                storage_entry(binding::GENOMES, true),
+                storage_entry(binding::RESULTS, false),
+                wgpu::BindGroupLayoutEntry {
+                    binding: binding::INFO,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                storage_entry(binding::TRACE, false),
+            ],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("detune evaluate"),
+            bind_group_layouts: &[Some(&bind_group_layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("detune evaluate"),
+            layout: Some(&layout),
+            module: &module,
+            entry_point: Some(ENTRY_POINT),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Pipeline(e.to_string()));
+        }
+        Ok(Kernel {
+            bind_group_layout,
+            pipeline,
+        })
+    }
+}
