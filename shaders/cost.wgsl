@@ -40,11 +40,17 @@ struct CostAccumulator {
     last_third_max_y: f32,
 }
 
+// 1.0, read from `Params.opaque_one` when a lane starts, so no compiler can fold it.
+var<private> opaque_one: f32;
+
 // Twin of `KahanSum::add` (by value: the sum with x added). The summation order is the CPU's,
 // step by step, so the f32 sums over 10⁴ steps agree with the CPU f32 path to the last bits.
+// The product with `opaque_one` (exact: it is 1.0) hides from the driver's optimiser that
+// (t − s) − y is zero in real arithmetic: Mesa folds it (naga's SPIR-V marks no operation
+// exact), which silently turns the sum into a plain f32 sum, 10× further from the CPU's.
 fn kahan_sum_add(s: KahanSum, x: f32) -> KahanSum {
     let y = x - s.compensation;
-    let t = s.sum + y;
+    let t = (s.sum + y) * opaque_one;
     return KahanSum(t, (t - s.sum) - y);
 }
 

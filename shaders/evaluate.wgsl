@@ -43,6 +43,7 @@ fn simulate(lane: u32, g: Genome) -> LaneResult {
     let sc = g.scenario;
     let gains = Gains(g.k0, g.k1, g.k2, g.k3, g.k4, g.k5);
     let init = params[sc].initial;
+    opaque_one = params[sc].opaque_one;
     var state = State(init.x, init.y, init.psi, init.u, init.v, init.r, init.delta, init.integ);
     var leg_index = 0u;
     var step = 0u;
@@ -61,7 +62,8 @@ fn simulate(lane: u32, g: Genome) -> LaneResult {
         let leg = legs[base + leg_index];
         state = rk4_step(sc, leg, gains, state, step);
         step += 1u;
-        let e = path_errors(leg, params[sc].min_radius, state.x, state.y, cos(state.psi), sin(state.psi));
+        let sc_psi = real_sin_cos(state.psi);
+        let e = path_errors(leg, params[sc].min_radius, state.x, state.y, sc_psi.y, sc_psi.x);
         cost_accumulator_update(
             &cost,
             params[sc].cost,

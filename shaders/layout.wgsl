@@ -163,6 +163,10 @@ struct Params {
     steps: u32,
     leg_count: u32,
     min_radius: f32,
+    opaque_one: f32,
+    pad0: f32,
+    pad1: f32,
+    pad2: f32,
 }
 
 struct Leg {

@@ -23,7 +23,7 @@ struct MmgForces {
 fn mmg_forces(c: MmgParams, u: f32, v: f32, r: f32, delta: f32) -> MmgForces {
     let speed = max(sqrt(u * u + v * v), c.min_speed);
     let inv_speed = 1.0 / speed;
-    let beta = atan2(-v, u);
+    let beta = real_atan2(-v, u);
     let v_nd = v * inv_speed;
     let r_nd = r * c.lpp * inv_speed;
     let q = c.half_rho_l_d * speed * speed;
@@ -60,11 +60,12 @@ fn mmg_forces(c: MmgParams, u: f32, v: f32, r: f32, delta: f32) -> MmgForces {
     let j_safe = max(advance_ratio, c.min_advance_ratio);
     let race = 1.0 + c.kappa_r * (sqrt(1.0 + EIGHT_OVER_PI * k_t / (j_safe * j_safe)) - 1.0);
     let u_r = c.epsilon_r * u * one_minus_wp * sqrt(c.eta * race * race + (1.0 - c.eta));
-    let alpha_r = delta - atan2(v_r, u_r);
-    let sin_alpha = sin(alpha_r);
+    let alpha_r = delta - real_atan2(v_r, u_r);
+    let sin_alpha = real_sin_cos(alpha_r).x;
     let f_n = c.rudder_factor * (u_r * u_r + v_r * v_r) * sin_alpha;
-    let sin_delta = sin(delta);
-    let cos_delta = cos(delta);
+    let sc_delta = real_sin_cos(delta);
+    let sin_delta = sc_delta.x;
+    let cos_delta = sc_delta.y;
     let x_r = -c.one_minus_tr * f_n * sin_delta;
     let y_r = -c.one_plus_ah * f_n * cos_delta;
     let n_r = -c.rudder_yaw_arm * f_n * cos_delta;

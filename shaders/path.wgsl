@@ -47,7 +47,7 @@ fn path_errors(leg: Leg, min_radius: f32, x: f32, y: f32, cos_psi: f32, sin_psi:
     let sin_phi_e = tangent.x * sin_psi - tangent.y * cos_psi;
     let cos_phi_e = tangent.x * cos_psi + tangent.y * sin_psi;
     // (sin φ_e, cos φ_e) is a unit vector, so atan2 never sees (0, 0).
-    return PathErrors(y_e, atan2(sin_phi_e, cos_phi_e), sin_phi_e, cos_phi_e, tangent, curvature, along);
+    return PathErrors(y_e, real_atan2(sin_phi_e, cos_phi_e), sin_phi_e, cos_phi_e, tangent, curvature, along);
 }
 
 // Twin of `next_leg`: the leg after a step that ended `along` metres down leg `current_leg`.

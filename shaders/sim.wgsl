@@ -61,8 +61,9 @@ fn state_rk4_combine(s: State, k1: State, k2: State, k3: State, k4: State, dt: f
 // Twin of `plant_rates`: MMG, wind and wave forces, the coupled equations of motion and the
 // ground track with the current added.
 fn plant_rates(ship: MmgParams, env: EnvParams, s: State, delta: f32, t: f32) -> PlantRates {
-    let sin_psi = sin(s.psi);
-    let cos_psi = cos(s.psi);
+    let sc_psi = real_sin_cos(s.psi);
+    let sin_psi = sc_psi.x;
+    let cos_psi = sc_psi.y;
     let hydro = mmg_forces(ship, s.u, s.v, s.r, delta).total;
     let wind = wind_forces(env, s.u, s.v, cos_psi, sin_psi);
     let wave = wave_forces(env, s.x, s.y, cos_psi, sin_psi, t);

@@ -78,6 +78,22 @@ impl Kernel {
     /// Compiles `wgsl` (normally [`shader_source`]) into the kernel's pipeline on `device`.
     /// A module or pipeline that fails validation is an error, never a panic.
     pub fn new(device: &wgpu::Device, wgsl: &str) -> Result<Kernel, GpuError> {
+        // The shader translators can still panic on input that passed validation (naga 30's
+        // SPIR-V writer does on some pointer arguments); that is a pipeline error too.
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| Self::build(device, wgsl)))
+            .unwrap_or_else(|panic| {
+                let why = panic
+                    .downcast_ref::<String>()
+                    .map(String::as_str)
+                    .or_else(|| panic.downcast_ref::<&str>().copied())
+                    .unwrap_or("a panic without a message");
+                Err(GpuError::Pipeline(format!(
+                    "the shader translator panicked: {why}"
+                )))
+            })
+    }
+
+    fn build(device: &wgpu::Device, wgsl: &str) -> Result<Kernel, GpuError> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("detune evaluate"),

@@ -357,6 +357,15 @@ gpu_struct! {
         /// Smallest distance from a circle's centre in the projection [m]
         /// ([`crate::path::MIN_RADIUS`]).
         pub min_radius: f32,
+        /// Always 1.0. The Kahan sums multiply by it so that the driver, which cannot know its
+        /// value, cannot simplify their compensation away (see `shaders/cost.wgsl`).
+        pub opaque_one: f32,
+        /// Padding.
+        pub pad0: f32,
+        /// Padding.
+        pub pad1: f32,
+        /// Padding.
+        pub pad2: f32,
     }
 }
 
@@ -520,7 +529,7 @@ const _: () = {
     assert!(size_of::<InitialState>() == 32);
     assert!(offset_of!(Params, env) == size_of::<MmgParams>());
     assert!(offset_of!(Params, dt) == 48 * 4 + 24 * 4 + 16 + 20 * 4 + 32);
-    assert!(size_of::<Params>() == 48 * 4 + 24 * 4 + 16 + 20 * 4 + 32 + 16);
+    assert!(size_of::<Params>() == 48 * 4 + 24 * 4 + 16 + 20 * 4 + 32 + 32);
     assert!(size_of::<Leg>() == 48);
     assert!(size_of::<Genome>() == 32);
     assert!(size_of::<LaneResult>() == 80);
@@ -696,6 +705,10 @@ pub fn pack_params(p: &SimParams<f32>) -> Result<(Params, Vec<Leg>), GpuError> {
         steps: to_u32("the number of steps", p.steps)?,
         leg_count: to_u32("the number of legs", p.legs.len())?,
         min_radius: f(path::MIN_RADIUS),
+        opaque_one: 1.0,
+        pad0: 0.0,
+        pad1: 0.0,
+        pad2: 0.0,
     };
     let mut legs = vec![Leg::default(); MAX_LEGS];
     for (row, leg) in legs.iter_mut().zip(&p.legs) {

@@ -267,22 +267,66 @@ fn layout_matches_wgsl() {
 }
 
 #[test]
-fn smoke_tmp() {
-    let Some(mut gpu) = shared_gpu("smoke") else {
+fn diag_tmp_off() {
+    let Some(mut gpu) = shared_gpu("diag") else {
         return;
     };
     let sc = scenario();
     let g = ControllerSpec::default().baseline_gains.to_vec();
-    let t = std::time::Instant::now();
-    let (r, tr) = gpu.evaluate_traced(&g, 1, 1400).unwrap();
-    note(&format!("gpu {:?} {:?}", t.elapsed(), r));
+    let (_r, tr) = gpu.evaluate_traced(&g, 1, 3000).unwrap();
     let p = SimParams::<f32>::new(&sc).unwrap();
     let gains = std::array::from_fn(|i| g[i] as f32);
     let mut traj = Trajectory::default();
     simulate(&p, &gains, &mut traj);
-    for k in (0..1400).step_by(50).chain(1255..1266) {
+    let p64 = SimParams::<f64>::new(&sc).unwrap();
+    let mut t64 = Trajectory::default();
+    simulate(&p64, &std::array::from_fn(|i| g[i]), &mut t64);
+    for k in [0usize, 1, 2, 5, 10, 50, 100, 300, 1000, 2000, 3000] {
         let a = &tr[0][k];
         let b = &traj.rows[k];
-        note(&format!("{k}: gpu x {} y {} psi {} u {} v {} r {} d {} ye {} s4 {} valid {} | cpu x {} y {} u {} ye {} s4 {}", a.x, a.y, a.psi, a.u, a.v, a.r, a.delta, a.y_e, a.sigma4, a.valid, b.x, b.y, b.u, b.y_e, b.sigma[3]));
+        let c = &t64.rows[k];
+        note(&format!("{k}: s1 {:.9e} {:.9e} {:.9e} | s2 {:.9e} {:.9e} {:.9e} | s3 {:.9e} {:.9e} {:.9e} | s4 {:.9e} {:.9e} {:.9e}", a.sigma1, b.sigma[0], c.sigma[0], a.sigma2, b.sigma[1], c.sigma[1], a.sigma3, b.sigma[2], c.sigma[2], a.sigma4, b.sigma[3], c.sigma[3]));
+        note(&format!("    x {:.9e} {:.9e} {:.9e} u {:.9e} {:.9e} {:.9e} r {:.9e} {:.9e} {:.9e} d {:.9e} {:.9e} {:.9e}", a.x, b.x, c.x, a.u, b.u, c.u, a.r, b.r_degs.to_radians(), c.r_degs.to_radians(), a.delta, b.delta_deg.to_radians(), c.delta_deg.to_radians()));
     }
+}
+
+#[test]
+fn calib_tmp() {
+    let Some(mut gpu) = shared_gpu("calib") else {
+        return;
+    };
+    let sc = scenario();
+    let mut g = ControllerSpec::default().baseline_gains.to_vec();
+    g.extend(random_gains(7, 256));
+    let f64r = cpu_eval::<f64>(&sc, &g);
+    let f32r = cpu_eval::<f32>(&sc, &g);
+    let _ = gpu.evaluate_totals(&g[..6]).unwrap();
+    let t = std::time::Instant::now();
+    let mut gr = vec![CostSummary::default(); 257];
+    gpu.evaluate(&g, &mut gr).unwrap();
+    note(&format!("gpu {:?}", t.elapsed()));
+    let mut a = vec![];
+    let mut b = vec![];
+    let mut c = vec![];
+    let mut mism = 0;
+    for i in 0..257 {
+        if f64r[i].feasible != f32r[i].feasible
+            || f32r[i].feasible != gr[i].feasible
+            || f64r[i].runaway != gr[i].runaway
+        {
+            mism += 1;
+        }
+        if f64r[i].feasible && f32r[i].feasible && gr[i].feasible {
+            a.push(rel(f32r[i].j, f64r[i].j));
+            b.push(rel(gr[i].j, f32r[i].j));
+            c.push(rel(gr[i].j, f64r[i].j));
+        }
+    }
+    note(&format!(
+        "feasible {} mism {mism}\nf32-f64 {}\ngpu-f32 {}\ngpu-f64 {}",
+        a.len(),
+        quantiles(a),
+        quantiles(b),
+        quantiles(c)
+    ));
 }
