@@ -72,7 +72,7 @@ impl AdapterSummary {
 
 impl std::fmt::Display for AdapterSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} ({})", self.name, self.backend)
+        write!(f, "{}, {}", self.name, self.backend)
     }
 }
 

@@ -266,67 +266,437 @@ fn layout_matches_wgsl() {
     }
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// GPU against the CPU reference.
+
+/// Feasibility may differ between precisions only for a lane whose largest |y_e| after t_D is
+/// within this distance of D [m]. The y_e differences between GPU, CPU f32 and f64 measured over
+/// the first 300 s stay below 2 mm (`gpu_trajectories_follow_cpu_step_by_step`); 1 m leaves room
+/// for their growth up to 600 s.
+const BOUND_MARGIN_M: f64 = 1.0;
+
+/// Largest relative J difference allowed between any two of GPU, CPU f32 and CPU f64 for a
+/// lane feasible in all three. Measured on 257 seeded lanes (docs/gpu.md): CPU f32 vs f64
+/// differ by 5e-7 (median) to 8e-5 (max), the GPU vs CPU f32 by 2e-7 to 1e-5. J is a mean over
+/// 6000 steps of a closed loop that amplifies rounding, so the tolerance is ten times the
+/// largest f32/f64 spread, rounded up: far below what a modelling slip moves J by (dropping the
+/// wave drift or one x_G term changes J by percent).
+const J_REL_TOL: f64 = 1e-3;
+
+/// The largest |y_e| at t ≥ t_D of `gains` in the f64 model [m].
+fn max_ye_after_bound(sc: &Scenario, gains: &[f64]) -> f64 {
+    let p = SimParams::<f64>::new(sc).expect("params");
+    let mut traj = Trajectory::default();
+    simulate(&p, &std::array::from_fn(|i| gains[i]), &mut traj);
+    let t_d = sc.spec.cost.track_bound_after_s;
+    traj.rows
+        .iter()
+        .filter(|r| r.t >= t_d - 1e-9)
+        .map(|r| r.y_e.abs())
+        .fold(0.0, f64::max)
+}
+
+/// On 256 fresh seeded gain vectors in the DE box plus the baseline gains: feasibility agrees
+/// (up to lanes within `BOUND_MARGIN_M` of the bound), J agrees within `J_REL_TOL` for feasible
+/// lanes, and the GPU is closer to the CPU f32 path than the CPU f32 path is to f64 — what
+/// tells a modelling difference (it would not shrink) from rounding (it does).
 #[test]
-fn diag_tmp_off() {
-    let Some(mut gpu) = shared_gpu("diag") else {
+fn gpu_agrees_with_cpu_f32_and_f64() {
+    let Some(mut gpu) = shared_gpu("gpu_agrees_with_cpu_f32_and_f64") else {
         return;
     };
     let sc = scenario();
-    let g = ControllerSpec::default().baseline_gains.to_vec();
-    let (_r, tr) = gpu.evaluate_traced(&g, 1, 3000).unwrap();
-    let p = SimParams::<f32>::new(&sc).unwrap();
-    let gains = std::array::from_fn(|i| g[i] as f32);
-    let mut traj = Trajectory::default();
-    simulate(&p, &gains, &mut traj);
-    let p64 = SimParams::<f64>::new(&sc).unwrap();
-    let mut t64 = Trajectory::default();
-    simulate(&p64, &std::array::from_fn(|i| g[i]), &mut t64);
-    for k in [0usize, 1, 2, 5, 10, 50, 100, 300, 1000, 2000, 3000] {
-        let a = &tr[0][k];
-        let b = &traj.rows[k];
-        let c = &t64.rows[k];
-        note(&format!("{k}: s1 {:.9e} {:.9e} {:.9e} | s2 {:.9e} {:.9e} {:.9e} | s3 {:.9e} {:.9e} {:.9e} | s4 {:.9e} {:.9e} {:.9e}", a.sigma1, b.sigma[0], c.sigma[0], a.sigma2, b.sigma[1], c.sigma[1], a.sigma3, b.sigma[2], c.sigma[2], a.sigma4, b.sigma[3], c.sigma[3]));
-        note(&format!("    x {:.9e} {:.9e} {:.9e} u {:.9e} {:.9e} {:.9e} r {:.9e} {:.9e} {:.9e} d {:.9e} {:.9e} {:.9e}", a.x, b.x, c.x, a.u, b.u, c.u, a.r, b.r_degs.to_radians(), c.r_degs.to_radians(), a.delta, b.delta_deg.to_radians(), c.delta_deg.to_radians()));
+    let mut genomes = ControllerSpec::default().baseline_gains.to_vec();
+    genomes.extend(random_gains(0x5eed_0001, 256));
+    let rows = genomes.len() / 6;
+    let f64r = cpu_eval::<f64>(&sc, &genomes);
+    let f32r = cpu_eval::<f32>(&sc, &genomes);
+    let mut gpur = vec![CostSummary::default(); rows];
+    gpu.evaluate(&genomes, &mut gpur).expect("gpu evaluation");
+
+    let d = sc.spec.cost.track_bound_m;
+    let mut mismatches = Vec::new();
+    let (mut f32_f64, mut gpu_f32, mut gpu_f64) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..rows {
+        let (a, b, c) = (&f64r[i], &f32r[i], &gpur[i]);
+        for r in [a, b, c] {
+            assert!(
+                r.j.is_finite() && r.violation.is_finite(),
+                "lane {i}: non-finite result {r:?}"
+            );
+        }
+        if a.feasible != b.feasible || b.feasible != c.feasible || a.runaway != c.runaway {
+            let max_ye = max_ye_after_bound(&sc, &genomes[6 * i..6 * i + 6]);
+            mismatches.push((i, a.feasible, b.feasible, c.feasible, max_ye));
+            continue;
+        }
+        if a.feasible {
+            f32_f64.push(rel(b.j, a.j));
+            gpu_f32.push(rel(c.j, b.j));
+            gpu_f64.push(rel(c.j, a.j));
+        }
+    }
+    let feasible = f32_f64.len();
+    note(&format!(
+        "gpu agreement on {rows} lanes ({feasible} feasible in all, {} feasibility mismatches):\n  \
+         J rel. diff CPU f32 vs f64: {}\n  J rel. diff GPU vs CPU f32: {}\n  \
+         J rel. diff GPU vs CPU f64: {}",
+        mismatches.len(),
+        quantiles(f32_f64.clone()),
+        quantiles(gpu_f32.clone()),
+        quantiles(gpu_f64.clone())
+    ));
+    for &(i, f64_ok, f32_ok, gpu_ok, max_ye) in &mismatches {
+        note(&format!(
+            "  lane {i}: feasible f64 {f64_ok} f32 {f32_ok} gpu {gpu_ok}, max |y_e| after t_D = {max_ye:.3} m"
+        ));
+        assert!(
+            (max_ye - d).abs() <= BOUND_MARGIN_M,
+            "lane {i}: feasibility differs (f64 {f64_ok}, f32 {f32_ok}, gpu {gpu_ok}) although its \
+             max |y_e| after t_D, {max_ye:.3} m, is not within {BOUND_MARGIN_M} m of D = {d} m"
+        );
+    }
+    assert!(gpur[0].feasible, "the baseline gains are feasible on the GPU");
+    assert!(feasible >= 20, "too few feasible lanes ({feasible}) to compare J");
+    let worst = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    for (what, v) in [
+        ("CPU f32 vs f64", &f32_f64),
+        ("GPU vs CPU f32", &gpu_f32),
+        ("GPU vs CPU f64", &gpu_f64),
+    ] {
+        assert!(
+            worst(v) <= J_REL_TOL,
+            "{what}: J differs by {:.3e} > {J_REL_TOL:e}",
+            worst(v)
+        );
+    }
+    assert!(
+        median(&gpu_f32) < median(&f32_f64) && worst(&gpu_f32) < worst(&f32_f64),
+        "the GPU is not closer to CPU f32 than f32 is to f64 (median {:.2e} vs {:.2e}, max {:.2e} vs \
+         {:.2e}): the GPU computes something else than the f32 model",
+        median(&gpu_f32),
+        median(&f32_f64),
+        worst(&gpu_f32),
+        worst(&f32_f64)
+    );
+}
+
+/// Largest absolute differences over a recorded stretch: x, y [m], ψ [rad], u, v [m/s],
+/// r [rad/s], δ [rad], I [s], y_e [m], φ_e [rad], σ1..σ4, M [deg].
+const TRACE_FIELDS: [&str; 15] = [
+    "x", "y", "psi", "u", "v", "r", "delta", "integ", "y_e", "phi_e", "sigma1", "sigma2", "sigma3",
+    "sigma4", "chatter",
+];
+
+fn trace_row_gpu(r: &detune::gpu::TraceRecord) -> [f64; 15] {
+    [
+        r.x, r.y, r.psi, r.u, r.v, r.r, r.delta, r.integ, r.y_e, r.phi_e, r.sigma1, r.sigma2,
+        r.sigma3, r.sigma4, r.chatter,
+    ]
+    .map(f64::from)
+}
+
+/// Records the same quantities from the CPU run, at the working precision, converted to f64.
+#[derive(Default)]
+struct CpuTrace(Vec<[f64; 15]>);
+
+impl<T: detune::real::Scalar> detune::sim::Sink<T> for CpuTrace {
+    const RECORDS: bool = true;
+    fn record(&mut self, rec: &detune::sim::StepRecord<T>) {
+        let s = &rec.state;
+        let (e, c) = (&rec.errors, &rec.control);
+        self.0.push(
+            [
+                s.x, s.y, s.psi, s.u, s.v, s.r, s.delta, s.integ, e.y_e, e.phi_e, c.sigma[0],
+                c.sigma[1], c.sigma[2], c.sigma[3], rec.chatter,
+            ]
+            .map(|x| x.to_f64()),
+        );
     }
 }
 
+fn cpu_trace<T: detune::real::Scalar>(sc: &Scenario, gains: &[f64]) -> Vec<[f64; 15]> {
+    let p = SimParams::<T>::new(sc).expect("params");
+    let mut sink = CpuTrace::default();
+    simulate(&p, &std::array::from_fn(|i| T::from_f64(gains[i])), &mut sink);
+    sink.0
+}
+
+/// Largest |a − b| per quantity over the first `steps` + 1 samples.
+fn max_diffs(a: &[[f64; 15]], b: &[[f64; 15]], steps: usize) -> [f64; 15] {
+    let mut out = [0.0; 15];
+    for (ra, rb) in a.iter().zip(b).take(steps + 1) {
+        for q in 0..15 {
+            out[q] = f64::max(out[q], (ra[q] - rb[q]).abs());
+        }
+    }
+    out
+}
+
+/// Allowed |GPU − CPU f32| per quantity over the first 300 s, in the units of `TRACE_FIELDS`:
+/// about ten times the largest difference measured on lavapipe (docs/gpu.md), which is itself
+/// below the CPU f32 − f64 difference of the same quantity.
+const TRACE_TOL: [f64; 15] = [
+    2e-2, 2e-2, 2e-5, 2e-4, 2e-4, 4e-6, 1e-4, 2e-3, 1e-2, 2e-5, 2e-4, 2e-5, 4e-6, 4e-6, 5e-3,
+];
+
+/// Three lanes (the baseline and two seeded random gain vectors) recorded every step for the
+/// first 300 s follow the CPU f32 trajectory within `TRACE_TOL`, sample by sample, and stay as
+/// close to the f64 trajectory as the CPU f32 run does (up to a factor 2 and the tolerance).
 #[test]
-fn calib_tmp() {
-    let Some(mut gpu) = shared_gpu("calib") else {
+fn gpu_trajectories_follow_cpu_step_by_step() {
+    let Some(mut gpu) = shared_gpu("gpu_trajectories_follow_cpu_step_by_step") else {
         return;
     };
     let sc = scenario();
-    let mut g = ControllerSpec::default().baseline_gains.to_vec();
-    g.extend(random_gains(7, 256));
-    let f64r = cpu_eval::<f64>(&sc, &g);
-    let f32r = cpu_eval::<f32>(&sc, &g);
-    let _ = gpu.evaluate_totals(&g[..6]).unwrap();
-    let t = std::time::Instant::now();
-    let mut gr = vec![CostSummary::default(); 257];
-    gpu.evaluate(&g, &mut gr).unwrap();
-    note(&format!("gpu {:?}", t.elapsed()));
-    let mut a = vec![];
-    let mut b = vec![];
-    let mut c = vec![];
-    let mut mism = 0;
-    for i in 0..257 {
-        if f64r[i].feasible != f32r[i].feasible
-            || f32r[i].feasible != gr[i].feasible
-            || f64r[i].runaway != gr[i].runaway
-        {
-            mism += 1;
+    let steps = (300.0 / sc.spec.simulation.dt_s).round() as usize;
+    let mut genomes = ControllerSpec::default().baseline_gains.to_vec();
+    genomes.extend(random_gains(0x5eed_0002, 2));
+    let (_, traces) = gpu
+        .evaluate_traced(&genomes, 3, steps)
+        .expect("traced gpu evaluation");
+    assert_eq!(traces.len(), 3);
+    for (lane, trace) in traces.iter().enumerate() {
+        let gains = &genomes[6 * lane..6 * lane + 6];
+        assert_eq!(trace.len(), steps + 1);
+        assert!(
+            trace.iter().all(|r| r.valid == 1),
+            "lane {lane}: the GPU trace has gaps"
+        );
+        let gpu_rows: Vec<[f64; 15]> = trace.iter().map(trace_row_gpu).collect();
+        let f32_rows = cpu_trace::<f32>(&sc, gains);
+        let f64_rows = cpu_trace::<f64>(&sc, gains);
+        assert!(f32_rows.len() > steps && f64_rows.len() > steps, "lane {lane} ran away");
+        assert_eq!(
+            gpu_rows[0][..10],
+            f32_rows[0][..10],
+            "lane {lane}: initial states differ"
+        );
+        let gpu_f32 = max_diffs(&gpu_rows, &f32_rows, steps);
+        let f32_f64 = max_diffs(&f32_rows, &f64_rows, steps);
+        let gpu_f64 = max_diffs(&gpu_rows, &f64_rows, steps);
+        let mut table = format!("trajectory lane {lane}, max |difference| over 300 s:");
+        for q in 0..15 {
+            table.push_str(&format!(
+                "\n  {:8} gpu-f32 {:.2e}  f32-f64 {:.2e}  gpu-f64 {:.2e}  (tol {:.0e})",
+                TRACE_FIELDS[q], gpu_f32[q], f32_f64[q], gpu_f64[q], TRACE_TOL[q]
+            ));
         }
-        if f64r[i].feasible && f32r[i].feasible && gr[i].feasible {
-            a.push(rel(f32r[i].j, f64r[i].j));
-            b.push(rel(gr[i].j, f32r[i].j));
-            c.push(rel(gr[i].j, f64r[i].j));
+        note(&table);
+        for q in 0..15 {
+            assert!(
+                gpu_f32[q] <= TRACE_TOL[q],
+                "lane {lane}: {} differs from CPU f32 by {:.3e} > {:.0e}",
+                TRACE_FIELDS[q],
+                gpu_f32[q],
+                TRACE_TOL[q]
+            );
+            assert!(
+                gpu_f64[q] <= 2.0 * f32_f64[q] + TRACE_TOL[q],
+                "lane {lane}: {} is {:.3e} from f64, CPU f32 only {:.3e}",
+                TRACE_FIELDS[q],
+                gpu_f64[q],
+                f32_f64[q]
+            );
         }
     }
-    note(&format!(
-        "feasible {} mism {mism}\nf32-f64 {}\ngpu-f32 {}\ngpu-f64 {}",
-        a.len(),
-        quantiles(a),
-        quantiles(b),
-        quantiles(c)
-    ));
+}
+
+/// Gains far outside the DE box — of order one (the rudder sticks at ±35°), huge, tiny, and a
+/// k2 above the loop-sign limit k2* — make runs that diverge or lose the path. Every one is
+/// reported infeasible with a finite J and violation, never NaN, as on the CPU.
+#[test]
+fn divergent_lanes_are_infeasible_and_finite() {
+    let Some(mut gpu) = shared_gpu("divergent_lanes_are_infeasible_and_finite") else {
+        return;
+    };
+    let sc = scenario();
+    #[rustfmt::skip]
+    let genomes: Vec<f64> = [
+        [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+        [0.05, 50.0, 0.1, 0.5, 5.0, 1000.0],
+        [10.0, 1000.0, 10.0, 100.0, 1000.0, 1e6],
+        [1e-7, 1e-6, 1e-7, 1e-7, 1e-7, 1e-6],
+        [5e-3, 15.0, 0.08, 0.02, 1.0, 200.0],
+        [1e3, 1e4, 1e2, 1e3, 1e4, 1e7],
+    ]
+    .concat();
+    let rows = genomes.len() / 6;
+    let cpu = cpu_eval::<f32>(&sc, &genomes);
+    let mut out = vec![CostSummary::default(); rows];
+    gpu.evaluate(&genomes, &mut out).expect("gpu evaluation");
+    for (i, (g, c)) in out.iter().zip(&cpu).enumerate() {
+        note(&format!(
+            "divergent lane {i}: gpu feasible {} runaway {} steps {} J {:.4e} violation {:.1} | \
+             cpu f32 feasible {} runaway {} steps {}",
+            g.feasible, g.runaway, g.steps_run, g.j, g.violation, c.feasible, c.runaway, c.steps_run
+        ));
+        assert!(!c.feasible, "test fixture: lane {i} is feasible on the CPU");
+        assert!(!g.feasible, "lane {i} is feasible on the GPU");
+        assert!(
+            g.j.is_finite() && g.violation.is_finite() && g.violation > 0.0,
+            "lane {i}: J {} violation {}",
+            g.j,
+            g.violation
+        );
+        for v in g.terms.as_array() {
+            assert!(v.is_finite(), "lane {i}: a term is {v}");
+        }
+        assert_eq!(g.runaway, c.runaway, "lane {i}: runaway differs from the CPU");
+    }
+    assert!(out.iter().any(|g| g.runaway), "no lane ran away: the fixture is too tame");
+}
+
+/// A lane's result depends only on its genome: evaluating a shuffled batch gives the shuffled
+/// results, bit for bit, whichever workgroup and neighbours a genome lands with.
+#[test]
+fn permuting_a_batch_permutes_its_results() {
+    let Some(mut gpu) = shared_gpu("permuting_a_batch_permutes_its_results") else {
+        return;
+    };
+    let rows = 80; // one full workgroup of 64 and a partial one
+    let genomes = random_gains(0x5eed_0003, rows);
+    let mut order: Vec<usize> = (0..rows).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0004);
+    for i in (1..rows).rev() {
+        order.swap(i, rng.random_range(0..=i));
+    }
+    let shuffled: Vec<f64> = order
+        .iter()
+        .flat_map(|&i| genomes[6 * i..6 * i + 6].iter().copied())
+        .collect();
+    let base = gpu.evaluate_totals(&genomes).expect("gpu evaluation");
+    let perm = gpu.evaluate_totals(&shuffled).expect("gpu evaluation");
+    for (slot, &i) in order.iter().enumerate() {
+        assert_eq!(perm[slot], base[i], "genome {i} moved to lane {slot} changed its result");
+    }
+    let again = gpu.evaluate_totals(&genomes).expect("gpu evaluation");
+    assert_eq!(again, base, "the same batch twice gave different results");
+}
+
+/// A batch split into many dispatches (forced limit of 7 lanes, so partial workgroups and
+/// several submissions) gives the results of one dispatch bit for bit, and recorded lanes keep
+/// their batch index across the split.
+#[test]
+fn split_dispatches_match_one_dispatch() {
+    let Some(mut gpu) = shared_gpu("split_dispatches_match_one_dispatch") else {
+        return;
+    };
+    let genomes = random_gains(0x5eed_0005, 40);
+    let whole = gpu.evaluate_totals(&genomes).expect("one dispatch");
+    let (_, whole_trace) = gpu.evaluate_traced(&genomes, 10, 50).expect("traced");
+    gpu.context_mut().set_dispatch_limit(Some(7));
+    let limit = gpu.context_mut().lanes_per_dispatch();
+    let split = gpu.evaluate_totals(&genomes);
+    let split_trace = gpu.evaluate_traced(&genomes, 10, 50);
+    gpu.context_mut().set_dispatch_limit(None);
+    assert_eq!(limit, 7);
+    assert_eq!(split.expect("split dispatches"), whole);
+    let (_, split_trace) = split_trace.expect("split traced");
+    assert_eq!(split_trace, whole_trace);
+    assert!(gpu.context_mut().lanes_per_dispatch() >= 40);
+}
+
+/// Bad input and impossible requests are `Err`s, never panics: malformed and non-finite genes,
+/// a result slice of the wrong length, an unknown scenario index, an invalid WGSL module, a
+/// trace larger than the device binds. An empty batch is fine.
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let Some(mut gpu) = shared_gpu("bad_input_is_an_error_not_a_panic") else {
+        return;
+    };
+    let base = ControllerSpec::default().baseline_gains.to_vec();
+    let mut out = vec![CostSummary::default(); 1];
+    let mut nan = base.clone();
+    nan[2] = f64::NAN;
+    let mut huge = base.clone();
+    huge[5] = 1e39; // finite in f64, infinite in f32
+    for (what, genes) in [("NaN", &nan), ("1e39", &huge)] {
+        let r = gpu.evaluate(genes, &mut out);
+        assert!(
+            matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))),
+            "{what}: {r:?}"
+        );
+    }
+    let r = gpu.evaluate(&base[..5], &mut out);
+    assert!(matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))), "{r:?}");
+    let r = gpu.evaluate(&base, &mut []);
+    assert!(matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))), "{r:?}");
+    assert!(gpu.evaluate(&[], &mut []).is_ok(), "an empty batch");
+
+    let mut genome = detune::gpu::pack_genomes(&base).expect("pack")[0];
+    genome.scenario = 3;
+    let r = gpu.context_mut().run(&[genome], None);
+    assert!(matches!(r, Err(GpuError::Input(_))), "{r:?}");
+
+    let device = gpu.context_mut().device().device().clone();
+    let r = Kernel::new(&device, "fn broken( {");
+    assert!(matches!(r, Err(GpuError::Shader(_))), "{r:?}");
+    let r = Kernel::new(&device, "@compute @workgroup_size(1) fn other() {}");
+    assert!(matches!(r, Err(GpuError::Pipeline(_))), "no `evaluate` entry point: {r:?}");
+
+    let limit = device.limits().max_storage_buffer_binding_size;
+    let steps = gpu.params().steps;
+    let row = std::mem::size_of::<detune::gpu::TraceRecord>() as u64;
+    let lanes = usize::try_from(limit / (row * (steps as u64 + 1)) + 1).expect("lanes");
+    let many = base.repeat(lanes);
+    let r = gpu.evaluate_traced(&many, lanes, steps);
+    assert!(
+        matches!(r, Err(detune::Error::Gpu(GpuError::BufferTooLarge { .. }))),
+        "a trace of {lanes} lanes: {r:?}"
+    );
+
+    // The device is still usable after all of that.
+    gpu.evaluate(&base, &mut out).expect("evaluation after errors");
+    assert!(out[0].feasible);
+}
+
+/// `probe` finds the adapter the tests run on, and the description names it.
+#[test]
+fn probe_and_describe_name_the_adapter() {
+    let Some(gpu) = shared_gpu("probe_and_describe_name_the_adapter") else {
+        return;
+    };
+    let found = detune::gpu::probe().expect("probe finds the adapter the tests use");
+    assert_eq!(&found, gpu.adapter());
+    assert_eq!(
+        gpu.describe(),
+        format!("gpu ({}, {})", found.name, found.backend)
+    );
+}
+
+/// With no usable backend (`WGPU_BACKEND=metal` on a machine without Metal, run in a child
+/// process so the environment of the other tests is untouched), `probe` says `None` and the
+/// constructor returns `GpuError::NoAdapter` instead of panicking.
+#[test]
+fn no_adapter_is_an_error() {
+    const CHILD: &str = "DETUNE_NO_ADAPTER_CHILD";
+    if std::env::var_os(CHILD).is_some() {
+        assert_eq!(detune::gpu::probe(), None);
+        let r = GpuEvaluator::new(&scenario());
+        assert!(
+            matches!(r, Err(detune::Error::Gpu(GpuError::NoAdapter(_)))),
+            "{r:?}"
+        );
+        return;
+    }
+    if cfg!(target_os = "macos") || cfg!(target_os = "ios") {
+        note("SKIPPED no_adapter_is_an_error: Metal exists here");
+        return;
+    }
+    let exe = std::env::current_exe().expect("test binary");
+    let status = std::process::Command::new(exe)
+        .args(["--exact", "gpu::no_adapter_is_an_error", "--test-threads", "1"])
+        .env(CHILD, "1")
+        .env("WGPU_BACKEND", "metal")
+        .stdout(std::process::Stdio::null())
+        .status()
+        .expect("run the child test");
+    assert!(status.success(), "the child test failed: {status}");
 }
