@@ -91,13 +91,13 @@ fn quantiles(mut v: Vec<f64>) -> String {
         return "(none)".into();
     }
     v.sort_by(f64::total_cmp);
-    let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    let q = |percent: usize| v[(v.len() - 1) * percent / 100];
     format!(
         "median {:.2e}, p90 {:.2e}, p99 {:.2e}, max {:.2e} (n = {})",
-        q(0.5),
-        q(0.9),
-        q(0.99),
-        q(1.0),
+        q(50),
+        q(90),
+        q(99),
+        q(100),
         v.len()
     )
 }
@@ -266,7 +266,6 @@ fn layout_matches_wgsl() {
     }
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // GPU against the CPU reference.
 
@@ -357,8 +356,14 @@ fn gpu_agrees_with_cpu_f32_and_f64() {
              max |y_e| after t_D, {max_ye:.3} m, is not within {BOUND_MARGIN_M} m of D = {d} m"
         );
     }
-    assert!(gpur[0].feasible, "the baseline gains are feasible on the GPU");
-    assert!(feasible >= 20, "too few feasible lanes ({feasible}) to compare J");
+    assert!(
+        gpur[0].feasible,
+        "the baseline gains are feasible on the GPU"
+    );
+    assert!(
+        feasible >= 20,
+        "too few feasible lanes ({feasible}) to compare J"
+    );
     let worst = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
     let median = |v: &[f64]| {
         let mut v = v.to_vec();
@@ -413,8 +418,21 @@ impl<T: detune::real::Scalar> detune::sim::Sink<T> for CpuTrace {
         let (e, c) = (&rec.errors, &rec.control);
         self.0.push(
             [
-                s.x, s.y, s.psi, s.u, s.v, s.r, s.delta, s.integ, e.y_e, e.phi_e, c.sigma[0],
-                c.sigma[1], c.sigma[2], c.sigma[3], rec.chatter,
+                s.x,
+                s.y,
+                s.psi,
+                s.u,
+                s.v,
+                s.r,
+                s.delta,
+                s.integ,
+                e.y_e,
+                e.phi_e,
+                c.sigma[0],
+                c.sigma[1],
+                c.sigma[2],
+                c.sigma[3],
+                rec.chatter,
             ]
             .map(|x| x.to_f64()),
         );
@@ -424,7 +442,11 @@ impl<T: detune::real::Scalar> detune::sim::Sink<T> for CpuTrace {
 fn cpu_trace<T: detune::real::Scalar>(sc: &Scenario, gains: &[f64]) -> Vec<[f64; 15]> {
     let p = SimParams::<T>::new(sc).expect("params");
     let mut sink = CpuTrace::default();
-    simulate(&p, &std::array::from_fn(|i| T::from_f64(gains[i])), &mut sink);
+    simulate(
+        &p,
+        &std::array::from_fn(|i| T::from_f64(gains[i])),
+        &mut sink,
+    );
     sink.0
 }
 
@@ -455,7 +477,8 @@ fn gpu_trajectories_follow_cpu_step_by_step() {
         return;
     };
     let sc = scenario();
-    let steps = (300.0 / sc.spec.simulation.dt_s).round() as usize;
+    let steps = 3000; // 300 s
+    assert!((steps as f64 * sc.spec.simulation.dt_s - 300.0).abs() < 1e-9);
     let mut genomes = ControllerSpec::default().baseline_gains.to_vec();
     genomes.extend(random_gains(0x5eed_0002, 2));
     let (_, traces) = gpu
@@ -472,7 +495,10 @@ fn gpu_trajectories_follow_cpu_step_by_step() {
         let gpu_rows: Vec<[f64; 15]> = trace.iter().map(trace_row_gpu).collect();
         let f32_rows = cpu_trace::<f32>(&sc, gains);
         let f64_rows = cpu_trace::<f64>(&sc, gains);
-        assert!(f32_rows.len() > steps && f64_rows.len() > steps, "lane {lane} ran away");
+        assert!(
+            f32_rows.len() > steps && f64_rows.len() > steps,
+            "lane {lane} ran away"
+        );
         assert_eq!(
             gpu_rows[0][..10],
             f32_rows[0][..10],
@@ -535,7 +561,14 @@ fn divergent_lanes_are_infeasible_and_finite() {
         note(&format!(
             "divergent lane {i}: gpu feasible {} runaway {} steps {} J {:.4e} violation {:.1} | \
              cpu f32 feasible {} runaway {} steps {}",
-            g.feasible, g.runaway, g.steps_run, g.j, g.violation, c.feasible, c.runaway, c.steps_run
+            g.feasible,
+            g.runaway,
+            g.steps_run,
+            g.j,
+            g.violation,
+            c.feasible,
+            c.runaway,
+            c.steps_run
         ));
         assert!(!c.feasible, "test fixture: lane {i} is feasible on the CPU");
         assert!(!g.feasible, "lane {i} is feasible on the GPU");
@@ -548,9 +581,15 @@ fn divergent_lanes_are_infeasible_and_finite() {
         for v in g.terms.as_array() {
             assert!(v.is_finite(), "lane {i}: a term is {v}");
         }
-        assert_eq!(g.runaway, c.runaway, "lane {i}: runaway differs from the CPU");
+        assert_eq!(
+            g.runaway, c.runaway,
+            "lane {i}: runaway differs from the CPU"
+        );
     }
-    assert!(out.iter().any(|g| g.runaway), "no lane ran away: the fixture is too tame");
+    assert!(
+        out.iter().any(|g| g.runaway),
+        "no lane ran away: the fixture is too tame"
+    );
 }
 
 /// A lane's result depends only on its genome: evaluating a shuffled batch gives the shuffled
@@ -574,7 +613,10 @@ fn permuting_a_batch_permutes_its_results() {
     let base = gpu.evaluate_totals(&genomes).expect("gpu evaluation");
     let perm = gpu.evaluate_totals(&shuffled).expect("gpu evaluation");
     for (slot, &i) in order.iter().enumerate() {
-        assert_eq!(perm[slot], base[i], "genome {i} moved to lane {slot} changed its result");
+        assert_eq!(
+            perm[slot], base[i],
+            "genome {i} moved to lane {slot} changed its result"
+        );
     }
     let again = gpu.evaluate_totals(&genomes).expect("gpu evaluation");
     assert_eq!(again, base, "the same batch twice gave different results");
@@ -625,9 +667,15 @@ fn bad_input_is_an_error_not_a_panic() {
         );
     }
     let r = gpu.evaluate(&base[..5], &mut out);
-    assert!(matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))), "{r:?}");
+    assert!(
+        matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))),
+        "{r:?}"
+    );
     let r = gpu.evaluate(&base, &mut []);
-    assert!(matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))), "{r:?}");
+    assert!(
+        matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))),
+        "{r:?}"
+    );
     assert!(gpu.evaluate(&[], &mut []).is_ok(), "an empty batch");
 
     let mut genome = detune::gpu::pack_genomes(&base).expect("pack")[0];
@@ -639,7 +687,10 @@ fn bad_input_is_an_error_not_a_panic() {
     let r = Kernel::new(&device, "fn broken( {");
     assert!(matches!(r, Err(GpuError::Shader(_))), "{r:?}");
     let r = Kernel::new(&device, "@compute @workgroup_size(1) fn other() {}");
-    assert!(matches!(r, Err(GpuError::Pipeline(_))), "no `evaluate` entry point: {r:?}");
+    assert!(
+        matches!(r, Err(GpuError::Pipeline(_))),
+        "no `evaluate` entry point: {r:?}"
+    );
 
     let limit = device.limits().max_storage_buffer_binding_size;
     let steps = gpu.params().steps;
@@ -653,7 +704,8 @@ fn bad_input_is_an_error_not_a_panic() {
     );
 
     // The device is still usable after all of that.
-    gpu.evaluate(&base, &mut out).expect("evaluation after errors");
+    gpu.evaluate(&base, &mut out)
+        .expect("evaluation after errors");
     assert!(out[0].feasible);
 }
 
@@ -692,11 +744,75 @@ fn no_adapter_is_an_error() {
     }
     let exe = std::env::current_exe().expect("test binary");
     let status = std::process::Command::new(exe)
-        .args(["--exact", "gpu::no_adapter_is_an_error", "--test-threads", "1"])
+        .args([
+            "--exact",
+            "gpu::no_adapter_is_an_error",
+            "--test-threads",
+            "1",
+        ])
         .env(CHILD, "1")
         .env("WGPU_BACKEND", "metal")
         .stdout(std::process::Stdio::null())
         .status()
         .expect("run the child test");
     assert!(status.success(), "the child test failed: {status}");
+}
+
+/// Throughput in instance-steps per second (one RK4 step of one ship with its controller and
+/// cost update) of the CPU backends and the GPU on the full 1500 s paper circle, best of two
+/// runs per population. On lavapipe the "GPU" is the CPU: its figure is CPU-emulated.
+/// `WGPU_BACKEND=vulkan NODEVICE_SELECT=1 cargo test --test integration gpu_throughput -- --ignored --nocapture`
+#[test]
+#[ignore = "a measurement, not a check: run it explicitly"]
+fn gpu_throughput() {
+    let Some(mut shared) = shared_gpu("gpu_throughput") else {
+        return;
+    };
+    let spec = ScenarioSpec::builtin("paper-circle").expect("built-in scenario");
+    let sc = Scenario::resolve(spec, None, None).expect("paper circle resolves");
+    let gpu_device = shared.context_mut().device().clone();
+    drop(shared);
+    let mut gpu = GpuEvaluator::with_device(gpu_device, &sc).expect("gpu backend");
+    let adapter = gpu.adapter().clone();
+    let label = if adapter.is_software() {
+        "CPU-emulated GPU"
+    } else {
+        "GPU"
+    };
+    let steps = sc.steps() as f64;
+    let mut cpu32 = CpuEvaluator::<f32>::new(&sc, 0).expect("cpu backend");
+    let mut cpu64 = CpuEvaluator::<f64>::new(&sc, 0).expect("cpu backend");
+    note(&format!(
+        "throughput on the paper circle, {} steps per run; {} = {}; CPU = {} / {}",
+        sc.steps(),
+        label,
+        adapter.describe(),
+        cpu32.describe(),
+        cpu64.describe()
+    ));
+    let time = |e: &mut dyn Evaluator, genomes: &[f64]| {
+        let mut out = vec![CostSummary::default(); genomes.len() / 6];
+        let mut best = f64::INFINITY;
+        for _ in 0..2 {
+            let t = std::time::Instant::now();
+            e.evaluate(genomes, &mut out).expect("evaluation");
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        best
+    };
+    time(&mut gpu, &random_gains(1, 1)); // compile and warm up
+    for population in [60, 256, 1024] {
+        let genomes = random_gains(0x5eed_0006, population);
+        let work = steps * population as f64;
+        let g = time(&mut gpu, &genomes);
+        let c32 = time(&mut cpu32, &genomes);
+        let c64 = time(&mut cpu64, &genomes);
+        note(&format!(
+            "  population {population:5}: {label} {:.3e} instance-steps/s ({g:.2} s), \
+             CPU f32 {:.3e} ({c32:.2} s), CPU f64 {:.3e} ({c64:.2} s)",
+            work / g,
+            work / c32,
+            work / c64
+        ));
+    }
 }
