@@ -346,7 +346,10 @@ impl GpuContext {
             .min(limits.max_buffer_size);
         let per_lane = std::mem::size_of::<LaneResult>().max(std::mem::size_of::<Genome>()) as u64;
         let by_binding = bytes / per_lane;
-        let device_limit = usize::try_from(by_groups.min(by_binding).max(1)).unwrap_or(usize::MAX);
+        // Whole workgroups, so the buffers (sized in whole workgroups) stay within the binding.
+        let group = u64::from(WORKGROUP_SIZE);
+        let lanes = (by_groups.min(by_binding) / group * group).max(group);
+        let device_limit = usize::try_from(lanes).unwrap_or(usize::MAX);
         self.dispatch_limit
             .map_or(device_limit, |cap| cap.min(device_limit))
     }

@@ -816,3 +816,172 @@ fn gpu_throughput() {
         ));
     }
 }
+
+/// The paper scenario on a straight line and on a polyline (whose legs switch during the run),
+/// and the paper circle, as three scenarios of one context: each genome names its scenario.
+fn path_scenarios() -> Vec<Scenario> {
+    use detune::path::PathSpec;
+    let paths = [
+        PathSpec::paper_circle(),
+        PathSpec::Line {
+            point_m: [0.0, 300.0],
+            heading_deg: 10.0,
+        },
+        PathSpec::Polyline {
+            waypoints_m: vec![
+                [0.0, 200.0],
+                [700.0, 450.0],
+                [1400.0, 200.0],
+                [2100.0, 450.0],
+                [2800.0, 200.0],
+                [6000.0, 300.0],
+            ],
+        },
+    ];
+    paths
+        .into_iter()
+        .map(|path| {
+            let mut spec = ScenarioSpec::builtin("paper-circle").expect("built-in scenario");
+            spec.path = path;
+            spec.simulation.duration_s = TEST_DURATION_S;
+            Scenario::resolve(spec, None, None).expect("scenario resolves")
+        })
+        .collect()
+}
+
+/// Lines and polylines (leg switching between steps) run as the CPU runs them, with several
+/// scenarios in one dispatch, each lane reading its own params and legs: per scenario, the GPU
+/// trace of the baseline over the first 300 s follows CPU f32 within `TRACE_TOL` (two leg
+/// switches on the polyline), feasibility agrees as on the circle, and J and the violation
+/// agree for every lane that ran to the end.
+#[test]
+fn several_scenarios_and_path_kinds_in_one_dispatch() {
+    let Some(mut shared) = shared_gpu("several_scenarios_and_path_kinds_in_one_dispatch") else {
+        return;
+    };
+    let scenarios = path_scenarios();
+    let mut params = Vec::new();
+    let mut legs = Vec::new();
+    for sc in &scenarios {
+        let (p, l) =
+            layout::pack_params(&SimParams::<f32>::new(sc).expect("params")).expect("pack");
+        params.push(p);
+        legs.extend(l);
+    }
+    let device = shared.context_mut().device().clone();
+    let mut ctx = detune::gpu::GpuContext::new(device, &params, &legs).expect("context");
+    let per_scenario = 16;
+    let mut gains = Vec::new();
+    for s in 0..scenarios.len() {
+        gains.push(ControllerSpec::default().baseline_gains.to_vec());
+        gains.push(random_gains(0x5eed_0007 + s as u64, per_scenario - 1));
+    }
+    // Lanes 0..3 are the baseline in each scenario (recorded), then the random ones.
+    let mut lanes: Vec<(usize, Vec<f64>)> = (0..scenarios.len())
+        .map(|s| (s, gains[2 * s].clone()))
+        .collect();
+    for s in 0..scenarios.len() {
+        for g in gains[2 * s + 1].chunks(6) {
+            lanes.push((s, g.to_vec()));
+        }
+    }
+    let genomes: Vec<detune::gpu::Genome> = lanes
+        .iter()
+        .map(|(s, g)| {
+            let mut genome = detune::gpu::pack_genomes(g).expect("pack")[0];
+            genome.scenario = u32::try_from(*s).expect("index");
+            genome
+        })
+        .collect();
+    let steps = 3000;
+    let (results, rows) = ctx
+        .run(
+            &genomes,
+            Some(detune::gpu::RecordRequest {
+                lanes: scenarios.len(),
+                steps,
+            }),
+        )
+        .expect("gpu run");
+
+    for (lane, trace) in rows.chunks(steps + 1).enumerate() {
+        let sc = &scenarios[lane];
+        let gpu_rows: Vec<[f64; 15]> = trace.iter().map(trace_row_gpu).collect();
+        let f32_rows = cpu_trace::<f32>(sc, &lanes[lane].1);
+        assert!(
+            f32_rows.len() > steps,
+            "scenario {lane}: the baseline ran away"
+        );
+        if lane == 2 {
+            let north = f32_rows[steps][0];
+            assert!(
+                north > 1500.0,
+                "the polyline run passes two waypoints (x = {north:.0} m)"
+            );
+        }
+        let diff = max_diffs(&gpu_rows, &f32_rows, steps);
+        for q in 0..15 {
+            assert!(
+                diff[q] <= TRACE_TOL[q],
+                "scenario {lane} ({:?}): {} differs from CPU f32 by {:.3e} > {:.0e}",
+                sc.spec.path,
+                TRACE_FIELDS[q],
+                diff[q],
+                TRACE_TOL[q]
+            );
+        }
+    }
+
+    let mut compared_in = [0; 3];
+    for (s, sc) in scenarios.iter().enumerate() {
+        let idx: Vec<usize> = (0..lanes.len()).filter(|&i| lanes[i].0 == s).collect();
+        let flat: Vec<f64> = idx.iter().flat_map(|&i| lanes[i].1.clone()).collect();
+        let f32r = cpu_eval::<f32>(sc, &flat);
+        let f64r = cpu_eval::<f64>(sc, &flat);
+        let p = SimParams::<f32>::new(sc).expect("params");
+        for (k, &i) in idx.iter().enumerate() {
+            let g = layout::totals_of(&results[i]).summary(
+                p.cost.steps,
+                f64::from(p.cost.runaway_track),
+                p.cost.dt,
+            );
+            let (a, b) = (&f64r[k], &f32r[k]);
+            assert!(g.j.is_finite() && g.violation.is_finite());
+            if a.feasible != g.feasible || b.feasible != g.feasible || a.runaway != g.runaway {
+                let max_ye = max_ye_after_bound(sc, &lanes[i].1);
+                assert!(
+                    (max_ye - sc.spec.cost.track_bound_m).abs() <= BOUND_MARGIN_M,
+                    "scenario {s} lane {i}: feasibility differs, max |y_e| after t_D {max_ye:.3} m"
+                );
+                continue;
+            }
+            // J is a smooth function of the gains for any run that is not cut short, feasible
+            // or not (the polyline's corners make most runs exceed D after t_D).
+            if !g.runaway && !a.runaway && !b.runaway {
+                compared_in[s] += 1;
+                assert!(
+                    rel(g.j, b.j) <= J_REL_TOL && rel(b.j, a.j) <= J_REL_TOL,
+                    "scenario {s} lane {i}: J gpu {} f32 {} f64 {}",
+                    g.j,
+                    b.j,
+                    a.j
+                );
+                assert!(
+                    (g.violation - b.violation).abs() <= 1e-3 * (1.0 + b.violation),
+                    "scenario {s} lane {i}: violation gpu {} f32 {}",
+                    g.violation,
+                    b.violation
+                );
+            }
+        }
+    }
+    note(&format!(
+        "several scenarios: {} lanes in 3 scenarios, lanes that ran to the end compared per \
+         scenario (circle, line, polyline): {compared_in:?}",
+        lanes.len()
+    ));
+    assert!(
+        compared_in.iter().all(|&n| n >= 3),
+        "too few lanes ran to the end to compare J: {compared_in:?}"
+    );
+}
