@@ -7,7 +7,7 @@
 //! of 16 bytes so it could also sit in a uniform array or be loaded as whole `vec4`s. The sizes
 //! are asserted at compile time below, and the integration test `gpu::layout_matches_wgsl`
 //! parses the shader with naga and compares every member's name, offset and size and the shared
-//! constants with [`STRUCT_LAYOUTS`] and the constants here.
+//! constants with [`struct_layouts`] and the constants here.
 //!
 //! Units are those of the CPU twins ([`crate::ship::MmgConsts`], [`crate::env::EnvConsts`],
 //! [`crate::cost::CostConsts`], [`crate::sim::SimParams`]): SI, radians, degrees only where a
