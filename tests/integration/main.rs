@@ -1,3 +1,2 @@
 //! Integration tests: one binary, so the heavy dependencies link once.
 mod gpu;
-fn main() {}
