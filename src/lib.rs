@@ -18,6 +18,7 @@ pub mod env;
 pub mod error;
 pub mod eval;
 pub mod maneuver;
+pub mod gpu;
 pub mod path;
 pub mod real;
 pub mod report;
