@@ -74,6 +74,10 @@ pub struct SimulateArgs {
     /// Print the summary as JSON on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Evaluator of J and the metrics: cpu (f64 reference), cpu-f32, gpu, auto. The time
+    /// series is always the CPU f64 reference.
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: BackendChoice,
     /// With --out, do not write figures.
     #[arg(long)]
     pub no_plots: bool,

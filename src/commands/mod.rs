@@ -49,8 +49,17 @@ fn simulate_command(args: &SimulateArgs) -> Result<()> {
     };
     let voyage = crate::voyage::Voyage::<f64>::new(&sc)?;
     let mut trajectory = Trajectory::default();
-    let cost = voyage.simulate(&gains, &mut trajectory);
-    let summary = RunSummary::new(&sc, gains, cost, "cpu-f64");
+    let reference = voyage.simulate(&gains, &mut trajectory);
+    let (cost, backend) = match args.backend {
+        crate::cli::BackendChoice::Cpu => (reference, "cpu-f64".to_string()),
+        choice => {
+            let mut eval = tune::make_evaluator(choice, &sc, 0)?;
+            let name = eval.describe();
+            let mut counted = crate::eval::Counted::new(eval.as_mut());
+            (counted.evaluate(&gains)?[0], name)
+        }
+    };
+    let summary = RunSummary::new(&sc, gains, cost, &backend);
     if let Some(dir) = &args.out {
         ensure_dir(dir)?;
         write_atomic(&dir.join("summary.json"), summary.to_json()?.as_bytes())?;

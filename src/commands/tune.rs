@@ -100,13 +100,23 @@ pub fn make_evaluator(
         BackendChoice::Cpu => Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?)),
         BackendChoice::CpuF32 => Ok(Box::new(CpuEvaluator::<f32>::new(sc, threads)?)),
         BackendChoice::Gpu => gpu_evaluator(sc),
-        BackendChoice::Auto => match gpu_evaluator(sc) {
-            Ok(gpu) => Ok(gpu),
-            Err(e) => {
-                eprintln!("note: no GPU backend ({e}); using the CPU (f64)");
-                Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?))
-            }
-        },
+        BackendChoice::Auto => {
+            // A software rasteriser (lavapipe, device type Cpu) emulates a GPU on the cores the
+            // native CPU backend already uses, so auto only takes real GPUs.
+            let reason = match crate::gpu::probe() {
+                Some(a) if a.device_type != "Cpu" => match gpu_evaluator(sc) {
+                    Ok(gpu) => return Ok(gpu),
+                    Err(e) => e.to_string(),
+                },
+                Some(a) => format!(
+                    "{} is a CPU-emulated adapter; --backend gpu uses it",
+                    a.describe()
+                ),
+                None => "no GPU adapter found".into(),
+            };
+            eprintln!("note: {reason}; using the CPU backend (f64)");
+            Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?))
+        }
     }
 }
 
@@ -169,10 +179,15 @@ pub fn ensemble_spec(sc: &Scenario, args: &TuneArgs) -> Result<Option<EnsembleSp
     Ok((e.members > 0).then_some(e))
 }
 
-fn gpu_evaluator(_sc: &Scenario) -> Result<Box<dyn Evaluator>> {
-    Err(Error::Runtime(
-        "the GPU backend is not built into this version of detune".into(),
-    ))
+fn gpu_evaluator(sc: &Scenario) -> Result<Box<dyn Evaluator>> {
+    if !sc.spec.changes.is_empty() {
+        return Err(Error::Invalid(
+            "the GPU backend does not model sea changes along the voyage yet ([[changes]]): \
+             use --backend cpu"
+                .into(),
+        ));
+    }
+    Ok(Box::new(crate::gpu::GpuEvaluator::new(sc)?))
 }
 
 /// Backend kind name for digests and file names (`cpu-f64`, `cpu-f32`, `gpu`).
