@@ -8,6 +8,7 @@ mod cli;
 mod closed_loop;
 mod controller;
 mod de;
+mod ensemble;
 mod gpu;
 mod physics;
 mod plots;

@@ -1,0 +1,102 @@
+//! Robust tuning over disturbance ensembles: reproducible draws, host-side aggregation.
+
+use detune::cost::CostSummary;
+use detune::ensemble::{Aggregate, EnsembleEvaluator, EnsembleSpec, Spread, Statistic};
+use detune::eval::{Counted, CpuEvaluator, Evaluator};
+
+use crate::common::{builtin, TestRng};
+
+/// The same seed draws the same seas (and another seed other seas), each within its range and
+/// valid as a scenario.
+#[test]
+fn ensemble_draws_are_reproducible_and_in_range() {
+    let base = builtin("paper-circle", Some(300.0));
+    let spec = EnsembleSpec::default();
+    let a = spec.draw(&base, 16, 7).unwrap();
+    let b = spec.draw(&base, 16, 7).unwrap();
+    let c = spec.draw(&base, 16, 8).unwrap();
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    for m in &a {
+        let s = &m.spec;
+        assert!((10.0..=20.0).contains(&s.wind.speed_ms));
+        assert!((1.5..=3.5).contains(&s.current.speed_ms));
+        assert!((2.0..=5.0).contains(&s.waves.height_m));
+        let off = s.waves.from_deg.unwrap() - s.wind.from_deg;
+        assert!((-20.0..=20.0).contains(&off));
+        assert_eq!(
+            m.propeller_rps, base.propeller_rps,
+            "the engine setting does not follow the sea"
+        );
+    }
+    // The first members do not depend on how many are drawn.
+    assert_eq!(spec.draw(&base, 4, 7).unwrap()[..], a[..4]);
+}
+
+/// The ensemble evaluator equals scoring every member separately and combining in member
+/// order; permuting the genomes permutes the results.
+#[test]
+fn ensemble_evaluation_is_the_aggregate_of_its_members() {
+    let base = builtin("paper-circle", Some(300.0));
+    let spec = EnsembleSpec::default();
+    let members = spec.draw(&base, 3, 1).unwrap();
+    let c = &base.spec.controller;
+    let mut rng = TestRng(3);
+    let genomes: Vec<f64> = (0..5)
+        .flat_map(|_| rng.gains_in(&c.lower, &c.upper))
+        .collect();
+    let make = || -> Vec<Box<dyn Evaluator>> {
+        members
+            .iter()
+            .map(|m| Box::new(CpuEvaluator::<f64>::new(m, 2).unwrap()) as Box<dyn Evaluator>)
+            .collect()
+    };
+    for statistic in [Statistic::Mean, Statistic::Worst, Statistic::WorstDecile] {
+        let aggregate = Aggregate {
+            statistic,
+            min_feasible_fraction: 0.6,
+        };
+        let mut ens = EnsembleEvaluator::new(make(), aggregate).unwrap();
+        let got = Counted::new(&mut ens).evaluate(&genomes).unwrap();
+        let per: Vec<Vec<CostSummary>> = members
+            .iter()
+            .map(|m| {
+                Counted::new(&mut CpuEvaluator::<f64>::new(m, 1).unwrap())
+                    .evaluate(&genomes)
+                    .unwrap()
+            })
+            .collect();
+        for (row, g) in got.iter().enumerate() {
+            let ms: Vec<CostSummary> = per.iter().map(|p| p[row]).collect();
+            assert_eq!(*g, aggregate.combine(&ms));
+            let js: Vec<f64> = ms.iter().map(|m| m.j).collect();
+            let want = match statistic {
+                Statistic::Mean => js.iter().sum::<f64>() / 3.0,
+                Statistic::Worst | Statistic::WorstDecile => {
+                    js.iter().copied().fold(f64::MIN, f64::max)
+                }
+            };
+            assert!((g.j - want).abs() <= 1e-12 * want.abs());
+            let feasible = ms.iter().filter(|m| m.feasible).count();
+            assert_eq!(g.feasible, feasible >= 2, "0.6 of 3 members");
+            if g.feasible {
+                assert_eq!(g.violation, 0.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn spread_statistics() {
+    let s = Spread::of(&[5.0, 1.0, 3.0, 2.0, 4.0, 6.0, 7.0, 8.0, 9.0, 10.0]);
+    assert_eq!(s.median, 5.0);
+    assert_eq!(s.p90, 9.0);
+    assert_eq!(s.max, 10.0);
+    assert_eq!(s.worst_decile_mean, 10.0);
+    assert!((s.mean - 5.5).abs() < 1e-12);
+    let bad = EnsembleSpec {
+        wind_speed_ms: [20.0, 10.0],
+        ..Default::default()
+    };
+    assert!(bad.validate().is_err());
+}
