@@ -985,3 +985,39 @@ fn several_scenarios_and_path_kinds_in_one_dispatch() {
         "too few lanes ran to the end to compare J: {compared_in:?}"
     );
 }
+
+/// A DE run evaluated on the GPU reaches the J of the same run on the CPU f64 reference (same
+/// seed) to f32 precision: the optimiser's choices are the same unless two candidates lie
+/// within f32 rounding of each other, so the best J agrees to well under 1e-3.
+#[test]
+fn de_on_the_gpu_matches_de_on_the_cpu() {
+    let Some(mut gpu) = shared_gpu("de_on_the_gpu_matches_de_on_the_cpu") else {
+        return;
+    };
+    let sc = scenario();
+    let settings = detune::de::DeSettings {
+        pop: 12,
+        generations: 4,
+        seed: 5,
+        ..Default::default()
+    };
+    let bounds = detune::de::Bounds::ismc(&sc.spec.controller).unwrap();
+    let baseline = sc.spec.controller.baseline_gains;
+    let run = |eval: &mut dyn Evaluator| {
+        let mut opt =
+            detune::de::Optimizer::new(settings.clone(), bounds.clone(), Some(&baseline)).unwrap();
+        let mut counted = detune::eval::Counted::new(eval);
+        opt.run(&mut counted, &mut detune::de::NoObserver, None)
+            .unwrap()
+    };
+    let on_gpu = run(&mut *gpu);
+    let mut cpu = CpuEvaluator::<f64>::new(&sc, 2).unwrap();
+    let on_cpu = run(&mut cpu);
+    let rel = (on_gpu.best.j - on_cpu.best.j).abs() / on_cpu.best.j;
+    note(&format!(
+        "DE best J: gpu {} cpu-f64 {} (relative {rel:.2e})",
+        on_gpu.best.j, on_cpu.best.j
+    ));
+    assert!(rel < 1e-3, "gpu {} vs cpu {}", on_gpu.best.j, on_cpu.best.j);
+    assert_eq!(on_gpu.best.feasible, on_cpu.best.feasible);
+}
