@@ -271,6 +271,7 @@ struct TuneSummary<'a> {
     #[serde(flatten)]
     best: &'a RunSummary,
     /// J of the best gains as the tuning backend computed it.
+    #[serde(rename = "backend_J")]
     backend_j: f64,
     /// The baseline gains on the same reference.
     baseline: &'a RunSummary,
