@@ -14,7 +14,7 @@ use crate::de::{
     Bounds, DeResult, DeSettings, DeState, GenerationStats, Init, Observer, Optimizer, StopReason,
     Strategy,
 };
-use crate::ensemble::{EnsembleEvaluator, EnsembleSpec, Statistic};
+use crate::ensemble::{EnsembleEvaluator, EnsembleSpec, Spread, Statistic};
 use crate::error::{Error, Result};
 use crate::eval::{Counted, CpuEvaluator, Evaluator};
 use crate::report::summary::{write_atomic, RunSummary};
@@ -394,7 +394,131 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
     finish(
         &sc, &settings, &result, &described, wall, &dir, args, compare,
-    )
+    )?;
+    if let Some(e) = &ensemble {
+        robust_report(&sc, e, &settings, &result, threads, &dir, args)?;
+    }
+    Ok(())
+}
+
+/// How one gain vector fares over the out-of-sample ensemble.
+#[derive(Debug, Serialize)]
+struct OutOfSample {
+    label: &'static str,
+    gains: [f64; 6],
+    #[serde(rename = "J")]
+    j: Spread,
+    feasible_fraction: f64,
+    rms_ye_last_third_m: Spread,
+}
+
+/// Robust-tuned vs single-scenario-tuned vs baseline gains over a fresh, larger ensemble.
+fn robust_report(
+    sc: &Scenario,
+    e: &EnsembleSpec,
+    settings: &DeSettings,
+    robust: &DeResult,
+    threads: usize,
+    dir: &Path,
+    args: &TuneArgs,
+) -> Result<()> {
+    eprintln!("robust: single-scenario tune with the same DE settings, for comparison");
+    let single = {
+        let mut eval = make_evaluator(args.backend, sc, threads)?;
+        let mut counted = Counted::new(eval.as_mut());
+        let baseline = sc.spec.controller.baseline_gains;
+        let mut opt = Optimizer::new(
+            settings.clone(),
+            Bounds::ismc(&sc.spec.controller)?,
+            Some(&baseline),
+        )?;
+        opt.run(&mut counted, &mut crate::de::NoObserver, None)?
+    };
+    let n = args.out_of_sample.unwrap_or((4 * e.members).max(32));
+    // A seed the tuning draws never use: the fresh ensemble shares no member with them.
+    let fresh_seed = e.seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    eprintln!("robust: scoring three gain vectors over {n} fresh seas (seed {fresh_seed})");
+    let members = e.draw(sc, n, fresh_seed)?;
+    let candidates: [(&'static str, [f64; 6]); 3] = [
+        (
+            "robust-tuned",
+            std::array::from_fn(|i| robust.best_genome[i]),
+        ),
+        (
+            "single-scenario-tuned",
+            std::array::from_fn(|i| single.best_genome[i]),
+        ),
+        ("baseline", sc.spec.controller.baseline_gains),
+    ];
+    let genomes: Vec<f64> = candidates.iter().flat_map(|(_, g)| *g).collect();
+    let mut per_member = Vec::with_capacity(n);
+    for m in &members {
+        let mut cpu = CpuEvaluator::<f64>::new(m, threads)?;
+        per_member.push(Counted::new(&mut cpu).evaluate(&genomes)?);
+    }
+    let report: Vec<OutOfSample> = candidates
+        .iter()
+        .enumerate()
+        .map(|(c, (label, gains))| {
+            let js: Vec<f64> = per_member.iter().map(|r| r[c].j).collect();
+            // A run that never reaches its last third is charged an infinite error, so it
+            // lands in the tail of the spread instead of vanishing from it.
+            let rms: Vec<f64> = per_member
+                .iter()
+                .map(|r| r[c].rms_ye_last_third_m.unwrap_or(f64::INFINITY))
+                .collect();
+            OutOfSample {
+                label,
+                gains: *gains,
+                j: Spread::of(&js),
+                feasible_fraction: per_member.iter().filter(|r| r[c].feasible).count() as f64
+                    / n as f64,
+                rms_ye_last_third_m: Spread::of(&rms),
+            }
+        })
+        .collect();
+    let json = serde_json::to_string_pretty(&serde_json::json!({
+        "tuning_members": e.members,
+        "tuning_seed": e.seed,
+        "out_of_sample_members": n,
+        "out_of_sample_seed": fresh_seed,
+        "ensemble": e,
+        "results": report,
+    }))
+    .map_err(|err| Error::Runtime(err.to_string()))?;
+    write_atomic(&dir.join("robust.json"), json.as_bytes())?;
+    let mut text = format!(
+        "\nout of sample: {n} fresh seas (seed {fresh_seed}); tuned on {} (aggregate {:?}, \
+         feasible when >= {:.0} % of members are)\n{:<22} {:>9} {:>9} {:>12} {:>9} {:>15} {:>15}\n",
+        e.members,
+        e.aggregate.statistic,
+        100.0 * e.aggregate.min_feasible_fraction,
+        "gains",
+        "mean J",
+        "median J",
+        "worst-10% J",
+        "feasible",
+        "RMS ye 1/3 med",
+        "RMS ye 1/3 p90"
+    );
+    for r in &report {
+        text.push_str(&format!(
+            "{:<22} {:>9.3} {:>9.3} {:>12.3} {:>8.1}% {:>13.2} m {:>13.2} m\n",
+            r.label,
+            r.j.mean,
+            r.j.median,
+            r.j.worst_decile_mean,
+            100.0 * r.feasible_fraction,
+            r.rms_ye_last_third_m.median,
+            r.rms_ye_last_third_m.p90
+        ));
+    }
+    if args.json {
+        eprint!("{text}");
+        Ok(())
+    } else {
+        print_stdout(&text)
+    }
 }
 
 #[allow(

@@ -294,3 +294,49 @@ fn bad_de_table_fields_are_usage_errors() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `tune --ensemble` tunes over drawn seas and reports robust, single-scenario and baseline
+/// gains over a fresh out-of-sample ensemble.
+#[test]
+fn ensemble_tune_writes_the_out_of_sample_report() {
+    let dir = temp_dir("ensemble");
+    let out = run(&small(&[
+        "--generations",
+        "1",
+        "--ensemble",
+        "2",
+        "--out-of-sample",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("robust.json")).unwrap()).unwrap();
+    assert_eq!(report["out_of_sample_members"], 3);
+    let labels: Vec<&str> = report["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        labels,
+        ["robust-tuned", "single-scenario-tuned", "baseline"]
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("out of sample"));
+    let bad = run(&small(&["--ensemble", "0"]));
+    assert_eq!(bad.status.code(), Some(2));
+    let bad = run(&small(&[
+        "--ensemble",
+        "2",
+        "--ensemble-statistic",
+        "median",
+    ]));
+    assert_eq!(bad.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
