@@ -2,7 +2,14 @@
 //! Throughput is reported in instance-steps (one RK4 step of one ship with its controller and
 //! cost update).
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+#![allow(
+    missing_docs,
+    reason = "criterion_main! generates an undocumented main"
+)]
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use detune::real::Scalar;
 use detune::scenario::{Scenario, ScenarioSpec};
 use detune::sim::{rk4_step, simulate, NoSink, SimParams};
@@ -31,11 +38,13 @@ fn bench_step<T: Scalar>(c: &mut Criterion, name: &str) {
     group.finish();
 }
 
+/// Closed-loop steps in both precisions.
 fn steps(c: &mut Criterion) {
     bench_step::<f64>(c, "f64");
     bench_step::<f32>(c, "f32");
 }
 
+/// A whole 1500 s paper-circle run.
 fn full_run(c: &mut Criterion) {
     let sc = scenario();
     let p = SimParams::<f64>::new(&sc).unwrap();
@@ -50,4 +59,5 @@ fn full_run(c: &mut Criterion) {
 }
 
 criterion_group!(benches, steps, full_run);
+
 criterion_main!(benches);

@@ -28,7 +28,7 @@ use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
 use crate::env::Disturbances;
 use crate::error::{Error, Result};
 use crate::eval::{Counted, Evaluator, GENES};
-use crate::scenario::Scenario;
+use crate::scenario::{count, Scenario};
 use crate::sim::{NoSink, Run, SimParams, Trajectory};
 use crate::voyage::Voyage;
 
@@ -276,8 +276,8 @@ pub fn adapt(
     let voyage = Voyage::<f64>::new(sc)?;
     let p0 = voyage.first();
     let dt = sc.spec.simulation.dt_s;
-    let retune_steps = ((settings.retune_every_s / dt).round() as usize).max(1);
-    let horizon_steps = (settings.horizon_s / dt).round() as usize;
+    let retune_steps = count(settings.retune_every_s / dt).max(1);
+    let horizon_steps = count(settings.horizon_s / dt);
     let bounds = Bounds::ismc(&sc.spec.controller)?;
     let baseline = sc.spec.controller.baseline_gains;
     let schedule = sc.spec.sea_schedule();

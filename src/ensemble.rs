@@ -50,7 +50,7 @@ impl Default for Aggregate {
 }
 
 fn worst_decile(sorted_desc: &[f64]) -> f64 {
-    let n = (sorted_desc.len() as f64 * 0.1).ceil().max(1.0) as usize;
+    let n = crate::scenario::count((sorted_desc.len() as f64 * 0.1).ceil().max(1.0));
     sorted_desc[..n].iter().sum::<f64>() / n as f64
 }
 
@@ -307,7 +307,8 @@ impl Spread {
     pub fn of(xs: &[f64]) -> Spread {
         let mut v = xs.to_vec();
         v.sort_by(f64::total_cmp);
-        let rank = |q: f64| v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+        let rank =
+            |q: f64| v[crate::scenario::count((q * v.len() as f64).ceil()).clamp(1, v.len()) - 1];
         let mut desc = v.clone();
         desc.reverse();
         Spread {

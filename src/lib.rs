@@ -6,6 +6,12 @@
 //! [`eval::Evaluator`] seam. The contract is the project's SPEC (model, controller, cost,
 //! optimiser and scenario); module docs cite its sections.
 
+// Unit brackets in the docs ("[m]", "[rad/s]") follow the physics texts, not rustdoc links.
+#![allow(
+    rustdoc::broken_intra_doc_links,
+    reason = "unit brackets such as [m] are not links"
+)]
+
 pub mod adapt;
 pub mod cli;
 pub mod commands;

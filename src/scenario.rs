@@ -352,7 +352,7 @@ impl ScenarioSpec {
             if let Some(w) = &c.waves {
                 sea.waves = w.clone();
             }
-            out.push(((c.at_s / dt).round() as usize, sea.clone()));
+            out.push((count(c.at_s / dt), sea.clone()));
         }
         out
     }
@@ -454,7 +454,19 @@ impl Scenario {
 }
 
 fn steps_of(sim: &SimulationSpec) -> usize {
-    (sim.duration_s / sim.dt_s).round() as usize
+    count(sim.duration_s / sim.dt_s)
+}
+
+/// A non-negative count from a real (a number of steps, members, samples), rounded to nearest.
+/// Callers pass validated, bounded values; a negative or non-finite one saturates (to 0 or
+/// `usize::MAX`), which is Rust's defined float-to-integer conversion.
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    reason = "validated, bounded counts; the conversion saturates by definition"
+)]
+pub fn count(x: f64) -> usize {
+    x.round() as usize
 }
 
 fn in_range(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {

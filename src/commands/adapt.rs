@@ -282,7 +282,8 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         text.push_str(&format!(" {:>22}", r.label));
     }
     text.push('\n');
-    let rows: [(&str, Box<dyn Fn(&Showing) -> String>); 9] = [
+    type Cell = Box<dyn Fn(&Showing) -> String>;
+    let rows: [(&str, Cell); 9] = [
         ("J", Box::new(|r: &Showing| format!("{:.4}", r.cost.j))),
         (
             "feasible",
