@@ -37,9 +37,10 @@ pub enum Command {
 /// Scenario selection shared by every closed-loop command.
 #[derive(Debug, Clone, Args)]
 pub struct ScenarioArgs {
-    /// Built-in scenario name or a scenario TOML file.
-    #[arg(long, default_value = "paper-circle")]
-    pub scenario: String,
+    /// Built-in scenario name or a scenario TOML file (default: paper-circle; for adapt:
+    /// paper-circle-changing).
+    #[arg(long)]
+    pub scenario: Option<String>,
     /// Ship preset (container5446, kvlcc2) or a ship TOML file; default: the scenario's.
     #[arg(long)]
     pub ship: Option<String>,
@@ -248,21 +249,9 @@ pub struct ZigzagArgs {
 /// `detune adapt`.
 #[derive(Debug, Args)]
 pub struct AdaptArgs {
-    /// The scenario (default: paper-circle-changing, whose sea changes at 800 s).
-    #[arg(long, default_value = "paper-circle-changing")]
-    pub scenario: String,
-    /// Ship preset or file; default: the scenario's.
-    #[arg(long)]
-    pub ship: Option<String>,
-    /// Run length [s].
-    #[arg(long, allow_negative_numbers = true)]
-    pub duration: Option<f64>,
-    /// RK4 step [s].
-    #[arg(long, allow_negative_numbers = true)]
-    pub dt: Option<f64>,
-    /// Rudder-effort weight λ5.
-    #[arg(long, allow_negative_numbers = true)]
-    pub rudder_weight: Option<f64>,
+    /// The scenario.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
     /// Re-tune every S seconds of simulated time (default 50).
     #[arg(long, allow_negative_numbers = true)]
     pub retune_every: Option<f64>,

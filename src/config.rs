@@ -6,10 +6,18 @@ use crate::error::{Error, Result};
 use crate::scenario::{load_scenario, validate_gains, Scenario};
 use crate::ship::load_ship;
 
+/// The built-in scenario of every command but `adapt`.
+pub const DEFAULT_SCENARIO: &str = "paper-circle";
+
 /// Loads the scenario named by the flags, applies `--ship`, `--duration` and `--dt`, and
 /// validates the result.
 pub fn scenario_from_args(args: &ScenarioArgs) -> Result<Scenario> {
-    let (mut spec, base) = load_scenario(&args.scenario)?;
+    scenario_or(args, DEFAULT_SCENARIO)
+}
+
+/// As [`scenario_from_args`], with `default` when `--scenario` is absent.
+pub fn scenario_or(args: &ScenarioArgs, default: &str) -> Result<Scenario> {
+    let (mut spec, base) = load_scenario(args.scenario.as_deref().unwrap_or(default))?;
     if let Some(d) = args.duration {
         if !(d.is_finite() && (10.0..=1e5).contains(&d)) {
             return Err(Error::field("--duration", d, "[10, 100000] s"));

@@ -4,8 +4,8 @@ use serde::Serialize;
 
 use super::{ensure_dir, print_stdout};
 use crate::adapt::{adapt, after_change, AdaptSettings, RetuneRecord};
-use crate::cli::{AdaptArgs, ScenarioArgs};
-use crate::config::{parse_gains, scenario_from_args};
+use crate::cli::AdaptArgs;
+use crate::config::{parse_gains, scenario_or};
 use crate::cost::CostSummary;
 use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
 use crate::error::{Error, Result};
@@ -40,13 +40,7 @@ struct AdaptSummary<'a> {
 
 /// Runs `detune adapt`.
 pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
-    let sc = scenario_from_args(&ScenarioArgs {
-        scenario: args.scenario.clone(),
-        ship: args.ship.clone(),
-        duration: args.duration,
-        dt: args.dt,
-        rudder_weight: args.rudder_weight,
-    })?;
+    let sc = scenario_or(&args.scenario, "paper-circle-changing")?;
     let mut settings = AdaptSettings::default();
     if let Some(v) = args.retune_every {
         settings.retune_every_s = v;

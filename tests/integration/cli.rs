@@ -1,24 +1,11 @@
 //! The `detune` binary as users meet it: output keys, files, and a clear error (exit code 2,
 //! the field named) for every bad input.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+
+use crate::common::{detune, temp_dir};
 
 use clap::CommandFactory;
-
-fn detune(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_detune"))
-        .args(args)
-        .output()
-        .expect("run detune")
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("detune-test-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Asserts exit code 2 and that stderr names every `needle`.
 fn assert_usage_error(args: &[&str], needles: &[&str]) {

@@ -126,3 +126,19 @@ impl TestRng {
         k
     }
 }
+
+/// Runs the `detune` binary with `args`.
+pub(crate) fn detune(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_detune"))
+        .args(args)
+        .output()
+        .expect("run detune")
+}
+
+/// A fresh, empty temporary folder for one test.
+pub(crate) fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("detune-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}

@@ -1,23 +1,11 @@
 //! `detune tune` end to end: outputs, config round trip, bad input, and a real kill -9 of a
 //! child process followed by --resume, which must end exactly as an uninterrupted run.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
+
+use crate::common::{detune, temp_dir};
 use std::time::{Duration, Instant};
-
-fn detune(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_detune"))
-        .args(args)
-        .output()
-        .expect("run detune")
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("detune-tune-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A small, fast tune: 150 s runs (t_D moved inside), NP 8.
 const SMALL: &[&str] = &[
