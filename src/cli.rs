@@ -29,6 +29,8 @@ pub enum Command {
     Maneuver(ManeuverCommand),
     /// Print a preset ship or a built-in scenario as TOML (a starting point for your own files).
     Show(ShowArgs),
+    /// Measure evaluator throughput (instance-steps/s), DE overhead and the CPU's FLOP ceiling.
+    Bench(BenchArgs),
 }
 
 /// Scenario selection shared by every closed-loop command.
@@ -223,4 +225,30 @@ pub struct ZigzagArgs {
     /// Common options.
     #[command(flatten)]
     pub common: ManeuverCommon,
+}
+
+/// `detune bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Backends: all (every backend this build has), cpu (cpu-f64 and cpu-f32), gpu, or one of
+    /// cpu-f64, cpu-f32, cpu-scalar (the scalar f64 reference).
+    #[arg(long, default_value = "all")]
+    pub backend: String,
+    /// Populations NP, comma-separated.
+    #[arg(long, default_value = "64,256,1024,4096,16384,65536")]
+    pub pop: String,
+    /// Simulated duration of every run [s] (default 1500 s up to NP 1024, shorter above so the
+    /// whole bench stays within a few minutes).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// CPU threads (default: all cores); a one-thread row is measured too, for the scaling.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Timed generations per row after one warm-up (default 5, or 3 when a generation takes
+    /// longer than 2 s).
+    #[arg(long)]
+    pub reps: Option<usize>,
+    /// Print the report as JSON on stdout (progress still goes to stderr).
+    #[arg(long)]
+    pub json: bool,
 }

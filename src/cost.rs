@@ -20,7 +20,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::real::{Mask, Real, Scalar};
+use crate::real::{Lanes, Mask, Real, Scalar};
 
 /// Largest chattering window [steps] (the GPU keeps the window in a fixed-size array).
 pub const MAX_CHATTER_WINDOW: usize = 128;
@@ -439,25 +439,39 @@ impl CostTotals {
     }
 }
 
+impl<T: Real> CostAccumulator<T> {
+    /// The raw totals in `f64`, every lane value read by `value` and every flag by `flag`.
+    fn totals_by(&self, value: impl Fn(T) -> f64, flag: impl Fn(T::Mask) -> bool) -> CostTotals {
+        CostTotals {
+            term_sums: self.terms.map(|s| value(s.value())),
+            violation_sum: value(self.violation.value()),
+            runaway: !flag(self.alive),
+            bound_broken: flag(self.bound_broken),
+            steps_run: value(self.steps_run).round() as usize,
+            reversals: value(self.reversals),
+            chatter_total_deg: value(self.chatter_total.value()),
+            max_abs_delta_deg: value(self.max_abs_delta),
+            last_exceed_step: value(self.last_exceed_step).round() as usize,
+            after_sum_y2: value(self.after_sum_y2.value()),
+            after_max_y: value(self.after_max_y),
+            after_sum_abs_phi: value(self.after_sum_phi.value()),
+            last_third_sum_y2: value(self.last_third_sum_y2.value()),
+            last_third_max_y: value(self.last_third_max_y),
+        }
+    }
+}
+
+impl<T: Lanes> CostAccumulator<T> {
+    /// The raw totals of lane `lane` in `f64` (a lockstep batch holds one run per lane).
+    pub fn lane_totals(&self, lane: usize) -> CostTotals {
+        self.totals_by(|v| v.lane(lane).to_f64(), |m| T::mask_lane(m, lane))
+    }
+}
+
 impl<T: Scalar> CostAccumulator<T> {
     /// The raw totals in `f64`.
     pub fn totals(&self) -> CostTotals {
-        CostTotals {
-            term_sums: self.terms.map(|s| s.value().to_f64()),
-            violation_sum: self.violation.value().to_f64(),
-            runaway: !self.alive,
-            bound_broken: self.bound_broken,
-            steps_run: self.steps_run.to_f64().round() as usize,
-            reversals: self.reversals.to_f64(),
-            chatter_total_deg: self.chatter_total.value().to_f64(),
-            max_abs_delta_deg: self.max_abs_delta.to_f64(),
-            last_exceed_step: self.last_exceed_step.to_f64().round() as usize,
-            after_sum_y2: self.after_sum_y2.value().to_f64(),
-            after_max_y: self.after_max_y.to_f64(),
-            after_sum_abs_phi: self.after_sum_phi.value().to_f64(),
-            last_third_sum_y2: self.last_third_sum_y2.value().to_f64(),
-            last_third_max_y: self.last_third_max_y.to_f64(),
-        }
+        self.totals_by(Scalar::to_f64, |alive| alive)
     }
 
     /// The summary after the run (call after the last sample, or after a runaway).

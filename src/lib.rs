@@ -6,6 +6,7 @@
 //! [`eval::Evaluator`] seam. The contract is the project's SPEC (model, controller, cost,
 //! optimiser and scenario); module docs cite its sections.
 
+pub mod bench;
 pub mod cli;
 pub mod commands;
 pub mod config;

@@ -260,6 +260,35 @@ pub fn rk4_step<T: Real>(
     next
 }
 
+/// Samples the cost at the end of step `k` (1-based) from the stepped state `s` on `leg`, and
+/// returns the path errors there (their along-track distance decides a polyline's next leg).
+/// Scalar runs and lockstep lanes both call this, so they sample in the same operation order.
+#[inline(always)]
+pub fn sample_cost<T: Real>(
+    c: &CostConsts<T>,
+    leg: &Leg<T>,
+    s: &State<T>,
+    k: usize,
+    cost: &mut CostAccumulator<T>,
+) -> PathErrors<T> {
+    let (sin_psi, cos_psi) = s.psi.sin_cos();
+    let e = path_errors(leg, s.x, s.y, cos_psi, sin_psi);
+    cost.update(
+        c,
+        k,
+        &CostSample {
+            y_e: e.y_e,
+            phi_e: e.phi_e,
+            delta: s.delta,
+            u: s.u,
+            v: s.v,
+            r: s.r,
+            curvature: e.curvature,
+        },
+    );
+    e
+}
+
 /// One recorded sample of a run (after step k; k = 0 is the initial state).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepRecord<T> {
@@ -358,22 +387,7 @@ impl<T: Scalar> Run<T> {
             let leg = &p.legs[self.leg];
             self.state = rk4_step(p, leg, gains, &self.state, self.step);
             self.step += 1;
-            let s = &self.state;
-            let (sin_psi, cos_psi) = s.psi.sin_cos();
-            let e = path_errors(leg, s.x, s.y, cos_psi, sin_psi);
-            self.cost.update(
-                &p.cost,
-                self.step,
-                &CostSample {
-                    y_e: e.y_e,
-                    phi_e: e.phi_e,
-                    delta: s.delta,
-                    u: s.u,
-                    v: s.v,
-                    r: s.r,
-                    curvature: e.curvature,
-                },
-            );
+            let e = sample_cost(&p.cost, leg, &self.state, self.step, &mut self.cost);
             if S::RECORDS && self.cost.alive {
                 self.emit(p, gains, sink);
             }

@@ -1,5 +1,6 @@
 //! The subcommands: each turns validated configuration into work and output.
 
+pub mod bench;
 pub mod figures;
 pub mod tune;
 
@@ -21,6 +22,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Maneuver(m) => maneuver_command(&m),
         Command::Tune(args) => tune::tune_command(&args, false),
         Command::Compare(args) => tune::tune_command(&args, true),
+        Command::Bench(args) => bench::bench_command(&args),
     }
 }
 

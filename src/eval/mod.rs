@@ -6,6 +6,7 @@
 //! happen once, in [`Counted`], not in each backend.
 
 pub mod cpu;
+pub mod lanes;
 
 use crate::cost::CostSummary;
 use crate::error::{Error, Result};

@@ -6,6 +6,7 @@ mod common;
 mod cli;
 mod closed_loop;
 mod controller;
+mod lanes;
 mod physics;
 mod plots;
 mod tune;

@@ -1,0 +1,24 @@
+//! `detune bench`: validates the flags, runs [`crate::bench::run`] with progress on stderr, and
+//! prints the table or the JSON report on stdout.
+
+use crate::bench::{run, BenchConfig};
+use crate::cli::BenchArgs;
+use crate::commands::print_stdout;
+use crate::error::Result;
+
+/// Runs `detune bench`.
+pub fn bench_command(args: &BenchArgs) -> Result<()> {
+    let cfg = BenchConfig::new(
+        &args.backend,
+        &args.pop,
+        args.duration,
+        args.threads,
+        args.reps,
+    )?;
+    let report = run(&cfg, &mut |line| eprintln!("{line}"))?;
+    if args.json {
+        print_stdout(&(report.to_json()? + "\n"))
+    } else {
+        print_stdout(&report.table())
+    }
+}
