@@ -13,6 +13,7 @@
 )]
 
 pub mod adapt;
+pub mod bench;
 pub mod cli;
 pub mod commands;
 pub mod config;

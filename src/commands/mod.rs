@@ -1,6 +1,7 @@
 //! The subcommands: each turns validated configuration into work and output.
 
 pub mod adapt;
+pub mod bench;
 pub mod figures;
 pub mod tune;
 
@@ -23,6 +24,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Tune(args) => tune::tune_command(&args, false),
         Command::Compare(args) => tune::tune_command(&args, true),
         Command::Adapt(args) => adapt::adapt_command(&args),
+        Command::Bench(args) => bench::bench_command(&args),
     }
 }
 

@@ -10,6 +10,7 @@ mod controller;
 mod de;
 mod ensemble;
 mod gpu;
+mod lanes;
 mod physics;
 mod plots;
 mod tune;
