@@ -75,8 +75,12 @@ fn random_gains(seed: u64, count: usize) -> Vec<f64> {
     out
 }
 
-fn cpu_eval<T: detune::real::Scalar>(sc: &Scenario, genomes: &[f64]) -> Vec<CostSummary> {
-    let mut cpu = CpuEvaluator::<T>::new(sc, 0).expect("cpu backend");
+fn cpu_eval<T: detune::eval::cpu::CpuPrecision>(
+    sc: &Scenario,
+    genomes: &[f64],
+) -> Vec<CostSummary> {
+    // The scalar path: the GPU mirrors the scalar model and its libm-accurate functions.
+    let mut cpu = CpuEvaluator::<T>::scalar(sc, 0).expect("cpu backend");
     let mut out = vec![CostSummary::default(); genomes.len() / 6];
     cpu.evaluate(genomes, &mut out).expect("cpu evaluation");
     out
