@@ -129,7 +129,9 @@ impl<T: Real> SimParams<T> {
                 two_sided: cost.chatter_penalty == crate::cost::ChatterPenalty::TwoSided,
                 max_rudder: f(max_rudder),
                 track_bound: f(cost.track_bound_m),
-                bound_from_step: (cost.track_bound_after_s / dt - 1e-9).ceil().max(0.0) as usize,
+                bound_from_step: crate::scenario::count(
+                    (cost.track_bound_after_s / dt - 1e-9).ceil().max(0.0),
+                ),
                 runaway_track: f(cost.runaway_track_m),
                 surge_limits: [f(0.1 * u0), f(2.0 * u0)],
                 max_sway: f(u0),

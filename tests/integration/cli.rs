@@ -1,8 +1,6 @@
 //! The `detune` binary as users meet it: output keys, files, and a clear error (exit code 2,
 //! the field named) for every bad input.
 
-use std::process::Output;
-
 use crate::common::{detune, temp_dir};
 
 use clap::CommandFactory;
