@@ -457,7 +457,7 @@ fma_kernel!(fma_f64x4, f64x4, 4);
 fma_kernel!(fma_f32x8, f32x8, 8);
 
 /// The FMA throughput of `threads` threads (0: all cores) [GFLOP/s] in f64x4 and f32x8: every
-/// thread runs independent `mul_add` chains at once, ≈ 0.2 s per precision.
+/// thread runs independent `mul_add` chains at once, best of three runs of ≈ 0.2 s each.
 pub fn peak_gflops(threads: usize) -> Result<(f64, f64)> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -469,9 +469,14 @@ pub fn peak_gflops(threads: usize) -> Result<(f64, f64)> {
         kernel(100_000);
         let per_iter = t.elapsed().as_secs_f64() / 100_000.0;
         let iters = ((0.2 / per_iter.max(1e-12)) as u64).max(1000);
-        let t = Instant::now();
-        let flops: f64 = pool.broadcast(|_| kernel(iters)).iter().sum();
-        flops / t.elapsed().as_secs_f64() / 1e9
+        // Best of three: a peak is what the machine can do, and other load only lowers it.
+        (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                let flops: f64 = pool.broadcast(|_| kernel(iters)).iter().sum();
+                flops / t.elapsed().as_secs_f64() / 1e9
+            })
+            .fold(0.0, f64::max)
     };
     Ok((measure(fma_f64x4), measure(fma_f32x8)))
 }
