@@ -439,7 +439,7 @@ macro_rules! fma_kernel {
             let b = black_box(<$v>::splat(1e-6));
             let mut seed = <$v>::splat(1.0);
             let mut acc: [$v; CHAINS] = std::array::from_fn(|_| {
-                seed = seed + <$v>::splat(0.125);
+                seed += <$v>::splat(0.125);
                 seed
             });
             for _ in 0..iters {
@@ -464,11 +464,17 @@ pub fn peak_gflops(threads: usize) -> Result<(f64, f64)> {
         .build()
         .map_err(|e| Error::Runtime(format!("cannot start {threads} CPU threads: {e}")))?;
     let measure = |kernel: fn(u64) -> f64| {
-        // Calibrate on one thread, then size the run to ≈ 0.2 s.
-        let t = Instant::now();
-        kernel(100_000);
-        let per_iter = t.elapsed().as_secs_f64() / 100_000.0;
-        let iters = ((0.2 / per_iter.max(1e-12)) as u64).max(1000);
+        // Calibrate on one thread: double the rounds until a run takes 50 ms, then run 4×.
+        let mut iters: u64 = 1 << 12;
+        loop {
+            let t = Instant::now();
+            kernel(iters);
+            if t.elapsed().as_secs_f64() >= 0.05 || iters >= 1 << 40 {
+                break;
+            }
+            iters *= 2;
+        }
+        iters *= 4;
         // Best of three: a peak is what the machine can do, and other load only lowers it.
         (0..3)
             .map(|_| {
@@ -578,12 +584,17 @@ fn tally(f: impl FnOnce(&mut OpCounts)) {
 #[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
 pub struct Tally(pub f64);
 
+/// One more operation of a kind.
+fn bump(count: &mut f64) {
+    *count += 1.0;
+}
+
 macro_rules! tally_binop {
     ($tr:ident, $f:ident, $field:ident, $op:tt) => {
         impl $tr for Tally {
             type Output = Tally;
             fn $f(self, o: Tally) -> Tally {
-                tally(|c| c.$field += 1.0);
+                tally(|c| bump(&mut c.$field));
                 Tally(self.0 $op o.0)
             }
         }

@@ -439,6 +439,15 @@ impl CostTotals {
     }
 }
 
+/// A step count kept as a float lane value (exact below 2^24 steps, also in f32).
+#[allow(
+    clippy::cast_possible_truncation,
+    reason = "a non-negative whole number of steps, at most N"
+)]
+fn step_count(x: f64) -> usize {
+    x.round() as usize
+}
+
 impl<T: Real> CostAccumulator<T> {
     /// The raw totals in `f64`, every lane value read by `value` and every flag by `flag`.
     fn totals_by(&self, value: impl Fn(T) -> f64, flag: impl Fn(T::Mask) -> bool) -> CostTotals {
@@ -447,11 +456,11 @@ impl<T: Real> CostAccumulator<T> {
             violation_sum: value(self.violation.value()),
             runaway: !flag(self.alive),
             bound_broken: flag(self.bound_broken),
-            steps_run: value(self.steps_run).round() as usize,
+            steps_run: step_count(value(self.steps_run)),
             reversals: value(self.reversals),
             chatter_total_deg: value(self.chatter_total.value()),
             max_abs_delta_deg: value(self.max_abs_delta),
-            last_exceed_step: value(self.last_exceed_step).round() as usize,
+            last_exceed_step: step_count(value(self.last_exceed_step)),
             after_sum_y2: value(self.after_sum_y2.value()),
             after_max_y: value(self.after_max_y),
             after_sum_abs_phi: value(self.after_sum_phi.value()),

@@ -3,20 +3,21 @@
 //! The model, path, disturbance, controller and cost code is generic over [`Real`] so the same
 //! source runs as the `f64` reference, as `f32` (the precision the GPU shader uses, so a GPU
 //! result can be told apart from a precision effect), and as SIMD lanes (`wide::f64x4`,
-//! `wide::f32x8`: four or eight candidates stepped in lockstep, see [`Lanes`]). The physics is
-//! written branch-free: every choice between two formulas (a coefficient picked by the sign of a
-//! drift angle, a clamp, a steering-gear stop) is a [`Real::select`] on a comparison mask, as the
-//! WGSL twin writes it with `select`.
+//! `wide::f32x8`: four or eight candidates stepped in lockstep, see [`Lanes`]; [`Interleave`]
+//! steps several such vectors as one value). The physics is written branch-free: every choice
+//! between two formulas (a coefficient picked by the sign of a drift angle, a clamp, a
+//! steering-gear stop) is a [`Real::select`] on a comparison mask, as the WGSL twin writes it
+//! with `select`.
 //!
 //! # Lanes and their transcendentals
-//! The scalar types call the platform's libm; the SIMD types use `wide`'s polynomial `sqrt`
-//! (the hardware instruction), `sin_cos`, `atan2` and `exp`, and the branch-free [`tanh`] of this
-//! module (`wide` has none). Their accuracy against the scalar functions over the ranges the
-//! model uses is checked by the `lanes` integration tests; the figures are in
-//! `docs/performance.md`. So a SIMD lane is *not* bit-identical to the scalar run of the same
-//! candidate (the libm results differ in the last bits and the closed loop amplifies that), but
-//! a lane never depends on its neighbours: every operation is lane-wise, so a candidate's result
-//! is the same in whichever chunk and lane it is evaluated.
+//! The scalar types call the platform's libm; the SIMD types use the hardware `sqrt`, `wide`'s
+//! polynomial `sin_cos`, `atan2` and `exp`, and this module's branch-free lane `tanh` (`wide` has
+//! none). Their accuracy against libm over the ranges the model uses is checked by the `lanes`
+//! integration tests; the figures are in `docs/performance.md`. So a SIMD lane is *not*
+//! bit-identical to the scalar run of the same candidate (the libm results differ in the last
+//! bits and the closed loop amplifies that), but a lane never depends on its neighbours: every
+//! operation is lane-wise, so a candidate's result is the same in whichever chunk and lane it is
+//! evaluated.
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -432,10 +433,10 @@ fn tanh_fraction_f64(z: f64x4) -> (f64x4, f64x4) {
 #[inline(always)]
 fn tanh_fraction_f32(z: f32x8) -> (f32x8, f32x8) {
     let c = |x: f32| f32x8::splat(x);
-    let p = ((((c(-5.704_988_7e-3) * z + c(2.063_908_9e-2)) * z + c(-5.373_971_6e-2)) * z
+    let p = ((((c(-5.704_988_7e-3) * z + c(2.063_909e-2)) * z + c(-5.373_971_6e-2)) * z
         + c(1.333_144_2e-1))
         * z
-        + c(-3.333_328_2e-1))
+        + c(-3.333_328e-1))
         * z;
     (p, c(1.0))
 }

@@ -12,13 +12,14 @@
 //! - **Polylines: the leg is gathered per lane.** Lanes may be on different legs of a polyline.
 //!   While all lanes share a leg the shared leg is used as is; otherwise the leg's numbers are
 //!   gathered lane by lane into one vector leg (every polyline leg is a straight line, so the
-//!   formula is the same for all lanes; [`LanePath`] refuses a path that mixes kinds). The switch to the next leg is decided per lane, between
-//!   steps, by the scalar [`next_leg`] on the lane's own along-track distance.
+//!   formula is the same for all lanes; [`LanePath`] refuses a path that mixes kinds). The
+//!   switch to the next leg is decided per lane, between steps, by the scalar [`next_leg`] on
+//!   the lane's own along-track distance.
 
 use rayon::prelude::*;
 
 use crate::control::Gains;
-use crate::cost::{CostAccumulator, CostSummary, CostTotals};
+use crate::cost::{CostAccumulator, CostSummary};
 use crate::eval::GENES;
 use crate::path::{next_leg, Leg};
 use crate::real::{Lanes, Mask, Real, Scalar};
@@ -97,11 +98,6 @@ impl<V: Lanes> LaneRun<V> {
                 }
             }
         }
-    }
-
-    /// The raw cost totals of every lane, in lane order.
-    pub fn totals(&self) -> Vec<CostTotals> {
-        (0..V::LANES).map(|l| self.cost.lane_totals(l)).collect()
     }
 
     fn shared_leg(&self) -> Option<usize> {

@@ -49,7 +49,7 @@ fn grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 }
 
 fn to_f32(xs: &[f64]) -> Vec<f32> {
-    xs.iter().map(|&x| x as f32).collect()
+    xs.iter().map(|&x| <f32 as Real>::from_f64(x)).collect()
 }
 
 /// `wide`'s sin_cos, atan2, exp and sqrt agree with the platform's over the model's ranges:
@@ -77,8 +77,9 @@ fn simd_transcendentals_match_std() {
         for i in 0..ys.len() {
             let (y, x) = (ys[i], xs[i]);
             let (got, want) = if xs32 {
-                let g = f32x8::splat(y as f32).atan2(f32x8::splat(x as f32)).lane(0);
-                (f64::from(g), f64::from((y as f32).atan2(x as f32)))
+                let (y, x) = (<f32 as Real>::from_f64(y), <f32 as Real>::from_f64(x));
+                let g = f32x8::splat(y).atan2(f32x8::splat(x)).lane(0);
+                (f64::from(g), f64::from(y.atan2(x)))
             } else {
                 (f64x4::splat(y).atan2(f64x4::splat(x)).lane(0), y.atan2(x))
             };
