@@ -116,11 +116,7 @@ impl BenchBackend {
             BenchBackend::CpuScalar => {
                 Ok(Box::new(CpuEvaluator::<f64>::scalar(scenario, threads)?))
             }
-            BenchBackend::Gpu => Err(Error::Invalid(
-                "--backend gpu: this build has no GPU backend (not built yet); \
-                 use --backend cpu"
-                    .into(),
-            )),
+            BenchBackend::Gpu => Ok(Box::new(crate::gpu::GpuEvaluator::new(scenario)?)),
         }
     }
 }
