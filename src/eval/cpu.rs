@@ -22,9 +22,9 @@ use crate::scenario::Scenario;
 use crate::sim::{simulate, NoSink, SimParams};
 
 /// Vectors interleaved per chunk. One f64x4 chain leaves the FP pipes waiting on latency; two
-/// independent chains in one instruction stream measured +20 % (f64) and +0–15 % (f32) on the
-/// 2-core EPYC, three no better than two (`docs/performance.md`), and a wider chunk only adds
-/// padding at small NP.
+/// independent chains in one instruction stream measured +10–20 % for f64 and within noise for
+/// f32 on the 2-core EPYC, three no better than two (`docs/performance.md`); a wider chunk only
+/// adds padding at small NP.
 pub const INTERLEAVE: usize = 2;
 
 /// A scalar precision the CPU backend runs in, with the SIMD vector of its lanes.
