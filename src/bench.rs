@@ -761,9 +761,14 @@ pub fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
+    utc_from_unix(secs)
+}
+
+/// `secs` after 1970-01-01T00:00:00Z as `YYYY-MM-DDTHH:MM:SSZ` (proleptic Gregorian calendar,
+/// the civil-from-days algorithm of H. Hinnant).
+fn utc_from_unix(secs: u64) -> String {
     let (days, rem) = (secs / 86_400, secs % 86_400);
-    // Civil date from days since 1970-01-01 (proleptic Gregorian, H. Hinnant's algorithm).
-    let z = days as i64 + 719_468;
+    let z = i64::try_from(days).unwrap_or(0) + 719_468;
     let era = z.div_euclid(146_097);
     let doe = z.rem_euclid(146_097);
     let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
@@ -1074,5 +1079,86 @@ impl BenchReport {
             s += &format!("note: {n}\n");
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn utc_dates_follow_the_gregorian_calendar() {
+        assert_eq!(utc_from_unix(0), "1970-01-01T00:00:00Z");
+        assert_eq!(utc_from_unix(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(utc_from_unix(1_700_000_000), "2023-11-14T22:13:20Z");
+        assert_eq!(utc_now().len(), 20);
+    }
+
+    /// Up to NP 1024 a generation is the full 1500 s run; above, NP × N stays near the budget.
+    #[test]
+    fn default_duration_keeps_large_populations_within_the_budget() {
+        assert_eq!(default_duration_s(64, 0.1), 1500.0);
+        assert_eq!(default_duration_s(1024, 0.1), 1500.0);
+        assert_eq!(default_duration_s(4096, 0.1), 366.0);
+        for pop in [2048, 65_536, MAX_BENCH_POP] {
+            let steps = default_duration_s(pop, 0.1) / 0.1;
+            assert!(pop as f64 * steps <= GENERATION_BUDGET * 1.01 || steps <= 10.0 + 1e-9);
+        }
+    }
+
+    #[test]
+    fn median_and_range() {
+        assert_eq!(stats(&[3.0, 1.0, 2.0]), (2.0, 1.0, 3.0));
+        assert_eq!(stats(&[4.0, 1.0, 2.0, 3.0]), (2.5, 1.0, 4.0));
+        assert_eq!(stats(&[]), (0.0, 0.0, 0.0));
+    }
+
+    /// Flags are checked before anything runs, and errors name the flag.
+    #[test]
+    fn config_checks_every_flag() {
+        let c = BenchConfig::new("cpu", "64, 256,64", None, None, None).unwrap();
+        assert_eq!(c.pops, [64, 256]);
+        assert_eq!(c.backends, [BenchBackend::CpuF64, BenchBackend::CpuF32]);
+        assert!(!c.skip_missing);
+        assert!(
+            BenchConfig::new("all", "64", None, None, None)
+                .unwrap()
+                .skip_missing
+        );
+        for (backend, pops, duration, threads, reps, flag) in [
+            ("tpu", "64", None, None, None, "--backend"),
+            ("cpu", "0", None, None, None, "--pop"),
+            ("cpu", "64,", None, None, None, "--pop"),
+            ("cpu", "64", Some(0.5), None, None, "--duration"),
+            ("cpu", "64", Some(f64::NAN), None, None, "--duration"),
+            ("cpu", "64", None, Some(0), None, "--threads"),
+            ("cpu", "64", None, None, Some(0), "--reps"),
+        ] {
+            let err = BenchConfig::new(backend, pops, duration, threads, reps).unwrap_err();
+            assert!(err.is_usage() && err.to_string().contains(flag), "{err}");
+        }
+    }
+
+    /// The GPU arm reports a usage error, never a panic, in a build without a GPU backend.
+    #[test]
+    fn gpu_backend_is_reported_not_built() {
+        let sc = scenario(10.0).unwrap();
+        let err = BenchBackend::Gpu.evaluator(&sc, 1).err().unwrap();
+        assert!(err.is_usage() && err.to_string().contains("not built"));
+    }
+
+    /// Counting through the model: every op kind the model uses shows up, and the flop total
+    /// adds the transcendentals' own flops.
+    #[test]
+    fn op_counts_expand_transcendentals() {
+        let c = count_instance_step(&scenario(100.0).unwrap()).unwrap();
+        assert!(c.mul > 0.0 && c.sin_cos > 0.0 && c.select > 0.0);
+        let extra: f64 = [c.sin_cos, c.atan2, c.exp, c.tanh]
+            .iter()
+            .zip(FLOPS_PER_CALL)
+            .map(|(n, (_, f))| n * f[0])
+            .sum();
+        assert!((c.flops(false) - c.arithmetic() - extra).abs() < 1e-9);
+        assert!(c.flops(true) < c.flops(false));
     }
 }

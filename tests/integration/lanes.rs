@@ -10,7 +10,7 @@ use detune::cost::CostSummary;
 use detune::eval::lanes::{evaluate_chunks, lane_gains, LanePath, LaneRun};
 use detune::eval::{Counted, CpuEvaluator, Evaluator};
 use detune::path::PathSpec;
-use detune::real::{Lanes, Real};
+use detune::real::{Interleave, Lanes, Mask, Real};
 use detune::scenario::{Scenario, ScenarioSpec};
 use detune::sim::{simulate, NoSink, SimParams, Trajectory};
 use wide::{f32x8, f64x4};
@@ -176,6 +176,19 @@ fn lanes_and_masks_round_trip() {
     assert_eq!(m, m);
     let gt = f64x4::new([1.0, 2.0, 3.0, f64::NAN]).gt(f64x4::splat(1.5));
     assert_eq!(gt, <f64x4 as Lanes>::mask_from_fn(|i| i == 1 || i == 2));
+    // Interleaved vectors: lane i lives in vector i / 4.
+    type Two = Interleave<f64x4, 2>;
+    let w = Two::from_fn(|i| i as f64);
+    assert_eq!(
+        (0..8).map(|i| w.lane(i)).collect::<Vec<_>>(),
+        [0., 1., 2., 3., 4., 5., 6., 7.]
+    );
+    let m = <Two as Lanes>::mask_from_fn(|i| i == 6);
+    assert!(Two::mask_lane(m, 6) && !Two::mask_lane(m, 2) && m.any());
+    assert!(!m.and(m.not()).any());
+    let picked = Two::select(m, Two::from_f64(1.0), Two::from_f64(0.0));
+    assert_eq!(picked.lane(6), 1.0);
+    assert_eq!(picked.lane(2), 0.0);
 }
 
 /// The scalar run's largest |y_e| at samples k ≥ k_D (where the bound D applies).
