@@ -279,8 +279,9 @@ pub struct LaneMask<V>(V);
 /// relative accuracy (no cancellation in 1 − 2/(e^{2x} + 1)); `small_fraction(z)` returns
 /// (z P(z), Q(z)). Otherwise `sign(x) (1 − 2/(e^{2|x|} + 1))` with |x| clamped to 20, where tanh
 /// rounds to ±1 in both precisions, so `exp` never overflows. Both branches share one division
-/// (numerator and denominator are selected first). The measured error against the platform
-/// `tanh` is in `docs/performance.md` (test `lanes::simd_tanh_matches_std`).
+/// (numerator and denominator are selected first). Largest relative error against the platform
+/// `tanh` over [−30, 30] and down to |x| = 1e-300: 4.0e-16 in f64 and 2.2e-7 in f32 (about
+/// 2 ulp, both just above the 0.625 switch; test `lanes::simd_tanh_matches_std`).
 #[inline(always)]
 fn lane_tanh<V: Real>(x: V, small_fraction: impl Fn(V) -> (V, V)) -> V {
     let one = V::one();
