@@ -14,8 +14,8 @@
 //! ([`peak_gflops`]) and the operation count of one instance-step ([`count_instance_step`]),
 //! so every ratio it prints comes from one run on one machine.
 //!
-//! Adding a backend is one arm of [`BenchBackend::evaluator`] (the GPU backend's is the one that
-//! reports "not built" today).
+//! Adding a backend is one arm of [`BenchBackend::evaluator`]; without a GPU adapter the GPU
+//! row is skipped with a note (or is an error when `--backend gpu` asks for it alone).
 
 use std::cell::RefCell;
 use std::hint::black_box;
@@ -1133,14 +1133,6 @@ mod tests {
             let err = BenchConfig::new(backend, pops, duration, threads, reps).unwrap_err();
             assert!(err.is_usage() && err.to_string().contains(flag), "{err}");
         }
-    }
-
-    /// The GPU arm reports a usage error, never a panic, in a build without a GPU backend.
-    #[test]
-    fn gpu_backend_is_reported_not_built() {
-        let sc = scenario(10.0).unwrap();
-        let err = BenchBackend::Gpu.evaluator(&sc, 1).err().unwrap();
-        assert!(err.is_usage() && err.to_string().contains("not built"));
     }
 
     /// Counting through the model: every op kind the model uses shows up, and the flop total
