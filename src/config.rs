@@ -50,10 +50,15 @@ pub fn scenario_or(args: &ScenarioArgs, default: &str) -> Result<Scenario> {
 
 /// Parses `--gains k0,k1,k2,k3,k4,k5`.
 pub fn parse_gains(text: &str) -> Result<[f64; 6]> {
+    parse_gains_flag("--gains", text)
+}
+
+/// Parses six comma-separated gains given with `flag`.
+pub fn parse_gains_flag(flag: &str, text: &str) -> Result<[f64; 6]> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != 6 {
         return Err(Error::field(
-            "--gains",
+            flag,
             text,
             format!(
                 "six comma-separated numbers k0,k1,k2,k3,k4,k5 (got {})",
@@ -65,8 +70,8 @@ pub fn parse_gains(text: &str) -> Result<[f64; 6]> {
     for (i, p) in parts.iter().enumerate() {
         k[i] = p
             .parse::<f64>()
-            .map_err(|_| Error::field(format!("--gains k{i}"), p, "a number"))?;
+            .map_err(|_| Error::field(format!("{flag} k{i}"), p, "a number"))?;
     }
-    validate_gains("--gains", &k)?;
+    validate_gains(flag, &k)?;
     Ok(k)
 }

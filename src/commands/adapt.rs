@@ -5,7 +5,7 @@ use serde::Serialize;
 use super::{ensure_dir, print_stdout};
 use crate::adapt::{adapt, after_change, AdaptSettings, RetuneRecord};
 use crate::cli::AdaptArgs;
-use crate::config::{parse_gains, scenario_or};
+use crate::config::{parse_gains_flag, scenario_or};
 use crate::cost::CostSummary;
 use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
 use crate::error::{Error, Result};
@@ -67,7 +67,11 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         settings.threads = t;
     }
     settings.validate(&sc)?;
-    let offline_given = args.offline_gains.as_deref().map(parse_gains).transpose()?;
+    let offline_given = args
+        .offline_gains
+        .as_deref()
+        .map(|t| parse_gains_flag("--offline-gains", t))
+        .transpose()?;
     let mut offline_de = DeSettings {
         seed: settings.de.seed,
         ..DeSettings::default()

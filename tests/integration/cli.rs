@@ -246,3 +246,18 @@ fn examples_match_the_presets_and_run() {
     );
     assert_usage_error(&["show", "ship", "titanic"], &["titanic"]);
 }
+
+/// The adapt and bench flags are range-checked like every other (exit 2, the flag named).
+#[test]
+fn bad_adapt_and_bench_flags_are_usage_errors() {
+    assert_usage_error(&["adapt", "--horizon", "0"], &["--horizon"]);
+    assert_usage_error(&["adapt", "--retune-every", "-1"], &["--retune-every"]);
+    assert_usage_error(
+        &["adapt", "--model-mismatch", "0.9"],
+        &["--model-mismatch", "[0, 0.5]"],
+    );
+    assert_usage_error(&["adapt", "--pop", "2"], &["--pop"]);
+    assert_usage_error(&["adapt", "--offline-gains", "1,2"], &["--offline-gains"]);
+    assert_usage_error(&["bench", "--pop", "0"], &["--pop"]);
+    assert_usage_error(&["bench", "--backend", "tpu"], &["tpu"]);
+}
