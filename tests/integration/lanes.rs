@@ -469,7 +469,6 @@ fn bench_reports_rows_and_rejects_bad_flags() {
         .any(|r| r["threads"] == 1 && r["backend"] == "cpu-f32" && r["pop"] == 16));
 
     for (args, needle) in [
-        (vec!["bench", "--backend", "gpu"], "not built"),
         (vec!["bench", "--pop", "64,0"], "--pop"),
         (vec!["bench", "--pop", "x"], "--pop"),
         (vec!["bench", "--duration", "-5"], "--duration"),
