@@ -228,15 +228,26 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
                 },
             ],
         )?;
+        let end = sc.steps() as f64 * sc.spec.simulation.dt_s;
+        // The gains hold from one re-tune to the next: draw them as steps.
         let adaptive: Vec<GainPoint> = result
             .retunes
             .iter()
-            .map(|r| GainPoint {
-                x: r.t_s,
-                gains: r.gains,
+            .enumerate()
+            .flat_map(|(i, r)| {
+                let until = result.retunes.get(i + 1).map_or(end, |next| next.t_s);
+                [
+                    GainPoint {
+                        x: r.t_s,
+                        gains: r.gains,
+                    },
+                    GainPoint {
+                        x: until,
+                        gains: r.gains,
+                    },
+                ]
             })
             .collect();
-        let end = sc.steps() as f64 * sc.spec.simulation.dt_s;
         let constant = |g: [f64; 6]| {
             vec![
                 GainPoint { x: 0.0, gains: g },
