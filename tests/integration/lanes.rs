@@ -3,7 +3,7 @@
 //! scalar f64 runs on random gains in the DE box, lane independence, polylines whose lanes are
 //! on different legs, the operation count of one instance-step, and `detune bench`.
 
-use std::process::Command;
+use crate::common::detune;
 
 use detune::bench::count_instance_step;
 use detune::cost::CostSummary;
@@ -403,13 +403,6 @@ const DOC_EXP: f64 = 4.0;
 const DOC_TANH: f64 = 20.0;
 const DOC_ARITHMETIC: f64 = 1524.3;
 const DOC_DIV: f64 = 49.0;
-
-fn detune(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_detune"))
-        .args(args)
-        .output()
-        .expect("run detune")
-}
 
 /// `detune bench --json` reports the machine, the build and one row per backend × population
 /// with the fields of the issue; bad flags and the GPU backend of a build without one are
