@@ -29,8 +29,9 @@ use wide::{f32x8, f64x4};
 
 use crate::cost::{CostAccumulator, CostSummary};
 use crate::de::{Bounds, DeSettings, Optimizer};
+use crate::ensemble::{Aggregate, EnsembleEvaluator, EnsembleSpec};
 use crate::error::{Error, Result};
-use crate::eval::{Counted, CpuEvaluator, Evaluator, GENES};
+use crate::eval::{Counted, CpuEnsemble, CpuEvaluator, Evaluator, MemberEvaluator, GENES};
 use crate::real::Real;
 use crate::scenario::{Scenario, ScenarioSpec};
 use crate::sim::{rk4_step, sample_cost, SimParams};
@@ -44,6 +45,18 @@ pub const FULL_DURATION_S: f64 = 1500.0;
 
 /// Largest population `--pop` accepts.
 pub const MAX_BENCH_POP: usize = 1 << 20;
+
+/// Members of the default robust-tuning row.
+pub const DEFAULT_ENSEMBLE: usize = 64;
+
+/// Population of the default robust-tuning row.
+pub const DEFAULT_ENSEMBLE_POP: usize = 64;
+
+/// Largest ensemble `--ensemble` accepts (what `tune --ensemble` accepts).
+pub const MAX_BENCH_ENSEMBLE: usize = 4096;
+
+/// Seed of the robust-tuning rows' seas.
+const ENSEMBLE_SEED: u64 = 7;
 
 /// Rows of the scalar reference measurement.
 const SCALAR_REFERENCE_POP: usize = 64;
@@ -119,6 +132,29 @@ impl BenchBackend {
             BenchBackend::Gpu => Ok(Box::new(crate::gpu::GpuEvaluator::new(scenario)?)),
         }
     }
+
+    /// The robust-tuning evaluator over `members` (mean J): population × members as one batch,
+    /// as `detune tune --ensemble` runs it. `None` for the scalar reference, which has no
+    /// ensemble path.
+    pub fn ensemble_evaluator(
+        self,
+        members: &[Scenario],
+        threads: usize,
+    ) -> Option<Result<Box<dyn Evaluator>>> {
+        let backend: Result<Box<dyn MemberEvaluator>> = match self {
+            BenchBackend::CpuF64 => {
+                CpuEnsemble::<f64>::new(members, threads).map(|e| Box::new(e) as _)
+            }
+            BenchBackend::CpuF32 => {
+                CpuEnsemble::<f32>::new(members, threads).map(|e| Box::new(e) as _)
+            }
+            BenchBackend::Gpu => crate::gpu::GpuEnsemble::new(members).map(|e| Box::new(e) as _),
+            BenchBackend::CpuScalar => return None,
+        };
+        Some(backend.and_then(|b| {
+            EnsembleEvaluator::new(b, Aggregate::default()).map(|e| Box::new(e) as _)
+        }))
+    }
 }
 
 /// Floating-point precision.
@@ -144,6 +180,10 @@ pub struct BenchConfig {
     /// Timed generations per row (after one warm-up); `None`: 5, or 3 when a generation takes
     /// longer than 2 s.
     pub reps: Option<usize>,
+    /// Ensemble sizes of the robust-tuning rows (empty: none).
+    pub ensembles: Vec<usize>,
+    /// Population of the robust-tuning rows.
+    pub ensemble_pop: usize,
 }
 
 impl BenchConfig {
@@ -198,7 +238,45 @@ impl BenchConfig {
             duration_s,
             threads: threads.unwrap_or(0),
             reps,
+            ensembles: vec![DEFAULT_ENSEMBLE],
+            ensemble_pop: DEFAULT_ENSEMBLE_POP,
         })
+    }
+
+    /// The robust-tuning rows: `members` a comma list of ensemble sizes, each in
+    /// [1, [`MAX_BENCH_ENSEMBLE`]], or `none`; `pop` their population, in [4, [`MAX_BENCH_POP`]].
+    pub fn with_ensembles(mut self, members: &str, pop: usize) -> Result<Self> {
+        self.ensembles.clear();
+        if members.trim() != "none" {
+            for item in members.split(',') {
+                let item = item.trim();
+                let n = item
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|n| (1..=MAX_BENCH_ENSEMBLE).contains(n))
+                    .ok_or_else(|| {
+                        Error::field(
+                            "--ensemble",
+                            item,
+                            format!(
+                                "`none` or comma-separated ensemble sizes, each in [1, {MAX_BENCH_ENSEMBLE}]"
+                            ),
+                        )
+                    })?;
+                if !self.ensembles.contains(&n) {
+                    self.ensembles.push(n);
+                }
+            }
+        }
+        if !(4..=MAX_BENCH_POP).contains(&pop) {
+            return Err(Error::field(
+                "--ensemble-pop",
+                pop,
+                format!("[4, {MAX_BENCH_POP}]"),
+            ));
+        }
+        self.ensemble_pop = pop;
+        Ok(self)
     }
 }
 
@@ -234,15 +312,18 @@ fn stats(samples: &[f64]) -> (f64, f64, f64) {
 pub struct BenchRow {
     /// Backend name.
     pub backend: &'static str,
-    /// Population NP (rows per batch).
+    /// Population NP (candidates per batch).
     pub pop: usize,
+    /// Ensemble members each candidate runs in (1: the single paper scenario); a batch is
+    /// NP × members runs.
+    pub members: usize,
     /// Threads the evaluator ran on.
     pub threads: usize,
     /// Simulated duration per run [s].
     pub duration_s: f64,
     /// Steps per run N.
     pub steps: usize,
-    /// NP × N / median generation time.
+    /// NP × members × N / median generation time.
     pub instance_steps_per_s: f64,
     /// Median wall time of one generation (one batch evaluation) [s].
     pub generation_s: f64,
@@ -797,6 +878,68 @@ fn target_features() -> String {
     }
 }
 
+/// What every row is measured against: the FMA peaks, the flop count and the scalar reference
+/// of the same run.
+struct Measure {
+    reps: Option<usize>,
+    /// Flops per instance-step, f64 and f32.
+    flops_per_step: [f64; 2],
+    /// [precision][all threads, one thread] FMA peaks [GFLOP/s].
+    peaks: [[f64; 2]; 2],
+    threads: usize,
+    scalar_reference: Option<ScalarReference>,
+}
+
+impl Measure {
+    /// Times `eval` on `genomes` (NP rows, each `members` runs of `steps` steps).
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the coordinates of one table row"
+    )]
+    fn row(
+        &self,
+        backend: BenchBackend,
+        eval: &mut dyn Evaluator,
+        genomes: &[f64],
+        members: usize,
+        steps: usize,
+        duration_s: f64,
+        threads: usize,
+        de_overhead_us: f64,
+    ) -> Result<BenchRow> {
+        let pop = genomes.len() / GENES;
+        let samples = time_generations(eval, genomes, self.reps)?;
+        let (median, min, max) = stats(&samples);
+        let rate = (pop * members * steps) as f64 / median;
+        let precision = usize::from(backend.precision() == Precision::F32);
+        let peak = self.peaks[precision][usize::from(threads == 1)];
+        let gflops = rate * self.flops_per_step[precision] / 1e9;
+        Ok(BenchRow {
+            backend: backend.name(),
+            pop,
+            members,
+            threads,
+            duration_s,
+            steps,
+            instance_steps_per_s: rate,
+            generation_s: median,
+            generation_min_s: min,
+            generation_max_s: max,
+            spread_pct: 100.0 * (max - min) / median,
+            reps: samples.len(),
+            de_overhead_us,
+            peak_rss_mib: peak_rss_mib(),
+            gflops,
+            ceiling_fraction: gflops / peak,
+            speedup_vs_scalar: (threads == self.threads)
+                .then_some(self.scalar_reference)
+                .flatten()
+                .map(|r| rate / r.instance_steps_per_s),
+            speedup_vs_1_thread: None,
+        })
+    }
+}
+
 /// Runs the bench; `log` receives one line per measurement as it finishes (progress).
 pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> {
     let date = utc_now();
@@ -868,63 +1011,79 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         .max()
         .or_else(|| cfg.pops.iter().copied().min());
 
+    let measure = Measure {
+        reps: cfg.reps,
+        flops_per_step,
+        peaks: [[f64_peak, f64_peak_1], [f32_peak, f32_peak_1]],
+        threads,
+        scalar_reference,
+    };
     let mut rows: Vec<BenchRow> = Vec::new();
     for &pop in &cfg.pops {
         let duration = cfg
             .duration_s
             .unwrap_or_else(|| default_duration_s(pop, dt));
         let sc = scenario(duration)?;
-        let steps = sc.steps();
         let genomes = random_batch(&sc, pop, SEED ^ pop as u64);
         let de_us = de_overhead_us(&sc, pop)?;
         for &b in &backends {
             let mut thread_counts = vec![threads];
-            if threads > 1 && Some(pop) == scaling_pop && b != BenchBackend::CpuScalar {
+            // The GPU backend takes no thread count: a one-thread row would measure nothing new.
+            let cpu_simd = !matches!(b, BenchBackend::CpuScalar | BenchBackend::Gpu);
+            if threads > 1 && Some(pop) == scaling_pop && cpu_simd {
                 thread_counts.push(1);
             }
             for &t in &thread_counts {
                 let mut eval = b.evaluator(&sc, t)?;
-                let samples = time_generations(eval.as_mut(), &genomes, cfg.reps)?;
-                drop(eval);
-                let (median, min, max) = stats(&samples);
-                let rate = (pop * steps) as f64 / median;
-                let precision = b.precision();
-                let flops = flops_per_step[usize::from(precision == Precision::F32)];
-                let peak = match (precision, t == 1) {
-                    (Precision::F64, false) => f64_peak,
-                    (Precision::F32, false) => f32_peak,
-                    (Precision::F64, true) => f64_peak_1,
-                    (Precision::F32, true) => f32_peak_1,
-                };
-                let gflops = rate * flops / 1e9;
-                let row = BenchRow {
-                    backend: b.name(),
-                    pop,
-                    threads: t,
-                    duration_s: duration,
-                    steps,
-                    instance_steps_per_s: rate,
-                    generation_s: median,
-                    generation_min_s: min,
-                    generation_max_s: max,
-                    spread_pct: 100.0 * (max - min) / median,
-                    reps: samples.len(),
-                    de_overhead_us: de_us,
-                    peak_rss_mib: peak_rss_mib(),
-                    gflops,
-                    ceiling_fraction: gflops / peak,
-                    speedup_vs_scalar: (t == threads)
-                        .then_some(scalar_reference)
-                        .flatten()
-                        .map(|r| rate / r.instance_steps_per_s),
-                    speedup_vs_1_thread: None,
-                };
+                let row = measure.row(
+                    b,
+                    eval.as_mut(),
+                    &genomes,
+                    1,
+                    sc.steps(),
+                    duration,
+                    t,
+                    de_us,
+                )?;
                 log(&format!(
                     "{} NP {} {} threads: {:.3e} instance-steps/s, {:.3} s/generation",
-                    row.backend, pop, t, rate, median
+                    row.backend, pop, t, row.instance_steps_per_s, row.generation_s
                 ));
                 rows.push(row);
             }
+        }
+    }
+    // Robust tuning: NP candidates × members seas per generation, as `tune --ensemble` batches
+    // them.
+    for &members in &cfg.ensembles {
+        let pop = cfg.ensemble_pop;
+        let duration = cfg
+            .duration_s
+            .unwrap_or_else(|| default_duration_s(pop * members, dt));
+        let sc = scenario(duration)?;
+        let seas = EnsembleSpec::default().draw(&sc, members, ENSEMBLE_SEED)?;
+        let genomes = random_batch(&sc, pop, SEED ^ pop as u64);
+        let de_us = de_overhead_us(&sc, pop)?;
+        for &b in &backends {
+            let Some(eval) = b.ensemble_evaluator(&seas, threads) else {
+                continue;
+            };
+            let mut eval = eval?;
+            let row = measure.row(
+                b,
+                eval.as_mut(),
+                &genomes,
+                members,
+                sc.steps(),
+                duration,
+                threads,
+                de_us,
+            )?;
+            log(&format!(
+                "{} NP {} x {} members {} threads: {:.3e} instance-steps/s, {:.3} s/generation",
+                row.backend, pop, members, threads, row.instance_steps_per_s, row.generation_s
+            ));
+            rows.push(row);
         }
     }
     // Thread scaling: the all-threads row over the one-thread row of the same backend and NP.
@@ -936,7 +1095,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     for r in rows.iter_mut().filter(|r| r.threads == threads) {
         if let Some((_, _, one)) = singles
             .iter()
-            .find(|(b, p, _)| *b == r.backend && *p == r.pop)
+            .find(|(b, p, _)| *b == r.backend && *p == r.pop && r.members == 1)
         {
             r.speedup_vs_1_thread = Some(r.instance_steps_per_s / one);
         }
@@ -997,9 +1156,10 @@ impl BenchReport {
         }
         s += "\n";
         s += &format!(
-            "{:<11} {:>6} {:>3} {:>6} {:>11} {:>9} {:>7} {:>8} {:>7} {:>7} {:>7} {:>7} {:>8}\n",
+            "{:<11} {:>6} {:>5} {:>3} {:>6} {:>11} {:>9} {:>7} {:>8} {:>7} {:>7} {:>7} {:>7} {:>8}\n",
             "backend",
             "NP",
+            "seas",
             "thr",
             "dur s",
             "inst-step/s",
@@ -1018,9 +1178,10 @@ impl BenchReport {
                 None => format!("{:>w$}", "-"),
             };
             s += &format!(
-                "{:<11} {:>6} {:>3} {:>6} {:>11.3e} {:>9.4} {:>6.1}% {:>8.3} {:>7.2} {:>6.1}% {} {} {}\n",
+                "{:<11} {:>6} {:>5} {:>3} {:>6} {:>11.3e} {:>9.4} {:>6.1}% {:>8.3} {:>7.2} {:>6.1}% {} {} {}\n",
                 r.backend,
                 r.pop,
+                r.members,
                 r.threads,
                 r.duration_s,
                 r.instance_steps_per_s,
@@ -1068,7 +1229,8 @@ impl BenchReport {
             "flops per instance-step (transcendentals expanded): f64 {:.0}, f32 {:.0}\n",
             self.flops_per_step[0], self.flops_per_step[1]
         );
-        s += "columns: DE us/c = optimiser time per candidate with a no-op evaluator; ceil % = \
+        s += "columns: seas = ensemble members per candidate (a generation is NP x seas runs); \
+              DE us/c = optimiser time per candidate with a no-op evaluator; ceil % = \
               model GFLOP/s over the FMA ceiling of the same precision and threads; x scal = over \
               the scalar f64 reference; x 1thr = over the one-thread row\n";
         for n in &self.notes {

@@ -314,6 +314,12 @@ pub struct BenchArgs {
     /// longer than 2 s).
     #[arg(long)]
     pub reps: Option<usize>,
+    /// Robust-tuning rows: ensemble sizes (seas per candidate), comma-separated, or `none`.
+    #[arg(long, default_value = "64")]
+    pub ensemble: String,
+    /// Population of the robust-tuning rows.
+    #[arg(long, default_value_t = 64)]
+    pub ensemble_pop: usize,
     /// Print the report as JSON on stdout (progress still goes to stderr).
     #[arg(long)]
     pub json: bool,

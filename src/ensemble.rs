@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::cost::{CostSummary, CostTerms};
 use crate::env::{Frequency, FrequencyUnit};
 use crate::error::{Error, Result};
-use crate::eval::{Counted, Evaluator};
+use crate::eval::{Evaluator, MemberEvaluator, GENES};
 use crate::scenario::Scenario;
 
 /// How the members' results are combined into one cost.
@@ -243,16 +243,17 @@ impl EnsembleSpec {
     }
 }
 
-/// Scores each genome over every member with one evaluator per member, then aggregates.
+/// Scores each genome over every member of an ensemble, then aggregates: the [`Evaluator`] the
+/// optimiser sees for a robust tune.
 pub struct EnsembleEvaluator {
-    members: Vec<Box<dyn Evaluator>>,
+    members: Box<dyn MemberEvaluator>,
     aggregate: Aggregate,
 }
 
 impl EnsembleEvaluator {
-    /// One evaluator per member, combined with `aggregate`.
-    pub fn new(members: Vec<Box<dyn Evaluator>>, aggregate: Aggregate) -> Result<Self> {
-        if members.is_empty() {
+    /// The members' batch backend, combined with `aggregate`.
+    pub fn new(members: Box<dyn MemberEvaluator>, aggregate: Aggregate) -> Result<Self> {
+        if members.members() == 0 {
             return Err(Error::field("--ensemble", 0, "at least 1 member"));
         }
         aggregate.validate()?;
@@ -261,10 +262,15 @@ impl EnsembleEvaluator {
 
     /// Every member's results for `genomes`: `[member][row]`.
     pub fn member_results(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>> {
-        self.members
-            .iter_mut()
-            .map(|m| Counted::new(m.as_mut()).evaluate(genomes))
-            .collect()
+        let rows = genomes.len() / GENES;
+        let results = self.members.evaluate_members(genomes)?;
+        if results.len() != self.members.members() || results.iter().any(|m| m.len() != rows) {
+            return Err(Error::Runtime(format!(
+                "backend {} returned the wrong number of member results",
+                self.members.describe()
+            )));
+        }
+        Ok(results)
     }
 }
 
@@ -272,8 +278,8 @@ impl Evaluator for EnsembleEvaluator {
     fn describe(&self) -> String {
         format!(
             "ensemble of {} on {}",
-            self.members.len(),
-            self.members[0].describe()
+            self.members.members(),
+            self.members.describe()
         )
     }
 

@@ -14,7 +14,8 @@ pub fn bench_command(args: &BenchArgs) -> Result<()> {
         args.duration,
         args.threads,
         args.reps,
-    )?;
+    )?
+    .with_ensembles(&args.ensemble, args.ensemble_pop)?;
     let report = run(&cfg, &mut |line| eprintln!("{line}"))?;
     if args.json {
         print_stdout(&(report.to_json()? + "\n"))

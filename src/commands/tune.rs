@@ -16,7 +16,7 @@ use crate::de::{
 };
 use crate::ensemble::{EnsembleEvaluator, EnsembleSpec, Spread, Statistic};
 use crate::error::{Error, Result};
-use crate::eval::{Counted, CpuEvaluator, Evaluator};
+use crate::eval::{Counted, CpuEnsemble, CpuEvaluator, Evaluator, MemberEvaluator};
 use crate::report::summary::{write_atomic, RunSummary};
 use crate::scenario::Scenario;
 use crate::sim::Trajectory;
@@ -100,28 +100,36 @@ pub fn make_evaluator(
         BackendChoice::Cpu => Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?)),
         BackendChoice::CpuF32 => Ok(Box::new(CpuEvaluator::<f32>::new(sc, threads)?)),
         BackendChoice::Gpu => gpu_evaluator(sc),
-        BackendChoice::Auto => {
-            // A software rasteriser (lavapipe, device type Cpu) emulates a GPU on the cores the
-            // native CPU backend already uses, so auto only takes real GPUs.
-            let reason = match crate::gpu::probe() {
-                Some(a) if a.device_type != "Cpu" => match gpu_evaluator(sc) {
-                    Ok(gpu) => return Ok(gpu),
-                    Err(e) => e.to_string(),
-                },
-                Some(a) => format!(
-                    "{} is a CPU-emulated adapter; --backend gpu uses it",
-                    a.describe()
-                ),
-                None => "no GPU adapter found".into(),
-            };
-            eprintln!("note: {reason}; using the CPU backend (f64)");
-            Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?))
-        }
+        BackendChoice::Auto => auto(
+            || gpu_evaluator(sc),
+            || Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?)),
+        ),
     }
 }
 
-/// The evaluator for a tune: one scenario, or an ensemble of drawn seas (one evaluator per
-/// member, aggregated on the host).
+/// `--backend auto`: the GPU backend when a real adapter exists and it starts, else the f64 CPU
+/// backend with the reason on stderr. A software rasteriser (lavapipe, device type Cpu)
+/// emulates a GPU on the cores the native CPU backend already uses, so auto only takes real
+/// GPUs.
+fn auto<T>(gpu: impl FnOnce() -> Result<T>, cpu: impl FnOnce() -> Result<T>) -> Result<T> {
+    let reason = match crate::gpu::probe() {
+        Some(a) if !a.is_software() => match gpu() {
+            Ok(backend) => return Ok(backend),
+            Err(e) => e.to_string(),
+        },
+        Some(a) => format!(
+            "{} is a CPU-emulated adapter; --backend gpu uses it",
+            a.describe()
+        ),
+        None => "no GPU adapter found".into(),
+    };
+    eprintln!("note: {reason}; using the CPU backend (f64)");
+    cpu()
+}
+
+/// The evaluator for a tune: one scenario, or an ensemble of drawn seas scored as one batch of
+/// population × members (one parallel loop on the CPU, one dispatch on the GPU) and aggregated
+/// on the host.
 fn make_tune_evaluator(
     choice: BackendChoice,
     sc: &Scenario,
@@ -131,21 +139,20 @@ fn make_tune_evaluator(
     let Some(e) = ensemble else {
         return make_evaluator(choice, sc, threads);
     };
-    let first = make_evaluator(choice, sc, threads)?;
-    // Auto decided once: every member runs where the first would.
-    let kind = if first.describe().starts_with("gpu") {
-        BackendChoice::Gpu
-    } else if first.describe().starts_with("cpu-f32") {
-        BackendChoice::CpuF32
-    } else {
-        BackendChoice::Cpu
+    let members = e.draw(sc, e.members, e.seed)?;
+    let gpu = || -> Result<Box<dyn MemberEvaluator>> {
+        Ok(Box::new(crate::gpu::GpuEnsemble::new(&members)?))
     };
-    let members = e
-        .draw(sc, e.members, e.seed)?
-        .iter()
-        .map(|m| make_evaluator(kind, m, threads))
-        .collect::<Result<Vec<_>>>()?;
-    Ok(Box::new(EnsembleEvaluator::new(members, e.aggregate)?))
+    let cpu = || -> Result<Box<dyn MemberEvaluator>> {
+        Ok(Box::new(CpuEnsemble::<f64>::new(&members, threads)?))
+    };
+    let backend = match choice {
+        BackendChoice::Gpu => gpu()?,
+        BackendChoice::CpuF32 => Box::new(CpuEnsemble::<f32>::new(&members, threads)?),
+        BackendChoice::Cpu => cpu()?,
+        BackendChoice::Auto => auto(gpu, cpu)?,
+    };
+    Ok(Box::new(EnsembleEvaluator::new(backend, e.aggregate)?))
 }
 
 /// The ensemble of a tune: the scenario's `[ensemble]` table with the flags on top; `None`
@@ -381,20 +388,23 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         dir.display()
     );
 
+    // An ensemble candidate is one run per member.
+    let steps_per_eval = sc.steps() as u64 * ensemble.as_ref().map_or(1, |e| e.members as u64);
     let started = Instant::now();
     let result = {
         let mut counted = Counted::new(backend.as_mut());
-        let mut progress = Progress::new(
-            settings.generations,
-            sc.steps() as u64,
-            args.json && !compare,
-        );
+        let mut progress =
+            Progress::new(settings.generations, steps_per_eval, args.json && !compare);
         optimizer.run(&mut counted, &mut progress, Some(&dir.join(CHECKPOINT)))?
     };
     let wall = started.elapsed().as_secs_f64();
-    finish(
-        &sc, &settings, &result, &described, wall, &dir, args, compare,
-    )?;
+    let run = FinishedRun {
+        result: &result,
+        backend: &described,
+        wall,
+        steps_per_eval,
+    };
+    finish(&sc, &settings, &run, &dir, args, compare)?;
     if let Some(e) = &ensemble {
         robust_report(&sc, e, &settings, &result, threads, &dir, args)?;
     }
@@ -451,11 +461,8 @@ fn robust_report(
         ("baseline", sc.spec.controller.baseline_gains),
     ];
     let genomes: Vec<f64> = candidates.iter().flat_map(|(_, g)| *g).collect();
-    let mut per_member = Vec::with_capacity(n);
-    for m in &members {
-        let mut cpu = CpuEvaluator::<f64>::new(m, threads)?;
-        per_member.push(Counted::new(&mut cpu).evaluate(&genomes)?);
-    }
+    // Scored on the f64 reference whatever backend tuned.
+    let per_member = CpuEnsemble::<f64>::new(&members, threads)?.evaluate_members(&genomes)?;
     let report: Vec<OutOfSample> = candidates
         .iter()
         .enumerate()
@@ -521,20 +528,29 @@ fn robust_report(
     }
 }
 
-#[allow(
-    clippy::too_many_arguments,
-    reason = "one call site; the pieces of one finished run"
-)]
+/// What the optimiser's run left for the report.
+struct FinishedRun<'a> {
+    result: &'a DeResult,
+    backend: &'a str,
+    wall: f64,
+    /// Instance-steps of one candidate evaluation (steps × ensemble members).
+    steps_per_eval: u64,
+}
+
 fn finish(
     sc: &Scenario,
     settings: &DeSettings,
-    result: &DeResult,
-    backend: &str,
-    wall: f64,
+    run: &FinishedRun<'_>,
     dir: &Path,
     args: &TuneArgs,
     compare: bool,
 ) -> Result<()> {
+    let FinishedRun {
+        result,
+        backend,
+        wall,
+        steps_per_eval,
+    } = *run;
     let gains: [f64; 6] = std::array::from_fn(|i| result.best_genome[i]);
     let baseline_gains = sc.spec.controller.baseline_gains;
     let voyage = crate::voyage::Voyage::<f64>::new(sc)?;
@@ -553,7 +569,7 @@ fn finish(
     let eval_time: f64 = result.history.iter().map(|h| h.timing.evaluate_s).sum();
     let overhead: f64 = result.history.iter().map(|h| h.timing.overhead_s()).sum();
     let evaluated: u64 = result.history.iter().map(|h| h.population as u64).sum();
-    let steps = sc.steps() as f64;
+    let steps = steps_per_eval as f64;
     let summary = TuneSummary {
         best: &best,
         backend_j: result.best.j,

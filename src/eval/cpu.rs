@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use wide::{f32x8, f64x4};
 
 use super::lanes::{evaluate_chunks, LanePath};
-use super::{Evaluator, GENES};
+use super::{Evaluator, MemberEvaluator, GENES};
 use crate::cost::CostSummary;
 use crate::error::{Error, Result};
 use crate::real::{Interleave, Lanes, Scalar};
@@ -47,12 +47,68 @@ impl CpuPrecision for f32 {
     const NAME: &'static str = "f32";
 }
 
-/// Evaluates ISMC genomes on the CPU in precision `T` (`f64` is the reference).
-pub struct CpuEvaluator<T: CpuPrecision> {
+/// One scenario prepared for the CPU: its scalar and lane parameters, and whether its batches
+/// can run in lockstep lanes. Evaluates on whichever rayon pool is current, so one pool can
+/// serve a single scenario or every member of an ensemble.
+struct CpuModel<T: CpuPrecision> {
     params: SimParams<T>,
     voyage: Voyage<T>,
     lanes: SimParams<T::Lanes>,
     lockstep: bool,
+}
+
+impl<T: CpuPrecision> CpuModel<T> {
+    fn new(scenario: &Scenario, simd: bool) -> Result<Self> {
+        let params = SimParams::<T>::new(scenario)?;
+        let lanes = SimParams::<T::Lanes>::new(scenario)?;
+        let voyage = Voyage::<T>::new(scenario)?;
+        // A sea that changes along the voyage runs on the scalar path (lanes would need the
+        // change in their own loop; not done yet).
+        let lockstep = simd && !voyage.changes() && LanePath::new(&params.legs).is_some();
+        Ok(CpuModel {
+            params,
+            voyage,
+            lanes,
+            lockstep,
+        })
+    }
+
+    fn evaluate(&self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
+        if !self.lockstep {
+            genomes
+                .par_chunks_exact(GENES)
+                .zip(out.par_iter_mut())
+                .for_each(|(genome, slot)| {
+                    let gains = std::array::from_fn(|i| T::from_f64(genome[i]));
+                    *slot = self.voyage.simulate(&gains, &mut NoSink);
+                });
+            return Ok(());
+        }
+        let Some(path) = LanePath::new(&self.params.legs) else {
+            return Err(Error::Runtime(
+                "lockstep lanes cannot follow this path".into(),
+            ));
+        };
+        evaluate_chunks(&self.lanes, &path, genomes, out);
+        Ok(())
+    }
+
+    fn describe(&self, threads: usize) -> String {
+        let path = if self.lockstep { "" } else { " scalar" };
+        format!("cpu-{}{path} ({threads} threads)", T::NAME)
+    }
+}
+
+fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Runtime(format!("cannot start {threads} CPU threads: {e}")))
+}
+
+/// Evaluates ISMC genomes on the CPU in precision `T` (`f64` is the reference).
+pub struct CpuEvaluator<T: CpuPrecision> {
+    model: CpuModel<T>,
     pool: rayon::ThreadPool,
     threads: usize,
 }
@@ -70,22 +126,11 @@ impl<T: CpuPrecision> CpuEvaluator<T> {
     }
 
     fn build(scenario: &Scenario, threads: usize, simd: bool) -> Result<Self> {
-        let params = SimParams::<T>::new(scenario)?;
-        let lanes = SimParams::<T::Lanes>::new(scenario)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| Error::Runtime(format!("cannot start {threads} CPU threads: {e}")))?;
+        let model = CpuModel::new(scenario, simd)?;
+        let pool = thread_pool(threads)?;
         let threads = pool.current_num_threads();
-        let voyage = Voyage::<T>::new(scenario)?;
-        // A sea that changes along the voyage runs on the scalar path (lanes would need the
-        // change in their own loop; not done yet).
-        let lockstep = simd && !voyage.changes() && LanePath::new(&params.legs).is_some();
         Ok(CpuEvaluator {
-            params,
-            voyage,
-            lanes,
-            lockstep,
+            model,
             pool,
             threads,
         })
@@ -93,18 +138,18 @@ impl<T: CpuPrecision> CpuEvaluator<T> {
 
     /// The simulation parameters (scalar precision).
     pub fn params(&self) -> &SimParams<T> {
-        &self.params
+        &self.model.params
     }
 
     /// Whether batches run in SIMD lanes (false for [`CpuEvaluator::scalar`], and for a path
     /// the lanes cannot follow).
     pub fn is_lockstep(&self) -> bool {
-        self.lockstep
+        self.model.lockstep
     }
 
     /// Lanes per SIMD chunk (1 on the scalar path).
     pub fn lanes(&self) -> usize {
-        if self.lockstep {
+        if self.model.lockstep {
             T::Lanes::LANES
         } else {
             1
@@ -114,31 +159,64 @@ impl<T: CpuPrecision> CpuEvaluator<T> {
 
 impl<T: CpuPrecision> Evaluator for CpuEvaluator<T> {
     fn describe(&self) -> String {
-        let path = if self.lockstep { "" } else { " scalar" };
-        format!("cpu-{}{path} ({} threads)", T::NAME, self.threads)
+        self.model.describe(self.threads)
     }
 
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
-        let (params, lanes, voyage) = (&self.params, &self.lanes, &self.voyage);
-        if !self.lockstep {
-            self.pool.install(|| {
-                genomes
-                    .par_chunks_exact(GENES)
-                    .zip(out.par_iter_mut())
-                    .for_each(|(genome, slot)| {
-                        let gains = std::array::from_fn(|i| T::from_f64(genome[i]));
-                        *slot = voyage.simulate(&gains, &mut NoSink);
-                    });
-            });
-            return Ok(());
+        let model = &self.model;
+        self.pool.install(|| model.evaluate(genomes, out))
+    }
+}
+
+/// Evaluates a batch in every member of an ensemble on one thread pool: every member's SIMD
+/// chunks are work items of the same parallel loop, so a small population over many members
+/// still fills the cores. Each member's results are those of its own [`CpuEvaluator`], bit for
+/// bit.
+pub struct CpuEnsemble<T: CpuPrecision> {
+    models: Vec<CpuModel<T>>,
+    pool: rayon::ThreadPool,
+    threads: usize,
+}
+
+impl<T: CpuPrecision> CpuEnsemble<T> {
+    /// The members' seas, on `threads` threads (0: all cores).
+    pub fn new(members: &[Scenario], threads: usize) -> Result<Self> {
+        if members.is_empty() {
+            return Err(Error::field("--ensemble", 0, "at least 1 member"));
         }
-        let Some(path) = LanePath::new(&params.legs) else {
-            return Err(Error::Runtime(
-                "lockstep lanes cannot follow this path".into(),
-            ));
-        };
-        self.pool
-            .install(|| evaluate_chunks(lanes, &path, genomes, out));
-        Ok(())
+        let models = members
+            .iter()
+            .map(|m| CpuModel::new(m, true))
+            .collect::<Result<Vec<_>>>()?;
+        let pool = thread_pool(threads)?;
+        let threads = pool.current_num_threads();
+        Ok(CpuEnsemble {
+            models,
+            pool,
+            threads,
+        })
+    }
+}
+
+impl<T: CpuPrecision> MemberEvaluator for CpuEnsemble<T> {
+    fn describe(&self) -> String {
+        self.models[0].describe(self.threads)
+    }
+
+    fn members(&self) -> usize {
+        self.models.len()
+    }
+
+    fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>> {
+        let rows = genomes.len() / GENES;
+        let mut out = vec![vec![CostSummary::default(); rows]; self.models.len()];
+        let models = &self.models;
+        self.pool.install(|| {
+            models
+                .par_iter()
+                .zip(out.par_iter_mut())
+                .try_for_each(|(model, slots)| model.evaluate(genomes, slots))
+        })?;
+        Ok(out)
     }
 }

@@ -11,7 +11,7 @@ pub mod lanes;
 use crate::cost::CostSummary;
 use crate::error::{Error, Result};
 
-pub use cpu::CpuEvaluator;
+pub use cpu::{CpuEnsemble, CpuEvaluator};
 
 /// Number of genes of an ISMC genome (k0..k5).
 pub const GENES: usize = 6;
@@ -29,6 +29,22 @@ pub trait Evaluator {
     /// Scores `genomes.len() / genes()` rows into `out` (same length). Implementations may
     /// assume the batch was checked by [`Counted`].
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()>;
+}
+
+/// Evaluates one batch of genomes in each of several scenarios (the members of an ensemble) at
+/// once, so a backend can schedule population × members as one batch: the CPU as one parallel
+/// loop ([`CpuEnsemble`]), the GPU as one dispatch. The optimiser never sees it: an
+/// [`crate::ensemble::EnsembleEvaluator`] combines its results into an [`Evaluator`].
+pub trait MemberEvaluator {
+    /// Backend and device, for reports.
+    fn describe(&self) -> String;
+
+    /// Number of members (scenarios).
+    fn members(&self) -> usize;
+
+    /// Scores every row of `genomes` (row-major, [`GENES`] each, already checked) in every
+    /// member: `[member][row]`.
+    fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>>;
 }
 
 /// Wraps an evaluator: checks every batch once and counts evaluations.
@@ -59,7 +75,7 @@ impl<'a> Counted<'a> {
     /// Checks shape and finiteness, then evaluates; returns one summary per row.
     pub fn evaluate(&mut self, genomes: &[f64]) -> Result<Vec<CostSummary>> {
         let genes = self.inner.genes();
-        if genes == 0 || genomes.len() % genes != 0 {
+        if genes == 0 || !genomes.len().is_multiple_of(genes) {
             return Err(Error::Invalid(format!(
                 "a batch of {} numbers is not a whole number of {genes}-gene genomes",
                 genomes.len()

@@ -267,6 +267,7 @@ pub struct GpuContext {
     trace_placeholder: wgpu::Buffer,
     lanes: Option<LaneBuffers>,
     dispatch_limit: Option<usize>,
+    dispatches: u64,
 }
 
 impl GpuContext {
@@ -320,12 +321,18 @@ impl GpuContext {
             trace_placeholder,
             lanes: None,
             dispatch_limit: None,
+            dispatches: 0,
         })
     }
 
     /// The device.
     pub fn device(&self) -> &GpuDevice {
         &self.gpu
+    }
+
+    /// Kernel dispatches submitted so far (a batch is one, unless it had to be split).
+    pub fn dispatches(&self) -> u64 {
+        self.dispatches
     }
 
     /// Caps the lanes of one dispatch below the device's own limit (`None`: no cap). Exists so
@@ -512,6 +519,7 @@ impl GpuContext {
                 encoder.copy_buffer_to_buffer(&lanes.results, 0, &lanes.readback, 0, result_bytes);
                 queue.submit([encoder.finish()]);
             })?;
+            self.dispatches += 1;
             results.extend(
                 self.gpu
                     .read_back::<LaneResult>(&lanes.readback, result_bytes)?,

@@ -13,11 +13,13 @@
 //! rule and the measured agreement with the CPU are in `docs/gpu.md`.
 
 pub mod context;
+mod ensemble;
 mod error;
 pub mod kernel;
 pub mod layout;
 
 pub use context::{GpuContext, GpuDevice, RecordRequest};
+pub use ensemble::GpuEnsemble;
 pub use error::GpuError;
 pub use layout::{Genome, LaneResult, TraceRecord};
 
@@ -87,7 +89,7 @@ pub fn probe() -> Option<AdapterSummary> {
 /// ([`Real::from_f64`]); a gene that is not finite in `f32` is an error, since the kernel may
 /// assume finite arithmetic.
 pub fn pack_genomes(genomes: &[f64]) -> std::result::Result<Vec<Genome>, GpuError> {
-    if genomes.len() % GENES != 0 {
+    if !genomes.len().is_multiple_of(GENES) {
         return Err(GpuError::Input(format!(
             "a batch of {} numbers is not a whole number of {GENES}-gene genomes",
             genomes.len()
@@ -118,6 +120,20 @@ pub fn pack_genomes(genomes: &[f64]) -> std::result::Result<Vec<Genome>, GpuErro
         .collect()
 }
 
+/// The kernel integrates one sea per lane for the whole run; a scenario whose sea changes along
+/// the voyage is refused rather than silently run in its first sea.
+fn refuse_sea_changes(scenario: &Scenario) -> std::result::Result<(), GpuError> {
+    if scenario.spec.changes.is_empty() {
+        Ok(())
+    } else {
+        Err(GpuError::Unsupported(format!(
+            "scenario {:?} changes its sea along the voyage ([[changes]]): the GPU backend \
+             does not model sea changes yet; use --backend cpu",
+            scenario.spec.name
+        )))
+    }
+}
+
 /// Evaluates ISMC genomes on a GPU, one lane per genome, one dispatch per batch (split only
 /// when the batch exceeds what one dispatch can hold).
 #[derive(Debug)]
@@ -135,6 +151,7 @@ impl GpuEvaluator {
 
     /// Prepares `scenario` on a device the caller opened (tests inject theirs).
     pub fn with_device(gpu: GpuDevice, scenario: &Scenario) -> Result<Self> {
+        refuse_sea_changes(scenario)?;
         let params = SimParams::<f32>::new(scenario)?;
         let (packed, legs) = layout::pack_params(&params)?;
         let context = GpuContext::new(gpu, &[packed], &legs)?;

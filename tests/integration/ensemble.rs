@@ -2,7 +2,7 @@
 
 use detune::cost::CostSummary;
 use detune::ensemble::{Aggregate, EnsembleEvaluator, EnsembleSpec, Spread, Statistic};
-use detune::eval::{Counted, CpuEvaluator, Evaluator};
+use detune::eval::{Counted, CpuEnsemble, CpuEvaluator, MemberEvaluator};
 
 use crate::common::{builtin, TestRng};
 
@@ -45,12 +45,7 @@ fn ensemble_evaluation_is_the_aggregate_of_its_members() {
     let genomes: Vec<f64> = (0..5)
         .flat_map(|_| rng.gains_in(&c.lower, &c.upper))
         .collect();
-    let make = || -> Vec<Box<dyn Evaluator>> {
-        members
-            .iter()
-            .map(|m| Box::new(CpuEvaluator::<f64>::new(m, 2).unwrap()) as Box<dyn Evaluator>)
-            .collect()
-    };
+    let make = || Box::new(CpuEnsemble::<f64>::new(&members, 2).unwrap());
     for statistic in [Statistic::Mean, Statistic::Worst, Statistic::WorstDecile] {
         let aggregate = Aggregate {
             statistic,
@@ -99,4 +94,106 @@ fn spread_statistics() {
         ..Default::default()
     };
     assert!(bad.validate().is_err());
+}
+
+/// The CPU ensemble runs every member's chunks in one parallel loop; each member's results are
+/// its own evaluator's, bit for bit, whatever the thread count.
+#[test]
+fn cpu_ensemble_equals_its_members_evaluated_alone() {
+    let base = builtin("paper-circle", Some(200.0));
+    let members = EnsembleSpec::default().draw(&base, 5, 11).unwrap();
+    let c = &base.spec.controller;
+    let mut rng = TestRng(17);
+    let genomes: Vec<f64> = (0..11)
+        .flat_map(|_| rng.gains_in(&c.lower, &c.upper))
+        .collect();
+    let one = CpuEnsemble::<f32>::new(&members, 1)
+        .unwrap()
+        .evaluate_members(&genomes)
+        .unwrap();
+    let two = CpuEnsemble::<f32>::new(&members, 2)
+        .unwrap()
+        .evaluate_members(&genomes)
+        .unwrap();
+    assert_eq!(one, two);
+    for (m, got) in members.iter().zip(&one) {
+        let alone = Counted::new(&mut CpuEvaluator::<f32>::new(m, 2).unwrap())
+            .evaluate(&genomes)
+            .unwrap();
+        assert_eq!(*got, alone);
+    }
+    assert!(CpuEnsemble::<f64>::new(&[], 1).is_err());
+}
+
+/// Population × ensemble on the GPU is one dispatch per batch; every member's lanes give what
+/// that member's own single-scenario GPU evaluator gives, bit for bit (a lane's result depends
+/// on its genome and its member's sea only), and agree with the CPU f64 reference within the
+/// GPU tolerance. Skips without an adapter unless DETUNE_REQUIRE_GPU=1.
+#[test]
+fn gpu_ensemble_is_one_dispatch_and_matches_its_members() {
+    use detune::gpu::{GpuDevice, GpuEnsemble, GpuEvaluator};
+    let gpu = match GpuDevice::request() {
+        Ok(gpu) => gpu,
+        Err(e) if std::env::var("DETUNE_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
+            panic!("DETUNE_REQUIRE_GPU=1 but no GPU: {e}")
+        }
+        Err(e) => {
+            eprintln!("SKIPPED gpu_ensemble_is_one_dispatch_and_matches_its_members: {e}");
+            return;
+        }
+    };
+    let base = builtin("paper-circle", Some(300.0));
+    let members = EnsembleSpec::default().draw(&base, 6, 5).unwrap();
+    let c = &base.spec.controller;
+    let mut rng = TestRng(23);
+    let mut genomes = c.baseline_gains.to_vec();
+    genomes.extend((0..11).flat_map(|_| rng.gains_in(&c.lower, &c.upper)));
+    let rows = genomes.len() / 6;
+
+    let mut ens = GpuEnsemble::with_device(gpu.clone(), &members).unwrap();
+    let before = ens.context_mut().dispatches();
+    let got = ens.evaluate_members(&genomes).unwrap();
+    assert_eq!(
+        ens.context_mut().dispatches(),
+        before + 1,
+        "one dispatch per batch"
+    );
+    assert_eq!(got.len(), members.len());
+
+    let reference = CpuEnsemble::<f64>::new(&members, 2)
+        .unwrap()
+        .evaluate_members(&genomes)
+        .unwrap();
+    let mut compared = 0;
+    for (m, member) in members.iter().enumerate() {
+        let mut alone = GpuEvaluator::with_device(gpu.clone(), member).unwrap();
+        let want = Counted::new(&mut alone).evaluate(&genomes).unwrap();
+        assert_eq!(
+            got[m], want,
+            "member {m}: ensemble lanes differ from the member alone"
+        );
+        for row in 0..rows {
+            let (g, r) = (&got[m][row], &reference[m][row]);
+            assert!(g.j.is_finite() && g.violation.is_finite());
+            if g.feasible && r.feasible {
+                let rel = (g.j - r.j).abs() / r.j.abs().max(1e-12);
+                assert!(
+                    rel <= 1e-3,
+                    "member {m} row {row}: J {} vs f64 {}",
+                    g.j,
+                    r.j
+                );
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared >= 10, "only {compared} feasible pairs compared");
+
+    let aggregate = Aggregate::default();
+    let mut robust = EnsembleEvaluator::new(Box::new(ens), aggregate).unwrap();
+    let combined = Counted::new(&mut robust).evaluate(&genomes).unwrap();
+    for (row, summary) in combined.iter().enumerate() {
+        let ms: Vec<CostSummary> = got.iter().map(|m| m[row]).collect();
+        assert_eq!(*summary, aggregate.combine(&ms));
+    }
 }

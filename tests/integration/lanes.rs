@@ -421,6 +421,10 @@ fn bench_reports_rows_and_rejects_bad_flags() {
         "2",
         "--reps",
         "1",
+        "--ensemble",
+        "3",
+        "--ensemble-pop",
+        "8",
         "--json",
     ]);
     assert!(
@@ -442,12 +446,14 @@ fn bench_reports_rows_and_rejects_bad_flags() {
     }
     assert!(v["device"]["cores"].as_u64().unwrap() >= 1);
     let rows = v["rows"].as_array().unwrap();
-    // 2 backends × 2 populations, plus a one-thread row per backend at NP 16.
-    assert_eq!(rows.len(), 6);
+    // 2 backends × 2 populations, a one-thread row per backend at NP 16, and one robust-tuning
+    // row (NP 8 × 3 seas) per backend.
+    assert_eq!(rows.len(), 8);
     for r in rows {
         for key in [
             "backend",
             "pop",
+            "members",
             "threads",
             "instance_steps_per_s",
             "generation_s",
@@ -460,6 +466,9 @@ fn bench_reports_rows_and_rejects_bad_flags() {
     assert!(rows
         .iter()
         .any(|r| r["threads"] == 1 && r["backend"] == "cpu-f32" && r["pop"] == 16));
+    let ensemble: Vec<_> = rows.iter().filter(|r| r["members"] == 3).collect();
+    assert_eq!(ensemble.len(), 2);
+    assert!(ensemble.iter().all(|r| r["pop"] == 8));
 
     for (args, needle) in [
         (vec!["bench", "--pop", "64,0"], "--pop"),
@@ -467,6 +476,9 @@ fn bench_reports_rows_and_rejects_bad_flags() {
         (vec!["bench", "--duration", "-5"], "--duration"),
         (vec!["bench", "--threads", "0"], "--threads"),
         (vec!["bench", "--backend", "tpu"], "--backend"),
+        (vec!["bench", "--ensemble", "0"], "--ensemble"),
+        (vec!["bench", "--ensemble", "8,x"], "--ensemble"),
+        (vec!["bench", "--ensemble-pop", "2"], "--ensemble-pop"),
     ] {
         let out = detune(&args);
         let err = String::from_utf8_lossy(&out.stderr);
