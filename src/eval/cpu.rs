@@ -13,7 +13,7 @@
 use rayon::prelude::*;
 use wide::{f32x8, f64x4};
 
-use super::lanes::{evaluate_chunks, LanePath};
+use super::lanes::{evaluate_voyage_chunks, LanePath};
 use super::{Evaluator, MemberEvaluator, GENES};
 use crate::cost::CostSummary;
 use crate::error::{Error, Result};
@@ -53,22 +53,20 @@ impl CpuPrecision for f32 {
 struct CpuModel<T: CpuPrecision> {
     params: SimParams<T>,
     voyage: Voyage<T>,
-    lanes: SimParams<T::Lanes>,
+    lane_voyage: Voyage<T::Lanes>,
     lockstep: bool,
 }
 
 impl<T: CpuPrecision> CpuModel<T> {
     fn new(scenario: &Scenario, simd: bool) -> Result<Self> {
         let params = SimParams::<T>::new(scenario)?;
-        let lanes = SimParams::<T::Lanes>::new(scenario)?;
+        let lane_voyage = Voyage::<T::Lanes>::new(scenario)?;
         let voyage = Voyage::<T>::new(scenario)?;
-        // A sea that changes along the voyage runs on the scalar path (lanes would need the
-        // change in their own loop; not done yet).
-        let lockstep = simd && !voyage.changes() && LanePath::new(&params.legs).is_some();
+        let lockstep = simd && LanePath::new(&params.legs).is_some();
         Ok(CpuModel {
             params,
             voyage,
-            lanes,
+            lane_voyage,
             lockstep,
         })
     }
@@ -89,7 +87,7 @@ impl<T: CpuPrecision> CpuModel<T> {
                 "lockstep lanes cannot follow this path".into(),
             ));
         };
-        evaluate_chunks(&self.lanes, &path, genomes, out);
+        evaluate_voyage_chunks(&self.lane_voyage, &path, genomes, out);
         Ok(())
     }
 

@@ -24,6 +24,7 @@ use crate::eval::GENES;
 use crate::path::{next_leg, Leg};
 use crate::real::{Lanes, Mask, Real, Scalar};
 use crate::sim::{rk4_step, sample_cost, SimParams, State};
+use crate::voyage::Voyage;
 
 /// The widest lane count a [`LaneRun`] supports (two interleaved `f32x8`).
 pub const MAX_LANES: usize = 16;
@@ -118,6 +119,30 @@ pub fn evaluate_chunks<V: Lanes>(
     genomes: &[f64],
     out: &mut [CostSummary],
 ) {
+    evaluate_segments(p, |_| (p, usize::MAX), path, genomes, out);
+}
+
+/// [`evaluate_chunks`] over a voyage whose sea changes: every chunk switches to the next
+/// stretch's parameters at the same step (the change time is the same for all lanes), carrying
+/// the lanes' state and cost across as the scalar [`Voyage::advance`] does.
+pub fn evaluate_voyage_chunks<V: Lanes>(
+    voyage: &Voyage<V>,
+    path: &LanePath<'_, V::Elem>,
+    genomes: &[f64],
+    out: &mut [CostSummary],
+) {
+    evaluate_segments(voyage.first(), |step| voyage.at(step), path, genomes, out);
+}
+
+/// The chunk loop: `at(step)` gives the parameters in force from `step` and the step where they
+/// end; the cost is summarised with the first stretch's constants (they never change).
+fn evaluate_segments<'p, V: Lanes>(
+    first: &'p SimParams<V>,
+    at: impl Fn(usize) -> (&'p SimParams<V>, usize) + Sync,
+    path: &LanePath<'_, V::Elem>,
+    genomes: &[f64],
+    out: &mut [CostSummary],
+) {
     let rows = out.len().min(genomes.len() / GENES);
     if rows == 0 {
         return;
@@ -125,15 +150,21 @@ pub fn evaluate_chunks<V: Lanes>(
     let row = |i: usize| -> [f64; GENES] {
         std::array::from_fn(|g| genomes[GENES * i.min(rows - 1) + g])
     };
-    let c = &p.cost;
+    let c = &first.cost;
     let (steps, runaway, dt) = (c.steps, c.runaway_track.lane(0).to_f64(), c.dt);
     out[..rows]
         .par_chunks_mut(V::LANES)
         .enumerate()
         .for_each(|(chunk, slots)| {
             let gains = lane_gains::<V>(|l| row(chunk * V::LANES + l));
-            let mut run = LaneRun::start(p);
-            run.finish(p, path, &gains);
+            let mut run = LaneRun::start(first);
+            loop {
+                let (p, end) = at(run.step);
+                if !run.going(p) {
+                    break;
+                }
+                run.advance(p, path, &gains, end.saturating_sub(run.step));
+            }
             for (l, slot) in slots.iter_mut().enumerate() {
                 *slot = run.cost.lane_totals(l).summary(steps, runaway, dt);
             }

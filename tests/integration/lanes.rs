@@ -486,3 +486,39 @@ fn bench_reports_rows_and_rejects_bad_flags() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+/// A voyage whose sea changes runs in SIMD lanes too: every chunk switches stretch at the
+/// change step, so the f64 lanes give the scalar voyage's J (to the 1e-9 of the lane test
+/// above), and that J is not the one of the same voyage without its changes.
+#[test]
+fn simd_lanes_follow_sea_changes() {
+    let sc = builtin("paper-circle-changing", None);
+    assert!(!sc.spec.changes.is_empty());
+    let mut still = sc.clone();
+    still.spec.changes.clear();
+    let c = &sc.spec.controller;
+    let mut rng = TestRng(0xC4A9_6E5);
+    let mut genomes = c.baseline_gains.to_vec();
+    genomes.extend((0..19).flat_map(|_| rng.gains_in(&c.lower, &c.upper)));
+    let mut lanes = CpuEvaluator::<f64>::new(&sc, 0).unwrap();
+    assert!(lanes.is_lockstep());
+    let got = evaluate(&mut lanes, &genomes);
+    let want = evaluate(&mut CpuEvaluator::<f64>::scalar(&sc, 0).unwrap(), &genomes);
+    let unchanged = evaluate(&mut CpuEvaluator::<f64>::new(&still, 0).unwrap(), &genomes);
+    for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+        assert_eq!((g.runaway, g.feasible), (w.runaway, w.feasible), "row {i}");
+        assert_close!(g.j, w.j, 1e-9, 0.0, "row {i} J");
+    }
+    let differ = got
+        .iter()
+        .zip(&unchanged)
+        .filter(|(g, u)| (g.j - u.j).abs() > 1e-3 * u.j)
+        .count();
+    assert!(
+        differ >= got.len() / 2,
+        "only {differ} rows feel the sea change"
+    );
+    // f32 lanes follow the change as well (to the f32 tolerance).
+    let f32s = evaluate(&mut CpuEvaluator::<f32>::new(&sc, 0).unwrap(), &genomes);
+    assert_close!(f32s[0].j, want[0].j, 1e-2, 0.0, "baseline J in f32 lanes");
+}
