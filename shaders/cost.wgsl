@@ -38,6 +38,7 @@ struct CostAccumulator {
     after_sum_phi: KahanSum,
     last_third_sum_y2: KahanSum,
     last_third_max_y: f32,
+    origin_step: u32,
 }
 
 // 1.0, read from `Params.opaque_one` when a lane starts, so no compiler can fold it.
@@ -54,12 +55,20 @@ fn kahan_sum_add(s: KahanSum, x: f32) -> KahanSum {
     return KahanSum(t, (t - s.sum) - y);
 }
 
-// Twin of `CostAccumulator::new` (WGSL zero-initialises the rest).
-fn cost_accumulator_new(initial_delta: f32, alive: bool) -> CostAccumulator {
+// Twin of `CostAccumulator::restart_at`, applied to a lane's start record: every sum and metric
+// starts at zero (WGSL zero-initialises them), while the rudder history (window, last angle and
+// increment, M), the runaway flag and the origin step come from the record. The record of a
+// fresh run (`Run::start`: δ_0 in degrees, no increment, an empty window, origin 0) makes this
+// `CostAccumulator::new`, so fresh runs and horizons share this one path.
+fn cost_accumulator_restart_at(start: StartState) -> CostAccumulator {
     var acc: CostAccumulator;
-    acc.alive = alive;
+    acc.alive = start.alive != 0u;
     acc.bound_broken = false;
-    acc.prev_delta_deg = initial_delta * RAD_TO_DEG;
+    acc.prev_delta_deg = start.prev_delta_deg;
+    acc.prev_increment = start.prev_increment;
+    acc.window = start.window;
+    acc.chatter_now = start.chatter_now;
+    acc.origin_step = start.origin_step;
     return acc;
 }
 
@@ -81,7 +90,8 @@ fn kahan_sum_add_or_reset(s: KahanSum, add: f32, live: bool, exceed: bool) -> Ka
     return KahanSum(select(kept.sum, 0.0, exceed), select(kept.compensation, 0.0, exceed));
 }
 
-// Twin of `CostAccumulator::update`: accumulates sample `k` (1-based step index).
+// Twin of `CostAccumulator::update`: accumulates sample `k` (1-based absolute step index: the
+// window slot and the bound's t_D use it as it is, the metrics count from the origin).
 fn cost_accumulator_update(acc: ptr<function, CostAccumulator>, c: CostParams, k: u32, s: CostSample) {
     let live = (*acc).alive && !cost_accumulator_runs_away(c, s);
 
@@ -135,8 +145,9 @@ fn cost_accumulator_update(acc: ptr<function, CostAccumulator>, c: CostParams, k
     (*acc).reversals += select(0u, 1u, live && reversal);
     (*acc).chatter_total = kahan_sum_add((*acc).chatter_total, select(0.0, chatter_step, live));
     (*acc).max_abs_delta = select((*acc).max_abs_delta, max((*acc).max_abs_delta, abs(delta_deg)), live);
+    let k_rel = k - (*acc).origin_step;
     let exceed = live && abs_y >= c.settle_threshold;
-    (*acc).last_exceed_step = select((*acc).last_exceed_step, k, exceed);
+    (*acc).last_exceed_step = select((*acc).last_exceed_step, k_rel, exceed);
     (*acc).after_sum_y2 = kahan_sum_add_or_reset((*acc).after_sum_y2, y2, live, exceed);
     (*acc).after_sum_phi = kahan_sum_add_or_reset((*acc).after_sum_phi, abs(s.phi_e), live, exceed);
     (*acc).after_max_y = select(
@@ -144,7 +155,7 @@ fn cost_accumulator_update(acc: ptr<function, CostAccumulator>, c: CostParams, k
         0.0,
         exceed,
     );
-    if (k > c.last_third_after) {
+    if (k_rel > c.last_third_after) {
         (*acc).last_third_sum_y2 = kahan_sum_add((*acc).last_third_sum_y2, select(0.0, y2, live));
         (*acc).last_third_max_y = select((*acc).last_third_max_y, max((*acc).last_third_max_y, abs_y), live);
     }

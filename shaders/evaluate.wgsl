@@ -3,13 +3,15 @@
 // cost totals of its lane; a DE generation is one dispatch (or a few, when the host splits a
 // batch larger than one dispatch can hold).
 
-// Twin of `Run::emit`: writes the sample after step `step` (k = 0: the initial state), with
-// the controller re-evaluated at that state as the CPU's recording sink does.
-fn run_emit(sc: u32, lane: u32, gains: Gains, leg: Leg, s: State, step: u32, chatter: f32) {
+// Twin of `Run::emit`: writes the sample after step `step`, with the controller re-evaluated at
+// that state as the CPU's recording sink does. A lane's trace starts at its start record: row
+// `row` = step − start step (row 0 the start state, which a CPU run resumed from a snapshot
+// does not emit again because it has already recorded it).
+fn run_emit(sc: u32, lane: u32, gains: Gains, leg: Leg, s: State, step: u32, row: u32, chatter: f32) {
     let t = f32(step) * params[sc].dt;
     let out = closed_loop_rhs(sc, leg, gains, s, t);
-    let row = lane * (info.record_steps + 1u) + step;
-    trace[row] = TraceRecord(
+    let index = lane * (info.record_steps + 1u) + row;
+    trace[index] = TraceRecord(
         s.x,
         s.y,
         s.psi,
@@ -29,8 +31,10 @@ fn run_emit(sc: u32, lane: u32, gains: Gains, leg: Leg, s: State, step: u32, cha
     );
 }
 
-// Twin of `simulate` with `Run::advance` over the whole run. The fields of the CPU's `Run`
-// (state, active leg, step, cost) are separate locals here.
+// Twin of `simulate` with `Run::advance` from the scenario's start record to its last step:
+// `Run::start` and the whole run for a fresh scenario, a snapshot and its horizon for a re-tune
+// (the CPU's `Run::horizon`). The fields of the CPU's `Run` (state, active leg, step, cost) are
+// separate locals here.
 //
 // Divergence rule: a lane whose state runs away at a step end (magnitude bounds of
 // `cost_accumulator_runs_away`, never NaN tests) is charged that sample exactly as the CPU
@@ -42,17 +46,28 @@ fn run_emit(sc: u32, lane: u32, gains: Gains, leg: Leg, s: State, step: u32, cha
 fn simulate(lane: u32, g: Genome) -> LaneResult {
     let sc = g.scenario;
     let gains = Gains(g.k0, g.k1, g.k2, g.k3, g.k4, g.k5);
-    let init = params[sc].initial;
     opaque_one = params[sc].opaque_one;
-    var state = State(init.x, init.y, init.psi, init.u, init.v, init.r, init.delta, init.integ);
-    var leg_index = 0u;
-    var step = 0u;
-    var cost = cost_accumulator_new(init.delta, true);
+    // Read member by member, so the 512-byte window is copied once into the accumulator instead
+    // of a copy of the whole record living through the loop.
+    var state = State(
+        params[sc].start.x,
+        params[sc].start.y,
+        params[sc].start.psi,
+        params[sc].start.u,
+        params[sc].start.v,
+        params[sc].start.r,
+        params[sc].start.delta,
+        params[sc].start.integ,
+    );
+    let first = params[sc].start.step;
+    var leg_index = params[sc].start.leg;
+    var step = first;
+    var cost = cost_accumulator_restart_at(params[sc].start);
     let base = sc * MAX_LEGS;
     // Uniform across the dispatch and false unless a test asks for a trace: one compare per step.
     let recording = lane < info.record_lanes;
     if (recording) {
-        run_emit(sc, lane, gains, legs[base], state, step, cost.chatter_now);
+        run_emit(sc, lane, gains, legs[base + leg_index], state, step, 0u, cost.chatter_now);
     }
     let steps = params[sc].steps;
     loop {
@@ -70,8 +85,8 @@ fn simulate(lane: u32, g: Genome) -> LaneResult {
             step,
             CostSample(e.y_e, e.phi_e, state.delta, state.u, state.v, state.r, e.curvature),
         );
-        if (recording && cost.alive && step <= info.record_steps) {
-            run_emit(sc, lane, gains, leg, state, step, cost.chatter_now);
+        if (recording && cost.alive && step - first <= info.record_steps) {
+            run_emit(sc, lane, gains, leg, state, step, step - first, cost.chatter_now);
         }
         leg_index = next_leg(leg, leg_index, params[sc].leg_count, e.along);
     }

@@ -5,7 +5,7 @@
 // sizes with naga, and the constants below with their Rust values (bit for bit for the floats).
 // Only 4-byte scalars, so the WGSL storage layout is the C layout; every struct is padded to a
 // multiple of 16 bytes. No physical constant lives in WGSL: the model's numbers arrive in
-// `Params`, packed once per scenario from the CPU's f32 `SimParams`.
+// `Params`, packed per scenario from the CPU's f32 `SimParams` and the run its lanes start from.
 //
 // The shader files are concatenated by src/gpu/kernel.rs in this order: layout, real, mmg, env,
 // path, ismc, cost, sim, evaluate. Each file is the twin of the Rust module with the same stem
@@ -142,7 +142,8 @@ struct CostParams {
     last_third_after: u32,
 }
 
-struct InitialState {
+// Where a lane starts: a fresh run (step 0) or a snapshot whose cost restarts there.
+struct StartState {
     x: f32,
     y: f32,
     psi: f32,
@@ -151,6 +152,16 @@ struct InitialState {
     r: f32,
     delta: f32,
     integ: f32,
+    step: u32,
+    leg: u32,
+    origin_step: u32,
+    alive: u32,
+    prev_delta_deg: f32,
+    prev_increment: f32,
+    chatter_now: f32,
+    pad0: f32,
+    // Stride 4 in a storage buffer (a uniform would need 16), as the Rust [f32; N].
+    window: array<f32, MAX_CHATTER_WINDOW>,
 }
 
 struct Params {
@@ -158,7 +169,7 @@ struct Params {
     env: EnvParams,
     steering: SteeringParams,
     cost: CostParams,
-    initial: InitialState,
+    start: StartState,
     dt: f32,
     steps: u32,
     leg_count: u32,

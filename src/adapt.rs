@@ -14,6 +14,10 @@
 //! The horizon cost restarts at the snapshot (its sums, metrics and feasibility), while the
 //! chattering window and the last rudder increment carry over ([`CostAccumulator::restart_at`]).
 //!
+//! The horizons are scored through the [`Horizon`] seam: [`HorizonEvaluator`] on the CPU
+//! (`f64` or `f32`), or [`crate::gpu::GpuHorizonEvaluator`], whose lanes start from the
+//! snapshot; [`adapt_on`] takes either, [`adapt`] uses the CPU `f64` reference.
+//!
 //! [`CostAccumulator::restart_at`]: crate::cost::CostAccumulator::restart_at
 
 use std::time::Instant;
@@ -27,7 +31,8 @@ use crate::cost::CostSummary;
 use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
 use crate::env::Disturbances;
 use crate::error::{Error, Result};
-use crate::eval::{Counted, Evaluator, GENES};
+use crate::eval::cpu::CpuPrecision;
+use crate::eval::{Counted, Evaluator, Horizon, GENES};
 use crate::scenario::{count, Scenario};
 use crate::sim::{NoSink, Run, SimParams, Trajectory};
 use crate::voyage::Voyage;
@@ -136,46 +141,55 @@ pub struct AdaptResult {
     pub trajectory: Trajectory,
     /// Its cost and metrics over the whole voyage.
     pub summary: CostSummary,
+    /// The backend that scored the horizons ([`Evaluator::describe`]).
+    pub backend: String,
 }
 
-/// Scores candidates from a snapshot over a horizon, on the CPU (f64, rows in parallel).
-pub struct HorizonEvaluator {
-    params: SimParams<f64>,
-    snapshot: Run<f64>,
+/// Scores candidates from a snapshot over a horizon on the CPU, rows in parallel, in precision
+/// `T` (`f64` the reference; `f32` the GPU's precision, rounded as the GPU rounds).
+pub struct HorizonEvaluator<T: CpuPrecision = f64> {
+    params: SimParams<T>,
+    snapshot: Run<T>,
     horizon_steps: usize,
     pool: rayon::ThreadPool,
 }
 
-impl HorizonEvaluator {
+impl<T: CpuPrecision> HorizonEvaluator<T> {
     /// Candidates continue `run` for `horizon_steps` under `model` (its constants; its step
     /// count and cost length are set here).
     pub fn new(
-        mut model: SimParams<f64>,
+        model: SimParams<f64>,
         run: &Run<f64>,
         horizon_steps: usize,
         threads: usize,
     ) -> Result<Self> {
-        model.steps = run.step + horizon_steps;
-        model.cost.steps = horizon_steps;
-        let mut snapshot = run.clone();
-        snapshot.cost.restart_at(&model.cost, run.step);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| Error::Runtime(format!("cannot start {threads} CPU threads: {e}")))?;
+        let (params, snapshot) = run.cast::<T>().horizon(&model.cast(), horizon_steps);
         Ok(HorizonEvaluator {
-            params: model,
+            params,
             snapshot,
             horizon_steps,
             pool,
         })
     }
+
+    /// Until [`Horizon::retarget`], candidates run `sc` from t = 0 over its whole length.
+    pub fn for_scenario(sc: &Scenario, threads: usize) -> Result<Self> {
+        let p = SimParams::<f64>::new(sc)?;
+        let run = Run::start(&p);
+        let steps = p.steps;
+        Self::new(p, &run, steps, threads)
+    }
 }
 
-impl Evaluator for HorizonEvaluator {
+impl<T: CpuPrecision> Evaluator for HorizonEvaluator<T> {
     fn describe(&self) -> String {
         format!(
-            "cpu-f64 horizon ({} threads)",
+            "cpu-{} horizon ({} threads)",
+            T::NAME,
             self.pool.current_num_threads()
         )
     }
@@ -187,12 +201,27 @@ impl Evaluator for HorizonEvaluator {
                 .par_chunks_exact(GENES)
                 .zip(out.par_iter_mut())
                 .for_each(|(g, slot)| {
-                    let gains: [f64; 6] = std::array::from_fn(|i| g[i]);
+                    let gains: [T; 6] = std::array::from_fn(|i| T::from_f64(g[i]));
                     let mut run = snap.clone();
                     run.advance(p, &gains, h, &mut NoSink);
                     *slot = run.summary(p);
                 });
         });
+        Ok(())
+    }
+}
+
+impl<T: CpuPrecision> Horizon for HorizonEvaluator<T> {
+    fn retarget(
+        &mut self,
+        model: &SimParams<f64>,
+        run: &Run<f64>,
+        horizon_steps: usize,
+    ) -> Result<()> {
+        let (params, snapshot) = run.cast::<T>().horizon(&model.cast(), horizon_steps);
+        self.params = params;
+        self.snapshot = snapshot;
+        self.horizon_steps = horizon_steps;
         Ok(())
     }
 }
@@ -265,11 +294,24 @@ fn warm_start(
         .collect()
 }
 
-/// Runs the voyage of `sc` with gains re-tuned every T_r seconds; `progress` hears of every
-/// re-tune.
+/// Runs the voyage of `sc` with gains re-tuned every T_r seconds, the horizons on the CPU in
+/// `f64` with `settings.threads` threads; `progress` hears of every re-tune.
 pub fn adapt(
     sc: &Scenario,
     settings: &AdaptSettings,
+    progress: impl FnMut(&RetuneRecord),
+) -> Result<AdaptResult> {
+    settings.validate(sc)?;
+    let mut horizon = HorizonEvaluator::<f64>::for_scenario(sc, settings.threads)?;
+    adapt_on(sc, settings, &mut horizon, progress)
+}
+
+/// [`adapt`] with the horizons scored by `horizon` (CPU or GPU), which is pointed at each
+/// re-tune's snapshot in turn.
+pub fn adapt_on(
+    sc: &Scenario,
+    settings: &AdaptSettings,
+    horizon: &mut dyn Horizon,
     mut progress: impl FnMut(&RetuneRecord),
 ) -> Result<AdaptResult> {
     settings.validate(sc)?;
@@ -300,7 +342,7 @@ pub fn adapt(
         // The same perturbed model at every re-tune: model error is systematic.
         let mut rng = ChaCha8Rng::seed_from_u64(mismatch_seed);
         let model = estimate(sc, sea, settings.model_mismatch, &mut rng)?;
-        let mut eval = HorizonEvaluator::new(model, &run, horizon_steps, settings.threads)?;
+        horizon.retarget(&model, &run, horizon_steps)?;
         let mut de = settings.de.clone();
         de.seed = settings.de.seed.wrapping_add(retunes.len() as u64);
         match warm.take() {
@@ -312,7 +354,7 @@ pub fn adapt(
         }
         let mut opt = Optimizer::new(de, bounds.clone(), Some(&baseline))?;
         let result = {
-            let mut counted = Counted::new(&mut eval);
+            let mut counted = Counted::new(&mut *horizon);
             opt.run(&mut counted, &mut NoObserver, None)?
         };
         let gains: [f64; 6] = std::array::from_fn(|i| result.best_genome[i]);
@@ -347,6 +389,7 @@ pub fn adapt(
         retunes,
         trajectory,
         summary,
+        backend: horizon.describe(),
     })
 }
 

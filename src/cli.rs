@@ -279,6 +279,11 @@ pub struct AdaptArgs {
     /// Generations of the offline tune (default 50, NP 60).
     #[arg(long)]
     pub offline_generations: Option<usize>,
+    /// Evaluator of the re-tunes' horizons: cpu (f64 reference), cpu-f32, gpu (lanes start
+    /// from the snapshot), auto (a GPU if one is found that is not CPU-emulated, else cpu). The
+    /// offline tune and the voyages themselves always run on the CPU in f64.
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: BackendChoice,
     /// CPU threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,

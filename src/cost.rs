@@ -71,6 +71,34 @@ pub struct CostConsts<T> {
     pub dt: f64,
 }
 
+impl<T: Real> CostConsts<T> {
+    /// Converts every constant to another precision (each by [`Real::from_f64`], so an `f64`
+    /// set cast to `f32` is the set built in `f32` from the same scenario).
+    pub fn cast<U: Real>(&self) -> CostConsts<U>
+    where
+        T: Into<f64>,
+    {
+        let f = |x: T| U::from_f64(x.into());
+        CostConsts {
+            weights: self.weights.map(f),
+            window: self.window,
+            chatter_target_deg: f(self.chatter_target_deg),
+            two_sided: self.two_sided,
+            max_rudder: f(self.max_rudder),
+            track_bound: f(self.track_bound),
+            bound_from_step: self.bound_from_step,
+            runaway_track: f(self.runaway_track),
+            surge_limits: self.surge_limits.map(f),
+            max_sway: f(self.max_sway),
+            max_yaw_rate: f(self.max_yaw_rate),
+            min_path_scale: f(self.min_path_scale),
+            settle_threshold: f(self.settle_threshold),
+            steps: self.steps,
+            dt: self.dt,
+        }
+    }
+}
+
 /// The five weighted terms of J, each already divided by N.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct CostTerms {
@@ -272,6 +300,18 @@ impl<T: Real> CostAccumulator<T> {
     /// The current chattering measure M [deg] (after the last sample).
     pub fn chatter_measure(&self) -> T {
         self.chatter_now
+    }
+
+    /// What a restarted horizon carries over besides the runaway flag: the last rudder angle
+    /// δ [deg], the last increment Δ [deg] and the chattering window (sample k in slot
+    /// (k − 1) mod n), for packing a snapshot into another backend's layout.
+    pub(crate) fn rudder_history(&self) -> (T, T, &[T]) {
+        (self.prev_delta_deg, self.prev_increment, &self.window)
+    }
+
+    /// The step the metrics count from (0, or the snapshot of a restarted horizon).
+    pub(crate) fn origin_step(&self) -> usize {
+        self.origin_step
     }
 
     /// True for lanes that ran away at this sample (given the bounds of `c`).
@@ -491,6 +531,37 @@ impl<T: Lanes> CostAccumulator<T> {
 }
 
 impl<T: Scalar> CostAccumulator<T> {
+    /// The accumulator in another precision, every value rounded by [`Real::from_f64`] (how an
+    /// `f64` snapshot is continued in `f32`).
+    pub fn cast<U: Scalar>(&self) -> CostAccumulator<U> {
+        let f = |x: T| U::from_f64(x.to_f64());
+        let k = |s: &KahanSum<T>| KahanSum {
+            sum: f(s.sum),
+            compensation: f(s.compensation),
+        };
+        CostAccumulator {
+            terms: std::array::from_fn(|i| k(&self.terms[i])),
+            violation: k(&self.violation),
+            alive: self.alive,
+            bound_broken: self.bound_broken,
+            steps_run: f(self.steps_run),
+            prev_delta_deg: f(self.prev_delta_deg),
+            prev_increment: f(self.prev_increment),
+            window: self.window.iter().map(|&w| f(w)).collect(),
+            chatter_now: f(self.chatter_now),
+            reversals: f(self.reversals),
+            chatter_total: k(&self.chatter_total),
+            max_abs_delta: f(self.max_abs_delta),
+            last_exceed_step: f(self.last_exceed_step),
+            after_sum_y2: k(&self.after_sum_y2),
+            after_max_y: f(self.after_max_y),
+            after_sum_phi: k(&self.after_sum_phi),
+            last_third_sum_y2: k(&self.last_third_sum_y2),
+            last_third_max_y: f(self.last_third_max_y),
+            origin_step: self.origin_step,
+        }
+    }
+
     /// The raw totals in `f64`.
     pub fn totals(&self) -> CostTotals {
         self.totals_by(Scalar::to_f64, |alive| alive)

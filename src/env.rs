@@ -243,6 +243,25 @@ pub struct EnvConsts<T> {
 pub const TAYLOR_LIMIT: f64 = 0.1;
 
 impl<T: Real> EnvConsts<T> {
+    /// Converts every constant to another precision (each by [`Real::from_f64`]).
+    pub fn cast<U: Real>(&self) -> EnvConsts<U>
+    where
+        T: Into<f64>,
+    {
+        let f = |x: T| U::from_f64(x.into());
+        EnvConsts {
+            current: self.current.map(f),
+            wind: self.wind.map(f),
+            wind_factors: self.wind_factors.map(f),
+            wave_omega: f(self.wave_omega),
+            wave_number: self.wave_number.map(f),
+            wave_dir: self.wave_dir.map(f),
+            wave_half_kl_kb: self.wave_half_kl_kb.map(f),
+            wave_first: self.wave_first.map(f),
+            wave_drift: self.wave_drift.map(f),
+        }
+    }
+
     /// Derives the constants for `ship` in the sea `dist`.
     pub fn new(dist: &Disturbances, ship: &ShipParams) -> Self {
         let f = T::from_f64;

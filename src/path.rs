@@ -182,6 +182,38 @@ pub enum Leg<T> {
     },
 }
 
+impl<T: Real> Leg<T> {
+    /// The leg in another precision (each number by [`Real::from_f64`]).
+    pub fn cast<U: Real>(&self) -> Leg<U>
+    where
+        T: Into<f64>,
+    {
+        let f = |x: T| U::from_f64(x.into());
+        match *self {
+            Leg::Line {
+                origin,
+                tangent,
+                length,
+            } => Leg::Line {
+                origin: origin.map(f),
+                tangent: tangent.map(f),
+                length: f(length),
+            },
+            Leg::Arc {
+                center,
+                radius,
+                turn_sign,
+                curvature,
+            } => Leg::Arc {
+                center: center.map(f),
+                radius: f(radius),
+                turn_sign: f(turn_sign),
+                curvature: f(curvature),
+            },
+        }
+    }
+}
+
 /// Tracking errors and path geometry at one ship position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathErrors<T> {

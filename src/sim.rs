@@ -55,6 +55,24 @@ impl<T: Real> State<T> {
         }
     }
 
+    /// The state in another precision (each component by [`Real::from_f64`]).
+    pub fn cast<U: Real>(&self) -> State<U>
+    where
+        T: Into<f64>,
+    {
+        let f = |x: T| U::from_f64(x.into());
+        State {
+            x: f(self.x),
+            y: f(self.y),
+            psi: f(self.psi),
+            u: f(self.u),
+            v: f(self.v),
+            r: f(self.r),
+            delta: f(self.delta),
+            integ: f(self.integ),
+        }
+    }
+
     /// The classical RK4 combination `self + dt/6 (k1 + 2 k2 + 2 k3 + k4)`.
     #[inline(always)]
     pub fn rk4_combine(&self, k: [&State<T>; 4], dt: T) -> State<T> {
@@ -102,6 +120,30 @@ impl<T: Real> SimParams<T> {
     /// Converts a validated scenario (its initial sea).
     pub fn new(sc: &Scenario) -> Result<Self> {
         Self::with_sea(sc, &sc.spec.disturbances())
+    }
+
+    /// Converts every constant to another precision. Each one is built in `f64` and rounded once
+    /// by [`Real::from_f64`], so the `f64` parameters cast to `f32` are bit for bit those
+    /// [`SimParams::new`] builds in `f32` (the optimiser's `f64` model runs on an `f32` backend).
+    pub fn cast<U: Real>(&self) -> SimParams<U>
+    where
+        T: Into<f64>,
+    {
+        let f = |x: T| U::from_f64(x.into());
+        SimParams {
+            ship: self.ship.cast(),
+            env: self.env.cast(),
+            legs: self.legs.iter().map(Leg::cast).collect(),
+            steering: SteeringConsts {
+                max_angle: f(self.steering.max_angle),
+                max_rate: f(self.steering.max_rate),
+            },
+            epsilon: f(self.epsilon),
+            cost: self.cost.cast(),
+            dt: f(self.dt),
+            steps: self.steps,
+            initial: self.initial.cast(),
+        }
     }
 
     /// Converts a validated scenario with the sea `sea` in place of its own.
@@ -357,6 +399,41 @@ impl<T: Scalar> Run<T> {
             step: 0,
             cost: CostAccumulator::new(&p.cost, p.initial.delta, true),
         }
+    }
+
+    /// The run in another precision, every value rounded by [`Real::from_f64`]: an `f64`
+    /// snapshot continued by an `f32` backend starts from exactly these numbers.
+    pub fn cast<U: Scalar>(&self) -> Run<U> {
+        let f = |x: T| U::from_f64(x.to_f64());
+        let s = &self.state;
+        Run {
+            state: State {
+                x: f(s.x),
+                y: f(s.y),
+                psi: f(s.psi),
+                u: f(s.u),
+                v: f(s.v),
+                r: f(s.r),
+                delta: f(s.delta),
+                integ: f(s.integ),
+            },
+            leg: self.leg,
+            step: self.step,
+            cost: self.cost.cast(),
+        }
+    }
+
+    /// A receding horizon from this run (SPEC §8): the parameters `p` with the run ending
+    /// `steps` steps from here and a cost of `steps` samples, and this run with its cost
+    /// restarted here ([`CostAccumulator::restart_at`]). Every backend that scores candidates
+    /// over a horizon builds it with this one function.
+    pub fn horizon(&self, p: &SimParams<T>, steps: usize) -> (SimParams<T>, Run<T>) {
+        let mut params = p.clone();
+        params.steps = self.step + steps;
+        params.cost.steps = steps;
+        let mut start = self.clone();
+        start.cost.restart_at(&params.cost, self.step);
+        (params, start)
     }
 
     /// True while the run has steps left and has not run away.

@@ -3,15 +3,17 @@
 use serde::Serialize;
 
 use super::{ensure_dir, print_stdout};
-use crate::adapt::{adapt, after_change, AdaptSettings, RetuneRecord};
-use crate::cli::AdaptArgs;
+use crate::adapt::{adapt_on, after_change, AdaptSettings, HorizonEvaluator, RetuneRecord};
+use crate::cli::{AdaptArgs, BackendChoice};
 use crate::config::{parse_gains_flag, scenario_or};
 use crate::cost::CostSummary;
 use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
 use crate::error::{Error, Result};
-use crate::eval::{Counted, CpuEvaluator};
+use crate::eval::{Counted, CpuEvaluator, Horizon};
+use crate::gpu::GpuHorizonEvaluator;
 use crate::report::plot::{write_gains, GainAxis, GainPoint, GainSeries, Series};
 use crate::report::summary::write_atomic;
+use crate::scenario::Scenario;
 use crate::sim::Trajectory;
 use crate::voyage::Voyage;
 
@@ -28,6 +30,8 @@ struct Showing {
 #[derive(Debug, Serialize)]
 struct AdaptSummary<'a> {
     scenario: &'a str,
+    /// The evaluator of the horizons (`cpu-f64 horizon (2 threads)`, `gpu horizon (...)`).
+    backend: &'a str,
     first_change_s: Option<f64>,
     settings: &'a AdaptSettings,
     offline_gains: [f64; 6],
@@ -36,6 +40,36 @@ struct AdaptSummary<'a> {
     retunes: &'a [RetuneRecord],
     mean_real_time_factor: f64,
     min_real_time_factor: f64,
+}
+
+/// The evaluator of the horizons for a `--backend` choice. `auto` takes a GPU only when it is
+/// not CPU-emulated (lavapipe runs on the cores the CPU backend uses) and says so on stderr
+/// when it falls back.
+fn make_horizon(choice: BackendChoice, sc: &Scenario, threads: usize) -> Result<Box<dyn Horizon>> {
+    match choice {
+        BackendChoice::Cpu => Ok(Box::new(HorizonEvaluator::<f64>::for_scenario(
+            sc, threads,
+        )?)),
+        BackendChoice::CpuF32 => Ok(Box::new(HorizonEvaluator::<f32>::for_scenario(
+            sc, threads,
+        )?)),
+        BackendChoice::Gpu => Ok(Box::new(GpuHorizonEvaluator::new(sc)?)),
+        BackendChoice::Auto => {
+            let reason = match crate::gpu::probe() {
+                Some(a) if !a.is_software() => match GpuHorizonEvaluator::new(sc) {
+                    Ok(gpu) => return Ok(Box::new(gpu)),
+                    Err(e) => e.to_string(),
+                },
+                Some(a) => format!(
+                    "{} is a CPU-emulated adapter; --backend gpu uses it",
+                    a.describe()
+                ),
+                None => "no GPU adapter found".into(),
+            };
+            eprintln!("note: {reason}; the horizons run on the CPU (f64)");
+            make_horizon(BackendChoice::Cpu, sc, threads)
+        }
+    }
 }
 
 /// Runs `detune adapt`.
@@ -80,6 +114,8 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         offline_de.generations = g;
     }
     offline_de.validate()?;
+    // Before the run folder and the offline tune, so a missing GPU is reported at once.
+    let mut horizon = make_horizon(args.backend, &sc, settings.threads)?;
 
     let dir = args.out.clone().unwrap_or_else(|| {
         let secs = std::time::SystemTime::now()
@@ -114,14 +150,15 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         }
     };
     eprintln!(
-        "adapt: re-tune every {} s over {} s, NP {} x G {}, model mismatch {}",
+        "adapt: re-tune every {} s over {} s, NP {} x G {}, model mismatch {}, horizons on {}",
         settings.retune_every_s,
         settings.horizon_s,
         settings.de.pop,
         settings.de.generations,
-        settings.model_mismatch
+        settings.model_mismatch,
+        horizon.describe()
     );
-    let result = adapt(&sc, &settings, |r| {
+    let result = adapt_on(&sc, &settings, &mut *horizon, |r| {
         eprintln!(
             "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
             r.t_s,
@@ -168,6 +205,7 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
     let rtf: Vec<f64> = result.retunes.iter().map(|r| r.real_time_factor).collect();
     let summary = AdaptSummary {
         scenario: &sc.spec.name,
+        backend: &result.backend,
         first_change_s: change,
         settings: &settings,
         offline_gains: offline,
@@ -335,10 +373,11 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         text.push('\n');
     }
     text.push_str(&format!(
-        "{} re-tunes, real-time factor mean {:.0}, worst {:.0} (CPU f64)\nrun folder: {}\n",
+        "{} re-tunes, real-time factor mean {:.0}, worst {:.0} (horizons on {})\nrun folder: {}\n",
         result.retunes.len(),
         summary.mean_real_time_factor,
         summary.min_real_time_factor,
+        result.backend,
         dir.display()
     ));
     print_stdout(&text)

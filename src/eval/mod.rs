@@ -89,3 +89,20 @@ impl<'a> Counted<'a> {
         Ok(out)
     }
 }
+
+/// An evaluator whose candidates continue a snapshot of a run over a receding horizon
+/// (SPEC §8), pointed at each re-tune's snapshot in turn. The re-tuning loop
+/// ([`crate::adapt::adapt_on`]) sees only this, so it runs unchanged on the CPU
+/// ([`crate::adapt::HorizonEvaluator`]) or a GPU ([`crate::gpu::GpuHorizonEvaluator`]), and a
+/// backend keeps what is costly to set up (a thread pool, a compiled kernel) across re-tunes.
+pub trait Horizon: Evaluator {
+    /// From now on every candidate continues `run` for `horizon_steps` steps under `model`
+    /// (the optimiser's copy of ship and sea), its cost restarted at the snapshot
+    /// ([`crate::sim::Run::horizon`]).
+    fn retarget(
+        &mut self,
+        model: &crate::sim::SimParams<f64>,
+        run: &crate::sim::Run<f64>,
+        horizon_steps: usize,
+    ) -> Result<()>;
+}

@@ -255,11 +255,46 @@ fn byte_len<T>(n: usize) -> u64 {
     (n as u64) * (std::mem::size_of::<T>() as u64)
 }
 
+/// The steps a lane of scenario `p` runs unless it runs away: from its start record to the
+/// scenario's last step (the whole run, or a horizon).
+fn lane_steps(p: &Params) -> u32 {
+    p.steps.saturating_sub(p.start.step)
+}
+
+/// Checks that `legs` holds the `MAX_LEGS` rows of each of `params`' scenarios and that both
+/// fit a storage binding.
+fn check_scenarios(gpu: &GpuDevice, params: &[Params], legs: &[Leg]) -> Result<(), GpuError> {
+    use super::layout::MAX_LEGS;
+    if params.is_empty() || legs.len() != params.len() * MAX_LEGS {
+        return Err(GpuError::Input(format!(
+            "{} scenarios need {} leg rows, got {}",
+            params.len(),
+            params.len() * MAX_LEGS,
+            legs.len()
+        )));
+    }
+    let max_binding = gpu.device().limits().max_storage_buffer_binding_size;
+    for (what, bytes) in [
+        ("params", byte_len::<Params>(params.len())),
+        ("legs", byte_len::<Leg>(legs.len())),
+    ] {
+        if bytes > max_binding {
+            return Err(GpuError::BufferTooLarge {
+                what: what.to_string(),
+                bytes,
+                limit: max_binding,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The kernel, its constant inputs and its reusable per-lane buffers on one device.
 #[derive(Debug)]
 pub struct GpuContext {
     gpu: GpuDevice,
     kernel: Kernel,
+    /// Per scenario, the steps a lane that does not run away runs.
     scenario_steps: Vec<u32>,
     params: wgpu::Buffer,
     legs: wgpu::Buffer,
@@ -273,30 +308,9 @@ impl GpuContext {
     /// Compiles the kernel and uploads the scenarios: `params[s]` with its `MAX_LEGS` rows
     /// `legs[s·MAX_LEGS..]`.
     pub fn new(gpu: GpuDevice, params: &[Params], legs: &[Leg]) -> Result<GpuContext, GpuError> {
-        use super::layout::MAX_LEGS;
-        if params.is_empty() || legs.len() != params.len() * MAX_LEGS {
-            return Err(GpuError::Input(format!(
-                "{} scenarios need {} leg rows, got {}",
-                params.len(),
-                params.len() * MAX_LEGS,
-                legs.len()
-            )));
-        }
+        check_scenarios(&gpu, params, legs)?;
         let kernel = Kernel::new(gpu.device(), &super::kernel::shader_source())?;
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
-        let max_binding = gpu.device().limits().max_storage_buffer_binding_size;
-        for (what, bytes) in [
-            ("params", byte_len::<Params>(params.len())),
-            ("legs", byte_len::<Leg>(legs.len())),
-        ] {
-            if bytes > max_binding {
-                return Err(GpuError::BufferTooLarge {
-                    what: what.to_string(),
-                    bytes,
-                    limit: max_binding,
-                });
-            }
-        }
         let params_buf = gpu.buffer("params", byte_len::<Params>(params.len()), storage)?;
         let legs_buf = gpu.buffer("legs", byte_len::<Leg>(legs.len()), storage)?;
         let info = gpu.buffer(
@@ -313,7 +327,7 @@ impl GpuContext {
         Ok(GpuContext {
             gpu,
             kernel,
-            scenario_steps: params.iter().map(|p| p.steps).collect(),
+            scenario_steps: params.iter().map(lane_steps).collect(),
             params: params_buf,
             legs: legs_buf,
             info,
@@ -321,6 +335,28 @@ impl GpuContext {
             lanes: None,
             dispatch_limit: None,
         })
+    }
+
+    /// Replaces the scenarios in place — new parameters, start records and legs for the same
+    /// number of scenarios — without compiling the kernel again (slow on some drivers) or
+    /// reallocating a buffer: one context serves every re-tune of a receding-horizon run. The
+    /// queue orders the upload before the next dispatch.
+    pub fn set_scenarios(&mut self, params: &[Params], legs: &[Leg]) -> Result<(), GpuError> {
+        check_scenarios(&self.gpu, params, legs)?;
+        if params.len() != self.scenario_steps.len() {
+            return Err(GpuError::Input(format!(
+                "{} scenarios given to a context built for {}: the buffers keep their size",
+                params.len(),
+                self.scenario_steps.len()
+            )));
+        }
+        self.gpu.scoped("uploading the scenarios", || {
+            let queue = self.gpu.queue();
+            queue.write_buffer(&self.params, 0, bytemuck::cast_slice(params));
+            queue.write_buffer(&self.legs, 0, bytemuck::cast_slice(legs));
+        })?;
+        self.scenario_steps = params.iter().map(lane_steps).collect();
+        Ok(())
     }
 
     /// The device.
@@ -518,7 +554,8 @@ impl GpuContext {
             );
         }
 
-        // A lane that neither ran away nor reached N steps was stopped by the device.
+        // A lane that neither ran away nor reached its scenario's last step (the end of the run
+        // or of the horizon) was stopped by the device.
         for (lane, (g, r)) in genomes.iter().zip(&results).enumerate() {
             let steps = self.scenario_steps[g.scenario as usize];
             if r.runaway == 0 && r.steps_run != steps {

@@ -19,7 +19,7 @@ use bytemuck::{Pod, Zeroable};
 
 use super::GpuError;
 use crate::path::{self, Leg as PathLeg};
-use crate::sim::SimParams;
+use crate::sim::{Run, SimParams};
 
 /// Most legs of one scenario's path; the legs table holds this many rows per scenario.
 pub const MAX_LEGS: usize = path::MAX_LEGS;
@@ -70,9 +70,17 @@ macro_rules! gpu_struct {
     ) => {
         $(#[$meta])*
         #[repr(C)]
-        #[derive(Debug, Clone, Copy, PartialEq, Default, Pod, Zeroable)]
+        #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
         pub struct $name {
             $( $(#[$fmeta])* pub $field: $ty, )*
+        }
+
+        // All zeros, written by hand because `Default` is not derived for arrays longer than
+        // 32 (the chattering window of `StartState`).
+        impl Default for $name {
+            fn default() -> Self {
+                Zeroable::zeroed()
+            }
         }
 
         impl $name {
@@ -305,16 +313,20 @@ gpu_struct! {
         pub min_path_scale: f32,
         /// Settling threshold on |y_e| [m].
         pub settle_threshold: f32,
-        /// N.
+        /// N, the samples of the cost (a horizon's length for a restarted one).
         pub steps: u32,
-        /// ⌊2N/3⌋: the last third is the samples k > this.
+        /// ⌊2N/3⌋: the last third is the samples k with k − origin step > this.
         pub last_third_after: u32,
     }
 }
 
 gpu_struct! {
-    /// The initial state ([`crate::sim::State`]).
-    pub struct InitialState {
+    /// Where a lane starts: the whole state of a [`crate::sim::Run`] whose cost starts there —
+    /// the fresh run of [`crate::sim::Run::start`] (step 0), or a snapshot along the voyage with
+    /// its cost restarted ([`crate::sim::Run::horizon`]). The kernel has one code path for
+    /// both. Only what a restarted cost carries over is here (the rudder history and the
+    /// runaway flag); its sums and metrics start at zero.
+    pub struct StartState {
         /// North [m].
         pub x: f32,
         /// East [m].
@@ -331,6 +343,25 @@ gpu_struct! {
         pub delta: f32,
         /// ISMC integrator I [s].
         pub integ: f32,
+        /// Steps done: the first step of the lane starts at t = step·dt.
+        pub step: u32,
+        /// Active path leg.
+        pub leg: u32,
+        /// Step the metrics count from (sample k is the (k − origin_step)-th of the cost).
+        pub origin_step: u32,
+        /// 1 unless the run had already run away (then the lane does no step).
+        pub alive: u32,
+        /// δ of the last sample [deg] (δ_0 for a fresh run).
+        pub prev_delta_deg: f32,
+        /// The last rudder increment Δ [deg] (0 for a fresh run).
+        pub prev_increment: f32,
+        /// Chattering measure M after the last sample [deg].
+        pub chatter_now: f32,
+        /// Padding.
+        pub pad0: f32,
+        /// Chattering window: sample k's ρ_k |Δ_k| [deg] in slot (k − 1) mod n; the slots from n
+        /// on stay 0.
+        pub window: [f32; MAX_CHATTER_WINDOW],
     }
 }
 
@@ -346,11 +377,11 @@ gpu_struct! {
         pub steering: SteeringParams,
         /// Cost.
         pub cost: CostParams,
-        /// Initial state.
-        pub initial: InitialState,
+        /// Where every lane of this scenario starts.
+        pub start: StartState,
         /// dt [s].
         pub dt: f32,
-        /// N.
+        /// The step index a lane stops at: it runs steps `start.step + 1 ..= steps`.
         pub steps: u32,
         /// Number of legs of this scenario's path (its rows in the legs table).
         pub leg_count: u32,
@@ -526,10 +557,11 @@ const _: () = {
     assert!(size_of::<EnvParams>() == 24 * 4);
     assert!(size_of::<SteeringParams>() == 16);
     assert!(size_of::<CostParams>() == 20 * 4);
-    assert!(size_of::<InitialState>() == 32);
+    assert!(size_of::<StartState>() == 16 * 4 + MAX_CHATTER_WINDOW * 4);
+    assert!(offset_of!(StartState, window) == 16 * 4);
     assert!(offset_of!(Params, env) == size_of::<MmgParams>());
-    assert!(offset_of!(Params, dt) == 48 * 4 + 24 * 4 + 16 + 20 * 4 + 32);
-    assert!(size_of::<Params>() == 48 * 4 + 24 * 4 + 16 + 20 * 4 + 32 + 32);
+    assert!(offset_of!(Params, dt) == 48 * 4 + 24 * 4 + 16 + 20 * 4 + size_of::<StartState>());
+    assert!(size_of::<Params>() == 48 * 4 + 24 * 4 + 16 + 20 * 4 + size_of::<StartState>() + 32);
     assert!(size_of::<Leg>() == 48);
     assert!(size_of::<Genome>() == 32);
     assert!(size_of::<LaneResult>() == 80);
@@ -544,7 +576,7 @@ pub fn struct_layouts() -> Vec<StructLayout> {
         EnvParams::layout(),
         SteeringParams::layout(),
         CostParams::layout(),
-        InitialState::layout(),
+        StartState::layout(),
         Params::layout(),
         Leg::layout(),
         Genome::layout(),
@@ -558,13 +590,80 @@ fn to_u32(what: &str, n: usize) -> Result<u32, GpuError> {
     u32::try_from(n).map_err(|_| GpuError::Unsupported(format!("{what} = {n} does not fit a u32")))
 }
 
-/// Packs one scenario's `f32` parameters into the GPU layout: the params struct and its
-/// `MAX_LEGS` rows of the legs table (unused rows zero).
+/// Packs the start of `run` into the GPU layout. The run's cost must start where the run
+/// stands (a fresh run, or one from [`Run::horizon`]): the kernel restarts every sum, so a run
+/// that has already accumulated samples is refused rather than silently cut.
+///
+/// Like [`pack_params`] this copies `f32` values and renames them; an `f64` snapshot is first
+/// rounded with [`Run::cast`].
+pub fn pack_start(run: &Run<f32>) -> Result<StartState, GpuError> {
+    let done = run.cost.totals().steps_run;
+    if done != 0 {
+        return Err(GpuError::Input(format!(
+            "a lane cannot start from a run at step {} whose cost already holds {done} samples: \
+             restart its cost there first (Run::horizon)",
+            run.step
+        )));
+    }
+    let (prev_delta_deg, prev_increment, history) = run.cost.rudder_history();
+    if history.len() > MAX_CHATTER_WINDOW {
+        return Err(GpuError::Unsupported(format!(
+            "cost.chatter_window_steps = {}: the GPU backend takes 1 to {MAX_CHATTER_WINDOW}",
+            history.len()
+        )));
+    }
+    let mut window = [0.0; MAX_CHATTER_WINDOW];
+    window[..history.len()].copy_from_slice(history);
+    let s = &run.state;
+    Ok(StartState {
+        x: s.x,
+        y: s.y,
+        psi: s.psi,
+        u: s.u,
+        v: s.v,
+        r: s.r,
+        delta: s.delta,
+        integ: s.integ,
+        step: to_u32("the start step", run.step)?,
+        leg: to_u32("the active leg", run.leg)?,
+        origin_step: to_u32("the cost's origin step", run.cost.origin_step())?,
+        alive: u32::from(run.cost.alive),
+        prev_delta_deg,
+        prev_increment,
+        chatter_now: run.cost.chatter_measure(),
+        pad0: 0.0,
+        window,
+    })
+}
+
+/// Packs one scenario's `f32` parameters into the GPU layout, with its lanes starting at t = 0
+/// ([`Run::start`]): the params struct and its `MAX_LEGS` rows of the legs table (unused rows
+/// zero).
 ///
 /// This copies `f32` values that [`SimParams::new`] already converted with
 /// [`crate::real::Real::from_f64`], so the shader sees bit for bit the constants of the CPU
 /// `f32` path; the only work here is renaming and `usize → u32`.
 pub fn pack_params(p: &SimParams<f32>) -> Result<(Params, Vec<Leg>), GpuError> {
+    pack_params_from(p, &Run::start(p))
+}
+
+/// Packs a receding horizon (SPEC §8): lanes continue `run` for `horizon_steps` steps under
+/// `p`, their cost restarted at the snapshot — the parameters and start that
+/// [`Run::horizon`] makes for the CPU.
+pub fn pack_horizon(
+    p: &SimParams<f32>,
+    run: &Run<f32>,
+    horizon_steps: usize,
+) -> Result<(Params, Vec<Leg>), GpuError> {
+    let (params, start) = run.horizon(p, horizon_steps);
+    pack_params_from(&params, &start)
+}
+
+/// Packs `p` with its lanes starting from `start` (a run whose cost starts where it stands).
+pub fn pack_params_from(
+    p: &SimParams<f32>,
+    start: &Run<f32>,
+) -> Result<(Params, Vec<Leg>), GpuError> {
     use crate::ship::mmg::{MIN_ADVANCE_RATIO, MIN_SPEED};
     let f = <f32 as crate::real::Real>::from_f64;
     if p.legs.is_empty() || p.legs.len() > MAX_LEGS {
@@ -680,7 +779,26 @@ pub fn pack_params(p: &SimParams<f32>) -> Result<(Params, Vec<Leg>), GpuError> {
         steps: to_u32("the number of steps", c.steps)?,
         last_third_after: to_u32("the last third's start", (2 * c.steps) / 3)?,
     };
-    let i = &p.initial;
+    if start.leg >= p.legs.len() {
+        return Err(GpuError::Input(format!(
+            "the start's active leg {} is not one of the path's {} legs",
+            start.leg,
+            p.legs.len()
+        )));
+    }
+    if start.step > p.steps {
+        return Err(GpuError::Input(format!(
+            "the start step {} is past the run's last step {}",
+            start.step, p.steps
+        )));
+    }
+    if start.cost.rudder_history().2.len() != c.window {
+        return Err(GpuError::Input(format!(
+            "the start's chattering window holds {} steps, the cost's {}",
+            start.cost.rudder_history().2.len(),
+            c.window
+        )));
+    }
     let params = Params {
         ship,
         env,
@@ -691,16 +809,7 @@ pub fn pack_params(p: &SimParams<f32>) -> Result<(Params, Vec<Leg>), GpuError> {
             pad0: 0.0,
         },
         cost,
-        initial: InitialState {
-            x: i.x,
-            y: i.y,
-            psi: i.psi,
-            u: i.u,
-            v: i.v,
-            r: i.r,
-            delta: i.delta,
-            integ: i.integ,
-        },
+        start: pack_start(start)?,
         dt: p.dt,
         steps: to_u32("the number of steps", p.steps)?,
         leg_count: to_u32("the number of legs", p.legs.len())?,

@@ -14,11 +14,13 @@
 
 pub mod context;
 mod error;
+pub mod horizon;
 pub mod kernel;
 pub mod layout;
 
 pub use context::{GpuContext, GpuDevice, RecordRequest};
 pub use error::GpuError;
+pub use horizon::GpuHorizonEvaluator;
 pub use layout::{Genome, LaneResult, TraceRecord};
 
 use crate::cost::{CostSummary, CostTotals};

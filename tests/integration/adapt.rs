@@ -43,7 +43,7 @@ fn horizon_cost_is_the_mean_over_the_horizon() {
     let (s0, h) = (5_000, 2_000);
     let mut run = Run::start(p);
     voyage.advance(&mut run, &g, s0, &mut NoSink);
-    let mut eval = HorizonEvaluator::new(p.clone(), &run, h, 1).unwrap();
+    let mut eval = HorizonEvaluator::<f64>::new(p.clone(), &run, h, 1).unwrap();
     let mut counted = Counted::new(&mut eval as &mut dyn Evaluator);
     let got = counted.evaluate(&g).unwrap()[0];
 
@@ -121,4 +121,117 @@ fn adapt_is_reproducible_and_applies_its_gains() {
     }
     .validate(&sc)
     .is_err());
+}
+
+/// The optimiser's `f64` model and snapshot reach an `f32` backend rounded exactly as the `f32`
+/// path rounds (`Real::from_f64`): the `f64` parameters of every built-in sea, kvlcc2 and a
+/// polyline cast to `f32` are bit for bit the parameters built in `f32`, and a cast snapshot
+/// holds the rounded `f64` values.
+#[test]
+fn f64_models_and_snapshots_cast_to_f32_as_the_f32_path_builds_them() {
+    use detune::path::PathSpec;
+    use detune::scenario::{Scenario, ScenarioSpec};
+    use detune::sim::SimParams;
+    let mut scenarios: Vec<Scenario> = detune::scenario::BUILTIN_SCENARIOS
+        .iter()
+        .map(|name| builtin(name, None))
+        .collect();
+    let mut spec = ScenarioSpec::builtin("paper-circle").unwrap();
+    spec.ship = "kvlcc2".into();
+    spec.path = PathSpec::Polyline {
+        waypoints_m: vec![[0.0, 200.0], [700.0, 450.0], [1400.0, 200.0]],
+    };
+    scenarios.push(Scenario::resolve(spec, None, None).unwrap());
+    for sc in &scenarios {
+        let direct = SimParams::<f32>::new(sc).unwrap();
+        let cast = SimParams::<f64>::new(sc).unwrap().cast::<f32>();
+        assert_eq!(cast, direct, "{}", sc.spec.name);
+    }
+    let sc = &scenarios[0];
+    let p = SimParams::<f64>::new(sc).unwrap();
+    let mut run = Run::start(&p);
+    run.advance(&p, &sc.spec.controller.baseline_gains, 3_017, &mut NoSink);
+    let r32 = run.cast::<f32>();
+    let s = &run.state;
+    assert_eq!(
+        [r32.state.x, r32.state.psi, r32.state.delta, r32.state.integ],
+        [s.x as f32, s.psi as f32, s.delta as f32, s.integ as f32]
+    );
+    assert_eq!((r32.step, r32.leg), (run.step, run.leg));
+    assert_eq!(
+        r32.cost.chatter_measure(),
+        run.cost.chatter_measure() as f32
+    );
+}
+
+/// The CPU horizon evaluator in f32 scores a snapshot's horizon like the f64 reference (J to
+/// f32 precision), and `retarget` points an evaluator built for the scenario's start at the
+/// snapshot exactly as a new evaluator would be.
+#[test]
+fn cpu_horizons_retarget_and_agree_across_precisions() {
+    use detune::eval::Horizon;
+    let sc = builtin("paper-circle", Some(900.0));
+    let p = detune::sim::SimParams::<f64>::new(&sc).unwrap();
+    let g = sc.spec.controller.baseline_gains;
+    let mut run = Run::start(&p);
+    run.advance(&p, &g, 4_000, &mut NoSink);
+    let h = 1_500;
+    let mut f64_new = HorizonEvaluator::<f64>::new(p.clone(), &run, h, 1).unwrap();
+    let mut f64_re = HorizonEvaluator::<f64>::for_scenario(&sc, 1).unwrap();
+    f64_re.retarget(&p, &run, h).unwrap();
+    let mut f32_re = HorizonEvaluator::<f32>::for_scenario(&sc, 1).unwrap();
+    f32_re.retarget(&p, &run, h).unwrap();
+    assert!(f32_re.describe().starts_with("cpu-f32 horizon"));
+    let score = |e: &mut dyn Evaluator| Counted::new(e).evaluate(&g).unwrap()[0];
+    let (a, b, c) = (
+        score(&mut f64_new),
+        score(&mut f64_re),
+        score(&mut f32_re),
+    );
+    assert_eq!(a, b);
+    assert_eq!(c.steps_run, h);
+    assert!(c.feasible == a.feasible);
+    assert!((c.j - a.j).abs() <= 1e-3 * a.j, "f32 {} f64 {}", c.j, a.j);
+}
+
+/// `detune adapt --backend cpu-f32` runs a short voyage end to end and names its horizon
+/// backend in the JSON summary.
+#[test]
+fn adapt_cli_names_its_horizon_backend() {
+    let dir = crate::common::temp_dir("adapt-cpu-f32");
+    let baseline = detune::scenario::ControllerSpec::default()
+        .baseline_gains
+        .map(|g| format!("{g:e}"))
+        .join(",");
+    let out = crate::common::detune(&[
+        "adapt",
+        "--backend",
+        "cpu-f32",
+        "--scenario",
+        "paper-circle",
+        "--duration",
+        "200",
+        "--retune-every",
+        "100",
+        "--horizon",
+        "60",
+        "--pop",
+        "6",
+        "--generations",
+        "2",
+        "--threads",
+        "2",
+        "--offline-gains",
+        &baseline,
+        "--no-plots",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["backend"], "cpu-f32 horizon (2 threads)");
+    assert_eq!(v["retunes"].as_array().map(Vec::len), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
 }

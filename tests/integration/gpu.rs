@@ -17,7 +17,7 @@ use detune::gpu::kernel::{self, Kernel};
 use detune::gpu::layout::{self, struct_layouts, MAX_CHATTER_WINDOW, MAX_LEGS, WORKGROUP_SIZE};
 use detune::gpu::{GpuDevice, GpuError, GpuEvaluator};
 use detune::scenario::{ControllerSpec, Scenario, ScenarioSpec};
-use detune::sim::{simulate, SimParams, Trajectory};
+use detune::sim::{simulate, NoSink, Run, SimParams, Trajectory};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -190,6 +190,31 @@ fn layout_matches_wgsl() {
             .collect();
         assert_eq!(wgsl, rust_members, "members of {}", rust.name);
         assert_eq!(span as usize, rust.size, "size of {}", rust.name);
+        // An array member matches a Rust `[f32; N]` / `[u32; N]` only with no padding between
+        // elements (a stride of 4: storage layout; a uniform would pad each to 16 bytes).
+        for m in members {
+            if let naga::TypeInner::Array { base, size, stride } = module.types[m.ty].inner {
+                let name = m.name.as_deref().unwrap_or_default();
+                let naga::ArraySize::Constant(n) = size else {
+                    panic!("{}.{name} is a runtime-sized array", rust.name);
+                };
+                assert_eq!(stride, 4, "stride of {}.{name}", rust.name);
+                assert!(
+                    matches!(
+                        module.types[base].inner,
+                        naga::TypeInner::Scalar(naga::Scalar {
+                            kind: naga::ScalarKind::Float | naga::ScalarKind::Uint,
+                            width: 4
+                        })
+                    ),
+                    "{}.{name} is not an array of 4-byte scalars",
+                    rust.name
+                );
+                if (rust.name, name) == ("StartState", "window") {
+                    assert_eq!(n.get() as usize, MAX_CHATTER_WINDOW, "StartState.window");
+                }
+            }
+        }
     }
 
     let u32_const = |name: &str| match constant(&module, name) {
@@ -1024,4 +1049,382 @@ fn de_on_the_gpu_matches_de_on_the_cpu() {
     ));
     assert!(rel < 1e-3, "gpu {} vs cpu {}", on_gpu.best.j, on_cpu.best.j);
     assert_eq!(on_gpu.best.feasible, on_cpu.best.feasible);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Lanes that start from a snapshot (receding-horizon re-tuning, SPEC §8).
+
+/// Steps done before the snapshot: 301.7 s into the 600 s test run, after the approach, with
+/// the window pointer in the middle of the 50-step chattering window.
+const SNAPSHOT_STEP: usize = 3017;
+
+/// Steps of the horizons compared with the CPU (200 s: past t_D = 400 s, so the track bound D
+/// applies to the later part of each horizon).
+const HORIZON_STEPS: usize = 2000;
+
+/// The largest |y_e| at t ≥ t_D of `gains` continuing `run` over `h` steps, f64 model [m].
+fn horizon_max_ye_after_bound(
+    sc: &Scenario,
+    p: &SimParams<f64>,
+    run: &Run<f64>,
+    h: usize,
+    gains: &[f64],
+) -> f64 {
+    let (hp, mut r) = run.horizon(p, h);
+    let mut traj = Trajectory::default();
+    r.advance(&hp, &std::array::from_fn(|i| gains[i]), h, &mut traj);
+    let t_d = sc.spec.cost.track_bound_after_s;
+    traj.rows
+        .iter()
+        .filter(|row| row.t >= t_d - 1e-9)
+        .map(|row| row.y_e.abs())
+        .fold(0.0, f64::max)
+}
+
+/// A horizon from t = 0 over the whole run is the fresh scenario: it packs to the same bytes as
+/// `pack_params`, whose start record is that of `Run::start`. A run whose cost has already
+/// accumulated samples cannot be a lane's start (the kernel would silently drop them): an
+/// error, not a panic. No GPU needed.
+#[test]
+fn fresh_runs_and_horizons_pack_alike() {
+    let sc = scenario();
+    let p = SimParams::<f32>::new(&sc).expect("params");
+    let fresh = layout::pack_params(&p).expect("pack");
+    let whole = layout::pack_horizon(&p, &Run::start(&p), p.steps).expect("pack horizon");
+    assert_eq!(
+        bytemuck::bytes_of(&fresh.0),
+        bytemuck::bytes_of(&whole.0),
+        "params"
+    );
+    assert_eq!(fresh.1, whole.1, "legs");
+    assert_eq!(fresh.0.start.step, 0);
+    assert_eq!(fresh.0.start.alive, 1);
+    assert_eq!(
+        fresh.0.start.prev_delta_deg,
+        p.initial.delta * <f32 as detune::real::Real>::from_f64(180.0 / std::f64::consts::PI)
+    );
+
+    let gains = ControllerSpec::default().baseline_gains.map(|g| g as f32);
+    let mut run = Run::start(&p);
+    run.advance(&p, &gains, 100, &mut NoSink);
+    let r = layout::pack_start(&run);
+    assert!(
+        matches!(&r, Err(GpuError::Input(m)) if m.contains("restart")),
+        "{r:?}"
+    );
+    let (hp, start) = run.horizon(&p, 500);
+    let (packed, _) = layout::pack_params_from(&hp, &start).expect("a restarted snapshot packs");
+    assert_eq!(
+        (packed.start.step, packed.start.origin_step, packed.steps, packed.cost.steps),
+        (100, 100, 600, 500)
+    );
+    assert_eq!(packed.cost.last_third_after, 2 * 500 / 3);
+}
+
+/// Horizons from a mid-run snapshot of the paper circle (window partly filled) and of the
+/// polyline (a later leg active): on fresh seeded gains the GPU horizon evaluator agrees with
+/// the CPU horizon evaluators in f32 and f64 within the tolerances of the fresh-start tests —
+/// feasibility (up to lanes within `BOUND_MARGIN_M` of D), J within `J_REL_TOL` and the
+/// violation for every lane that ran to the end — and on the circle the GPU is closer to CPU
+/// f32 than f32 is to f64. One kernel serves both snapshots (`retarget` rewrites the
+/// parameters in place).
+#[test]
+fn gpu_horizons_agree_with_cpu_horizons() {
+    use detune::adapt::HorizonEvaluator;
+    use detune::eval::Horizon;
+    let Some(mut shared) = shared_gpu("gpu_horizons_agree_with_cpu_horizons") else {
+        return;
+    };
+    let device = shared.context_mut().device().clone();
+    let circle = scenario();
+    let polyline = path_scenarios().swap_remove(2);
+    let mut gpu =
+        detune::gpu::GpuHorizonEvaluator::with_device(device, &circle).expect("gpu horizon");
+    let baseline = ControllerSpec::default().baseline_gains;
+    for (name, sc, lanes, seed) in [
+        ("circle", &circle, 96, 0x5eed_0101),
+        ("polyline", &polyline, 32, 0x5eed_0102),
+    ] {
+        let p = SimParams::<f64>::new(sc).expect("params");
+        let mut run = Run::start(&p);
+        run.advance(&p, &baseline, SNAPSHOT_STEP, &mut NoSink);
+        assert_eq!(run.step, SNAPSHOT_STEP, "{name}: the snapshot run ran away");
+        assert!(
+            run.cost.chatter_measure() > 0.0,
+            "{name}: test fixture: the chattering window is empty at the snapshot"
+        );
+        if name == "polyline" {
+            assert!(run.leg > 0, "the polyline snapshot is still on its first leg");
+        }
+        let mut genomes = baseline.to_vec();
+        genomes.extend(random_gains(seed, lanes));
+        let rows = genomes.len() / 6;
+        let eval = |e: &mut dyn Evaluator| {
+            let mut out = vec![CostSummary::default(); rows];
+            e.evaluate(&genomes, &mut out).expect("evaluation");
+            out
+        };
+        let f64r = eval(
+            &mut HorizonEvaluator::<f64>::new(p.clone(), &run, HORIZON_STEPS, 0).expect("cpu"),
+        );
+        let f32r = eval(
+            &mut HorizonEvaluator::<f32>::new(p.clone(), &run, HORIZON_STEPS, 0).expect("cpu"),
+        );
+        gpu.retarget(&p, &run, HORIZON_STEPS).expect("retarget");
+        assert_eq!(gpu.params().cost.steps, HORIZON_STEPS);
+        let gpur = eval(&mut gpu);
+
+        let d = sc.spec.cost.track_bound_m;
+        let (mut f32_f64, mut gpu_f32, mut gpu_f64) = (Vec::new(), Vec::new(), Vec::new());
+        let mut mismatches = 0;
+        for i in 0..rows {
+            let (a, b, c) = (&f64r[i], &f32r[i], &gpur[i]);
+            assert!(
+                c.j.is_finite() && c.violation.is_finite(),
+                "{name} lane {i}: {c:?}"
+            );
+            let gains = &genomes[6 * i..6 * i + 6];
+            if a.feasible != b.feasible || b.feasible != c.feasible || a.runaway != c.runaway {
+                mismatches += 1;
+                let max_ye = horizon_max_ye_after_bound(sc, &p, &run, HORIZON_STEPS, gains);
+                assert!(
+                    (max_ye - d).abs() <= BOUND_MARGIN_M,
+                    "{name} lane {i}: feasibility differs (f64 {}, f32 {}, gpu {}) although its \
+                     max |y_e| after t_D, {max_ye:.3} m, is not within {BOUND_MARGIN_M} m of D",
+                    a.feasible,
+                    b.feasible,
+                    c.feasible
+                );
+                continue;
+            }
+            if a.runaway || b.runaway || c.runaway {
+                continue;
+            }
+            assert_eq!(c.steps_run, HORIZON_STEPS, "{name} lane {i}");
+            f32_f64.push(rel(b.j, a.j));
+            gpu_f32.push(rel(c.j, b.j));
+            gpu_f64.push(rel(c.j, a.j));
+            assert!(
+                rel(c.j, b.j) <= J_REL_TOL && rel(b.j, a.j) <= J_REL_TOL,
+                "{name} lane {i}: horizon J gpu {} f32 {} f64 {}",
+                c.j,
+                b.j,
+                a.j
+            );
+            assert!(
+                (c.violation - b.violation).abs() <= 1e-3 * (1.0 + b.violation),
+                "{name} lane {i}: violation gpu {} f32 {}",
+                c.violation,
+                b.violation
+            );
+        }
+        note(&format!(
+            "gpu horizons, {name}, {rows} lanes from step {SNAPSHOT_STEP} over {HORIZON_STEPS} \
+             steps ({} compared, {mismatches} feasibility mismatches):\n  \
+             J rel. diff CPU f32 vs f64: {}\n  J rel. diff GPU vs CPU f32: {}\n  \
+             J rel. diff GPU vs CPU f64: {}",
+            gpu_f32.len(),
+            quantiles(f32_f64.clone()),
+            quantiles(gpu_f32.clone()),
+            quantiles(gpu_f64.clone())
+        ));
+        assert!(
+            gpur[0].feasible == f64r[0].feasible && !gpur[0].runaway,
+            "{name}: the baseline"
+        );
+        assert!(
+            gpu_f32.len() >= rows / 4,
+            "{name}: too few lanes ran to the end to compare J ({})",
+            gpu_f32.len()
+        );
+        if name == "circle" {
+            let median = |v: &[f64]| {
+                let mut v = v.to_vec();
+                v.sort_by(f64::total_cmp);
+                v[v.len() / 2]
+            };
+            assert!(
+                median(&gpu_f32) < median(&f32_f64),
+                "the GPU horizon is not closer to CPU f32 than f32 is to f64 (median {:.2e} vs \
+                 {:.2e})",
+                median(&gpu_f32),
+                median(&f32_f64)
+            );
+        }
+    }
+}
+
+/// Snapshot and restore are exact, on the GPU within tolerance. On the CPU (f32, the GPU's
+/// precision) a run cloned at step k and continued ends bit-identical to the uninterrupted run.
+/// A GPU lane started from that f32 snapshot starts from exactly its numbers (state, rudder
+/// history, M), follows the uninterrupted GPU lane to the end of the run within `TRACE_TOL`
+/// (their only difference at k is the GPU's rounding before k), and scores the CPU f32 horizon
+/// cost from the snapshot within `J_REL_TOL`.
+#[test]
+fn gpu_lanes_resume_a_cpu_snapshot() {
+    let Some(mut shared) = shared_gpu("gpu_lanes_resume_a_cpu_snapshot") else {
+        return;
+    };
+    let sc = scenario();
+    let p = SimParams::<f32>::new(&sc).expect("params");
+    let n = p.steps;
+    let k = SNAPSHOT_STEP;
+    let mut gains = ControllerSpec::default().baseline_gains.to_vec();
+    gains.extend(random_gains(0x5eed_0103, 1));
+    let lanes = gains.len() / 6;
+
+    let mut params = vec![layout::pack_params(&p).expect("pack").0];
+    let mut legs = layout::pack_params(&p).expect("pack").1;
+    let mut snapshots = Vec::new();
+    for g in gains.chunks(6) {
+        let g32: [f32; 6] = std::array::from_fn(|i| g[i] as f32);
+        let mut run = Run::start(&p);
+        run.advance(&p, &g32, k, &mut NoSink);
+        let mut resumed = run.clone();
+        resumed.advance(&p, &g32, usize::MAX, &mut NoSink);
+        let whole = simulate(&p, &g32, &mut NoSink);
+        assert_eq!(resumed.summary(&p), whole, "CPU f32 snapshot and restore");
+        let (hp, mut horizon) = run.horizon(&p, n - k);
+        horizon.advance(&hp, &g32, n - k, &mut NoSink);
+        let (packed, l) = layout::pack_horizon(&p, &run, n - k).expect("pack horizon");
+        params.push(packed);
+        legs.extend(l);
+        snapshots.push((run, horizon.summary(&hp), hp));
+    }
+    let device = shared.context_mut().device().clone();
+    let mut ctx = detune::gpu::GpuContext::new(device, &params, &legs).expect("context");
+    // Lanes 0..lanes: fresh (scenario 0); then lane i's snapshot (scenario 1 + i).
+    let mut genomes = detune::gpu::pack_genomes(&gains).expect("pack");
+    for (i, mut g) in detune::gpu::pack_genomes(&gains)
+        .expect("pack")
+        .into_iter()
+        .enumerate()
+    {
+        g.scenario = u32::try_from(1 + i).expect("index");
+        genomes.push(g);
+    }
+    let (results, rows) = ctx
+        .run(
+            &genomes,
+            Some(detune::gpu::RecordRequest {
+                lanes: 2 * lanes,
+                steps: n,
+            }),
+        )
+        .expect("gpu run");
+    let traces: Vec<&[detune::gpu::TraceRecord]> = rows.chunks(n + 1).collect();
+    for (i, (run, cpu_horizon, hp)) in snapshots.iter().enumerate() {
+        let (whole, resumed) = (traces[i], traces[lanes + i]);
+        let s = &run.state;
+        let r0 = &resumed[0];
+        assert_eq!(
+            [r0.x, r0.y, r0.psi, r0.u, r0.v, r0.r, r0.delta, r0.integ],
+            [s.x, s.y, s.psi, s.u, s.v, s.r, s.delta, s.integ],
+            "lane {i}: the resumed lane does not start at the snapshot"
+        );
+        assert_eq!(r0.chatter, run.cost.chatter_measure(), "lane {i}: M");
+        assert!(
+            resumed[..=n - k].iter().all(|r| r.valid == 1)
+                && resumed[n - k + 1..].iter().all(|r| r.valid == 0),
+            "lane {i}: the resumed trace covers steps {k}..={n} exactly"
+        );
+        let a: Vec<[f64; 15]> = whole[k..].iter().map(trace_row_gpu).collect();
+        let b: Vec<[f64; 15]> = resumed[..=n - k].iter().map(trace_row_gpu).collect();
+        let diff = max_diffs(&a, &b, n - k);
+        let mut table = format!(
+            "resumed lane {i} (snapshot of CPU f32 at step {k}) vs uninterrupted GPU lane, \
+             max |difference| over steps {k}..={n}:"
+        );
+        for q in 0..15 {
+            table.push_str(&format!(
+                "\n  {:8} {:.2e}  (tol {:.0e})",
+                TRACE_FIELDS[q], diff[q], TRACE_TOL[q]
+            ));
+        }
+        note(&table);
+        for q in 0..15 {
+            assert!(
+                diff[q] <= TRACE_TOL[q],
+                "lane {i}: {} of the resumed lane differs from the uninterrupted one by {:.3e} > \
+                 {:.0e}",
+                TRACE_FIELDS[q],
+                diff[q],
+                TRACE_TOL[q]
+            );
+        }
+        let g = layout::totals_of(&results[lanes + i]).summary(
+            hp.cost.steps,
+            f64::from(hp.cost.runaway_track),
+            hp.cost.dt,
+        );
+        assert_eq!(
+            (g.steps_run, g.feasible, g.runaway),
+            (cpu_horizon.steps_run, cpu_horizon.feasible, cpu_horizon.runaway),
+            "lane {i}"
+        );
+        assert!(
+            rel(g.j, cpu_horizon.j) <= J_REL_TOL,
+            "lane {i}: horizon J gpu {} cpu f32 {}",
+            g.j,
+            cpu_horizon.j
+        );
+        note(&format!(
+            "resumed lane {i}: horizon J gpu {} cpu f32 {} (rel {:.2e})",
+            g.j,
+            cpu_horizon.j,
+            rel(g.j, cpu_horizon.j)
+        ));
+    }
+}
+
+/// `detune adapt --backend gpu` runs a short voyage end to end with its horizons on the GPU and
+/// names that backend in the summary.
+#[test]
+fn adapt_cli_runs_its_horizons_on_the_gpu() {
+    let Some(shared) = shared_gpu("adapt_cli_runs_its_horizons_on_the_gpu") else {
+        return;
+    };
+    // Held while the child runs, so no other GPU test shares the device with it.
+    let _held = shared;
+    let dir = crate::common::temp_dir("adapt-gpu");
+    let baseline = ControllerSpec::default()
+        .baseline_gains
+        .map(|g| format!("{g:e}"))
+        .join(",");
+    let out = crate::common::detune(&[
+        "adapt",
+        "--backend",
+        "gpu",
+        "--scenario",
+        "paper-circle",
+        "--duration",
+        "200",
+        "--retune-every",
+        "100",
+        "--horizon",
+        "60",
+        "--pop",
+        "6",
+        "--generations",
+        "2",
+        "--offline-gains",
+        &baseline,
+        "--no-plots",
+        "--json",
+        "--out",
+        dir.to_str().expect("utf-8 path"),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "adapt --backend gpu failed: {stderr}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    let backend = v["backend"].as_str().expect("backend named");
+    assert!(backend.starts_with("gpu horizon ("), "{backend}");
+    let retunes = v["retunes"].as_array().expect("retunes");
+    assert_eq!(retunes.len(), 2);
+    for r in retunes {
+        assert!(r["real_time_factor"].as_f64().is_some_and(|x| x > 0.0));
+        assert!(r["horizon_J"].as_f64().is_some_and(f64::is_finite));
+    }
+    assert!(dir.join("summary.json").exists() && dir.join("gains.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }
