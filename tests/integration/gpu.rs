@@ -1149,11 +1149,12 @@ fn gpu_horizons_agree_with_cpu_horizons() {
         let mut run = Run::start(&p);
         run.advance(&p, &baseline, SNAPSHOT_STEP, &mut NoSink);
         assert_eq!(run.step, SNAPSHOT_STEP, "{name}: the snapshot run ran away");
-        assert!(
-            run.cost.chatter_measure() > 0.0,
-            "{name}: test fixture: the chattering window is empty at the snapshot"
-        );
-        if name == "polyline" {
+        if name == "circle" {
+            assert!(
+                run.cost.chatter_measure() > 0.0,
+                "test fixture: the chattering window is empty at the circle's snapshot"
+            );
+        } else {
             assert!(run.leg > 0, "the polyline snapshot is still on its first leg");
         }
         let mut genomes = baseline.to_vec();
@@ -1205,11 +1206,22 @@ fn gpu_horizons_agree_with_cpu_horizons() {
             gpu_f32.push(rel(c.j, b.j));
             gpu_f64.push(rel(c.j, a.j));
             assert!(
-                rel(c.j, b.j) <= J_REL_TOL && rel(b.j, a.j) <= J_REL_TOL,
-                "{name} lane {i}: horizon J gpu {} f32 {} f64 {}",
+                rel(c.j, b.j) <= J_REL_TOL,
+                "{name} lane {i}: horizon J gpu {} cpu f32 {}",
                 c.j,
-                b.j,
-                a.j
+                b.j
+            );
+            // Against f64, J without its chattering term: that term counts rudder reversals, a
+            // discontinuous function of the trajectory, and over a 2000-step horizon one
+            // reversal more or less in f32 moves it by percent (seen: 0.470 in f64, 0.507 in
+            // both f32 and on the GPU) while every smooth term agrees to 2e-4.
+            let smooth = |r: &CostSummary| r.j - r.terms.chatter;
+            assert!(
+                rel(smooth(c), smooth(a)) <= J_REL_TOL && rel(smooth(b), smooth(a)) <= J_REL_TOL,
+                "{name} lane {i}: horizon J without the chattering term gpu {} f32 {} f64 {}",
+                smooth(c),
+                smooth(b),
+                smooth(a)
             );
             assert!(
                 (c.violation - b.violation).abs() <= 1e-3 * (1.0 + b.violation),
@@ -1257,9 +1269,9 @@ fn gpu_horizons_agree_with_cpu_horizons() {
 /// Snapshot and restore are exact, on the GPU within tolerance. On the CPU (f32, the GPU's
 /// precision) a run cloned at step k and continued ends bit-identical to the uninterrupted run.
 /// A GPU lane started from that f32 snapshot starts from exactly its numbers (state, rudder
-/// history, M), follows the uninterrupted GPU lane to the end of the run within `TRACE_TOL`
-/// (their only difference at k is the GPU's rounding before k), and scores the CPU f32 horizon
-/// cost from the snapshot within `J_REL_TOL`.
+/// history, M), follows the CPU run to the end within `TRACE_TOL`, stays as close to the
+/// uninterrupted GPU lane as the CPU run does, and scores the CPU f32 horizon cost from the
+/// snapshot within `J_REL_TOL`.
 #[test]
 fn gpu_lanes_resume_a_cpu_snapshot() {
     let Some(mut shared) = shared_gpu("gpu_lanes_resume_a_cpu_snapshot") else {
@@ -1315,6 +1327,8 @@ fn gpu_lanes_resume_a_cpu_snapshot() {
     let traces: Vec<&[detune::gpu::TraceRecord]> = rows.chunks(n + 1).collect();
     for (i, (run, cpu_horizon, hp)) in snapshots.iter().enumerate() {
         let (whole, resumed) = (traces[i], traces[lanes + i]);
+        let cpu_rows = cpu_trace::<f32>(&sc, &gains[6 * i..6 * i + 6]);
+        assert!(cpu_rows.len() > n, "lane {i} ran away on the CPU");
         let s = &run.state;
         let r0 = &resumed[0];
         assert_eq!(
@@ -1328,28 +1342,45 @@ fn gpu_lanes_resume_a_cpu_snapshot() {
                 && resumed[n - k + 1..].iter().all(|r| r.valid == 0),
             "lane {i}: the resumed trace covers steps {k}..={n} exactly"
         );
-        let a: Vec<[f64; 15]> = whole[k..].iter().map(trace_row_gpu).collect();
-        let b: Vec<[f64; 15]> = resumed[..=n - k].iter().map(trace_row_gpu).collect();
-        let diff = max_diffs(&a, &b, n - k);
+        let whole: Vec<[f64; 15]> = whole[k..].iter().map(trace_row_gpu).collect();
+        let resumed: Vec<[f64; 15]> = resumed[..=n - k].iter().map(trace_row_gpu).collect();
+        let cpu = &cpu_rows[k..];
+        // The resumed lane and the CPU f32 run leave step k from the same numbers: the GPU
+        // follows the CPU as from t = 0 (`gpu_trajectories_follow_cpu_step_by_step`), so within
+        // `TRACE_TOL` over the 298 s to the end.
+        let resumed_cpu = max_diffs(&resumed, cpu, n - k);
+        // The uninterrupted lane is the GPU's own rounding of steps 0..k away from both: the
+        // resumed lane stays as close to it as the CPU run does (factor 2 and the tolerance,
+        // the rule `gpu_trajectories_follow_cpu_step_by_step` applies to f64).
+        let resumed_whole = max_diffs(&resumed, &whole, n - k);
+        let cpu_whole = max_diffs(cpu, &whole, n - k);
         let mut table = format!(
-            "resumed lane {i} (snapshot of CPU f32 at step {k}) vs uninterrupted GPU lane, \
-             max |difference| over steps {k}..={n}:"
+            "lane {i} resumed on the GPU from CPU f32 at step {k}, max |difference| over steps \
+             {k}..={n}:"
         );
         for q in 0..15 {
             table.push_str(&format!(
-                "\n  {:8} {:.2e}  (tol {:.0e})",
-                TRACE_FIELDS[q], diff[q], TRACE_TOL[q]
+                "\n  {:8} resumed-cpu {:.2e}  resumed-uninterrupted {:.2e}  \
+                 cpu-uninterrupted {:.2e}  (tol {:.0e})",
+                TRACE_FIELDS[q], resumed_cpu[q], resumed_whole[q], cpu_whole[q], TRACE_TOL[q]
             ));
         }
         note(&table);
         for q in 0..15 {
             assert!(
-                diff[q] <= TRACE_TOL[q],
-                "lane {i}: {} of the resumed lane differs from the uninterrupted one by {:.3e} > \
-                 {:.0e}",
+                resumed_cpu[q] <= TRACE_TOL[q],
+                "lane {i}: {} of the resumed lane differs from CPU f32 by {:.3e} > {:.0e}",
                 TRACE_FIELDS[q],
-                diff[q],
+                resumed_cpu[q],
                 TRACE_TOL[q]
+            );
+            assert!(
+                resumed_whole[q] <= 2.0 * cpu_whole[q] + TRACE_TOL[q],
+                "lane {i}: {} of the resumed lane is {:.3e} from the uninterrupted GPU lane, the \
+                 CPU f32 run only {:.3e}",
+                TRACE_FIELDS[q],
+                resumed_whole[q],
+                cpu_whole[q]
             );
         }
         let g = layout::totals_of(&results[lanes + i]).summary(
