@@ -153,15 +153,13 @@ fn f64_models_and_snapshots_cast_to_f32_as_the_f32_path_builds_them() {
     run.advance(&p, &sc.spec.controller.baseline_gains, 3_017, &mut NoSink);
     let r32 = run.cast::<f32>();
     let s = &run.state;
+    let f = <f32 as detune::real::Real>::from_f64;
     assert_eq!(
         [r32.state.x, r32.state.psi, r32.state.delta, r32.state.integ],
-        [s.x as f32, s.psi as f32, s.delta as f32, s.integ as f32]
+        [f(s.x), f(s.psi), f(s.delta), f(s.integ)]
     );
     assert_eq!((r32.step, r32.leg), (run.step, run.leg));
-    assert_eq!(
-        r32.cost.chatter_measure(),
-        run.cost.chatter_measure() as f32
-    );
+    assert_eq!(r32.cost.chatter_measure(), f(run.cost.chatter_measure()));
 }
 
 /// The CPU horizon evaluator in f32 scores a snapshot's horizon like the f64 reference (J to
@@ -183,11 +181,7 @@ fn cpu_horizons_retarget_and_agree_across_precisions() {
     f32_re.retarget(&p, &run, h).unwrap();
     assert!(f32_re.describe().starts_with("cpu-f32 horizon"));
     let score = |e: &mut dyn Evaluator| Counted::new(e).evaluate(&g).unwrap()[0];
-    let (a, b, c) = (
-        score(&mut f64_new),
-        score(&mut f64_re),
-        score(&mut f32_re),
-    );
+    let (a, b, c) = (score(&mut f64_new), score(&mut f64_re), score(&mut f32_re));
     assert_eq!(a, b);
     assert_eq!(c.steps_run, h);
     assert!(c.feasible == a.feasible);

@@ -1104,7 +1104,9 @@ fn fresh_runs_and_horizons_pack_alike() {
         p.initial.delta * <f32 as detune::real::Real>::from_f64(180.0 / std::f64::consts::PI)
     );
 
-    let gains = ControllerSpec::default().baseline_gains.map(|g| g as f32);
+    let gains = ControllerSpec::default()
+        .baseline_gains
+        .map(<f32 as detune::real::Real>::from_f64);
     let mut run = Run::start(&p);
     run.advance(&p, &gains, 100, &mut NoSink);
     let r = layout::pack_start(&run);
@@ -1115,7 +1117,12 @@ fn fresh_runs_and_horizons_pack_alike() {
     let (hp, start) = run.horizon(&p, 500);
     let (packed, _) = layout::pack_params_from(&hp, &start).expect("a restarted snapshot packs");
     assert_eq!(
-        (packed.start.step, packed.start.origin_step, packed.steps, packed.cost.steps),
+        (
+            packed.start.step,
+            packed.start.origin_step,
+            packed.steps,
+            packed.cost.steps
+        ),
         (100, 100, 600, 500)
     );
     assert_eq!(packed.cost.last_third_after, 2 * 500 / 3);
@@ -1155,7 +1162,10 @@ fn gpu_horizons_agree_with_cpu_horizons() {
                 "test fixture: the chattering window is empty at the circle's snapshot"
             );
         } else {
-            assert!(run.leg > 0, "the polyline snapshot is still on its first leg");
+            assert!(
+                run.leg > 0,
+                "the polyline snapshot is still on its first leg"
+            );
         }
         let mut genomes = baseline.to_vec();
         genomes.extend(random_gains(seed, lanes));
@@ -1289,7 +1299,7 @@ fn gpu_lanes_resume_a_cpu_snapshot() {
     let mut legs = layout::pack_params(&p).expect("pack").1;
     let mut snapshots = Vec::new();
     for g in gains.chunks(6) {
-        let g32: [f32; 6] = std::array::from_fn(|i| g[i] as f32);
+        let g32: [f32; 6] = std::array::from_fn(|i| <f32 as detune::real::Real>::from_f64(g[i]));
         let mut run = Run::start(&p);
         run.advance(&p, &g32, k, &mut NoSink);
         let mut resumed = run.clone();
@@ -1390,7 +1400,11 @@ fn gpu_lanes_resume_a_cpu_snapshot() {
         );
         assert_eq!(
             (g.steps_run, g.feasible, g.runaway),
-            (cpu_horizon.steps_run, cpu_horizon.feasible, cpu_horizon.runaway),
+            (
+                cpu_horizon.steps_run,
+                cpu_horizon.feasible,
+                cpu_horizon.runaway
+            ),
             "lane {i}"
         );
         assert!(
