@@ -145,6 +145,14 @@ pub struct AdaptResult {
     pub backend: String,
 }
 
+/// A horizon needs a sample to average: J is a mean over its steps.
+fn check_horizon(steps: usize) -> Result<()> {
+    if steps == 0 {
+        return Err(Error::field("horizon_steps", steps, "1 or more steps"));
+    }
+    Ok(())
+}
+
 /// Scores candidates from a snapshot over a horizon on the CPU, rows in parallel, in precision
 /// `T` (`f64` the reference; `f32` the GPU's precision, rounded as the GPU rounds).
 pub struct HorizonEvaluator<T: CpuPrecision = f64> {
@@ -163,6 +171,7 @@ impl<T: CpuPrecision> HorizonEvaluator<T> {
         horizon_steps: usize,
         threads: usize,
     ) -> Result<Self> {
+        check_horizon(horizon_steps)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -218,6 +227,7 @@ impl<T: CpuPrecision> Horizon for HorizonEvaluator<T> {
         run: &Run<f64>,
         horizon_steps: usize,
     ) -> Result<()> {
+        check_horizon(horizon_steps)?;
         let (params, snapshot) = run.cast::<T>().horizon(&model.cast(), horizon_steps);
         self.params = params;
         self.snapshot = snapshot;

@@ -429,7 +429,7 @@ impl<T: Scalar> Run<T> {
     /// over a horizon builds it with this one function.
     pub fn horizon(&self, p: &SimParams<T>, steps: usize) -> (SimParams<T>, Run<T>) {
         let mut params = p.clone();
-        params.steps = self.step + steps;
+        params.steps = self.step.saturating_add(steps);
         params.cost.steps = steps;
         let mut start = self.clone();
         start.cost.restart_at(&params.cost, self.step);
