@@ -15,12 +15,14 @@
 pub mod context;
 mod ensemble;
 mod error;
+pub mod horizon;
 pub mod kernel;
 pub mod layout;
 
 pub use context::{GpuContext, GpuDevice, RecordRequest};
 pub use ensemble::GpuEnsemble;
 pub use error::GpuError;
+pub use horizon::GpuHorizonEvaluator;
 pub use layout::{Genome, LaneResult, TraceRecord};
 
 use crate::cost::{CostSummary, CostTotals};
