@@ -44,7 +44,10 @@ fn run_emit(sc: u32, lane: u32, gains: Gains, leg: Leg, s: State, step: u32, row
 // leaves at once instead of spinning through the remaining steps. A dead lane's state is never
 // integrated again, so it cannot grow into inf or NaN.
 fn simulate(lane: u32, g: Genome) -> LaneResult {
-    let sc = g.scenario;
+    // The params block in force; a voyage whose sea changes moves to its next block between
+    // steps (the CPU's `Voyage::advance`). Every block of a voyage holds the same ship, cost,
+    // path and step count, so only the sea differs.
+    var sc = g.scenario;
     let gains = Gains(g.k0, g.k1, g.k2, g.k3, g.k4, g.k5);
     opaque_one = params[sc].opaque_one;
     // Read member by member, so the 512-byte window is copied once into the accumulator instead
@@ -73,6 +76,13 @@ fn simulate(lane: u32, g: Genome) -> LaneResult {
     loop {
         if (step >= steps || !cost.alive) {
             break;
+        }
+        // Uniform across a voyage's lanes: the change step is the same for all of them.
+        loop {
+            if (step < params[sc].segment_end) {
+                break;
+            }
+            sc = params[sc].next_segment;
         }
         let leg = legs[base + leg_index];
         state = rk4_step(sc, leg, gains, state, step);

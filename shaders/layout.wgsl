@@ -175,9 +175,9 @@ struct Params {
     leg_count: u32,
     min_radius: f32,
     opaque_one: f32,
+    segment_end: u32,
+    next_segment: u32,
     pad0: f32,
-    pad1: f32,
-    pad2: f32,
 }
 
 struct Leg {

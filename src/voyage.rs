@@ -34,6 +34,12 @@ impl<T: Real> Voyage<T> {
         &self.segments[0].1
     }
 
+    /// The stretches in time order: the step each starts at (0 for the first) and its
+    /// parameters.
+    pub fn segments(&self) -> &[(usize, SimParams<T>)] {
+        &self.segments
+    }
+
     /// True when the sea changes along the voyage.
     pub fn changes(&self) -> bool {
         self.segments.len() > 1

@@ -187,13 +187,6 @@ pub fn ensemble_spec(sc: &Scenario, args: &TuneArgs) -> Result<Option<EnsembleSp
 }
 
 fn gpu_evaluator(sc: &Scenario) -> Result<Box<dyn Evaluator>> {
-    if !sc.spec.changes.is_empty() {
-        return Err(Error::Invalid(
-            "the GPU backend does not model sea changes along the voyage yet ([[changes]]): \
-             use --backend cpu"
-                .into(),
-        ));
-    }
     Ok(Box::new(crate::gpu::GpuEvaluator::new(sc)?))
 }
 

@@ -15,13 +15,16 @@ use crate::error::Result;
 use crate::eval::{MemberEvaluator, GENES};
 use crate::scenario::Scenario;
 use crate::sim::SimParams;
+use crate::voyage::Voyage;
 
 /// Scores a batch in every member of an ensemble with one kernel dispatch (split only where the
 /// batch exceeds what one dispatch can hold).
 #[derive(Debug)]
 pub struct GpuEnsemble {
     context: GpuContext,
-    params: Vec<SimParams<f32>>,
+    /// Each member's parameters at t = 0, and the params block its lanes start in (a member
+    /// whose sea changes takes one block per stretch).
+    params: Vec<(SimParams<f32>, u32)>,
 }
 
 impl GpuEnsemble {
@@ -43,12 +46,14 @@ impl GpuEnsemble {
         let mut packed = Vec::with_capacity(members.len());
         let mut legs = Vec::new();
         for member in members {
-            super::refuse_sea_changes(member)?;
-            let p = SimParams::<f32>::new(member)?;
-            let (row, member_legs) = layout::pack_params(&p)?;
-            packed.push(row);
+            let voyage = Voyage::<f32>::new(member)?;
+            let first = packed.len();
+            let (blocks, member_legs) = layout::pack_voyage(&voyage, first)?;
+            packed.extend(blocks);
             legs.extend(member_legs);
-            params.push(p);
+            let block = u32::try_from(first)
+                .map_err(|_| GpuError::Input(format!("params block {first} exceeds u32")))?;
+            params.push((voyage.first().clone(), block));
         }
         let context = GpuContext::new(gpu, &packed, &legs)?;
         Ok(GpuEnsemble { context, params })
@@ -68,9 +73,7 @@ impl GpuEnsemble {
     fn lanes(&self, genomes: &[f64]) -> std::result::Result<Vec<Genome>, GpuError> {
         let rows = pack_genomes(genomes)?;
         let mut lanes = Vec::with_capacity(rows.len() * self.params.len());
-        for member in 0..self.params.len() {
-            let scenario = u32::try_from(member)
-                .map_err(|_| GpuError::Input(format!("member {member} exceeds u32")))?;
+        for &(_, scenario) in &self.params {
             lanes.extend(rows.iter().map(|g| Genome { scenario, ..*g }));
         }
         Ok(lanes)
@@ -96,7 +99,7 @@ impl MemberEvaluator for GpuEnsemble {
         Ok(results
             .chunks(rows)
             .zip(&self.params)
-            .map(|(member, p)| {
+            .map(|(member, (p, _))| {
                 let c = &p.cost;
                 member
                     .iter()

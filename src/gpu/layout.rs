@@ -32,6 +32,8 @@ pub const MAX_CHATTER_WINDOW: usize = crate::cost::MAX_CHATTER_WINDOW;
 /// private state (the 128-entry chattering window, the RK4 stages) that limits occupancy, and
 /// because a DE generation is only 60–1000 lanes: smaller groups spread them over more cores.
 pub const WORKGROUP_SIZE: u32 = 64;
+/// `Params::segment_end` of a sea that lasts to the end of the run (no step index reaches it).
+pub const NO_SEGMENT_END: u32 = u32::MAX;
 /// `Leg::kind` of a straight leg.
 pub const LEG_LINE: u32 = 0;
 /// `Leg::kind` of a circular arc.
@@ -391,12 +393,13 @@ gpu_struct! {
         /// Always 1.0. The Kahan sums multiply by it so that the driver, which cannot know its
         /// value, cannot simplify their compensation away (see `shaders/cost.wgsl`).
         pub opaque_one: f32,
+        /// The step this block's sea ends at (`NO_SEGMENT_END`: it never does); from that step
+        /// on a lane reads block `next_segment` (a voyage whose sea changes, SPEC §8).
+        pub segment_end: u32,
+        /// The block of the voyage's next stretch.
+        pub next_segment: u32,
         /// Padding.
         pub pad0: f32,
-        /// Padding.
-        pub pad1: f32,
-        /// Padding.
-        pub pad2: f32,
     }
 }
 
@@ -636,6 +639,31 @@ pub fn pack_start(run: &Run<f32>) -> Result<StartState, GpuError> {
     })
 }
 
+/// The blocks of a voyage whose sea changes (SPEC §8), to be uploaded from block `first_block`
+/// on: one block per stretch, each naming the step it ends at and the block after it, with the
+/// stretch's legs (the same path each time). A voyage without changes is one block, as
+/// [`pack_params`] packs it. Lanes start in the first block and switch between steps, where the
+/// CPU's `Voyage::advance` switches.
+pub fn pack_voyage(
+    voyage: &crate::voyage::Voyage<f32>,
+    first_block: usize,
+) -> Result<(Vec<Params>, Vec<Leg>), GpuError> {
+    let segments = voyage.segments();
+    let mut blocks = Vec::with_capacity(segments.len());
+    let mut legs = Vec::with_capacity(segments.len() * MAX_LEGS);
+    let start = Run::start(voyage.first());
+    for (i, (_, p)) in segments.iter().enumerate() {
+        let (mut block, block_legs) = pack_params_from(p, &start)?;
+        if let Some((end, _)) = segments.get(i + 1) {
+            block.segment_end = to_u32("the step of a sea change", *end)?;
+            block.next_segment = to_u32("the voyage's block index", first_block + i + 1)?;
+        }
+        blocks.push(block);
+        legs.extend(block_legs);
+    }
+    Ok((blocks, legs))
+}
+
 /// Packs one scenario's `f32` parameters into the GPU layout, with its lanes starting at t = 0
 /// ([`Run::start`]): the params struct and its `MAX_LEGS` rows of the legs table (unused rows
 /// zero).
@@ -815,9 +843,9 @@ pub fn pack_params_from(
         leg_count: to_u32("the number of legs", p.legs.len())?,
         min_radius: f(path::MIN_RADIUS),
         opaque_one: 1.0,
+        segment_end: NO_SEGMENT_END,
+        next_segment: 0,
         pad0: 0.0,
-        pad1: 0.0,
-        pad2: 0.0,
     };
     let mut legs = vec![Leg::default(); MAX_LEGS];
     for (row, leg) in legs.iter_mut().zip(&p.legs) {

@@ -122,20 +122,6 @@ pub fn pack_genomes(genomes: &[f64]) -> std::result::Result<Vec<Genome>, GpuErro
         .collect()
 }
 
-/// The kernel integrates one sea per lane for the whole run; a scenario whose sea changes along
-/// the voyage is refused rather than silently run in its first sea.
-fn refuse_sea_changes(scenario: &Scenario) -> std::result::Result<(), GpuError> {
-    if scenario.spec.changes.is_empty() {
-        Ok(())
-    } else {
-        Err(GpuError::Unsupported(format!(
-            "scenario {:?} changes its sea along the voyage ([[changes]]): the GPU backend \
-             does not model sea changes yet; use --backend cpu",
-            scenario.spec.name
-        )))
-    }
-}
-
 /// Evaluates ISMC genomes on a GPU, one lane per genome, one dispatch per batch (split only
 /// when the batch exceeds what one dispatch can hold).
 #[derive(Debug)]
@@ -153,10 +139,10 @@ impl GpuEvaluator {
 
     /// Prepares `scenario` on a device the caller opened (tests inject theirs).
     pub fn with_device(gpu: GpuDevice, scenario: &Scenario) -> Result<Self> {
-        refuse_sea_changes(scenario)?;
-        let params = SimParams::<f32>::new(scenario)?;
-        let (packed, legs) = layout::pack_params(&params)?;
-        let context = GpuContext::new(gpu, &[packed], &legs)?;
+        let voyage = crate::voyage::Voyage::<f32>::new(scenario)?;
+        let (blocks, legs) = layout::pack_voyage(&voyage, 0)?;
+        let context = GpuContext::new(gpu, &blocks, &legs)?;
+        let params = voyage.first().clone();
         Ok(GpuEvaluator { context, params })
     }
 

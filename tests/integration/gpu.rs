@@ -17,6 +17,8 @@ use detune::gpu::kernel::{self, Kernel};
 use detune::gpu::layout::{self, struct_layouts, MAX_CHATTER_WINDOW, MAX_LEGS, WORKGROUP_SIZE};
 use detune::gpu::{GpuDevice, GpuError, GpuEvaluator};
 use detune::scenario::{ControllerSpec, Scenario, ScenarioSpec};
+
+use crate::common::builtin;
 use detune::sim::{simulate, NoSink, Run, SimParams, Trajectory};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -1472,4 +1474,61 @@ fn adapt_cli_runs_its_horizons_on_the_gpu() {
     }
     assert!(dir.join("summary.json").exists() && dir.join("gains.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A voyage whose sea changes (paper-circle-changing, cut to 1000 s: the change is at 800 s)
+/// runs on the GPU as a chain of params blocks: its lanes give the CPU f32 voyage's J (within
+/// the GPU tolerance), and not the J of the same voyage without the change. The baseline must
+/// not run away.
+#[test]
+fn gpu_follows_sea_changes_along_the_voyage() {
+    let Some(mut shared) = shared_gpu("gpu_follows_sea_changes_along_the_voyage") else {
+        return;
+    };
+    let device = shared.context_mut().device().clone();
+    drop(shared);
+    let sc = builtin("paper-circle-changing", Some(1000.0));
+    assert!(!sc.spec.changes.is_empty());
+    let mut still = sc.clone();
+    still.spec.changes.clear();
+    let mut genomes = ControllerSpec::default().baseline_gains.to_vec();
+    genomes.extend(random_gains(0x5eed_00c4, 23));
+    let rows = genomes.len() / 6;
+    let mut gpu = GpuEvaluator::with_device(device.clone(), &sc).expect("voyage on the gpu");
+    let mut got = vec![CostSummary::default(); rows];
+    gpu.evaluate(&genomes, &mut got).expect("gpu evaluation");
+    let want = cpu_eval::<f32>(&sc, &genomes);
+    let mut unchanged = vec![CostSummary::default(); rows];
+    GpuEvaluator::with_device(device, &still)
+        .expect("still sea on the gpu")
+        .evaluate(&genomes, &mut unchanged)
+        .expect("gpu evaluation");
+    assert!(
+        !got[0].runaway && !want[0].runaway,
+        "the baseline runs the whole voyage"
+    );
+    let mut compared = 0;
+    let mut differ = 0;
+    for i in 0..rows {
+        assert!(got[i].j.is_finite(), "lane {i}");
+        // After the change most lanes break the track bound (infeasible, but run to the end):
+        // J is compared for every lane that ran its whole voyage on both sides.
+        if !got[i].runaway && !want[i].runaway {
+            assert!(
+                rel(got[i].j, want[i].j) <= J_REL_TOL,
+                "lane {i}: J {} on the gpu, {} on the cpu",
+                got[i].j,
+                want[i].j
+            );
+            compared += 1;
+        }
+        if rel(got[i].j, unchanged[i].j) > 1e-3 {
+            differ += 1;
+        }
+    }
+    note(&format!(
+        "sea change on the gpu: {compared} lanes compared, {differ} of {rows} differ from the still sea"
+    ));
+    assert!(compared >= 10, "{compared} lanes compared");
+    assert!(differ >= rows / 2, "only {differ} lanes feel the change");
 }
