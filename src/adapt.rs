@@ -32,6 +32,7 @@ use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
 use crate::env::Disturbances;
 use crate::error::{Error, Result};
 use crate::eval::cpu::CpuPrecision;
+use crate::eval::lanes::{evaluate_chunks_from, LanePath, LaneRun};
 use crate::eval::{Counted, Evaluator, Horizon, GENES};
 use crate::scenario::{count, Scenario};
 use crate::sim::{NoSink, Run, SimParams, Trajectory};
@@ -153,36 +154,64 @@ fn check_horizon(steps: usize) -> Result<()> {
     Ok(())
 }
 
-/// Scores candidates from a snapshot over a horizon on the CPU, rows in parallel, in precision
-/// `T` (`f64` the reference; `f32` the GPU's precision, rounded as the GPU rounds).
+/// Scores candidates from a snapshot over a horizon on the CPU, in precision `T` (`f64` the
+/// reference; `f32` the GPU's precision, rounded as the GPU rounds): in lockstep SIMD lanes
+/// with the snapshot splatted into every lane ([`LaneRun::splat`]), as the plain tune's
+/// evaluator runs its chunks, or row by row on the scalar path ([`HorizonEvaluator::scalar`],
+/// the one the GPU mirrors).
 pub struct HorizonEvaluator<T: CpuPrecision = f64> {
     params: SimParams<T>,
     snapshot: Run<T>,
+    /// The horizon's constants and the snapshot in the lanes; `None` on the scalar path.
+    lanes: Option<(SimParams<T::Lanes>, LaneRun<T::Lanes>)>,
+    lockstep: bool,
     horizon_steps: usize,
     pool: rayon::ThreadPool,
 }
 
 impl<T: CpuPrecision> HorizonEvaluator<T> {
     /// Candidates continue `run` for `horizon_steps` under `model` (its constants; its step
-    /// count and cost length are set here).
+    /// count and cost length are set here), in SIMD lanes.
     pub fn new(
         model: SimParams<f64>,
         run: &Run<f64>,
         horizon_steps: usize,
         threads: usize,
     ) -> Result<Self> {
-        check_horizon(horizon_steps)?;
+        Self::build(model, run, horizon_steps, threads, true)
+    }
+
+    /// As [`HorizonEvaluator::new`], one scalar run per row with the platform's libm.
+    pub fn scalar(
+        model: SimParams<f64>,
+        run: &Run<f64>,
+        horizon_steps: usize,
+        threads: usize,
+    ) -> Result<Self> {
+        Self::build(model, run, horizon_steps, threads, false)
+    }
+
+    fn build(
+        model: SimParams<f64>,
+        run: &Run<f64>,
+        horizon_steps: usize,
+        threads: usize,
+        lockstep: bool,
+    ) -> Result<Self> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| Error::Runtime(format!("cannot start {threads} CPU threads: {e}")))?;
-        let (params, snapshot) = run.cast::<T>().horizon(&model.cast(), horizon_steps);
-        Ok(HorizonEvaluator {
-            params,
-            snapshot,
+        let mut eval = HorizonEvaluator {
+            params: model.cast(),
+            snapshot: run.cast(),
+            lanes: None,
+            lockstep,
             horizon_steps,
             pool,
-        })
+        };
+        eval.retarget(&model, run, horizon_steps)?;
+        Ok(eval)
     }
 
     /// Until [`Horizon::retarget`], candidates run `sc` from t = 0 over its whole length.
@@ -192,12 +221,18 @@ impl<T: CpuPrecision> HorizonEvaluator<T> {
         let steps = p.steps;
         Self::new(p, &run, steps, threads)
     }
+
+    /// Whether rows run in SIMD lanes.
+    pub fn is_lockstep(&self) -> bool {
+        self.lanes.is_some()
+    }
 }
 
 impl<T: CpuPrecision> Evaluator for HorizonEvaluator<T> {
     fn describe(&self) -> String {
+        let path = if self.lanes.is_some() { "" } else { " scalar" };
         format!(
-            "cpu-{} horizon ({} threads)",
+            "cpu-{}{path} horizon ({} threads)",
             T::NAME,
             self.pool.current_num_threads()
         )
@@ -205,6 +240,13 @@ impl<T: CpuPrecision> Evaluator for HorizonEvaluator<T> {
 
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
         let (p, snap, h) = (&self.params, &self.snapshot, self.horizon_steps);
+        if let Some((lanes, start)) = &self.lanes {
+            let path = LanePath::new(&p.legs)
+                .ok_or_else(|| Error::Runtime("lockstep lanes cannot follow this path".into()))?;
+            self.pool
+                .install(|| evaluate_chunks_from(start, lanes, &path, genomes, out));
+            return Ok(());
+        }
         self.pool.install(|| {
             genomes
                 .par_chunks_exact(GENES)
@@ -229,6 +271,8 @@ impl<T: CpuPrecision> Horizon for HorizonEvaluator<T> {
     ) -> Result<()> {
         check_horizon(horizon_steps)?;
         let (params, snapshot) = run.cast::<T>().horizon(&model.cast(), horizon_steps);
+        self.lanes = (self.lockstep && LanePath::new(&params.legs).is_some())
+            .then(|| (params.cast::<T::Lanes>(), LaneRun::splat(&snapshot)));
         self.params = params;
         self.snapshot = snapshot;
         self.horizon_steps = horizon_steps;

@@ -534,7 +534,16 @@ impl<T: Scalar> CostAccumulator<T> {
     /// The accumulator in another precision, every value rounded by [`Real::from_f64`] (how an
     /// `f64` snapshot is continued in `f32`).
     pub fn cast<U: Scalar>(&self) -> CostAccumulator<U> {
-        let f = |x: T| U::from_f64(x.to_f64());
+        self.map(|x| U::from_f64(x.to_f64()), |alive| alive)
+    }
+
+    /// The accumulator in every lane of a lockstep batch (a snapshot continued by many
+    /// candidates at once).
+    pub fn splat<V: Lanes<Elem = T>>(&self) -> CostAccumulator<V> {
+        self.map(|x| V::from_fn(|_| x), |m| V::mask_from_fn(|_| m))
+    }
+
+    fn map<U: Real>(&self, f: impl Fn(T) -> U, m: impl Fn(bool) -> U::Mask) -> CostAccumulator<U> {
         let k = |s: &KahanSum<T>| KahanSum {
             sum: f(s.sum),
             compensation: f(s.compensation),
@@ -542,8 +551,8 @@ impl<T: Scalar> CostAccumulator<T> {
         CostAccumulator {
             terms: std::array::from_fn(|i| k(&self.terms[i])),
             violation: k(&self.violation),
-            alive: self.alive,
-            bound_broken: self.bound_broken,
+            alive: m(self.alive),
+            bound_broken: m(self.bound_broken),
             steps_run: f(self.steps_run),
             prev_delta_deg: f(self.prev_delta_deg),
             prev_increment: f(self.prev_increment),

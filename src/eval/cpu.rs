@@ -29,7 +29,7 @@ use crate::voyage::Voyage;
 pub const INTERLEAVE: usize = 2;
 
 /// A scalar precision the CPU backend runs in, with the SIMD vector of its lanes.
-pub trait CpuPrecision: Scalar {
+pub trait CpuPrecision: Scalar + Into<f64> {
     /// The lockstep value of one chunk: [`INTERLEAVE`] 256-bit vectors (one AVX2 register each)
     /// of four `f64` or eight `f32` lanes.
     type Lanes: Lanes<Elem = Self>;

@@ -23,7 +23,7 @@ use crate::cost::{CostAccumulator, CostSummary};
 use crate::eval::GENES;
 use crate::path::{next_leg, Leg};
 use crate::real::{Lanes, Mask, Real, Scalar};
-use crate::sim::{rk4_step, sample_cost, SimParams, State};
+use crate::sim::{rk4_step, sample_cost, Run, SimParams, State};
 use crate::voyage::Voyage;
 
 /// The widest lane count a [`LaneRun`] supports (two interleaved `f32x8`).
@@ -51,6 +51,29 @@ impl<V: Lanes> LaneRun<V> {
             legs: [0; MAX_LANES],
             step: 0,
             cost: CostAccumulator::new(&p.cost, p.initial.delta, V::mask_from_fn(|_| true)),
+        }
+    }
+
+    /// Every lane at the scalar run `run` (a snapshot each candidate continues): its state,
+    /// leg, step and cost, exactly.
+    pub fn splat(run: &Run<V::Elem>) -> Self {
+        const { assert!(V::LANES <= MAX_LANES, "more lanes than a LaneRun holds") };
+        let s = &run.state;
+        let v = |x: V::Elem| V::from_fn(|_| x);
+        LaneRun {
+            state: State {
+                x: v(s.x),
+                y: v(s.y),
+                psi: v(s.psi),
+                u: v(s.u),
+                v: v(s.v),
+                r: v(s.r),
+                delta: v(s.delta),
+                integ: v(s.integ),
+            },
+            legs: [run.leg; MAX_LANES],
+            step: run.step,
+            cost: run.cost.splat(),
         }
     }
 
@@ -119,7 +142,26 @@ pub fn evaluate_chunks<V: Lanes>(
     genomes: &[f64],
     out: &mut [CostSummary],
 ) {
-    evaluate_segments(p, |_| (p, usize::MAX), path, genomes, out);
+    evaluate_segments(
+        &LaneRun::start(p),
+        p,
+        |_| (p, usize::MAX),
+        path,
+        genomes,
+        out,
+    );
+}
+
+/// [`evaluate_chunks`] with every candidate continuing `start` (a snapshot splatted into the
+/// lanes, [`LaneRun::splat`]) under `p` until its last step: a receding horizon in lockstep.
+pub fn evaluate_chunks_from<V: Lanes>(
+    start: &LaneRun<V>,
+    p: &SimParams<V>,
+    path: &LanePath<'_, V::Elem>,
+    genomes: &[f64],
+    out: &mut [CostSummary],
+) {
+    evaluate_segments(start, p, |_| (p, usize::MAX), path, genomes, out);
 }
 
 /// [`evaluate_chunks`] over a voyage whose sea changes: every chunk switches to the next
@@ -131,12 +173,22 @@ pub fn evaluate_voyage_chunks<V: Lanes>(
     genomes: &[f64],
     out: &mut [CostSummary],
 ) {
-    evaluate_segments(voyage.first(), |step| voyage.at(step), path, genomes, out);
+    let first = voyage.first();
+    evaluate_segments(
+        &LaneRun::start(first),
+        first,
+        |step| voyage.at(step),
+        path,
+        genomes,
+        out,
+    );
 }
 
-/// The chunk loop: `at(step)` gives the parameters in force from `step` and the step where they
-/// end; the cost is summarised with the first stretch's constants (they never change).
+/// The chunk loop: every chunk starts at `start`; `at(step)` gives the parameters in force from
+/// `step` and the step where they end; the cost is summarised with the first stretch's constants
+/// (they never change).
 fn evaluate_segments<'p, V: Lanes>(
+    start: &LaneRun<V>,
     first: &'p SimParams<V>,
     at: impl Fn(usize) -> (&'p SimParams<V>, usize) + Sync,
     path: &LanePath<'_, V::Elem>,
@@ -157,7 +209,7 @@ fn evaluate_segments<'p, V: Lanes>(
         .enumerate()
         .for_each(|(chunk, slots)| {
             let gains = lane_gains::<V>(|l| row(chunk * V::LANES + l));
-            let mut run = LaneRun::start(first);
+            let mut run = start.clone();
             loop {
                 let (p, end) = at(run.step);
                 if !run.going(p) {

@@ -229,3 +229,64 @@ fn adapt_cli_names_its_horizon_backend() {
     assert_eq!(v["retunes"].as_array().map(Vec::len), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Horizons in SIMD lanes (the snapshot splatted into every lane) score like the scalar
+/// horizon rows: J within 1e-9 in f64 and 1e-2 in f32 (the tolerances of the plain lanes), the
+/// same feasibility and steps, on fresh random gains from a snapshot whose chattering window
+/// is partly filled; and on a polyline snapshot past its first leg, where lanes gather legs.
+#[test]
+fn simd_horizons_agree_with_scalar_horizons() {
+    use crate::common::TestRng;
+    let circle = builtin("paper-circle", Some(900.0));
+    let mut polyline = circle.spec.clone();
+    polyline.path = detune::path::PathSpec::Polyline {
+        waypoints_m: vec![
+            [0.0, 0.0],
+            [2500.0, 0.0],
+            [4500.0, 1500.0],
+            [6000.0, 1500.0],
+            [8000.0, 0.0],
+        ],
+    };
+    let polyline = detune::scenario::Scenario::resolve(polyline, None, None).unwrap();
+    for (sc, at) in [(&circle, 3_017), (&polyline, 3_000)] {
+        let p = detune::sim::SimParams::<f64>::new(sc).unwrap();
+        let c = &sc.spec.controller;
+        let mut run = Run::start(&p);
+        run.advance(&p, &c.baseline_gains, at, &mut NoSink);
+        assert!(
+            run.cost.chatter_measure() > 0.0,
+            "{}: empty window",
+            sc.spec.name
+        );
+        assert!(
+            p.legs.len() == 1 || run.leg > 0,
+            "the polyline snapshot is on its first leg"
+        );
+        let h = 2_000;
+        let mut rng = TestRng(at as u64);
+        let mut genomes = c.baseline_gains.to_vec();
+        genomes.extend((0..20).flat_map(|_| rng.gains_in(&c.lower, &c.upper)));
+        let score = |e: &mut dyn Evaluator| Counted::new(e).evaluate(&genomes).unwrap();
+        let mut f64_lanes = HorizonEvaluator::<f64>::new(p.clone(), &run, h, 2).unwrap();
+        let mut f32_lanes = HorizonEvaluator::<f32>::new(p.clone(), &run, h, 2).unwrap();
+        assert!(f64_lanes.is_lockstep() && f32_lanes.is_lockstep());
+        let scalar = score(&mut HorizonEvaluator::<f64>::scalar(p.clone(), &run, h, 2).unwrap());
+        let scalar32 = score(&mut HorizonEvaluator::<f32>::scalar(p.clone(), &run, h, 2).unwrap());
+        for (name, got, want, tol) in [
+            ("f64", score(&mut f64_lanes), &scalar, 1e-9),
+            ("f32", score(&mut f32_lanes), &scalar32, 1e-2),
+        ] {
+            for (i, (g, w)) in got.iter().zip(want).enumerate() {
+                let what = format!("{} {name} row {i}", sc.spec.name);
+                assert_eq!((g.runaway, g.steps_run), (w.runaway, w.steps_run), "{what}");
+                assert!(
+                    (g.j - w.j).abs() <= tol * w.j,
+                    "{what}: J {} vs {}",
+                    g.j,
+                    w.j
+                );
+            }
+        }
+    }
+}
