@@ -249,7 +249,7 @@ fn simd_horizons_agree_with_scalar_horizons() {
         ],
     };
     let polyline = detune::scenario::Scenario::resolve(polyline, None, None).unwrap();
-    for (sc, at) in [(&circle, 3_017), (&polyline, 3_000)] {
+    for (sc, at) in [(&circle, 3_017), (&polyline, 4_000)] {
         let p = detune::sim::SimParams::<f64>::new(sc).unwrap();
         let c = &sc.spec.controller;
         let mut run = Run::start(&p);
