@@ -219,7 +219,8 @@ fn a_scenario_file_round_trips_and_runs() {
 /// The example files are what `detune show` prints, so the docs cannot drift from the code.
 #[test]
 fn examples_match_the_presets_and_run() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = crate::common::repo_root();
+    let root = root.as_path();
     for (kind, name, file) in [
         ("ship", "kvlcc2", "examples/kvlcc2.toml"),
         ("ship", "container5446", "examples/container5446.toml"),

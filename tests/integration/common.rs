@@ -34,12 +34,24 @@ macro_rules! assert_close {
     }};
 }
 
+/// The repository root: where cargo built the tests, or `DETUNE_REPO` when the test binary runs
+/// on another machine (`scripts/device-check.sh`).
+pub(crate) fn repo_root() -> PathBuf {
+    std::env::var_os("DETUNE_REPO")
+        .map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), PathBuf::from)
+}
+
+/// The `detune` binary: cargo's, or `DETUNE_BIN` when the test binary runs on another machine.
+pub(crate) fn detune_bin() -> PathBuf {
+    std::env::var_os("DETUNE_BIN").map_or_else(
+        || PathBuf::from(env!("CARGO_BIN_EXE_detune")),
+        PathBuf::from,
+    )
+}
+
 /// The path of a file in `tests/data/`.
 pub(crate) fn data_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests")
-        .join("data")
-        .join(name)
+    repo_root().join("tests").join("data").join(name)
 }
 
 /// The text of a file in `tests/data/`.
@@ -129,7 +141,7 @@ impl TestRng {
 
 /// Runs the `detune` binary with `args`.
 pub(crate) fn detune(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_detune"))
+    std::process::Command::new(detune_bin())
         .args(args)
         .output()
         .expect("run detune")

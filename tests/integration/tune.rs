@@ -176,7 +176,7 @@ fn kill_9_and_resume_end_exactly_as_an_uninterrupted_run() {
     );
 
     let args = small(&[&generations[..], &["--out", killed.to_str().unwrap()]].concat());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_detune"))
+    let mut child = Command::new(crate::common::detune_bin())
         .args(&args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Prepares what `scripts/device-check.sh` needs on a GPU machine that cannot download anything:
+# the release `detune` binary and the release integration-test binary (stripped, so both fit the
+# transfer limit), and the Debian packages of the Vulkan loader in case the machine lacks it.
+# Everything goes to .device/ (ignored by git); carry that folder to the machine.
+#
+#   bash scripts/device-bundle.sh        # here, once
+#   bash scripts/device-check.sh         # there, with .device/ carried; results in $OUT
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+bundle=.device
+rm -rf "$bundle"
+mkdir -p "$bundle/debs"
+
+cargo build --release --bin detune
+test_binary=$(cargo test --release --test integration --no-run --message-format=json 2>/dev/null \
+  | python3 -c 'import json, sys
+for line in sys.stdin:
+    m = json.loads(line)
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "integration":
+        print(m["executable"])')
+strip -o "$bundle/detune" target/release/detune
+strip -o "$bundle/integration" "$test_binary"
+git rev-parse HEAD > "$bundle/commit"
+
+# The loader only (libvulkan1): the NVIDIA driver brings its own ICD.
+lists=$(mktemp -d)
+mkdir -p "$lists/partial"
+apt_opts=(-oAPT::Architecture=amd64 -oAPT::Architectures=amd64 "-oDir::State::Lists=$lists")
+if apt-get "${apt_opts[@]}" update -qq && (cd "$bundle/debs" && apt-get "${apt_opts[@]}" download libvulkan1); then
+  :
+else
+  echo "note: could not download libvulkan1; the check then relies on the machine's loader" >&2
+fi
+rm -rf "$lists"
+
+du -sh "$bundle"/* | sed 's/^/bundle: /'

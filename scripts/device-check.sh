@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# The GPU check, in one run on a machine with a real GPU (the binaries come from
+# `scripts/device-bundle.sh`, carried in .device/): agreement with the CPU reference (the GPU
+# integration tests, DETUNE_REQUIRE_GPU=1, so a missing adapter fails), then throughput from
+# 64 lanes until it saturates, plain and robust-tuning batches, with the CPU backends of the same
+# machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
+# into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
+# bench-cpu.txt, summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_CPU_POPS and
+# DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
+#
+# Budget: about 6 minutes on an H100 machine after its start (tests ≈ 1 min, GPU sweep ≈ 3 min,
+# CPU rows ≈ 1 min); every stage has its own timeout so one slow stage cannot eat the rest.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+out=${OUT:-/tmp/detune-device}
+mkdir -p "$out"
+bin=.device
+log() { echo "[$(date -u +%H:%M:%S)] $*" | tee -a "$out/summary.txt"; }
+
+log "commit $(cat "$bin/commit" 2>/dev/null || echo unknown)"
+if ! ldconfig -p | grep -q libvulkan.so.1; then
+  for deb in "$bin"/debs/*.deb; do [ -e "$deb" ] && dpkg -x "$deb" /; done
+  ldconfig
+fi
+for icd in /usr/share/vulkan/icd.d/nvidia_icd.json /etc/vulkan/icd.d/nvidia_icd.json \
+           /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json; do
+  if [ -e "$icd" ]; then export VK_DRIVER_FILES=$icd; break; fi
+done
+export WGPU_BACKEND=vulkan
+# The test binary was built elsewhere: point it at this checkout and the carried binary.
+export DETUNE_REPO=$PWD DETUNE_BIN=$PWD/$bin/detune
+{ nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv 2>&1
+  nproc; } > "$out/gpu.txt"
+log "gpu: $(head -2 "$out/gpu.txt" | tail -1); VK_DRIVER_FILES=${VK_DRIVER_FILES:-unset}"
+
+# 1. Agreement: every GPU test (fresh runs, trajectories, horizons, sea changes, ensembles) and
+# the DE-on-GPU comparison, against the CPU f32 and f64 paths.
+log "tests"
+DETUNE_REQUIRE_GPU=1 timeout 300 "$bin/integration" gpu:: ensemble:: --test-threads 2 --nocapture \
+  > "$out/tests.txt" 2>&1
+log "tests rc=$? ($(grep -E '^test result' "$out/tests.txt" | tail -1))"
+
+# 2. GPU throughput until it saturates: 300 s runs (3000 steps) so large batches are not launch
+# bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas.
+log "gpu sweep"
+timeout 240 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+  --pop "${DETUNE_CHECK_POPS:-64,1024,4096,16384,65536,262144,1048576}" \
+  --ensemble "${DETUNE_CHECK_ENSEMBLE:-64,1024}" --json \
+  > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
+log "gpu sweep rc=$?"
+
+# 3. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
+log "cpu rows"
+timeout 150 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+  --pop "${DETUNE_CHECK_CPU_POPS:-1024,16384}" --ensemble 64 > "$out/bench-cpu.txt" 2>&1
+log "cpu rows rc=$?"
+grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"
