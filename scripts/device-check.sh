@@ -5,11 +5,11 @@
 # 64 lanes until it saturates, plain and robust-tuning batches, with the CPU backends of the same
 # machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
 # into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
-# bench-cpu.txt, summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_CPU_POPS and
+# workgroups.txt, bench-cpu.txt, summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS and
 # DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
 #
-# Budget: about 6 minutes on an H100 machine after its start (tests ≈ 1 min, GPU sweep ≈ 3 min,
-# CPU rows ≈ 1 min); every stage has its own timeout so one slow stage cannot eat the rest.
+# Budget: about 7 minutes on an H100 machine after its start (tests ≈ 1 min, GPU sweep ≈ 3 min,
+# workgroup sweep ≈ 1 min, CPU rows ≈ 1 min); every stage has its own timeout so one slow stage cannot eat the rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-/tmp/detune-device}
@@ -49,7 +49,17 @@ timeout 240 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATIO
   > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
 log "gpu sweep rc=$?"
 
-# 3. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
+# 3. Workgroup size by measurement: the same 65 536 lanes at 32 to 512 invocations per group
+# (the kernel reads DETUNE_GPU_WORKGROUP_SIZE; results do not depend on it).
+log "workgroup sweep"
+for size in 32 64 128 256 512; do
+  DETUNE_GPU_WORKGROUP_SIZE=$size timeout 60 "$bin/detune" bench --backend gpu \
+    --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
+    --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/workgroup $size: /" \
+    | tee -a "$out/workgroups.txt"
+done
+
+# 4. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
 log "cpu rows"
 timeout 150 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_CPU_POPS:-1024,16384}" --ensemble 64 > "$out/bench-cpu.txt" 2>&1

@@ -14,7 +14,8 @@
 
 const MAX_LEGS: u32 = 64u;
 const MAX_CHATTER_WINDOW: u32 = 128u;
-const WORKGROUP_SIZE: u32 = 64u;
+// Pipeline-overridable (DETUNE_GPU_WORKGROUP_SIZE); the default is the Rust WORKGROUP_SIZE.
+override WORKGROUP_SIZE: u32 = 64u;
 const LEG_LINE: u32 = 0u;
 const LEG_ARC: u32 = 1u;
 

@@ -154,6 +154,12 @@ fn check_horizon(steps: usize) -> Result<()> {
     Ok(())
 }
 
+/// A horizon in lockstep lanes: its constants and the snapshot in every lane.
+type LaneHorizon<T> = (
+    SimParams<<T as CpuPrecision>::Lanes>,
+    LaneRun<<T as CpuPrecision>::Lanes>,
+);
+
 /// Scores candidates from a snapshot over a horizon on the CPU, in precision `T` (`f64` the
 /// reference; `f32` the GPU's precision, rounded as the GPU rounds): in lockstep SIMD lanes
 /// with the snapshot splatted into every lane ([`LaneRun::splat`]), as the plain tune's
@@ -163,7 +169,7 @@ pub struct HorizonEvaluator<T: CpuPrecision = f64> {
     params: SimParams<T>,
     snapshot: Run<T>,
     /// The horizon's constants and the snapshot in the lanes; `None` on the scalar path.
-    lanes: Option<(SimParams<T::Lanes>, LaneRun<T::Lanes>)>,
+    lanes: Option<LaneHorizon<T>>,
     lockstep: bool,
     horizon_steps: usize,
     pool: rayon::ThreadPool,

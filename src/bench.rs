@@ -369,6 +369,8 @@ pub struct Ceiling {
 pub struct BenchReport {
     /// CPU model and core count.
     pub device: Device,
+    /// The GPU the `gpu` rows ran on, when they ran.
+    pub gpu: Option<GpuInfo>,
     /// `git rev-parse HEAD`, or "unknown".
     pub commit: String,
     /// Cargo profile: `debug` (debug assertions on) or `release`.
@@ -393,6 +395,15 @@ pub struct BenchReport {
     pub flops_per_step: [f64; 2],
     /// Backends skipped, and why.
     pub notes: Vec<String>,
+}
+
+/// The adapter of the `gpu` rows.
+#[derive(Debug, Clone, Serialize)]
+pub struct GpuInfo {
+    /// Name, backend and device type (`NVIDIA H100 80GB HBM3, Vulkan, DiscreteGpu`).
+    pub adapter: String,
+    /// Invocations per workgroup (`DETUNE_GPU_WORKGROUP_SIZE` overrides the default 64).
+    pub workgroup_size: u32,
 }
 
 /// The scalar reference measurement.
@@ -956,9 +967,20 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     // fails (or is skipped under `all`) at once.
     let mut backends = Vec::new();
     let mut notes = Vec::new();
+    let mut gpu = None;
     for &b in &cfg.backends {
-        match b.evaluator(&base, threads) {
-            Ok(_) => backends.push(b),
+        let built = if b == BenchBackend::Gpu {
+            crate::gpu::GpuEvaluator::new(&base).map(|mut g| {
+                gpu = Some(GpuInfo {
+                    adapter: g.adapter().describe(),
+                    workgroup_size: g.context_mut().workgroup_size(),
+                });
+            })
+        } else {
+            b.evaluator(&base, threads).map(drop)
+        };
+        match built {
+            Ok(()) => backends.push(b),
             Err(e) if cfg.skip_missing => notes.push(format!("{} skipped: {e}", b.name())),
             Err(e) => return Err(e),
         }
@@ -1103,6 +1125,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
 
     Ok(BenchReport {
         device,
+        gpu,
         commit: commit(),
         profile: if cfg!(debug_assertions) {
             "debug"
@@ -1149,6 +1172,9 @@ impl BenchReport {
             "detune bench — {} ({} cores), {} build, {}, commit {}, {}\n",
             d.cpu, d.cores, self.profile, self.target_features, self.commit, self.date
         );
+        if let Some(g) = &self.gpu {
+            s += &format!("gpu: {}, workgroup size {}\n", g.adapter, g.workgroup_size);
+        }
         s += &format!("scenario: {}\n", self.scenario);
         s += &format!("duration: {}\n", self.duration_rule);
         if self.profile == "debug" {

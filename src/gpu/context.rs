@@ -15,7 +15,7 @@
 use std::sync::{mpsc, Arc, Mutex, PoisonError};
 
 use super::kernel::{binding, Kernel};
-use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord, WORKGROUP_SIZE};
+use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord};
 use super::{AdapterSummary, GpuError};
 
 /// What the device reported asynchronously.
@@ -307,10 +307,31 @@ pub struct GpuContext {
 
 impl GpuContext {
     /// Compiles the kernel and uploads the scenarios: `params[s]` with its `MAX_LEGS` rows
-    /// `legs[s·MAX_LEGS..]`.
+    /// `legs[s·MAX_LEGS..]`. The workgroup size is [`super::kernel::workgroup_size`]'s (the
+    /// default, or `DETUNE_GPU_WORKGROUP_SIZE`).
     pub fn new(gpu: GpuDevice, params: &[Params], legs: &[Leg]) -> Result<GpuContext, GpuError> {
+        let limits = gpu.device().limits();
+        let size_limit = limits
+            .max_compute_invocations_per_workgroup
+            .min(limits.max_compute_workgroup_size_x);
+        let size = super::kernel::workgroup_size(size_limit)?;
+        Self::with_workgroup_size(gpu, params, legs, size)
+    }
+
+    /// As [`GpuContext::new`] with `workgroup_size` invocations per workgroup (a lane's result
+    /// does not depend on it).
+    pub fn with_workgroup_size(
+        gpu: GpuDevice,
+        params: &[Params],
+        legs: &[Leg],
+        workgroup_size: u32,
+    ) -> Result<GpuContext, GpuError> {
         check_scenarios(&gpu, params, legs)?;
-        let kernel = Kernel::new(gpu.device(), &super::kernel::shader_source())?;
+        let kernel = Kernel::with_workgroup_size(
+            gpu.device(),
+            &super::kernel::shader_source(),
+            workgroup_size,
+        )?;
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let params_buf = gpu.buffer("params", byte_len::<Params>(params.len()), storage)?;
         let legs_buf = gpu.buffer("legs", byte_len::<Leg>(legs.len()), storage)?;
@@ -366,6 +387,11 @@ impl GpuContext {
         &self.gpu
     }
 
+    /// Invocations per workgroup of the kernel.
+    pub fn workgroup_size(&self) -> u32 {
+        self.kernel.workgroup_size
+    }
+
     /// Kernel dispatches submitted so far (a batch is one, unless it had to be split).
     pub fn dispatches(&self) -> u64 {
         self.dispatches
@@ -382,15 +408,15 @@ impl GpuContext {
     /// [`GpuContext::set_dispatch_limit`].
     pub fn lanes_per_dispatch(&self) -> usize {
         let limits = self.gpu.device().limits();
-        let by_groups =
-            u64::from(limits.max_compute_workgroups_per_dimension) * u64::from(WORKGROUP_SIZE);
+        let by_groups = u64::from(limits.max_compute_workgroups_per_dimension)
+            * u64::from(self.workgroup_size());
         let bytes = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
         let per_lane = std::mem::size_of::<LaneResult>().max(std::mem::size_of::<Genome>()) as u64;
         let by_binding = bytes / per_lane;
         // Whole workgroups, so the buffers (sized in whole workgroups) stay within the binding.
-        let group = u64::from(WORKGROUP_SIZE);
+        let group = u64::from(self.workgroup_size());
         let lanes = (by_groups.min(by_binding) / group * group).max(group);
         let device_limit = usize::try_from(lanes).unwrap_or(usize::MAX);
         self.dispatch_limit
@@ -432,7 +458,7 @@ impl GpuContext {
         if self.lanes.as_ref().is_some_and(|b| b.capacity >= lanes) {
             return Ok(());
         }
-        let group = WORKGROUP_SIZE as usize;
+        let group = self.workgroup_size() as usize;
         let capacity = lanes.div_ceil(group) * group;
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let genomes = self
@@ -530,7 +556,10 @@ impl GpuContext {
                 record_lanes,
                 record_steps,
             };
-            let groups = to_u32("workgroups", part.len().div_ceil(WORKGROUP_SIZE as usize))?;
+            let groups = to_u32(
+                "workgroups",
+                part.len().div_ceil(self.workgroup_size() as usize),
+            )?;
             let result_bytes = byte_len::<LaneResult>(part.len());
             let bind_group = trace.as_ref().map_or(&lanes.bind_group, |t| &t.3);
             self.gpu.scoped("dispatching the kernel", || {

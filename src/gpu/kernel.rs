@@ -59,6 +59,35 @@ pub struct Kernel {
     pub bind_group_layout: wgpu::BindGroupLayout,
     /// The compute pipeline of [`ENTRY_POINT`].
     pub pipeline: wgpu::ComputePipeline,
+    /// Invocations per workgroup the pipeline was built with (the WGSL `override`
+    /// `WORKGROUP_SIZE`).
+    pub workgroup_size: u32,
+}
+
+/// Environment variable that overrides the workgroup size (a power of two within the device's
+/// limits), so a sweep on a real GPU needs no rebuild.
+pub const WORKGROUP_SIZE_ENV: &str = "DETUNE_GPU_WORKGROUP_SIZE";
+
+/// The workgroup size to build with: [`WORKGROUP_SIZE_ENV`] if set, else
+/// [`super::layout::WORKGROUP_SIZE`]; `limit` is the device's largest (the smaller of its
+/// invocations per workgroup and its x dimension).
+pub fn workgroup_size(limit: u32) -> Result<u32, GpuError> {
+    parse_workgroup_size(std::env::var(WORKGROUP_SIZE_ENV).ok().as_deref(), limit)
+}
+
+fn parse_workgroup_size(text: Option<&str>, limit: u32) -> Result<u32, GpuError> {
+    let Some(text) = text else {
+        return Ok(super::layout::WORKGROUP_SIZE.min(limit));
+    };
+    text.trim()
+        .parse::<u32>()
+        .ok()
+        .filter(|n| n.is_power_of_two() && *n <= limit)
+        .ok_or_else(|| {
+            GpuError::Input(format!(
+                "{WORKGROUP_SIZE_ENV} = {text:?}: a power of two from 1 to {limit} (this device's limit)"
+            ))
+        })
 }
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
@@ -78,22 +107,33 @@ impl Kernel {
     /// Compiles `wgsl` (normally [`shader_source`]) into the kernel's pipeline on `device`.
     /// A module or pipeline that fails validation is an error, never a panic.
     pub fn new(device: &wgpu::Device, wgsl: &str) -> Result<Kernel, GpuError> {
-        // The shader translators can still panic on input that passed validation (naga 30's
-        // SPIR-V writer does on some pointer arguments); that is a pipeline error too.
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| Self::build(device, wgsl)))
-            .unwrap_or_else(|panic| {
-                let why = panic
-                    .downcast_ref::<String>()
-                    .map(String::as_str)
-                    .or_else(|| panic.downcast_ref::<&str>().copied())
-                    .unwrap_or("a panic without a message");
-                Err(GpuError::Pipeline(format!(
-                    "the shader translator panicked: {why}"
-                )))
-            })
+        Self::with_workgroup_size(device, wgsl, super::layout::WORKGROUP_SIZE)
     }
 
-    fn build(device: &wgpu::Device, wgsl: &str) -> Result<Kernel, GpuError> {
+    /// As [`Kernel::new`], with `workgroup_size` invocations per workgroup.
+    pub fn with_workgroup_size(
+        device: &wgpu::Device,
+        wgsl: &str,
+        workgroup_size: u32,
+    ) -> Result<Kernel, GpuError> {
+        // The shader translators can still panic on input that passed validation (naga 30's
+        // SPIR-V writer does on some pointer arguments); that is a pipeline error too.
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            Self::build(device, wgsl, workgroup_size)
+        }))
+        .unwrap_or_else(|panic| {
+            let why = panic
+                .downcast_ref::<String>()
+                .map(String::as_str)
+                .or_else(|| panic.downcast_ref::<&str>().copied())
+                .unwrap_or("a panic without a message");
+            Err(GpuError::Pipeline(format!(
+                "the shader translator panicked: {why}"
+            )))
+        })
+    }
+
+    fn build(device: &wgpu::Device, wgsl: &str, workgroup_size: u32) -> Result<Kernel, GpuError> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("detune evaluate"),
@@ -134,7 +174,10 @@ impl Kernel {
             layout: Some(&layout),
             module: &module,
             entry_point: Some(ENTRY_POINT),
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &[("WORKGROUP_SIZE", f64::from(workgroup_size))],
+                ..Default::default()
+            },
             cache: None,
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
@@ -143,6 +186,28 @@ impl Kernel {
         Ok(Kernel {
             bind_group_layout,
             pipeline,
+            workgroup_size,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_workgroup_size;
+
+    #[test]
+    fn workgroup_size_is_a_power_of_two_within_the_limit() {
+        assert_eq!(parse_workgroup_size(None, 1024).unwrap(), 64);
+        assert_eq!(parse_workgroup_size(None, 32).unwrap(), 32);
+        assert_eq!(parse_workgroup_size(Some(" 256 "), 1024).unwrap(), 256);
+        for bad in ["0", "96", "2048", "x", "-64", ""] {
+            let e = parse_workgroup_size(Some(bad), 1024)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("DETUNE_GPU_WORKGROUP_SIZE") && e.contains("1024"),
+                "{bad}: {e}"
+            );
+        }
     }
 }

@@ -225,7 +225,17 @@ fn layout_matches_wgsl() {
     };
     assert_eq!(u32_const("MAX_LEGS") as usize, MAX_LEGS);
     assert_eq!(u32_const("MAX_CHATTER_WINDOW") as usize, MAX_CHATTER_WINDOW);
-    assert_eq!(u32_const("WORKGROUP_SIZE"), WORKGROUP_SIZE);
+    // The workgroup size is pipeline-overridable; its default is the Rust one.
+    let (_, size) = module
+        .overrides
+        .iter()
+        .find(|(_, o)| o.name.as_deref() == Some("WORKGROUP_SIZE"))
+        .expect("WGSL has no override WORKGROUP_SIZE");
+    let default = size.init.map(|e| &module.global_expressions[e]);
+    assert!(
+        matches!(default, Some(naga::Expression::Literal(naga::Literal::U32(n))) if *n == WORKGROUP_SIZE),
+        "WORKGROUP_SIZE defaults to {default:?}"
+    );
     assert_eq!(u32_const("LEG_LINE"), layout::LEG_LINE);
     assert_eq!(u32_const("LEG_ARC"), layout::LEG_ARC);
 
@@ -266,7 +276,11 @@ fn layout_matches_wgsl() {
         .iter()
         .find(|e| e.name == kernel::ENTRY_POINT)
         .expect("entry point");
-    assert_eq!(entry.workgroup_size, [WORKGROUP_SIZE, 1, 1]);
+    let overrides = entry
+        .workgroup_size_overrides
+        .expect("an overridable workgroup size");
+    assert!(overrides[0].is_some() && overrides[1].is_none() && overrides[2].is_none());
+    assert_eq!(entry.workgroup_size[1..], [1, 1]);
 
     let expect_binding = [
         (kernel::binding::PARAMS, "params", "Params"),
@@ -1531,4 +1545,30 @@ fn gpu_follows_sea_changes_along_the_voyage() {
     ));
     assert!(compared >= 10, "{compared} lanes compared");
     assert!(differ >= rows / 2, "only {differ} lanes feel the change");
+}
+
+/// The workgroup size (pipeline-overridable, `DETUNE_GPU_WORKGROUP_SIZE`) changes no result:
+/// 70 lanes (no multiple of any size, so the last group is partial) give the same totals bit for
+/// bit with 16, 32 and 128 invocations per workgroup as with the default.
+#[test]
+fn workgroup_size_changes_no_result() {
+    let Some(mut shared) = shared_gpu("workgroup_size_changes_no_result") else {
+        return;
+    };
+    let device = shared.context_mut().device().clone();
+    let genomes = random_gains(0x5eed_0900, 70);
+    let want = shared.evaluate_totals(&genomes).expect("default size");
+    drop(shared);
+    let p = SimParams::<f32>::new(&scenario()).expect("params");
+    let (params, legs) = layout::pack_params(&p).expect("pack");
+    let packed = detune::gpu::pack_genomes(&genomes).expect("genomes");
+    for size in [16, 32, 128] {
+        let mut ctx =
+            detune::gpu::GpuContext::with_workgroup_size(device.clone(), &[params], &legs, size)
+                .expect("context");
+        assert_eq!(ctx.workgroup_size(), size);
+        let (lanes, _) = ctx.run(&packed, None).expect("run");
+        let got: Vec<_> = lanes.iter().map(layout::totals_of).collect();
+        assert_eq!(got, want, "workgroup size {size}");
+    }
 }

@@ -497,7 +497,7 @@ fn simd_lanes_follow_sea_changes() {
     let mut still = sc.clone();
     still.spec.changes.clear();
     let c = &sc.spec.controller;
-    let mut rng = TestRng(0xC4A9_6E5);
+    let mut rng = TestRng(0x0C4A_96E5);
     let mut genomes = c.baseline_gains.to_vec();
     genomes.extend((0..19).flat_map(|_| rng.gains_in(&c.lower, &c.upper)));
     let mut lanes = CpuEvaluator::<f64>::new(&sc, 0).unwrap();
