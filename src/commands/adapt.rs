@@ -54,21 +54,10 @@ fn make_horizon(choice: BackendChoice, sc: &Scenario, threads: usize) -> Result<
             sc, threads,
         )?)),
         BackendChoice::Gpu => Ok(Box::new(GpuHorizonEvaluator::new(sc)?)),
-        BackendChoice::Auto => {
-            let reason = match crate::gpu::probe() {
-                Some(a) if !a.is_software() => match GpuHorizonEvaluator::new(sc) {
-                    Ok(gpu) => return Ok(Box::new(gpu)),
-                    Err(e) => e.to_string(),
-                },
-                Some(a) => format!(
-                    "{} is a CPU-emulated adapter; --backend gpu uses it",
-                    a.describe()
-                ),
-                None => "no GPU adapter found".into(),
-            };
-            eprintln!("note: {reason}; the horizons run on the CPU (f64)");
-            make_horizon(BackendChoice::Cpu, sc, threads)
-        }
+        BackendChoice::Auto => super::auto_backend(
+            || Ok(Box::new(GpuHorizonEvaluator::new(sc)?) as Box<dyn Horizon>),
+            || make_horizon(BackendChoice::Cpu, sc, threads),
+        ),
     }
 }
 

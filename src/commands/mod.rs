@@ -190,3 +190,26 @@ fn write_series(series: &ManeuverSeries, path: &Path) -> Result<()> {
         .map_err(|e| Error::io(path, e))?;
     write_atomic(path, &buf)
 }
+
+/// `--backend auto`: the GPU backend when a real adapter exists and it starts, else the f64 CPU
+/// backend with the reason on stderr. A software rasteriser (lavapipe, device type Cpu)
+/// emulates a GPU on the cores the native CPU backend already uses, so auto only takes real
+/// GPUs.
+pub(crate) fn auto_backend<T>(
+    gpu: impl FnOnce() -> Result<T>,
+    cpu: impl FnOnce() -> Result<T>,
+) -> Result<T> {
+    let reason = match crate::gpu::probe() {
+        Some(a) if !a.is_software() => match gpu() {
+            Ok(backend) => return Ok(backend),
+            Err(e) => e.to_string(),
+        },
+        Some(a) => format!(
+            "{} is a CPU-emulated adapter; --backend gpu uses it",
+            a.describe()
+        ),
+        None => "no GPU adapter found".into(),
+    };
+    eprintln!("note: {reason}; using the CPU backend (f64)");
+    cpu()
+}

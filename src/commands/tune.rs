@@ -100,31 +100,11 @@ pub fn make_evaluator(
         BackendChoice::Cpu => Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?)),
         BackendChoice::CpuF32 => Ok(Box::new(CpuEvaluator::<f32>::new(sc, threads)?)),
         BackendChoice::Gpu => gpu_evaluator(sc),
-        BackendChoice::Auto => auto(
+        BackendChoice::Auto => super::auto_backend(
             || gpu_evaluator(sc),
             || Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?)),
         ),
     }
-}
-
-/// `--backend auto`: the GPU backend when a real adapter exists and it starts, else the f64 CPU
-/// backend with the reason on stderr. A software rasteriser (lavapipe, device type Cpu)
-/// emulates a GPU on the cores the native CPU backend already uses, so auto only takes real
-/// GPUs.
-fn auto<T>(gpu: impl FnOnce() -> Result<T>, cpu: impl FnOnce() -> Result<T>) -> Result<T> {
-    let reason = match crate::gpu::probe() {
-        Some(a) if !a.is_software() => match gpu() {
-            Ok(backend) => return Ok(backend),
-            Err(e) => e.to_string(),
-        },
-        Some(a) => format!(
-            "{} is a CPU-emulated adapter; --backend gpu uses it",
-            a.describe()
-        ),
-        None => "no GPU adapter found".into(),
-    };
-    eprintln!("note: {reason}; using the CPU backend (f64)");
-    cpu()
 }
 
 /// The evaluator for a tune: one scenario, or an ensemble of drawn seas scored as one batch of
@@ -150,7 +130,7 @@ fn make_tune_evaluator(
         BackendChoice::Gpu => gpu()?,
         BackendChoice::CpuF32 => Box::new(CpuEnsemble::<f32>::new(&members, threads)?),
         BackendChoice::Cpu => cpu()?,
-        BackendChoice::Auto => auto(gpu, cpu)?,
+        BackendChoice::Auto => super::auto_backend(gpu, cpu)?,
     };
     Ok(Box::new(EnsembleEvaluator::new(backend, e.aggregate)?))
 }
