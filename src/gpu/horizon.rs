@@ -14,26 +14,25 @@
 //! [`Real::from_f64`]: crate::real::Real::from_f64
 
 use super::layout;
-use super::{
-    pack_genomes, AdapterSummary, GpuContext, GpuDevice, GpuError, RecordRequest, TraceRecord,
-};
-use crate::cost::{CostSummary, CostTotals};
+use super::{AdapterSummary, GpuContext, GpuDevice, GpuError, GpuEvaluator, TraceRecord};
+use crate::cost::CostSummary;
 use crate::error::Result;
-use crate::eval::{Evaluator, Horizon, GENES};
+use crate::eval::{Evaluator, Horizon};
 use crate::scenario::Scenario;
 use crate::sim::{Run, SimParams};
 
-/// Scores candidates from a snapshot over a horizon on a GPU, one lane per candidate.
+/// Scores candidates from a snapshot over a horizon on a GPU, one lane per candidate: a
+/// single-scenario [`GpuEvaluator`] whose one params block is rewritten at every re-tune.
 #[derive(Debug)]
 pub struct GpuHorizonEvaluator {
-    context: GpuContext,
-    /// The horizon's `f32` parameters (their step count and cost length the horizon's).
-    params: SimParams<f32>,
+    /// Its params are the horizon's (their step count and cost length the horizon's).
+    inner: GpuEvaluator,
 }
 
 impl GpuHorizonEvaluator {
     /// Opens the preferred adapter and compiles the kernel; until [`Horizon::retarget`], the
-    /// candidates run `scenario` from t = 0 over its whole length.
+    /// candidates run `scenario` from t = 0 over its whole length (in its first sea: a horizon
+    /// assumes the sea in force).
     pub fn new(scenario: &Scenario) -> Result<Self> {
         let gpu = GpuDevice::request()?;
         Self::with_device(gpu, scenario)
@@ -44,7 +43,9 @@ impl GpuHorizonEvaluator {
         let params = SimParams::<f32>::new(scenario)?;
         let (packed, legs) = layout::pack_params(&params)?;
         let context = GpuContext::new(gpu, &[packed], &legs)?;
-        Ok(GpuHorizonEvaluator { context, params })
+        Ok(GpuHorizonEvaluator {
+            inner: GpuEvaluator { context, params },
+        })
     }
 
     /// Points the candidates at a snapshot already in `f32`: they continue `run` for
@@ -61,24 +62,19 @@ impl GpuHorizonEvaluator {
         }
         let (params, start) = run.horizon(model, horizon_steps);
         let (packed, legs) = layout::pack_params_from(&params, &start)?;
-        self.context.set_scenarios(&[packed], &legs)?;
-        self.params = params;
+        self.inner.context.set_scenarios(&[packed], &legs)?;
+        self.inner.params = params;
         Ok(())
     }
 
     /// The adapter in use.
     pub fn adapter(&self) -> &AdapterSummary {
-        self.context.device().summary()
+        self.inner.adapter()
     }
 
     /// The `f32` parameters of the current horizon.
     pub fn params(&self) -> &SimParams<f32> {
-        &self.params
-    }
-
-    fn summary_of(&self, totals: &CostTotals) -> CostSummary {
-        let c = &self.params.cost;
-        totals.summary(c.steps, f64::from(c.runaway_track), c.dt)
+        self.inner.params()
     }
 
     /// Evaluates `genomes` and records the first `lanes` lanes for up to `steps` steps from the
@@ -90,20 +86,7 @@ impl GpuHorizonEvaluator {
         lanes: usize,
         steps: usize,
     ) -> Result<(Vec<CostSummary>, Vec<Vec<TraceRecord>>)> {
-        let packed = pack_genomes(genomes)?;
-        let steps = steps.min(self.params.cost.steps);
-        let (results, rows) = self
-            .context
-            .run(&packed, Some(RecordRequest { lanes, steps }))?;
-        let summaries = results
-            .iter()
-            .map(|r| self.summary_of(&layout::totals_of(r)))
-            .collect();
-        let traces = rows
-            .chunks(steps + 1)
-            .map(<[TraceRecord]>::to_vec)
-            .collect();
-        Ok((summaries, traces))
+        self.inner.evaluate_traced(genomes, lanes, steps)
     }
 }
 
@@ -113,20 +96,7 @@ impl Evaluator for GpuHorizonEvaluator {
     }
 
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
-        if genomes.len() != out.len() * GENES {
-            return Err(GpuError::Input(format!(
-                "{} genes for {} results: expected {GENES} genes per result",
-                genomes.len(),
-                out.len()
-            ))
-            .into());
-        }
-        let packed = pack_genomes(genomes)?;
-        let (lanes, _) = self.context.run(&packed, None)?;
-        for (slot, lane) in out.iter_mut().zip(&lanes) {
-            *slot = self.summary_of(&layout::totals_of(lane));
-        }
-        Ok(())
+        self.inner.evaluate(genomes, out)
     }
 }
 

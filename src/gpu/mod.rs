@@ -182,7 +182,9 @@ impl GpuEvaluator {
         steps: usize,
     ) -> Result<(Vec<CostSummary>, Vec<Vec<TraceRecord>>)> {
         let packed = pack_genomes(genomes)?;
-        let steps = steps.min(self.params.steps);
+        // The run's own length: for a horizon (`GpuHorizonEvaluator`) the horizon's, not the
+        // absolute last step.
+        let steps = steps.min(self.params.cost.steps);
         let (results, rows) = self
             .context
             .run(&packed, Some(RecordRequest { lanes, steps }))?;
