@@ -188,11 +188,10 @@ fn cpu_horizons_retarget_and_agree_across_precisions() {
     assert!((c.j - a.j).abs() <= 1e-3 * a.j, "f32 {} f64 {}", c.j, a.j);
 }
 
-/// `detune adapt --backend cpu-f32` runs a short voyage end to end and names its horizon
-/// backend in the JSON summary.
-#[test]
-fn adapt_cli_names_its_horizon_backend() {
-    let dir = crate::common::temp_dir("adapt-cpu-f32");
+/// `detune adapt --backend BACKEND --json` on a short voyage (200 s, two re-tunes of NP 6 × 2
+/// generations over 60 s, the baseline as the offline gains): its output and run folder.
+pub(crate) fn short_adapt(backend: &str) -> (std::process::Output, std::path::PathBuf) {
+    let dir = crate::common::temp_dir(&format!("adapt-{backend}"));
     let baseline = detune::scenario::ControllerSpec::default()
         .baseline_gains
         .map(|g| format!("{g:e}"))
@@ -200,7 +199,7 @@ fn adapt_cli_names_its_horizon_backend() {
     let out = crate::common::detune(&[
         "adapt",
         "--backend",
-        "cpu-f32",
+        backend,
         "--scenario",
         "paper-circle",
         "--duration",
@@ -222,6 +221,14 @@ fn adapt_cli_names_its_horizon_backend() {
         "--out",
         dir.to_str().unwrap(),
     ]);
+    (out, dir)
+}
+
+/// `detune adapt --backend cpu-f32` runs a short voyage end to end and names its horizon
+/// backend in the JSON summary.
+#[test]
+fn adapt_cli_names_its_horizon_backend() {
+    let (out, dir) = short_adapt("cpu-f32");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

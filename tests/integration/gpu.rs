@@ -1447,34 +1447,7 @@ fn adapt_cli_runs_its_horizons_on_the_gpu() {
     };
     // Held while the child runs, so no other GPU test shares the device with it.
     let _held = shared;
-    let dir = crate::common::temp_dir("adapt-gpu");
-    let baseline = ControllerSpec::default()
-        .baseline_gains
-        .map(|g| format!("{g:e}"))
-        .join(",");
-    let out = crate::common::detune(&[
-        "adapt",
-        "--backend",
-        "gpu",
-        "--scenario",
-        "paper-circle",
-        "--duration",
-        "200",
-        "--retune-every",
-        "100",
-        "--horizon",
-        "60",
-        "--pop",
-        "6",
-        "--generations",
-        "2",
-        "--offline-gains",
-        &baseline,
-        "--no-plots",
-        "--json",
-        "--out",
-        dir.to_str().expect("utf-8 path"),
-    ]);
+    let (out, dir) = crate::adapt::short_adapt("gpu");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "adapt --backend gpu failed: {stderr}");
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
