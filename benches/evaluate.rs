@@ -3,8 +3,9 @@
 //!
 //! Groups: `evaluate` (cpu-f64 and cpu-f32 SIMD lanes, NP 64 and 1024, all cores), `scalar`
 //! (the scalar f64 reference at NP 64), `lane_layout` (one vector per chunk against the two
-//! interleaved vectors the CPU backend uses, one thread) and `gpu` (skipped, with a note, when
-//! the build has no GPU backend). Runs are 300 s (3000 steps) so a sample stays well under a
+//! interleaved vectors the CPU backend uses, one thread), `gpu` (NP 64 and 1024; skipped, with a
+//! note, without an adapter) and `ensemble` (NP 64 × 16 seas, a robust-tuning generation, per
+//! backend). Runs are 300 s (3000 steps) so a sample stays well under a
 //! second; `detune bench` measures the full 1500 s.
 
 #![allow(
@@ -17,6 +18,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use detune::bench::BenchBackend;
 use detune::cost::CostSummary;
+use detune::ensemble::EnsembleSpec;
 use detune::eval::lanes::{evaluate_chunks, LanePath};
 use detune::eval::Evaluator;
 use detune::real::{Interleave, Lanes};
@@ -99,10 +101,64 @@ fn batches(c: &mut Criterion) {
     });
     group.finish();
 
+    let mut group = c.benchmark_group("gpu");
+    group.sample_size(10);
     match BenchBackend::Gpu.evaluator(&sc, 0) {
-        Ok(_) => eprintln!("gpu: a GPU backend exists but this bench has no group for it yet"),
+        Ok(mut eval) => {
+            for pop in [64usize, 1024] {
+                let g = genomes(&sc, pop);
+                let mut out = vec![CostSummary::default(); pop];
+                group.throughput(Throughput::Elements(pop as u64 * steps));
+                group.bench_with_input(BenchmarkId::new("gpu", pop), &pop, |b, _| {
+                    b.iter(|| match eval.evaluate(black_box(&g), &mut out) {
+                        Ok(()) => black_box(out[0].j),
+                        Err(e) => panic!("evaluate: {e}"),
+                    })
+                });
+            }
+        }
         Err(e) => eprintln!("gpu group skipped: {e}"),
     }
+    group.finish();
+}
+
+/// Robust tuning: one generation of NP 64 candidates over 16 drawn seas (1024 runs) per
+/// backend, as `tune --ensemble 16` batches it.
+fn ensembles(c: &mut Criterion) {
+    let sc = scenario();
+    let seas = match EnsembleSpec::default().draw(&sc, 16, 7) {
+        Ok(m) => m,
+        Err(e) => panic!("ensemble: {e}"),
+    };
+    let pop = 64;
+    let g = genomes(&sc, pop);
+    let mut group = c.benchmark_group("ensemble");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(
+        (pop * seas.len()) as u64 * sc.steps() as u64,
+    ));
+    for backend in [
+        BenchBackend::CpuF64,
+        BenchBackend::CpuF32,
+        BenchBackend::Gpu,
+    ] {
+        let mut eval = match backend.ensemble_evaluator(&seas, 0) {
+            Some(Ok(e)) => e,
+            Some(Err(e)) => {
+                eprintln!("ensemble {} skipped: {e}", backend.name());
+                continue;
+            }
+            None => continue,
+        };
+        let mut out = vec![CostSummary::default(); pop];
+        group.bench_function(BenchmarkId::new(backend.name(), pop * seas.len()), |b| {
+            b.iter(|| match eval.evaluate(black_box(&g), &mut out) {
+                Ok(()) => black_box(out[0].j),
+                Err(e) => panic!("evaluate: {e}"),
+            })
+        });
+    }
+    group.finish();
 }
 
 fn layout<V: Lanes>(c: &mut Criterion, name: &str, pop: usize) {
@@ -140,5 +196,5 @@ fn layouts(c: &mut Criterion) {
     layout::<Interleave<f32x8, 2>>(c, "2xf32x8", 256);
 }
 
-criterion_group!(benches, batches, layouts);
+criterion_group!(benches, batches, ensembles, layouts);
 criterion_main!(benches);
