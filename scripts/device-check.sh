@@ -5,11 +5,13 @@
 # 64 lanes until it saturates, plain and robust-tuning batches, with the CPU backends of the same
 # machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
 # into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
-# workgroups.txt, bench-cpu.txt, summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS and
-# DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
+# workgroups.txt, bench-cpu.txt, summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE,
+# DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS and DETUNE_CHECK_DURATION shrink it for a dry run
+# on lavapipe.
 #
-# Budget: about 7 minutes on an H100 machine after its start (tests ≈ 1 min, GPU sweep ≈ 3 min,
-# workgroup sweep ≈ 1 min, CPU rows ≈ 1 min); every stage has its own timeout so one slow stage cannot eat the rest.
+# Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (150 + 180 +
+# 5 × 30 + 90 s) keep the worst case under the device tool's 600 s per command, so run it with
+# timeout_s 600 and one slow stage cannot eat the rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-/tmp/detune-device}
@@ -36,14 +38,14 @@ log "gpu: $(head -2 "$out/gpu.txt" | tail -1); VK_DRIVER_FILES=${VK_DRIVER_FILES
 # 1. Agreement: every GPU test (fresh runs, trajectories, horizons, sea changes, ensembles) and
 # the DE-on-GPU comparison, against the CPU f32 and f64 paths.
 log "tests"
-DETUNE_REQUIRE_GPU=1 timeout 300 "$bin/integration" gpu:: ensemble:: --test-threads 2 --nocapture \
+DETUNE_REQUIRE_GPU=1 timeout 150 "$bin/integration" gpu:: ensemble:: --test-threads 2 --nocapture \
   > "$out/tests.txt" 2>&1
 log "tests rc=$? ($(grep -E '^test result' "$out/tests.txt" | tail -1))"
 
 # 2. GPU throughput until it saturates: 300 s runs (3000 steps) so large batches are not launch
 # bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas.
 log "gpu sweep"
-timeout 240 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+timeout 180 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_POPS:-64,1024,4096,16384,65536,262144,1048576}" \
   --ensemble "${DETUNE_CHECK_ENSEMBLE:-64,1024}" --json \
   > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
@@ -53,7 +55,7 @@ log "gpu sweep rc=$?"
 # (the kernel reads DETUNE_GPU_WORKGROUP_SIZE; results do not depend on it).
 log "workgroup sweep"
 for size in 32 64 128 256 512; do
-  DETUNE_GPU_WORKGROUP_SIZE=$size timeout 60 "$bin/detune" bench --backend gpu \
+  DETUNE_GPU_WORKGROUP_SIZE=$size timeout 30 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
     --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/workgroup $size: /" \
     | tee -a "$out/workgroups.txt"
@@ -61,7 +63,7 @@ done
 
 # 4. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
 log "cpu rows"
-timeout 150 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+timeout 90 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_CPU_POPS:-1024,16384}" --ensemble 64 > "$out/bench-cpu.txt" 2>&1
 log "cpu rows rc=$?"
 grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"
