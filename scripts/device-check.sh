@@ -10,8 +10,7 @@
 # on lavapipe.
 #
 # Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (150 + 180 +
-# 5 × 30 + 90 s) keep the worst case under the device tool's 600 s per command, so run it with
-# timeout_s 600 and one slow stage cannot eat the rest.
+# 5 × 30 + 90 s) keep the worst case under 10 minutes, and one slow stage cannot eat the rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-/tmp/detune-device}
