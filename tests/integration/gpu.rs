@@ -1545,3 +1545,63 @@ fn workgroup_size_changes_no_result() {
         assert_eq!(got, want, "workgroup size {size}");
     }
 }
+
+/// `detune bench --backend gpu` names the adapter and the workgroup size it measured with, has
+/// a GPU row per population and a robust-tuning row; `DETUNE_GPU_WORKGROUP_SIZE` picks the size,
+/// and a size that is not a power of two is an error naming the variable.
+#[test]
+fn gpu_bench_reports_its_adapter_and_workgroup_size() {
+    let Some(shared) = shared_gpu("gpu_bench_reports_its_adapter_and_workgroup_size") else {
+        return;
+    };
+    // Held while the children run, so no other GPU test shares the device with them.
+    let _held = shared;
+    let bench = |size: Option<&str>| {
+        let mut cmd = std::process::Command::new(crate::common::detune_bin());
+        cmd.args([
+            "bench",
+            "--backend",
+            "gpu",
+            "--pop",
+            "8",
+            "--duration",
+            "10",
+            "--reps",
+            "1",
+            "--ensemble",
+            "2",
+            "--ensemble-pop",
+            "4",
+            "--json",
+        ]);
+        if let Some(size) = size {
+            cmd.env("DETUNE_GPU_WORKGROUP_SIZE", size);
+        }
+        cmd.output().expect("run detune")
+    };
+    for (size, want) in [(None, 64), (Some("32"), 32)] {
+        let out = bench(size);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        assert!(
+            v["gpu"]["adapter"].as_str().is_some_and(|a| !a.is_empty()),
+            "{v}"
+        );
+        assert_eq!(v["gpu"]["workgroup_size"], want);
+        let rows = v["rows"].as_array().expect("rows");
+        assert!(rows
+            .iter()
+            .any(|r| r["backend"] == "gpu" && r["members"] == 1));
+        assert!(rows
+            .iter()
+            .any(|r| r["backend"] == "gpu" && r["members"] == 2 && r["pop"] == 4));
+    }
+    let out = bench(Some("48"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("DETUNE_GPU_WORKGROUP_SIZE") && stderr.contains("power of two"),
+        "{stderr}"
+    );
+}
