@@ -229,9 +229,7 @@ pub(crate) fn short_adapt(backend: &str) -> (std::process::Output, std::path::Pa
 #[test]
 fn adapt_cli_names_its_horizon_backend() {
     let (out, dir) = short_adapt("cpu-f32");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = crate::common::json_stdout(&out);
     assert_eq!(v["backend"], "cpu-f32 horizon (2 threads)");
     assert_eq!(v["retunes"].as_array().map(Vec::len), Some(2));
     let _ = std::fs::remove_dir_all(&dir);

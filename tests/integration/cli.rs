@@ -27,12 +27,7 @@ fn clap_definition_is_consistent() {
 #[test]
 fn simulate_json_has_the_documented_keys() {
     let out = detune(&["simulate", "--baseline", "--duration", "120", "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = crate::common::json_stdout(&out);
     for key in [
         "J",
         "gains",

@@ -49,6 +49,15 @@ pub(crate) fn detune_bin() -> PathBuf {
     )
 }
 
+/// The JSON a run printed on stdout; fails the test, with the run's stderr, if the run failed
+/// or printed something else.
+pub(crate) fn json_stdout(out: &std::process::Output) -> serde_json::Value {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the run failed: {stderr}");
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("no JSON on stdout ({e}): {stderr}"))
+}
+
 /// The path of a file in `tests/data/`.
 pub(crate) fn data_path(name: &str) -> PathBuf {
     repo_root().join("tests").join("data").join(name)

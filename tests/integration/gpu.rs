@@ -1448,9 +1448,7 @@ fn adapt_cli_runs_its_horizons_on_the_gpu() {
     // Held while the child runs, so no other GPU test shares the device with it.
     let _held = shared;
     let (out, dir) = crate::adapt::short_adapt("gpu");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "adapt --backend gpu failed: {stderr}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    let v = crate::common::json_stdout(&out);
     let backend = v["backend"].as_str().expect("backend named");
     assert!(backend.starts_with("gpu horizon ("), "{backend}");
     let retunes = v["retunes"].as_array().expect("retunes");
@@ -1581,9 +1579,7 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
     };
     for (size, want) in [(None, 64), (Some("32"), 32)] {
         let out = bench(size);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success(), "{stderr}");
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        let v = crate::common::json_stdout(&out);
         assert!(
             v["gpu"]["adapter"].as_str().is_some_and(|a| !a.is_empty()),
             "{v}"

@@ -427,12 +427,7 @@ fn bench_reports_rows_and_rejects_bad_flags() {
         "8",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = crate::common::json_stdout(&out);
     for key in [
         "device",
         "commit",
