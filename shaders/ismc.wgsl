@@ -21,17 +21,17 @@ fn ismc_rudder_rate(
     integ: f32,
 ) -> IsmcOutput {
     let th_y = real_tanh(k[0] * e.y_e);
-    let sigma1 = k[1] * th_y + rates.y_e_dot;
-    let sigma1_dot = k[0] * k[1] * (1.0 - th_y * th_y) * rates.y_e_dot + rates.y_e_ddot;
+    let sigma1 = fma(k[1], th_y, rates.y_e_dot);
+    let sigma1_dot = fma(k[0] * k[1] * fma(-th_y, th_y, 1.0), rates.y_e_dot, rates.y_e_ddot);
     let th1 = real_tanh(sigma1);
-    let sigma2 = e.phi_e + k[2] * integ;
-    let sigma2_dot = rates.phi_e_dot + k[2] * th1;
+    let sigma2 = fma(k[2], integ, e.phi_e);
+    let sigma2_dot = fma(k[2], th1, rates.phi_e_dot);
     let th2 = real_tanh(sigma2);
-    let sigma3 = k[3] * th2 + sigma2_dot;
-    let sigma2_ddot = yaw_acc - rates.phi_r_ddot + k[2] * (1.0 - th1 * th1) * sigma1_dot;
-    let sigma3_dot = k[3] * (1.0 - th2 * th2) * sigma2_dot + sigma2_ddot;
-    let sigma4 = k[4] * real_tanh(sigma3) + sigma3_dot;
-    let rudder_rate_cmd = -k[5] * sigma4 - epsilon * real_tanh(sigma4);
+    let sigma3 = fma(k[3], th2, sigma2_dot);
+    let sigma2_ddot = fma(k[2] * fma(-th1, th1, 1.0), sigma1_dot, yaw_acc - rates.phi_r_ddot);
+    let sigma3_dot = fma(k[3] * fma(-th2, th2, 1.0), sigma2_dot, sigma2_ddot);
+    let sigma4 = fma(k[4], real_tanh(sigma3), sigma3_dot);
+    let rudder_rate_cmd = fma(-k[5], sigma4, -(epsilon * real_tanh(sigma4)));
     return IsmcOutput(
         vec4<f32>(sigma1, sigma2, sigma3, sigma4),
         vec3<f32>(sigma1_dot, sigma2_dot, sigma3_dot),

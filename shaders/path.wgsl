@@ -29,9 +29,10 @@ fn path_errors(leg: Leg, min_radius: f32, x: f32, y: f32, cos_psi: f32, sin_psi:
     if (leg.kind == LEG_ARC) {
         let dx = x - leg.px;
         let dy = y - leg.py;
-        let rho = max(sqrt(dx * dx + dy * dy), min_radius);
-        let nx = dx / rho;
-        let ny = dy / rho;
+        let rho = max(sqrt(fma(dx, dx, dy * dy)), min_radius);
+        let inv_rho = 1.0 / rho;
+        let nx = dx * inv_rho;
+        let ny = dy * inv_rho;
         tangent = vec2<f32>(-leg.turn_sign * ny, leg.turn_sign * nx);
         y_e = leg.turn_sign * (leg.radius - rho);
         curvature = leg.curvature;
@@ -39,13 +40,13 @@ fn path_errors(leg: Leg, min_radius: f32, x: f32, y: f32, cos_psi: f32, sin_psi:
     } else {
         let dx = x - leg.px;
         let dy = y - leg.py;
-        y_e = dy * leg.tx - dx * leg.ty;
-        along = dx * leg.tx + dy * leg.ty;
+        y_e = fma(dy, leg.tx, -(dx * leg.ty));
+        along = fma(dx, leg.tx, dy * leg.ty);
         tangent = vec2<f32>(leg.tx, leg.ty);
         curvature = 0.0;
     }
-    let sin_phi_e = tangent.x * sin_psi - tangent.y * cos_psi;
-    let cos_phi_e = tangent.x * cos_psi + tangent.y * sin_psi;
+    let sin_phi_e = fma(tangent.x, sin_psi, -(tangent.y * cos_psi));
+    let cos_phi_e = fma(tangent.x, cos_psi, tangent.y * sin_psi);
     // (sin φ_e, cos φ_e) is a unit vector, so atan2 never sees (0, 0).
     return PathErrors(y_e, real_atan2(sin_phi_e, cos_phi_e), sin_phi_e, cos_phi_e, tangent, curvature, along);
 }
@@ -66,18 +67,18 @@ fn error_rates(e: PathErrors, vel: vec3<f32>, acc: vec3<f32>, current: vec2<f32>
     let s = e.sin_phi_e;
     let c = e.cos_phi_e;
     let kappa = e.curvature;
-    let cur_along = current.x * e.tangent.x + current.y * e.tangent.y;
-    let cur_across = current.y * e.tangent.x - current.x * e.tangent.y;
-    let inv_scale = 1.0 / (1.0 - kappa * e.y_e);
+    let cur_along = fma(current.x, e.tangent.x, current.y * e.tangent.y);
+    let cur_across = fma(current.y, e.tangent.x, -(current.x * e.tangent.y));
+    let inv_scale = 1.0 / fma(-kappa, e.y_e, 1.0);
 
-    let y_e_dot = u * s + v * c + cur_across;
-    let s_dot = (u * c - v * s + cur_along) * inv_scale;
+    let across = fma(u, s, v * c);
+    let along = fma(u, c, -(v * s));
+    let y_e_dot = across + cur_across;
+    let s_dot = (along + cur_along) * inv_scale;
     let phi_r_dot = kappa * s_dot;
     let phi_e_dot = r - phi_r_dot;
-    let y_e_ddot = du * s + dv * c + (u * c - v * s) * phi_e_dot - cur_along * phi_r_dot;
-    let s_ddot = (du * c - dv * s - (u * s + v * c) * phi_e_dot
-        + cur_across * phi_r_dot
-        + s_dot * kappa * y_e_dot)
+    let y_e_ddot = fma(along, phi_e_dot, fma(dv, c, fma(du, s, -(cur_along * phi_r_dot))));
+    let s_ddot = fma(s_dot * kappa, y_e_dot, fma(cur_across, phi_r_dot, fma(-across, phi_e_dot, fma(-dv, s, du * c))))
         * inv_scale;
     return ErrorRates(y_e_dot, s_dot, phi_r_dot, phi_e_dot, y_e_ddot, kappa * s_ddot);
 }

@@ -41,7 +41,7 @@ const ATAN2_TINY: f32 = 1e-30;
 
 // Twin of `wrap_angle`: a to (−π, π], as a − 2π⌈(a − π)/2π⌉ written with floor.
 fn wrap_angle(a: f32) -> f32 {
-    return a + TAU * floor((PI - a) / TAU);
+    return fma(TAU, floor((PI - a) / TAU), a);
 }
 
 // Twin of `Real::sin_cos`: (sin x, cos x).

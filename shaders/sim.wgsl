@@ -32,29 +32,34 @@ struct ClosedLoop {
 // Twin of `State::add_scaled`: s + h·d.
 fn state_add_scaled(s: State, d: State, h: f32) -> State {
     return State(
-        s.x + h * d.x,
-        s.y + h * d.y,
-        s.psi + h * d.psi,
-        s.u + h * d.u,
-        s.v + h * d.v,
-        s.r + h * d.r,
-        s.delta + h * d.delta,
-        s.integ + h * d.integ,
+        fma(h, d.x, s.x),
+        fma(h, d.y, s.y),
+        fma(h, d.psi, s.psi),
+        fma(h, d.u, s.u),
+        fma(h, d.v, s.v),
+        fma(h, d.r, s.r),
+        fma(h, d.delta, s.delta),
+        fma(h, d.integ, s.integ),
     );
 }
 
-// Twin of `State::rk4_combine`: s + dt/6 (k1 + 2 k2 + 2 k3 + k4).
+// One component of `State::rk4_combine`: x + w (a + 2 (b + c) + d).
+fn rk4_component(x: f32, w: f32, a: f32, b: f32, c: f32, d: f32) -> f32 {
+    return fma(w, fma(2.0, b + c, a + d), x);
+}
+
+// Twin of `State::rk4_combine`: s + dt/6 (k1 + 2 (k2 + k3) + k4).
 fn state_rk4_combine(s: State, k1: State, k2: State, k3: State, k4: State, dt: f32) -> State {
     let w = dt / 6.0;
     return State(
-        s.x + w * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
-        s.y + w * (k1.y + 2.0 * k2.y + 2.0 * k3.y + k4.y),
-        s.psi + w * (k1.psi + 2.0 * k2.psi + 2.0 * k3.psi + k4.psi),
-        s.u + w * (k1.u + 2.0 * k2.u + 2.0 * k3.u + k4.u),
-        s.v + w * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
-        s.r + w * (k1.r + 2.0 * k2.r + 2.0 * k3.r + k4.r),
-        s.delta + w * (k1.delta + 2.0 * k2.delta + 2.0 * k3.delta + k4.delta),
-        s.integ + w * (k1.integ + 2.0 * k2.integ + 2.0 * k3.integ + k4.integ),
+        rk4_component(s.x, w, k1.x, k2.x, k3.x, k4.x),
+        rk4_component(s.y, w, k1.y, k2.y, k3.y, k4.y),
+        rk4_component(s.psi, w, k1.psi, k2.psi, k3.psi, k4.psi),
+        rk4_component(s.u, w, k1.u, k2.u, k3.u, k4.u),
+        rk4_component(s.v, w, k1.v, k2.v, k3.v, k4.v),
+        rk4_component(s.r, w, k1.r, k2.r, k3.r, k4.r),
+        rk4_component(s.delta, w, k1.delta, k2.delta, k3.delta, k4.delta),
+        rk4_component(s.integ, w, k1.integ, k2.integ, k3.integ, k4.integ),
     );
 }
 
@@ -71,8 +76,8 @@ fn plant_rates(ship: MmgParams, env: EnvParams, s: State, delta: f32, t: f32) ->
     let acc = accelerations(ship, s.u, s.v, s.r, force);
     return PlantRates(
         vec2<f32>(
-            s.u * cos_psi - s.v * sin_psi + env.current_n,
-            s.u * sin_psi + s.v * cos_psi + env.current_e,
+            fma(-s.v, sin_psi, fma(s.u, cos_psi, env.current_n)),
+            fma(s.v, cos_psi, fma(s.u, sin_psi, env.current_e)),
         ),
         acc,
         vec2<f32>(cos_psi, sin_psi),

@@ -585,6 +585,8 @@ pub struct OpCounts {
     pub sub: f64,
     /// Multiplications.
     pub mul: f64,
+    /// Fused multiply-adds (two flops each).
+    pub fma: f64,
     /// Divisions.
     pub div: f64,
     /// Negations (a sign flip, not a flop).
@@ -617,9 +619,9 @@ pub const FLOPS_PER_CALL: [(&str, [f64; 2]); 4] = [
 ];
 
 impl OpCounts {
-    /// Arithmetic flops (add, sub, mul, div, sqrt; each 1).
+    /// Arithmetic flops (add, sub, mul, div, sqrt: 1 each; fused multiply-add: 2).
     pub fn arithmetic(&self) -> f64 {
-        self.add + self.sub + self.mul + self.div + self.sqrt
+        self.add + self.sub + self.mul + 2.0 * self.fma + self.div + self.sqrt
     }
 
     /// Flops of one instance-step with the transcendentals expanded per [`FLOPS_PER_CALL`];
@@ -644,6 +646,7 @@ impl OpCounts {
             add: m(a.add, b.add),
             sub: m(a.sub, b.sub),
             mul: m(a.mul, b.mul),
+            fma: m(a.fma, b.fma),
             div: m(a.div, b.div),
             neg: m(a.neg, b.neg),
             sqrt: m(a.sqrt, b.sqrt),
@@ -720,6 +723,13 @@ impl Real for Tally {
     type Mask = bool;
     fn from_f64(x: f64) -> Self {
         Tally(x)
+    }
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        tally(|c| c.fma += 1.0);
+        Tally(self.0.mul_add(a.0, b.0))
+    }
+    fn flip_sign(self) -> Self {
+        -self
     }
     fn sqrt(self) -> Self {
         tally(|c| c.sqrt += 1.0);
@@ -1235,12 +1245,13 @@ impl BenchReport {
         );
         let o = &self.op_counts;
         s += &format!(
-            "one instance-step: {:.0} add, {:.0} sub, {:.0} mul, {:.0} div, {:.0} sqrt, \
+            "one instance-step: {:.0} add, {:.0} sub, {:.0} mul, {:.0} fma, {:.0} div, {:.0} sqrt, \
              {:.0} sin_cos, {:.0} atan2, {:.0} exp, {:.0} tanh; {:.0} abs/floor/min/max, \
              {:.0} compares, {:.0} selects\n",
             o.add,
             o.sub,
             o.mul,
+            o.fma,
             o.div,
             o.sqrt,
             o.sin_cos,

@@ -19,7 +19,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::real::{wrap_angle, Real};
+use crate::real::{sum_of_products, wrap_angle, Real};
 use crate::ship::ShipParams;
 
 /// Standard gravity [m/s²].
@@ -317,26 +317,28 @@ impl<T: Real> EnvConsts<T> {
     }
 }
 
-/// sin z / z, with its Taylor series near 0.
+/// The two shape functions of the first-order wave force, sin z / z and
+/// (z cos z − sin z)/z², each with its Taylor series near 0, sharing one division.
 #[inline(always)]
-fn sinc<T: Real>(z: T, sin_z: T) -> T {
-    let small = z.abs().lt(T::from_f64(TAYLOR_LIMIT));
+fn wave_shapes<T: Real>(z: T, sin_z: T, cos_z: T) -> (T, T) {
+    let f = T::from_f64;
+    let small = z.abs().lt(f(TAYLOR_LIMIT));
     let z2 = z * z;
-    let series = T::one() - z2 * (T::from_f64(1.0 / 6.0) - z2 * T::from_f64(1.0 / 120.0));
-    let safe_z = T::select(small, T::one(), z);
-    T::select(small, series, sin_z / safe_z)
-}
-
-/// (z cos z − sin z)/z², with its Taylor series near 0.
-#[inline(always)]
-fn wave_moment_shape<T: Real>(z: T, sin_z: T, cos_z: T) -> T {
-    let small = z.abs().lt(T::from_f64(TAYLOR_LIMIT));
-    let z2 = z * z;
-    let series = z
-        * (T::from_f64(-1.0 / 3.0)
-            + z2 * (T::from_f64(1.0 / 30.0) - z2 * T::from_f64(1.0 / 840.0)));
-    let safe_z = T::select(small, T::one(), z);
-    T::select(small, series, (z * cos_z - sin_z) / (safe_z * safe_z))
+    let inv_z = T::one() / T::select(small, T::one(), z);
+    let sinc_series = z2
+        .mul_add(f(1.0 / 120.0), f(-1.0 / 6.0))
+        .mul_add(z2, T::one());
+    let moment_series = z * z2
+        .mul_add(f(-1.0 / 840.0), f(1.0 / 30.0))
+        .mul_add(z2, f(-1.0 / 3.0));
+    (
+        T::select(small, sinc_series, sin_z * inv_z),
+        T::select(
+            small,
+            moment_series,
+            z.mul_add(cos_z, -sin_z) * inv_z * inv_z,
+        ),
+    )
 }
 
 /// Current velocity in body axes (u_c, v_c) [m/s] for heading (cos ψ, sin ψ).
@@ -353,9 +355,9 @@ pub fn wind_forces<T: Real>(env: &EnvConsts<T>, u: T, v: T, cos_psi: T, sin_psi:
     // Ship over ground minus air over ground, in body axes.
     let rel_n = env.current[0] - env.wind[0];
     let rel_e = env.current[1] - env.wind[1];
-    let u_rw = u + rel_n * cos_psi + rel_e * sin_psi;
-    let v_rw = v + rel_e * cos_psi - rel_n * sin_psi;
-    let v_rel = (u_rw * u_rw + v_rw * v_rw).sqrt();
+    let u_rw = sum_of_products(u, [(rel_n, cos_psi), (rel_e, sin_psi)]);
+    let v_rw = sum_of_products(v, [(rel_e, cos_psi), (-rel_n, sin_psi)]);
+    let v_rel = u_rw.mul_add(u_rw, v_rw * v_rw).sqrt();
     let [fx, fy, fn_] = env.wind_factors;
     [fx * v_rel * u_rw, fy * v_rel * v_rw, fn_ * u_rw * v_rw]
 }
@@ -373,24 +375,29 @@ pub fn wave_forces<T: Real>(
 ) -> [T; 3] {
     let [mu_c, mu_s] = env.wave_dir;
     // Encounter angle χ = ψ − μ (0 = following seas).
-    let cos_chi = cos_psi * mu_c + sin_psi * mu_s;
-    let sin_chi = sin_psi * mu_c - cos_psi * mu_s;
+    let cos_chi = cos_psi.mul_add(mu_c, sin_psi * mu_s);
+    let sin_chi = sin_psi.mul_add(mu_c, -(cos_psi * mu_s));
     let b = env.wave_half_kl_kb[0] * cos_chi;
     let c = env.wave_half_kl_kb[1] * sin_chi;
     let (sin_b, cos_b) = b.sin_cos();
     let (sin_c, cos_c) = c.sin_cos();
+    let (sinc_b, moment_b) = wave_shapes(b, sin_b, cos_b);
+    let (sinc_c, moment_c) = wave_shapes(c, sin_c, cos_c);
     // Reduced before sin/cos so f32 keeps its accuracy late in a run.
-    let theta = wrap_angle(env.wave_omega * t - (env.wave_number[0] * x + env.wave_number[1] * y));
+    let [k_n, k_e] = env.wave_number;
+    let theta = wrap_angle(env.wave_omega.mul_add(t, -k_n.mul_add(x, k_e * y)));
     let (sin_theta, cos_theta) = theta.sin_cos();
     let [f0, f1, f2, f3] = env.wave_first;
-    let x1 = f0 * sin_b * sinc(c, sin_c) * sin_theta;
-    let y1 = f1 * sinc(b, sin_b) * sin_c * sin_theta;
-    let n1 = (f2 * sin_b * wave_moment_shape(c, sin_c, cos_c)
-        - f3 * sin_c * wave_moment_shape(b, sin_b, cos_b))
-        * cos_theta;
+    let x1 = f0 * sin_b * sinc_c * sin_theta;
+    let y1 = f1 * sinc_b * sin_c * sin_theta;
+    let n1 = (f2 * sin_b).mul_add(moment_c, -(f3 * sin_c * moment_b)) * cos_theta;
     // sin(μ − ψ) = −sin χ: the drift pushes the ship the way the waves travel.
     let [d0, d1, d2] = env.wave_drift;
-    [x1 + d0 * cos_chi, y1 - d1 * sin_chi, n1 - d2 * sin_chi]
+    [
+        d0.mul_add(cos_chi, x1),
+        (-d1).mul_add(sin_chi, y1),
+        (-d2).mul_add(sin_chi, n1),
+    ]
 }
 
 #[cfg(test)]
@@ -401,17 +408,11 @@ mod tests {
     fn taylor_branches_join_the_closed_forms() {
         for &z in &[0.0999_f64, 0.1001, -0.0999, -0.1001] {
             let (s, c) = z.sin_cos();
-            let series_side = if z.abs() < TAYLOR_LIMIT {
-                sinc(z, s)
-            } else {
-                s / z
-            };
-            assert!((series_side - s / z).abs() < 1e-9);
-            let g = wave_moment_shape(z, s, c);
+            let (sinc, g) = wave_shapes(z, s, c);
+            assert!((sinc - s / z).abs() < 1e-9);
             let exact = (z * c - s) / (z * z);
             assert!((g - exact).abs() < 1e-9, "z={z}: {g} vs {exact}");
         }
-        assert_eq!(sinc(0.0_f64, 0.0), 1.0);
-        assert_eq!(wave_moment_shape(0.0_f64, 0.0, 1.0), 0.0);
+        assert_eq!(wave_shapes(0.0_f64, 0.0, 1.0), (1.0, 0.0));
     }
 }

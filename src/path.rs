@@ -17,7 +17,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::real::Real;
+use crate::real::{sum_of_products, Real};
 
 /// Most legs a polyline may have (the GPU keeps them in a fixed-size table).
 pub const MAX_LEGS: usize = 64;
@@ -248,8 +248,8 @@ pub fn path_errors<T: Real>(leg: &Leg<T>, x: T, y: T, cos_psi: T, sin_psi: T) ->
         } => {
             let (dx, dy) = (x - origin[0], y - origin[1]);
             // Starboard normal of t̂ = (t_n, t_e) is (−t_e, t_n).
-            let y_e = dy * tangent[0] - dx * tangent[1];
-            let along = dx * tangent[0] + dy * tangent[1];
+            let y_e = dy.mul_add(tangent[0], -(dx * tangent[1]));
+            let along = dx.mul_add(tangent[0], dy * tangent[1]);
             (y_e, tangent, T::zero(), along)
         }
         Leg::Arc {
@@ -259,15 +259,16 @@ pub fn path_errors<T: Real>(leg: &Leg<T>, x: T, y: T, cos_psi: T, sin_psi: T) ->
             curvature,
         } => {
             let (dx, dy) = (x - center[0], y - center[1]);
-            let rho = (dx * dx + dy * dy).sqrt().max(T::from_f64(MIN_RADIUS));
-            let (nx, ny) = (dx / rho, dy / rho);
+            let rho = dx.mul_add(dx, dy * dy).sqrt().max(T::from_f64(MIN_RADIUS));
+            let inv_rho = T::one() / rho;
+            let (nx, ny) = (dx * inv_rho, dy * inv_rho);
             // Clockwise travel: the bearing from the centre increases, t̂ = (−n_e, n_n).
             let tangent = [-turn_sign * ny, turn_sign * nx];
             (turn_sign * (radius - rho), tangent, curvature, T::zero())
         }
     };
-    let sin_phi_e = tangent[0] * sin_psi - tangent[1] * cos_psi;
-    let cos_phi_e = tangent[0] * cos_psi + tangent[1] * sin_psi;
+    let sin_phi_e = tangent[0].mul_add(sin_psi, -(tangent[1] * cos_psi));
+    let cos_phi_e = tangent[0].mul_add(cos_psi, tangent[1] * sin_psi);
     PathErrors {
         y_e,
         phi_e: sin_phi_e.atan2(cos_phi_e),
@@ -381,19 +382,31 @@ pub fn error_rates<T: Real>(
     let (s, c) = (e.sin_phi_e, e.cos_phi_e);
     let kappa = e.curvature;
     // Current along and across the path: V_c cos(β_c − φ_r), V_c sin(β_c − φ_r).
-    let cur_along = current[0] * e.tangent[0] + current[1] * e.tangent[1];
-    let cur_across = current[1] * e.tangent[0] - current[0] * e.tangent[1];
-    let inv_scale = T::one() / (T::one() - kappa * e.y_e);
+    let [t_n, t_e] = e.tangent;
+    let cur_along = current[0].mul_add(t_n, current[1] * t_e);
+    let cur_across = current[1].mul_add(t_n, -(current[0] * t_e));
+    let inv_scale = T::one() / (-kappa).mul_add(e.y_e, T::one());
 
-    let y_e_dot = u * s + v * c + cur_across;
-    let s_dot = (u * c - v * s + cur_along) * inv_scale;
+    // The ship's velocity through the water across and along the path.
+    let across = u.mul_add(s, v * c);
+    let along = u.mul_add(c, -(v * s));
+    let y_e_dot = across + cur_across;
+    let s_dot = (along + cur_along) * inv_scale;
     let phi_r_dot = kappa * s_dot;
     let phi_e_dot = r - phi_r_dot;
-    let y_e_ddot = du * s + dv * c + (u * c - v * s) * phi_e_dot - cur_along * phi_r_dot;
-    let s_ddot = (du * c - dv * s - (u * s + v * c) * phi_e_dot
-        + cur_across * phi_r_dot
-        + s_dot * kappa * y_e_dot)
-        * inv_scale;
+    let y_e_ddot = sum_of_products(
+        -(cur_along * phi_r_dot),
+        [(du, s), (dv, c), (along, phi_e_dot)],
+    );
+    let s_ddot = sum_of_products(
+        du * c,
+        [
+            (-dv, s),
+            (-across, phi_e_dot),
+            (cur_across, phi_r_dot),
+            (s_dot * kappa, y_e_dot),
+        ],
+    ) * inv_scale;
     ErrorRates {
         y_e_dot,
         s_dot,

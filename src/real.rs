@@ -76,6 +76,17 @@ pub trait Real:
 
     /// Converts a model constant. This is the one place where `f64` data become `T`.
     fn from_f64(x: f64) -> Self;
+    /// `self · a + b`, rounded once (a fused multiply-add). Written explicitly where the model
+    /// multiplies and adds, so every path fuses the same operations: the scalar types call
+    /// `mul_add` (the FMA instruction where the target has it, otherwise libm's correctly rounded
+    /// `fma`, so the result does not depend on the build), the lanes the vector FMA, the shader
+    /// WGSL `fma`. The compiler is never left to contract `a * b + c` itself: its choice would
+    /// depend on the inlining context and so on the batch a candidate is evaluated in.
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    /// −self, by flipping the sign bit. The lane types need it: `wide`'s `Neg` computes 0 − x,
+    /// a subtraction the compiler may not fold into a fused multiply-add (it differs from −x in
+    /// the sign of a zero), so [`Interleave`] negates with this.
+    fn flip_sign(self) -> Self;
     /// Square root.
     fn sqrt(self) -> Self;
     /// Sine and cosine together.
@@ -144,6 +155,14 @@ macro_rules! impl_real_for_float {
             )]
             fn from_f64(x: f64) -> Self {
                 x as $t
+            }
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                <$t>::mul_add(self, a, b)
+            }
+            #[inline(always)]
+            fn flip_sign(self) -> Self {
+                -self
             }
             #[inline(always)]
             fn sqrt(self) -> Self {
@@ -331,6 +350,17 @@ macro_rules! impl_real_for_simd {
                 // scalar model of the same precision uses.
                 <$v>::splat(<$elem as Real>::from_f64(x))
             }
+            // `wide` fuses where the target has FMA (x86-64-v3, aarch64) and otherwise multiplies
+            // and adds: such a build's lanes round differently from its scalar path, as they
+            // already do through their polynomial transcendentals.
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                <$v>::mul_add(self, a, b)
+            }
+            #[inline(always)]
+            fn flip_sign(self) -> Self {
+                self ^ <$v>::splat(-0.0)
+            }
             #[inline(always)]
             fn sqrt(self) -> Self {
                 <$v>::sqrt(self)
@@ -422,11 +452,13 @@ macro_rules! impl_real_for_simd {
 #[inline(always)]
 fn tanh_fraction_f64(z: f64x4) -> (f64x4, f64x4) {
     let c = |x: f64| f64x4::splat(x);
-    let p = ((c(-9.643_991_794_250_522e-1) * z + c(-9.928_772_310_019_186e1)) * z
-        + c(-1.614_687_684_417_084_5e3))
+    let p = c(-9.643_991_794_250_522e-1)
+        .mul_add(z, c(-9.928_772_310_019_186e1))
+        .mul_add(z, c(-1.614_687_684_417_084_5e3))
         * z;
-    let q = ((z + c(1.128_116_784_916_329_3e2)) * z + c(2.235_488_390_601_004_6e3)) * z
-        + c(4.844_063_053_251_255e3);
+    let q = (z + c(1.128_116_784_916_329_3e2))
+        .mul_add(z, c(2.235_488_390_601_004_6e3))
+        .mul_add(z, c(4.844_063_053_251_255e3));
     (p, q)
 }
 
@@ -434,10 +466,11 @@ fn tanh_fraction_f64(z: f64x4) -> (f64x4, f64x4) {
 #[inline(always)]
 fn tanh_fraction_f32(z: f32x8) -> (f32x8, f32x8) {
     let c = |x: f32| f32x8::splat(x);
-    let p = ((((c(-5.704_988_7e-3) * z + c(2.063_909e-2)) * z + c(-5.373_971_6e-2)) * z
-        + c(1.333_144_2e-1))
-        * z
-        + c(-3.333_328e-1))
+    let p = c(-5.704_988_7e-3)
+        .mul_add(z, c(2.063_909e-2))
+        .mul_add(z, c(-5.373_971_6e-2))
+        .mul_add(z, c(1.333_144_2e-1))
+        .mul_add(z, c(-3.333_328e-1))
         * z;
     (p, c(1.0))
 }
@@ -511,7 +544,7 @@ impl<V: Real, const N: usize> Neg for Interleave<V, N> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        Interleave(self.0.map(|v| -v))
+        self.flip_sign()
     }
 }
 
@@ -520,6 +553,14 @@ impl<V: Real, const N: usize> Real for Interleave<V, N> {
     #[inline(always)]
     fn from_f64(x: f64) -> Self {
         Interleave([V::from_f64(x); N])
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        Interleave(std::array::from_fn(|i| self.0[i].mul_add(a.0[i], b.0[i])))
+    }
+    #[inline(always)]
+    fn flip_sign(self) -> Self {
+        Interleave(self.0.map(V::flip_sign))
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -614,7 +655,16 @@ pub fn wrap_angle<T: Real>(a: T) -> T {
     let two_pi = T::from_f64(std::f64::consts::TAU);
     let pi = T::from_f64(std::f64::consts::PI);
     // a − 2π·⌈(a − π)/2π⌉, written with floor: ⌈z⌉ = −⌊−z⌋.
-    a + two_pi * ((pi - a) / two_pi).floor()
+    two_pi.mul_add(((pi - a) / two_pi).floor(), a)
+}
+
+/// `init + Σ aᵢ bᵢ`, one fused multiply-add per term, added in the order written (the WGSL
+/// twins nest `fma` the same way).
+#[inline(always)]
+pub fn sum_of_products<T: Real, const N: usize>(init: T, terms: [(T, T); N]) -> T {
+    terms
+        .into_iter()
+        .fold(init, |acc, (a, b)| a.mul_add(b, acc))
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@ use crate::cost::{CostAccumulator, CostConsts, CostSample, CostSummary};
 use crate::env::{wave_forces, wind_forces, EnvConsts};
 use crate::error::Result;
 use crate::path::{error_rates, next_leg, path_errors, Leg, PathErrors};
-use crate::real::{Real, Scalar};
+use crate::real::{sum_of_products, Real, Scalar};
 use crate::scenario::{Scenario, KNOT};
 use crate::ship::{accelerations, mmg_forces, MmgConsts};
 
@@ -44,14 +44,14 @@ impl<T: Real> State<T> {
     #[inline(always)]
     pub fn add_scaled(&self, d: &State<T>, h: T) -> State<T> {
         State {
-            x: self.x + h * d.x,
-            y: self.y + h * d.y,
-            psi: self.psi + h * d.psi,
-            u: self.u + h * d.u,
-            v: self.v + h * d.v,
-            r: self.r + h * d.r,
-            delta: self.delta + h * d.delta,
-            integ: self.integ + h * d.integ,
+            x: h.mul_add(d.x, self.x),
+            y: h.mul_add(d.y, self.y),
+            psi: h.mul_add(d.psi, self.psi),
+            u: h.mul_add(d.u, self.u),
+            v: h.mul_add(d.v, self.v),
+            r: h.mul_add(d.r, self.r),
+            delta: h.mul_add(d.delta, self.delta),
+            integ: h.mul_add(d.integ, self.integ),
         }
     }
 
@@ -73,21 +73,21 @@ impl<T: Real> State<T> {
         }
     }
 
-    /// The classical RK4 combination `self + dt/6 (k1 + 2 k2 + 2 k3 + k4)`.
+    /// The classical RK4 combination `self + dt/6 (k1 + 2 (k2 + k3) + k4)`.
     #[inline(always)]
     pub fn rk4_combine(&self, k: [&State<T>; 4], dt: T) -> State<T> {
         let w = dt / T::from_f64(6.0);
         let two = T::from_f64(2.0);
-        let f = |a: T, b: T, c: T, d: T| a + two * b + two * c + d;
+        let f = |x: T, a: T, b: T, c: T, d: T| w.mul_add(two.mul_add(b + c, a + d), x);
         State {
-            x: self.x + w * f(k[0].x, k[1].x, k[2].x, k[3].x),
-            y: self.y + w * f(k[0].y, k[1].y, k[2].y, k[3].y),
-            psi: self.psi + w * f(k[0].psi, k[1].psi, k[2].psi, k[3].psi),
-            u: self.u + w * f(k[0].u, k[1].u, k[2].u, k[3].u),
-            v: self.v + w * f(k[0].v, k[1].v, k[2].v, k[3].v),
-            r: self.r + w * f(k[0].r, k[1].r, k[2].r, k[3].r),
-            delta: self.delta + w * f(k[0].delta, k[1].delta, k[2].delta, k[3].delta),
-            integ: self.integ + w * f(k[0].integ, k[1].integ, k[2].integ, k[3].integ),
+            x: f(self.x, k[0].x, k[1].x, k[2].x, k[3].x),
+            y: f(self.y, k[0].y, k[1].y, k[2].y, k[3].y),
+            psi: f(self.psi, k[0].psi, k[1].psi, k[2].psi, k[3].psi),
+            u: f(self.u, k[0].u, k[1].u, k[2].u, k[3].u),
+            v: f(self.v, k[0].v, k[1].v, k[2].v, k[3].v),
+            r: f(self.r, k[0].r, k[1].r, k[2].r, k[3].r),
+            delta: f(self.delta, k[0].delta, k[1].delta, k[2].delta, k[3].delta),
+            integ: f(self.integ, k[0].integ, k[1].integ, k[2].integ, k[3].integ),
         }
     }
 }
@@ -233,8 +233,8 @@ pub fn plant_rates<T: Real>(
     let acc = accelerations(ship, s.u, s.v, s.r, force);
     PlantRates {
         position: [
-            s.u * cos_psi - s.v * sin_psi + env.current[0],
-            s.u * sin_psi + s.v * cos_psi + env.current[1],
+            sum_of_products(env.current[0], [(s.u, cos_psi), (-s.v, sin_psi)]),
+            sum_of_products(env.current[1], [(s.u, sin_psi), (s.v, cos_psi)]),
         ],
         acc,
         heading: [cos_psi, sin_psi],

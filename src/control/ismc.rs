@@ -49,18 +49,20 @@ pub fn ismc_rudder_rate<T: Real>(
     integ: T,
 ) -> IsmcOutput<T> {
     let one = T::one();
+    // sech² x = 1 − tanh² x.
+    let sech2 = |th: T| (-th).mul_add(th, one);
     let th_y = (k[0] * e.y_e).tanh();
-    let sigma1 = k[1] * th_y + rates.y_e_dot;
-    let sigma1_dot = k[0] * k[1] * (one - th_y * th_y) * rates.y_e_dot + rates.y_e_ddot;
+    let sigma1 = k[1].mul_add(th_y, rates.y_e_dot);
+    let sigma1_dot = (k[0] * k[1] * sech2(th_y)).mul_add(rates.y_e_dot, rates.y_e_ddot);
     let th1 = sigma1.tanh();
-    let sigma2 = e.phi_e + k[2] * integ;
-    let sigma2_dot = rates.phi_e_dot + k[2] * th1;
+    let sigma2 = k[2].mul_add(integ, e.phi_e);
+    let sigma2_dot = k[2].mul_add(th1, rates.phi_e_dot);
     let th2 = sigma2.tanh();
-    let sigma3 = k[3] * th2 + sigma2_dot;
-    let sigma2_ddot = yaw_acc - rates.phi_r_ddot + k[2] * (one - th1 * th1) * sigma1_dot;
-    let sigma3_dot = k[3] * (one - th2 * th2) * sigma2_dot + sigma2_ddot;
-    let sigma4 = k[4] * sigma3.tanh() + sigma3_dot;
-    let rudder_rate_cmd = -k[5] * sigma4 - epsilon * sigma4.tanh();
+    let sigma3 = k[3].mul_add(th2, sigma2_dot);
+    let sigma2_ddot = (k[2] * sech2(th1)).mul_add(sigma1_dot, yaw_acc - rates.phi_r_ddot);
+    let sigma3_dot = (k[3] * sech2(th2)).mul_add(sigma2_dot, sigma2_ddot);
+    let sigma4 = k[4].mul_add(sigma3.tanh(), sigma3_dot);
+    let rudder_rate_cmd = (-k[5]).mul_add(sigma4, -(epsilon * sigma4.tanh()));
     IsmcOutput {
         sigma: [sigma1, sigma2, sigma3, sigma4],
         sigma_dot: [sigma1_dot, sigma2_dot, sigma3_dot],

@@ -195,6 +195,83 @@ impl GpuDevice {
         })
     }
 
+    /// Whether this device rounds WGSL `fma` once, as the CPU's `mul_add` does. WGSL allows a
+    /// driver to multiply and then add (llvmpipe does), and then a GPU lane rounds differently
+    /// from the CPU f32 model wherever the model fuses; the results stay within the stated
+    /// tolerances either way. Runs a one-invocation probe (`shaders/probe_fma.wgsl`).
+    pub fn fuses_fma(&self) -> Result<bool, GpuError> {
+        let a = 1.0 + f32::EPSILON * 2048.0; // 1 + 2⁻¹²
+        let inputs = [a, a, -(1.0 + f32::EPSILON * 4096.0), f32::NAN];
+        let bytes = std::mem::size_of_val(&inputs) as u64;
+        let values = self.buffer(
+            "fma probe",
+            bytes,
+            wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+        )?;
+        let readback = self.buffer(
+            "fma probe readback",
+            bytes,
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        )?;
+        self.scoped("running the fma probe", || {
+            let module = self
+                .device
+                .create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some("detune fma probe"),
+                    source: wgpu::ShaderSource::Wgsl(
+                        include_str!("../../shaders/probe_fma.wgsl").into(),
+                    ),
+                });
+            let pipeline = self
+                .device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("detune fma probe"),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some("main"),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    cache: None,
+                });
+            let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("detune fma probe"),
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: values.as_entire_binding(),
+                }],
+            });
+            self.queue
+                .write_buffer(&values, 0, bytemuck::cast_slice(&inputs));
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("detune fma probe"),
+                });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("detune fma probe"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, &group, &[]);
+                pass.dispatch_workgroups(1, 1, 1);
+            }
+            encoder.copy_buffer_to_buffer(&values, 0, &readback, 0, bytes);
+            self.queue.submit([encoder.finish()]);
+        })?;
+        let out = self.read_back::<f32>(&readback, bytes)?;
+        let fused = a.mul_add(a, inputs[2]);
+        match out.get(3) {
+            Some(&x) if x == fused => Ok(true),
+            Some(&x) if x == a * a + inputs[2] => Ok(false),
+            other => Err(GpuError::Map(format!(
+                "the fma probe returned {other:?}, neither the fused {fused:e} nor the unfused 0"
+            ))),
+        }
+    }
+
     /// Blocks until `buffer`'s first `bytes` are mapped for reading, then copies them out.
     fn read_back<T: bytemuck::Pod>(
         &self,

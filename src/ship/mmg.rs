@@ -17,7 +17,7 @@
 //! constants are built; every backend then applies the same three precomputed entries.
 
 use super::ShipParams;
-use crate::real::Real;
+use crate::real::{sum_of_products, Real};
 
 /// Model constants in the working precision, derived once from [`ShipParams`] and a propeller
 /// rate. Built in `f64` and converted per field, so the `f32` CPU model and the GPU shader see the
@@ -99,8 +99,6 @@ pub struct MmgForces<T> {
     pub u_r: T,
     /// Lateral inflow velocity to the rudder v_R [m/s].
     pub v_r: T,
-    /// Effective rudder inflow angle α_R [rad].
-    pub alpha_r: T,
     /// Rudder normal force F_N [N].
     pub f_n: T,
     /// Hull forces X_H, Y_H [N], N_H [N m].
@@ -269,59 +267,62 @@ pub const MIN_ADVANCE_RATIO: f64 = 1e-3;
 pub fn mmg_forces<T: Real>(c: &MmgConsts<T>, u: T, v: T, r: T, delta: T) -> MmgForces<T> {
     let zero = T::zero();
     let one = T::one();
-    let speed = (u * u + v * v).sqrt().max(T::from_f64(MIN_SPEED));
+    let speed = u.mul_add(u, v * v).sqrt().max(T::from_f64(MIN_SPEED));
     let inv_speed = one / speed;
     let beta = (-v).atan2(u);
     let v_nd = v * inv_speed;
     let r_nd = r * c.lpp * inv_speed;
     let q = c.half_rho_l_d * speed * speed;
 
-    // Hull: the pure hydrodynamic polynomials of the standard method.
+    // Hull: the pure hydrodynamic polynomials of the standard method, Y' and N' grouped as
+    // v'(a + b v'² + c r'²) + r'(d + e v'² + f r'²).
     let v2 = v_nd * v_nd;
     let r2 = r_nd * r_nd;
     let hx = c.hull_x;
-    let x_h = q * (-hx[0] + hx[1] * v2 + hx[2] * v_nd * r_nd + hx[3] * r2 + hx[4] * v2 * v2);
-    let hy = c.hull_y;
-    let y_h = q
-        * (hy[0] * v_nd
-            + hy[1] * r_nd
-            + hy[2] * v2 * v_nd
-            + hy[3] * v2 * r_nd
-            + hy[4] * v_nd * r2
-            + hy[5] * r2 * r_nd);
-    let hn = c.hull_n;
-    let n_h = q
-        * c.lpp
-        * (hn[0] * v_nd
-            + hn[1] * r_nd
-            + hn[2] * v2 * v_nd
-            + hn[3] * v2 * r_nd
-            + hn[4] * v_nd * r2
-            + hn[5] * r2 * r_nd);
+    let x_h = q * sum_of_products(
+        -hx[0],
+        [
+            (hx[1], v2),
+            (hx[2], v_nd * r_nd),
+            (hx[3], r2),
+            (hx[4], v2 * v2),
+        ],
+    );
+    let lateral = |h: [T; 6]| {
+        let sway = sum_of_products(h[0], [(h[2], v2), (h[4], r2)]);
+        let yaw = sum_of_products(h[1], [(h[3], v2), (h[5], r2)]);
+        v_nd.mul_add(sway, r_nd * yaw)
+    };
+    let y_h = q * lateral(c.hull_y);
+    let n_h = q * c.lpp * lateral(c.hull_n);
 
     // Propeller: wake changes with the inflow angle at the propeller, C_2 picked on its sign.
-    let beta_p = beta - c.x_p_nd * r_nd;
+    let beta_p = (-c.x_p_nd).mul_add(r_nd, beta);
     let c2_minus_one = T::select(beta_p.gt(zero), c.c2_plus_minus_one, c.c2_minus_minus_one);
     let one_minus_wp =
-        c.one_minus_wp0 * (one + (one - (-c.c1 * beta_p.abs()).exp()) * c2_minus_one);
-    let advance_ratio = u * one_minus_wp * c.inv_n_dp;
-    let k_t = c.kt[0] + c.kt[1] * advance_ratio + c.kt[2] * advance_ratio * advance_ratio;
+        c.one_minus_wp0 * (one - (-c.c1 * beta_p.abs()).exp()).mul_add(c2_minus_one, one);
+    let u_p = u * one_minus_wp;
+    let advance_ratio = u_p * c.inv_n_dp;
+    let k_t = c.kt[2]
+        .mul_add(advance_ratio, c.kt[1])
+        .mul_add(advance_ratio, c.kt[0]);
     let x_p = c.thrust_factor * k_t;
 
     // Rudder: inflow from the propeller race (u_R) and the flow-straightened drift (v_R).
-    let beta_r = beta - c.l_r_nd * r_nd;
+    let beta_r = (-c.l_r_nd).mul_add(r_nd, beta);
     let gamma_r = T::select(beta_r.gt(zero), c.gamma_r_plus, c.gamma_r_minus);
     let v_r = speed * gamma_r * beta_r;
     let j_safe = advance_ratio.max(T::from_f64(MIN_ADVANCE_RATIO));
-    let race = one
-        + c.kappa_r
-            * ((one + T::from_f64(8.0 / std::f64::consts::PI) * k_t / (j_safe * j_safe)).sqrt()
-                - one);
-    let u_r = c.epsilon_r * u * one_minus_wp * (c.eta * race * race + (one - c.eta)).sqrt();
-    let alpha_r = delta - v_r.atan2(u_r);
-    let (sin_alpha, _) = alpha_r.sin_cos();
-    let f_n = c.rudder_factor * (u_r * u_r + v_r * v_r) * sin_alpha;
+    let race_inflow =
+        (T::from_f64(8.0 / std::f64::consts::PI) * k_t / (j_safe * j_safe) + one).sqrt();
+    let race = c.kappa_r.mul_add(race_inflow - one, one);
+    let u_r = c.epsilon_r * u_p * (c.eta * race).mul_add(race, one - c.eta).sqrt();
+    // α_R = δ − θ with (cos θ, sin θ) = (u_R, v_R)/U_R, so U_R² sin α_R = U_R (u_R sin δ −
+    // v_R cos δ): the same force without an atan2 and a second sin_cos (both sides vanish where
+    // U_R = 0). `MmgForces::rudder_inflow_angle` gives α_R itself.
     let (sin_delta, cos_delta) = delta.sin_cos();
+    let rudder_speed = u_r.mul_add(u_r, v_r * v_r).sqrt();
+    let f_n = c.rudder_factor * rudder_speed * u_r.mul_add(sin_delta, -(v_r * cos_delta));
     let x_r = -c.one_minus_tr * f_n * sin_delta;
     let y_r = -c.one_plus_ah * f_n * cos_delta;
     let n_r = -c.rudder_yaw_arm * f_n * cos_delta;
@@ -334,7 +335,6 @@ pub fn mmg_forces<T: Real>(c: &MmgConsts<T>, u: T, v: T, r: T, delta: T) -> MmgF
         k_t,
         u_r,
         v_r,
-        alpha_r,
         f_n,
         hull: [x_h, y_h, n_h],
         x_p,
@@ -343,14 +343,27 @@ pub fn mmg_forces<T: Real>(c: &MmgConsts<T>, u: T, v: T, r: T, delta: T) -> MmgF
     }
 }
 
+impl<T: Real> MmgForces<T> {
+    /// The effective rudder inflow angle α_R = δ − atan2(v_R, u_R) [rad] at rudder angle
+    /// `delta` (the force is formed without it, see [`mmg_forces`]).
+    pub fn rudder_inflow_angle(&self, delta: T) -> T {
+        delta - self.v_r.atan2(self.u_r)
+    }
+}
+
 /// Solves the equations of motion for (u̇, v̇, ṙ) given the total external force (X, Y, N).
 #[inline(always)]
 pub fn accelerations<T: Real>(c: &MmgConsts<T>, u: T, v: T, r: T, force: [T; 3]) -> [T; 3] {
-    let du = (force[0] + c.m_plus_my * v * r + c.xg_m * r * r) / c.m_plus_mx;
-    let b_sway = force[1] - c.m_plus_mx * u * r;
-    let b_yaw = force[2] - c.xg_m * u * r;
+    let du = sum_of_products(force[0], [(c.m_plus_my, v * r), (c.xg_m, r * r)]) / c.m_plus_mx;
+    let ur = u * r;
+    let b_sway = (-c.m_plus_mx).mul_add(ur, force[1]);
+    let b_yaw = (-c.xg_m).mul_add(ur, force[2]);
     let [i11, i12, i22] = c.inv_sway_yaw;
-    [du, i11 * b_sway + i12 * b_yaw, i12 * b_sway + i22 * b_yaw]
+    [
+        du,
+        i11.mul_add(b_sway, i12 * b_yaw),
+        i12.mul_add(b_sway, i22 * b_yaw),
+    ]
 }
 
 /// Self-propulsion propeller rate [rps]: X = 0 in calm water at (u0, v = r = δ = 0), by

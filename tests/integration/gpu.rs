@@ -344,7 +344,10 @@ fn max_ye_after_bound(sc: &Scenario, gains: &[f64]) -> f64 {
 /// On 256 fresh seeded gain vectors in the DE box plus the baseline gains: feasibility agrees
 /// (up to lanes within `BOUND_MARGIN_M` of the bound), J agrees within `J_REL_TOL` for feasible
 /// lanes, and the GPU is closer to the CPU f32 path than the CPU f32 path is to f64 — what
-/// tells a modelling difference (it would not shrink) from rounding (it does).
+/// tells a modelling difference (it would not shrink) from rounding (it does). Closer in the
+/// median and the 90th percentile always; in the largest difference too where the device fuses
+/// `fma` as the CPU does (a driver that multiplies and adds, as llvmpipe does, rounds differently
+/// wherever the model fuses, and one chaotic lane then sets the maximum).
 #[test]
 fn gpu_agrees_with_cpu_f32_and_f64() {
     let Some(mut gpu) = shared_gpu("gpu_agrees_with_cpu_f32_and_f64") else {
@@ -358,6 +361,7 @@ fn gpu_agrees_with_cpu_f32_and_f64() {
     let f32r = cpu_eval::<f32>(&sc, &genomes);
     let mut gpur = vec![CostSummary::default(); rows];
     gpu.evaluate(&genomes, &mut gpur).expect("gpu evaluation");
+    let fused = gpu.context_mut().device().fuses_fma().expect("fma probe");
 
     let d = sc.spec.cost.track_bound_m;
     let mut mismatches = Vec::new();
@@ -383,10 +387,12 @@ fn gpu_agrees_with_cpu_f32_and_f64() {
     }
     let feasible = f32_f64.len();
     note(&format!(
-        "gpu agreement on {rows} lanes ({feasible} feasible in all, {} feasibility mismatches):\n  \
+        "gpu agreement on {rows} lanes ({feasible} feasible in all, {} feasibility mismatches; \
+         the device {} fma):\n  \
          J rel. diff CPU f32 vs f64: {}\n  J rel. diff GPU vs CPU f32: {}\n  \
          J rel. diff GPU vs CPU f64: {}",
         mismatches.len(),
+        if fused { "fuses" } else { "does not fuse" },
         quantiles(f32_f64.clone()),
         quantiles(gpu_f32.clone()),
         quantiles(gpu_f64.clone())
@@ -410,10 +416,10 @@ fn gpu_agrees_with_cpu_f32_and_f64() {
         "too few feasible lanes ({feasible}) to compare J"
     );
     let worst = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
-    let median = |v: &[f64]| {
+    let quantile = |v: &[f64], percent: usize| {
         let mut v = v.to_vec();
         v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
+        v[(v.len() - 1) * percent / 100]
     };
     for (what, v) in [
         ("CPU f32 vs f64", &f32_f64),
@@ -426,12 +432,16 @@ fn gpu_agrees_with_cpu_f32_and_f64() {
             worst(v)
         );
     }
+    let closer = |percent| quantile(&gpu_f32, percent) < quantile(&f32_f64, percent);
     assert!(
-        median(&gpu_f32) < median(&f32_f64) && worst(&gpu_f32) < worst(&f32_f64),
-        "the GPU is not closer to CPU f32 than f32 is to f64 (median {:.2e} vs {:.2e}, max {:.2e} vs \
-         {:.2e}): the GPU computes something else than the f32 model",
-        median(&gpu_f32),
-        median(&f32_f64),
+        closer(50) && closer(90) && (!fused || worst(&gpu_f32) < worst(&f32_f64)),
+        "the GPU is not closer to CPU f32 than f32 is to f64 (median {:.2e} vs {:.2e}, p90 {:.2e} \
+         vs {:.2e}, max {:.2e} vs {:.2e}, fused fma: {fused}): the GPU computes something else \
+         than the f32 model",
+        quantile(&gpu_f32, 50),
+        quantile(&f32_f64, 50),
+        quantile(&gpu_f32, 90),
+        quantile(&f32_f64, 90),
         worst(&gpu_f32),
         worst(&f32_f64)
     );

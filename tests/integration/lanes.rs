@@ -394,15 +394,17 @@ fn one_instance_step_has_the_documented_operation_count() {
     );
     assert_close!(c.arithmetic(), DOC_ARITHMETIC, 0.0, 0.5);
     assert_close!(c.div, DOC_DIV, 0.0, 0.5);
+    assert_close!(c.fma, DOC_FMA, 0.0, 0.5);
 }
 
-const DOC_SQRT: f64 = 21.0;
-const DOC_SIN_COS: f64 = 25.0;
-const DOC_ATAN2: f64 = 13.0;
+const DOC_SQRT: f64 = 25.0;
+const DOC_SIN_COS: f64 = 21.0;
+const DOC_ATAN2: f64 = 9.0;
 const DOC_EXP: f64 = 4.0;
 const DOC_TANH: f64 = 20.0;
-const DOC_ARITHMETIC: f64 = 1524.3;
-const DOC_DIV: f64 = 49.0;
+const DOC_ARITHMETIC: f64 = 1465.3;
+const DOC_DIV: f64 = 36.0;
+const DOC_FMA: f64 = 383.0;
 
 /// `detune bench --json` reports the machine, the build and one row per backend × population
 /// with the fields of the issue; bad flags and the GPU backend of a build without one are

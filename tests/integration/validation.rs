@@ -69,7 +69,7 @@ fn kvlcc2_force_check_every_intermediate_quantity() {
                 f.k_t,
                 f.u_r,
                 f.v_r,
-                f.alpha_r,
+                f.rudder_inflow_angle(delta),
                 f.f_n,
                 f.hull[0],
                 f.hull[1],
