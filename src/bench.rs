@@ -404,6 +404,9 @@ pub struct GpuInfo {
     pub adapter: String,
     /// Invocations per workgroup (`DETUNE_GPU_WORKGROUP_SIZE` overrides the default 64).
     pub workgroup_size: u32,
+    /// Whether the device rounds WGSL `fma` once, as the CPU paths do
+    /// ([`crate::gpu::GpuDevice::fuses_fma`]; llvmpipe does not).
+    pub fused_fma: bool,
 }
 
 /// The scalar reference measurement.
@@ -980,11 +983,14 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     let mut gpu = None;
     for &b in &cfg.backends {
         let built = if b == BenchBackend::Gpu {
-            crate::gpu::GpuEvaluator::new(&base).map(|mut g| {
+            crate::gpu::GpuEvaluator::new(&base).and_then(|mut g| {
+                let fused_fma = g.context_mut().device().fuses_fma()?;
                 gpu = Some(GpuInfo {
                     adapter: g.adapter().describe(),
                     workgroup_size: g.context_mut().workgroup_size(),
+                    fused_fma,
                 });
+                Ok(())
             })
         } else {
             b.evaluator(&base, threads).map(drop)
@@ -1183,7 +1189,12 @@ impl BenchReport {
             d.cpu, d.cores, self.profile, self.target_features, self.commit, self.date
         );
         if let Some(g) = &self.gpu {
-            s += &format!("gpu: {}, workgroup size {}\n", g.adapter, g.workgroup_size);
+            s += &format!(
+                "gpu: {}, workgroup size {}, fma {}\n",
+                g.adapter,
+                g.workgroup_size,
+                if g.fused_fma { "fused" } else { "not fused" }
+            );
         }
         s += &format!("scenario: {}\n", self.scenario);
         s += &format!("duration: {}\n", self.duration_rule);

@@ -1595,6 +1595,7 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
             "{v}"
         );
         assert_eq!(v["gpu"]["workgroup_size"], want);
+        assert!(v["gpu"]["fused_fma"].is_boolean(), "{v}");
         let rows = v["rows"].as_array().expect("rows");
         assert!(rows
             .iter()
