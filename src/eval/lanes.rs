@@ -288,8 +288,7 @@ fn leg_numbers<E: Copy>(leg: &Leg<E>) -> [E; 5] {
 /// One vector leg whose lane `l` is `legs[active[l]]` (all legs are of one kind: [`LanePath`]).
 fn gather_leg<V: Lanes>(path: &LanePath<'_, V::Elem>, active: &[usize; MAX_LANES]) -> Leg<V> {
     // Read in place (no per-step allocation): five copies of a leg's numbers per lane.
-    let n: [V; 5] =
-        std::array::from_fn(|i| V::from_fn(|l| leg_numbers(&path.legs[active[l]])[i]));
+    let n: [V; 5] = std::array::from_fn(|i| V::from_fn(|l| leg_numbers(&path.legs[active[l]])[i]));
     match path.legs[active[0]] {
         Leg::Line { .. } => Leg::Line {
             origin: [n[0], n[1]],

@@ -220,9 +220,7 @@ impl GpuDevice {
                 .device
                 .create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some("detune fma probe"),
-                    source: wgpu::ShaderSource::Wgsl(
-                        include_str!("../../shaders/probe_fma.wgsl").into(),
-                    ),
+                    source: wgpu::ShaderSource::Wgsl(super::kernel::FMA_PROBE_SOURCE.into()),
                 });
             let pipeline = self
                 .device

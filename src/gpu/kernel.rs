@@ -23,6 +23,9 @@ pub const SHADER_FILES: [(&str, &str); 9] = [
     ("evaluate.wgsl", include_str!("../../shaders/evaluate.wgsl")),
 ];
 
+/// The one-invocation module behind [`super::GpuDevice::fuses_fma`] (not part of the kernel).
+pub const FMA_PROBE_SOURCE: &str = include_str!("../../shaders/probe_fma.wgsl");
+
 /// The whole kernel as one WGSL module.
 pub fn shader_source() -> String {
     let mut src = String::new();

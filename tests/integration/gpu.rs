@@ -162,6 +162,7 @@ fn layout_matches_wgsl() {
             )
         });
     }
+    naga_module(kernel::FMA_PROBE_SOURCE);
     let src = kernel::shader_source();
     let module = naga_module(&src);
     let ctx = module.to_ctx();
