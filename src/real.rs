@@ -671,6 +671,53 @@ pub fn sum_of_products<T: Real, const N: usize>(init: T, terms: [(T, T); N]) -> 
 mod tests {
     use super::*;
 
+    /// Inputs where a fused and an unfused multiply-add differ — (1 + 2⁻ᵐ)² − (1 + 2¹⁻ᵐ) is
+    /// 2⁻²ᵐ exactly and 0 when a·b is rounded first, m = 27 in f64 and 12 in f32 — then an
+    /// ordinary case, a signed zero and an overflow.
+    fn awkward<T: Scalar>(m: i32) -> [(T, T, T); 4] {
+        let f = T::from_f64;
+        let a = f(1.0 + 2f64.powi(-m));
+        [
+            (a, a, f(-(1.0 + 2f64.powi(1 - m)))),
+            (f(0.1), f(10.0), f(-1.0)),
+            (f(0.0), f(3.0), f(-0.0)),
+            (f(1e30), f(1e30), f(-1.0)),
+        ]
+    }
+
+    /// A lane's multiply-add and negation give the scalar path's bits: fused on a target with
+    /// FMA (the default x86-64-v3 build), and a sign flip that keeps −0.
+    #[test]
+    fn lanes_fuse_and_negate_as_the_scalars_do() {
+        let fma = cfg!(target_feature = "fma");
+        for (a, b, c) in awkward::<f64>(27) {
+            let v = |x: f64| Interleave([f64x4::splat(x); 2]);
+            if fma {
+                let lane = Real::mul_add(v(a), v(b), v(c)).lane(5);
+                assert_eq!(lane.to_bits(), a.mul_add(b, c).to_bits(), "{a} {b} {c}");
+            }
+            assert_eq!((-v(a)).lane(3).to_bits(), (-a).to_bits(), "-{a}");
+        }
+        for (a, b, c) in awkward::<f32>(12) {
+            let v = |x: f32| Interleave([f32x8::splat(x); 2]);
+            if fma {
+                let lane = Real::mul_add(v(a), v(b), v(c)).lane(11);
+                assert_eq!(lane.to_bits(), a.mul_add(b, c).to_bits(), "{a} {b} {c}");
+            }
+            assert_eq!((-v(a)).lane(9).to_bits(), (-a).to_bits(), "-{a}");
+        }
+        let (a, b, c) = awkward::<f64>(27)[0];
+        assert!(
+            a.mul_add(b, c) > 0.0 && a * b + c == 0.0,
+            "the first case tells fused from unfused"
+        );
+        let (a, b, c) = awkward::<f32>(12)[0];
+        assert!(
+            a.mul_add(b, c) > 0.0 && a * b + c == 0.0,
+            "the first case tells fused from unfused"
+        );
+    }
+
     #[test]
     fn wrap_angle_maps_into_half_open_interval() {
         use std::f64::consts::PI;
