@@ -9,8 +9,9 @@
 # DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS and DETUNE_CHECK_DURATION shrink it for a dry run
 # on lavapipe.
 #
-# Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (150 + 180 +
-# 5 × 30 + 90 s) keep the worst case under 10 minutes, and one slow stage cannot eat the rest.
+# Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 170 +
+# 7 × 30 + 80 s = 590 s) keep the worst case under 10 minutes, and one slow stage cannot eat the
+# rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-/tmp/detune-device}
@@ -37,14 +38,14 @@ log "gpu: $(head -2 "$out/gpu.txt" | tail -1); VK_DRIVER_FILES=${VK_DRIVER_FILES
 # 1. Agreement: every GPU test (fresh runs, trajectories, horizons, sea changes, ensembles) and
 # the DE-on-GPU comparison, against the CPU f32 and f64 paths.
 log "tests"
-DETUNE_REQUIRE_GPU=1 timeout 150 "$bin/integration" gpu:: ensemble:: --test-threads 2 --nocapture \
+DETUNE_REQUIRE_GPU=1 timeout 130 "$bin/integration" gpu:: ensemble:: --test-threads 2 --nocapture \
   > "$out/tests.txt" 2>&1
 log "tests rc=$? ($(grep -E '^test result' "$out/tests.txt" | tail -1))"
 
 # 2. GPU throughput until it saturates: 300 s runs (3000 steps) so large batches are not launch
 # bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas.
 log "gpu sweep"
-timeout 180 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+timeout 170 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_POPS:-64,1024,4096,16384,65536,262144,1048576}" \
   --ensemble "${DETUNE_CHECK_ENSEMBLE:-64,1024}" --json \
   > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
@@ -60,9 +61,19 @@ for size in 32 64 128 256 512; do
     | tee -a "$out/workgroups.txt"
 done
 
+# 3b. Params in a uniform (the default for a single scenario) against a storage array, at the
+# default workgroup size (DETUNE_GPU_PARAMS; results do not depend on it).
+log "params memory"
+for memory in uniform storage; do
+  DETUNE_GPU_PARAMS=$memory timeout 30 "$bin/detune" bench --backend gpu \
+    --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
+    --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/params $memory: /" \
+    | tee -a "$out/workgroups.txt"
+done
+
 # 4. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
 log "cpu rows"
-timeout 90 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+timeout 80 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_CPU_POPS:-1024,16384}" --ensemble 64 > "$out/bench-cpu.txt" 2>&1
 log "cpu rows rc=$?"
 grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"

@@ -18,7 +18,8 @@ struct CostSample {
     curvature: f32,
 }
 
-// The chattering window lives here, in the lane's private (function) memory.
+// The chattering window lives here, in the lane's private (function) memory, laid out as the
+// start record's (slot j in component j % 4 of vector j / 4).
 struct CostAccumulator {
     terms: array<KahanSum, 5>,
     violation: KahanSum,
@@ -27,7 +28,7 @@ struct CostAccumulator {
     steps_run: u32,
     prev_delta_deg: f32,
     prev_increment: f32,
-    window: array<f32, MAX_CHATTER_WINDOW>,
+    window: array<vec4<f32>, MAX_CHATTER_WINDOW / 4u>,
     chatter_now: f32,
     reversals: u32,
     chatter_total: KahanSum,
@@ -100,7 +101,8 @@ fn cost_accumulator_update(acc: ptr<function, CostAccumulator>, c: CostParams, k
     let reversal = increment * (*acc).prev_increment < 0.0;
     let chatter_step = select(0.0, abs(increment), reversal);
     let slot = (k - 1u) % c.window;
-    (*acc).window[slot] = select((*acc).window[slot], chatter_step, live);
+    let old = (*acc).window[slot / 4u][slot % 4u];
+    (*acc).window[slot / 4u][slot % 4u] = select(old, chatter_step, live);
     // M = Σ of the window, added in index order from zero exactly as the CPU adds it. Entries at
     // and past `c.window` are never written and stay 0, and x + 0 = x, so adding all
     // MAX_CHATTER_WINDOW entries gives the CPU's sum bit for bit. It is written out instead of
@@ -108,22 +110,22 @@ fn cost_accumulator_update(acc: ptr<function, CostAccumulator>, c: CostParams, k
     // total, inner loops included: a 50-step inner loop would end a run after ~1260 steps.
     const_assert MAX_CHATTER_WINDOW == 128u;
     var measure = 0.0;
-    measure = measure + (*acc).window[0] + (*acc).window[1] + (*acc).window[2] + (*acc).window[3] + (*acc).window[4] + (*acc).window[5] + (*acc).window[6] + (*acc).window[7];
-    measure = measure + (*acc).window[8] + (*acc).window[9] + (*acc).window[10] + (*acc).window[11] + (*acc).window[12] + (*acc).window[13] + (*acc).window[14] + (*acc).window[15];
-    measure = measure + (*acc).window[16] + (*acc).window[17] + (*acc).window[18] + (*acc).window[19] + (*acc).window[20] + (*acc).window[21] + (*acc).window[22] + (*acc).window[23];
-    measure = measure + (*acc).window[24] + (*acc).window[25] + (*acc).window[26] + (*acc).window[27] + (*acc).window[28] + (*acc).window[29] + (*acc).window[30] + (*acc).window[31];
-    measure = measure + (*acc).window[32] + (*acc).window[33] + (*acc).window[34] + (*acc).window[35] + (*acc).window[36] + (*acc).window[37] + (*acc).window[38] + (*acc).window[39];
-    measure = measure + (*acc).window[40] + (*acc).window[41] + (*acc).window[42] + (*acc).window[43] + (*acc).window[44] + (*acc).window[45] + (*acc).window[46] + (*acc).window[47];
-    measure = measure + (*acc).window[48] + (*acc).window[49] + (*acc).window[50] + (*acc).window[51] + (*acc).window[52] + (*acc).window[53] + (*acc).window[54] + (*acc).window[55];
-    measure = measure + (*acc).window[56] + (*acc).window[57] + (*acc).window[58] + (*acc).window[59] + (*acc).window[60] + (*acc).window[61] + (*acc).window[62] + (*acc).window[63];
-    measure = measure + (*acc).window[64] + (*acc).window[65] + (*acc).window[66] + (*acc).window[67] + (*acc).window[68] + (*acc).window[69] + (*acc).window[70] + (*acc).window[71];
-    measure = measure + (*acc).window[72] + (*acc).window[73] + (*acc).window[74] + (*acc).window[75] + (*acc).window[76] + (*acc).window[77] + (*acc).window[78] + (*acc).window[79];
-    measure = measure + (*acc).window[80] + (*acc).window[81] + (*acc).window[82] + (*acc).window[83] + (*acc).window[84] + (*acc).window[85] + (*acc).window[86] + (*acc).window[87];
-    measure = measure + (*acc).window[88] + (*acc).window[89] + (*acc).window[90] + (*acc).window[91] + (*acc).window[92] + (*acc).window[93] + (*acc).window[94] + (*acc).window[95];
-    measure = measure + (*acc).window[96] + (*acc).window[97] + (*acc).window[98] + (*acc).window[99] + (*acc).window[100] + (*acc).window[101] + (*acc).window[102] + (*acc).window[103];
-    measure = measure + (*acc).window[104] + (*acc).window[105] + (*acc).window[106] + (*acc).window[107] + (*acc).window[108] + (*acc).window[109] + (*acc).window[110] + (*acc).window[111];
-    measure = measure + (*acc).window[112] + (*acc).window[113] + (*acc).window[114] + (*acc).window[115] + (*acc).window[116] + (*acc).window[117] + (*acc).window[118] + (*acc).window[119];
-    measure = measure + (*acc).window[120] + (*acc).window[121] + (*acc).window[122] + (*acc).window[123] + (*acc).window[124] + (*acc).window[125] + (*acc).window[126] + (*acc).window[127];
+    measure = measure + (*acc).window[0].x + (*acc).window[0].y + (*acc).window[0].z + (*acc).window[0].w + (*acc).window[1].x + (*acc).window[1].y + (*acc).window[1].z + (*acc).window[1].w;
+    measure = measure + (*acc).window[2].x + (*acc).window[2].y + (*acc).window[2].z + (*acc).window[2].w + (*acc).window[3].x + (*acc).window[3].y + (*acc).window[3].z + (*acc).window[3].w;
+    measure = measure + (*acc).window[4].x + (*acc).window[4].y + (*acc).window[4].z + (*acc).window[4].w + (*acc).window[5].x + (*acc).window[5].y + (*acc).window[5].z + (*acc).window[5].w;
+    measure = measure + (*acc).window[6].x + (*acc).window[6].y + (*acc).window[6].z + (*acc).window[6].w + (*acc).window[7].x + (*acc).window[7].y + (*acc).window[7].z + (*acc).window[7].w;
+    measure = measure + (*acc).window[8].x + (*acc).window[8].y + (*acc).window[8].z + (*acc).window[8].w + (*acc).window[9].x + (*acc).window[9].y + (*acc).window[9].z + (*acc).window[9].w;
+    measure = measure + (*acc).window[10].x + (*acc).window[10].y + (*acc).window[10].z + (*acc).window[10].w + (*acc).window[11].x + (*acc).window[11].y + (*acc).window[11].z + (*acc).window[11].w;
+    measure = measure + (*acc).window[12].x + (*acc).window[12].y + (*acc).window[12].z + (*acc).window[12].w + (*acc).window[13].x + (*acc).window[13].y + (*acc).window[13].z + (*acc).window[13].w;
+    measure = measure + (*acc).window[14].x + (*acc).window[14].y + (*acc).window[14].z + (*acc).window[14].w + (*acc).window[15].x + (*acc).window[15].y + (*acc).window[15].z + (*acc).window[15].w;
+    measure = measure + (*acc).window[16].x + (*acc).window[16].y + (*acc).window[16].z + (*acc).window[16].w + (*acc).window[17].x + (*acc).window[17].y + (*acc).window[17].z + (*acc).window[17].w;
+    measure = measure + (*acc).window[18].x + (*acc).window[18].y + (*acc).window[18].z + (*acc).window[18].w + (*acc).window[19].x + (*acc).window[19].y + (*acc).window[19].z + (*acc).window[19].w;
+    measure = measure + (*acc).window[20].x + (*acc).window[20].y + (*acc).window[20].z + (*acc).window[20].w + (*acc).window[21].x + (*acc).window[21].y + (*acc).window[21].z + (*acc).window[21].w;
+    measure = measure + (*acc).window[22].x + (*acc).window[22].y + (*acc).window[22].z + (*acc).window[22].w + (*acc).window[23].x + (*acc).window[23].y + (*acc).window[23].z + (*acc).window[23].w;
+    measure = measure + (*acc).window[24].x + (*acc).window[24].y + (*acc).window[24].z + (*acc).window[24].w + (*acc).window[25].x + (*acc).window[25].y + (*acc).window[25].z + (*acc).window[25].w;
+    measure = measure + (*acc).window[26].x + (*acc).window[26].y + (*acc).window[26].z + (*acc).window[26].w + (*acc).window[27].x + (*acc).window[27].y + (*acc).window[27].z + (*acc).window[27].w;
+    measure = measure + (*acc).window[28].x + (*acc).window[28].y + (*acc).window[28].z + (*acc).window[28].w + (*acc).window[29].x + (*acc).window[29].y + (*acc).window[29].z + (*acc).window[29].w;
+    measure = measure + (*acc).window[30].x + (*acc).window[30].y + (*acc).window[30].z + (*acc).window[30].w + (*acc).window[31].x + (*acc).window[31].y + (*acc).window[31].z + (*acc).window[31].w;
     (*acc).chatter_now = select((*acc).chatter_now, measure, live);
     let excess = (measure - c.chatter_target_deg) / c.chatter_target_deg;
     let chatter_index = select(max(excess, 0.0), excess, c.two_sided != 0u);

@@ -161,8 +161,9 @@ struct StartState {
     prev_increment: f32,
     chatter_now: f32,
     pad0: f32,
-    // Stride 4 in a storage buffer (a uniform would need 16), as the Rust [f32; N].
-    window: array<f32, MAX_CHATTER_WINDOW>,
+    // Slot j is component j % 4 of vector j / 4: the bytes of the Rust [f32; N], in a form a
+    // uniform buffer can hold too (its arrays need a 16-byte stride).
+    window: array<vec4<f32>, MAX_CHATTER_WINDOW / 4u>,
 }
 
 struct Params {
@@ -256,8 +257,9 @@ struct TraceRecord {
     valid: u32,
 }
 
-// The bindings of group 0 (numbers in src/gpu/kernel.rs `binding`).
-@group(0) @binding(0) var<storage, read> params: array<Params>;
+// The bindings of group 0 (numbers in src/gpu/kernel.rs `binding`). Binding 0, `params`, is
+// declared by the host after this file: a uniform array when the scenarios fit one (the
+// constants then sit in the constant cache), a storage array otherwise (`ParamsMemory`).
 // MAX_LEGS rows per scenario: scenario s uses rows s·MAX_LEGS .. s·MAX_LEGS + leg_count.
 @group(0) @binding(1) var<storage, read> legs: array<Leg>;
 @group(0) @binding(2) var<storage, read> genomes: array<Genome>;

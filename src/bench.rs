@@ -404,6 +404,10 @@ pub struct GpuInfo {
     pub adapter: String,
     /// Invocations per workgroup (`DETUNE_GPU_WORKGROUP_SIZE` overrides the default 64).
     pub workgroup_size: u32,
+    /// Where the single-scenario rows read their params, `uniform` or `storage`
+    /// (`DETUNE_GPU_PARAMS` forces one; ensembles of more members than a uniform holds use
+    /// storage).
+    pub params_memory: &'static str,
     /// Whether the device rounds WGSL `fma` once, as the CPU paths do
     /// ([`crate::gpu::GpuDevice::fuses_fma`]; llvmpipe does not).
     pub fused_fma: bool,
@@ -988,6 +992,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
                 gpu = Some(GpuInfo {
                     adapter: g.adapter().describe(),
                     workgroup_size: g.context_mut().workgroup_size(),
+                    params_memory: g.context_mut().params_memory().name(),
                     fused_fma,
                 });
                 Ok(())
@@ -1190,9 +1195,10 @@ impl BenchReport {
         );
         if let Some(g) = &self.gpu {
             s += &format!(
-                "gpu: {}, workgroup size {}, fma {}\n",
+                "gpu: {}, workgroup size {}, params in {}, fma {}\n",
                 g.adapter,
                 g.workgroup_size,
+                g.params_memory,
                 if g.fused_fma { "fused" } else { "not fused" }
             );
         }

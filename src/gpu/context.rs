@@ -14,7 +14,7 @@
 
 use std::sync::{mpsc, Arc, Mutex, PoisonError};
 
-use super::kernel::{binding, Kernel};
+use super::kernel::{binding, Kernel, ParamsMemory};
 use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord};
 use super::{AdapterSummary, GpuError};
 
@@ -383,7 +383,8 @@ pub struct GpuContext {
 impl GpuContext {
     /// Compiles the kernel and uploads the scenarios: `params[s]` with its `MAX_LEGS` rows
     /// `legs[s·MAX_LEGS..]`. The workgroup size is [`super::kernel::workgroup_size`]'s (the
-    /// default, or `DETUNE_GPU_WORKGROUP_SIZE`).
+    /// default, or `DETUNE_GPU_WORKGROUP_SIZE`); the params go to a uniform binding when they
+    /// fit one ([`ParamsMemory::choose`], or `DETUNE_GPU_PARAMS`).
     pub fn new(gpu: GpuDevice, params: &[Params], legs: &[Leg]) -> Result<GpuContext, GpuError> {
         let limits = gpu.device().limits();
         let size_limit = limits
@@ -401,14 +402,50 @@ impl GpuContext {
         legs: &[Leg],
         workgroup_size: u32,
     ) -> Result<GpuContext, GpuError> {
+        let uniform_limit = gpu.device().limits().max_uniform_buffer_binding_size;
+        let memory = ParamsMemory::choose(params.len(), uniform_limit)?;
+        Self::with_options(gpu, params, legs, workgroup_size, memory)
+    }
+
+    /// As [`GpuContext::with_workgroup_size`] with the params in `memory` (a lane's result does
+    /// not depend on it either); a uniform must hold every block within the device's range.
+    pub fn with_options(
+        gpu: GpuDevice,
+        params: &[Params],
+        legs: &[Leg],
+        workgroup_size: u32,
+        memory: ParamsMemory,
+    ) -> Result<GpuContext, GpuError> {
         check_scenarios(&gpu, params, legs)?;
-        let kernel = Kernel::with_workgroup_size(
+        if let ParamsMemory::Uniform(blocks) = memory {
+            let bytes = byte_len::<Params>(blocks as usize);
+            let limit = gpu.device().limits().max_uniform_buffer_binding_size;
+            if (blocks as usize) < params.len() || bytes > limit {
+                return Err(GpuError::Input(format!(
+                    "a uniform of {blocks} params blocks ({bytes} bytes) cannot hold {} \
+                     scenarios within this device's uniform range of {limit} bytes",
+                    params.len()
+                )));
+            }
+        }
+        let kernel = Kernel::with_options(
             gpu.device(),
-            &super::kernel::shader_source(),
+            &super::kernel::shader_source(memory),
             workgroup_size,
+            memory,
         )?;
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
-        let params_buf = gpu.buffer("params", byte_len::<Params>(params.len()), storage)?;
+        // A uniform binding covers the whole declared array, used blocks or not.
+        let params_buf = match memory {
+            ParamsMemory::Uniform(blocks) => gpu.buffer(
+                "params",
+                byte_len::<Params>(blocks as usize),
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            )?,
+            ParamsMemory::Storage => {
+                gpu.buffer("params", byte_len::<Params>(params.len()), storage)?
+            }
+        };
         let legs_buf = gpu.buffer("legs", byte_len::<Leg>(legs.len()), storage)?;
         let info = gpu.buffer(
             "dispatch info",
@@ -465,6 +502,11 @@ impl GpuContext {
     /// Invocations per workgroup of the kernel.
     pub fn workgroup_size(&self) -> u32 {
         self.kernel.workgroup_size
+    }
+
+    /// Where the kernel reads the params.
+    pub fn params_memory(&self) -> ParamsMemory {
+        self.kernel.params_memory
     }
 
     /// Kernel dispatches submitted so far (a batch is one, unless it had to be split).

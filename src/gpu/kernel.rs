@@ -26,14 +26,103 @@ pub const SHADER_FILES: [(&str, &str); 9] = [
 /// The one-invocation module behind [`super::GpuDevice::fuses_fma`] (not part of the kernel).
 pub const FMA_PROBE_SOURCE: &str = include_str!("../../shaders/probe_fma.wgsl");
 
-/// The whole kernel as one WGSL module.
-pub fn shader_source() -> String {
-    let mut src = String::new();
+/// Where the kernel reads its scenarios' constants (binding 0, `params`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamsMemory {
+    /// A uniform array of this many blocks (the binding is that large whatever the scenario
+    /// count): every lane of a warp reads the same address, which a uniform serves from the
+    /// constant cache. Measured on lavapipe, 1.6–1.9× the storage array's throughput
+    /// (`docs/gpu.md`).
+    Uniform(u32),
+    /// A read-only storage array of any length (large ensembles, small uniform limits).
+    Storage,
+}
+
+/// Most params blocks a uniform binding is declared with (64 × 992 bytes fits the 64 KiB
+/// uniform range of desktop GPUs).
+pub const MAX_UNIFORM_PARAMS: u32 = 64;
+
+/// Environment variable that forces where the params live (`uniform` or `storage`), so the
+/// two can be compared on a real GPU without a rebuild.
+pub const PARAMS_MEMORY_ENV: &str = "DETUNE_GPU_PARAMS";
+
+impl ParamsMemory {
+    /// Uniform when `scenarios` blocks fit in [`MAX_UNIFORM_PARAMS`] and in the device's
+    /// uniform range `uniform_limit` [bytes], storage otherwise; [`PARAMS_MEMORY_ENV`] forces
+    /// one (uniform then fails when they do not fit).
+    pub fn choose(scenarios: usize, uniform_limit: u64) -> Result<ParamsMemory, GpuError> {
+        Self::parse(
+            std::env::var(PARAMS_MEMORY_ENV).ok().as_deref(),
+            scenarios,
+            uniform_limit,
+        )
+    }
+
+    fn parse(
+        forced: Option<&str>,
+        scenarios: usize,
+        uniform_limit: u64,
+    ) -> Result<ParamsMemory, GpuError> {
+        let block = std::mem::size_of::<super::layout::Params>() as u64;
+        let blocks = u32::try_from(uniform_limit / block)
+            .unwrap_or(u32::MAX)
+            .min(MAX_UNIFORM_PARAMS);
+        let fits = blocks > 0 && scenarios <= blocks as usize;
+        match forced.map(str::trim) {
+            None if fits => Ok(ParamsMemory::Uniform(blocks)),
+            None | Some("storage") => Ok(ParamsMemory::Storage),
+            Some("uniform") if fits => Ok(ParamsMemory::Uniform(blocks)),
+            Some("uniform") => Err(GpuError::Input(format!(
+                "{PARAMS_MEMORY_ENV} = uniform: {scenarios} params blocks do not fit a uniform \
+                 binding ({blocks} at most on this device); use storage"
+            ))),
+            Some(other) => Err(GpuError::Input(format!(
+                "{PARAMS_MEMORY_ENV} = {other:?}: uniform or storage"
+            ))),
+        }
+    }
+
+    /// The WGSL declaration of binding 0.
+    pub fn declaration(self) -> String {
+        match self {
+            ParamsMemory::Uniform(n) => {
+                format!("@group(0) @binding(0) var<uniform> params: array<Params, {n}>;")
+            }
+            ParamsMemory::Storage => {
+                "@group(0) @binding(0) var<storage, read> params: array<Params>;".to_string()
+            }
+        }
+    }
+
+    /// `uniform` or `storage`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ParamsMemory::Uniform(_) => "uniform",
+            ParamsMemory::Storage => "storage",
+        }
+    }
+}
+
+/// The kernel's files in order, with the declaration of `params` after `layout.wgsl`.
+pub fn shader_files(memory: ParamsMemory) -> Vec<(&'static str, String)> {
+    let mut files = Vec::with_capacity(SHADER_FILES.len() + 1);
     for (name, text) in SHADER_FILES {
+        files.push((name, text.to_string()));
+        if name == "layout.wgsl" {
+            files.push(("params binding", memory.declaration()));
+        }
+    }
+    files
+}
+
+/// The whole kernel as one WGSL module.
+pub fn shader_source(memory: ParamsMemory) -> String {
+    let mut src = String::new();
+    for (name, text) in shader_files(memory) {
         src.push_str("// ---- ");
         src.push_str(name);
         src.push_str(" ----\n");
-        src.push_str(text);
+        src.push_str(&text);
         src.push('\n');
     }
     src
@@ -41,7 +130,7 @@ pub fn shader_source() -> String {
 
 /// Binding numbers of group 0 (the WGSL `@binding`s of `evaluate.wgsl`).
 pub mod binding {
-    /// `array<Params>`, read-only storage.
+    /// `array<Params, N>`, uniform, or `array<Params>`, read-only storage ([`super::ParamsMemory`]).
     pub const PARAMS: u32 = 0;
     /// `array<Leg>`, read-only storage.
     pub const LEGS: u32 = 1;
@@ -65,6 +154,8 @@ pub struct Kernel {
     /// Invocations per workgroup the pipeline was built with (the WGSL `override`
     /// `WORKGROUP_SIZE`).
     pub workgroup_size: u32,
+    /// Where `params` lives.
+    pub params_memory: ParamsMemory,
 }
 
 /// Environment variable that overrides the workgroup size (a power of two within the device's
@@ -106,23 +197,44 @@ fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
 impl Kernel {
-    /// Compiles `wgsl` (normally [`shader_source`]) into the kernel's pipeline on `device`.
-    /// A module or pipeline that fails validation is an error, never a panic.
+    /// Compiles `wgsl` (normally [`shader_source`] of [`ParamsMemory::Storage`]) into the
+    /// kernel's pipeline on `device`. A module or pipeline that fails validation is an error,
+    /// never a panic.
     pub fn new(device: &wgpu::Device, wgsl: &str) -> Result<Kernel, GpuError> {
-        Self::with_workgroup_size(device, wgsl, super::layout::WORKGROUP_SIZE)
+        Self::with_options(
+            device,
+            wgsl,
+            super::layout::WORKGROUP_SIZE,
+            ParamsMemory::Storage,
+        )
     }
 
-    /// As [`Kernel::new`], with `workgroup_size` invocations per workgroup.
-    pub fn with_workgroup_size(
+    /// As [`Kernel::new`], with `workgroup_size` invocations per workgroup and `params` in
+    /// `memory` (which `wgsl` must declare: [`shader_source`] of the same `memory`).
+    pub fn with_options(
         device: &wgpu::Device,
         wgsl: &str,
         workgroup_size: u32,
+        memory: ParamsMemory,
     ) -> Result<Kernel, GpuError> {
         // The shader translators can still panic on input that passed validation (naga 30's
         // SPIR-V writer does on some pointer arguments); that is a pipeline error too.
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            Self::build(device, wgsl, workgroup_size)
+            Self::build(device, wgsl, workgroup_size, memory)
         }))
         .unwrap_or_else(|panic| {
             let why = panic
@@ -136,7 +248,12 @@ impl Kernel {
         })
     }
 
-    fn build(device: &wgpu::Device, wgsl: &str, workgroup_size: u32) -> Result<Kernel, GpuError> {
+    fn build(
+        device: &wgpu::Device,
+        wgsl: &str,
+        workgroup_size: u32,
+        memory: ParamsMemory,
+    ) -> Result<Kernel, GpuError> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("detune evaluate"),
@@ -150,20 +267,14 @@ impl Kernel {
         let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("detune evaluate"),
             entries: &[
-                storage_entry(binding::PARAMS, true),
+                match memory {
+                    ParamsMemory::Uniform(_) => uniform_entry(binding::PARAMS),
+                    ParamsMemory::Storage => storage_entry(binding::PARAMS, true),
+                },
                 storage_entry(binding::LEGS, true),
                 storage_entry(binding::GENOMES, true),
                 storage_entry(binding::RESULTS, false),
-                wgpu::BindGroupLayoutEntry {
-                    binding: binding::INFO,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
+                uniform_entry(binding::INFO),
                 storage_entry(binding::TRACE, false),
             ],
         });
@@ -190,13 +301,35 @@ impl Kernel {
             bind_group_layout,
             pipeline,
             workgroup_size,
+            params_memory: memory,
         })
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::parse_workgroup_size;
+    use super::{parse_workgroup_size, ParamsMemory, MAX_UNIFORM_PARAMS};
+
+    #[test]
+    fn params_go_to_a_uniform_when_they_fit() {
+        let block = std::mem::size_of::<crate::gpu::layout::Params>() as u64;
+        let parse = ParamsMemory::parse;
+        let all = ParamsMemory::Uniform(MAX_UNIFORM_PARAMS);
+        assert_eq!(parse(None, 1, 65536).unwrap(), all);
+        assert_eq!(parse(None, 64, 65536).unwrap(), all);
+        assert_eq!(parse(None, 65, 65536).unwrap(), ParamsMemory::Storage);
+        assert_eq!(parse(None, 16, 16384).unwrap(), ParamsMemory::Uniform(16));
+        assert_eq!(parse(None, 1, block - 1).unwrap(), ParamsMemory::Storage);
+        assert_eq!(
+            parse(Some("storage"), 1, 65536).unwrap(),
+            ParamsMemory::Storage
+        );
+        assert_eq!(parse(Some(" uniform"), 2, 65536).unwrap(), all);
+        for (forced, n) in [(Some("uniform"), 65), (Some("constant"), 1)] {
+            let e = parse(forced, n, 65536).unwrap_err().to_string();
+            assert!(e.contains("DETUNE_GPU_PARAMS"), "{e}");
+        }
+    }
 
     #[test]
     fn workgroup_size_is_a_power_of_two_within_the_limit() {

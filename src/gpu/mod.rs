@@ -23,6 +23,7 @@ pub use context::{GpuContext, GpuDevice, RecordRequest};
 pub use ensemble::GpuEnsemble;
 pub use error::GpuError;
 pub use horizon::GpuHorizonEvaluator;
+pub use kernel::ParamsMemory;
 pub use layout::{Genome, LaneResult, TraceRecord};
 
 use crate::cost::{CostSummary, CostTotals};

@@ -15,6 +15,7 @@ use detune::cost::CostSummary;
 use detune::eval::{CpuEvaluator, Evaluator};
 use detune::gpu::kernel::{self, Kernel};
 use detune::gpu::layout::{self, struct_layouts, MAX_CHATTER_WINDOW, MAX_LEGS, WORKGROUP_SIZE};
+use detune::gpu::ParamsMemory;
 use detune::gpu::{GpuDevice, GpuError, GpuEvaluator};
 use detune::scenario::{ControllerSpec, Scenario, ScenarioSpec};
 
@@ -123,6 +124,33 @@ fn naga_module(src: &str) -> naga::Module {
     module
 }
 
+/// Every file of the kernel parses and validates together with the files before it, with the
+/// params binding of `memory`.
+fn every_prefix_validates(memory: ParamsMemory) {
+    let mut prefix = String::new();
+    for (name, text) in kernel::shader_files(memory) {
+        prefix.push_str(&text);
+        prefix.push('\n');
+        let module = naga::front::wgsl::parse_str(&prefix).unwrap_or_else(|e| {
+            panic!(
+                "{name} (with the files before it, params {memory:?}) does not parse:\n{}",
+                e.emit_to_string(&prefix)
+            )
+        });
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        )
+        .validate(&module)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{name} (with the files before it, params {memory:?}) does not validate:\n{}",
+                e.emit_to_string(&prefix)
+            )
+        });
+    }
+}
+
 fn constant(module: &naga::Module, name: &str) -> naga::Literal {
     let (_, c) = module
         .constants
@@ -140,30 +168,11 @@ fn constant(module: &naga::Module, name: &str) -> naga::Literal {
 /// shared constants, the workgroup size and the bindings agree with the Rust side.
 #[test]
 fn layout_matches_wgsl() {
-    let mut prefix = String::new();
-    for (name, text) in kernel::SHADER_FILES {
-        prefix.push_str(text);
-        prefix.push('\n');
-        let module = naga::front::wgsl::parse_str(&prefix).unwrap_or_else(|e| {
-            panic!(
-                "{name} (with the files before it) does not parse:\n{}",
-                e.emit_to_string(&prefix)
-            )
-        });
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::default(),
-        )
-        .validate(&module)
-        .unwrap_or_else(|e| {
-            panic!(
-                "{name} (with the files before it) does not validate:\n{}",
-                e.emit_to_string(&prefix)
-            )
-        });
+    for memory in [ParamsMemory::Storage, ParamsMemory::Uniform(64)] {
+        every_prefix_validates(memory);
     }
     naga_module(kernel::FMA_PROBE_SOURCE);
-    let src = kernel::shader_source();
+    let src = kernel::shader_source(ParamsMemory::Storage);
     let module = naga_module(&src);
     let ctx = module.to_ctx();
 
@@ -194,27 +203,41 @@ fn layout_matches_wgsl() {
         assert_eq!(wgsl, rust_members, "members of {}", rust.name);
         assert_eq!(span as usize, rust.size, "size of {}", rust.name);
         // An array member matches a Rust `[f32; N]` / `[u32; N]` only with no padding between
-        // elements (a stride of 4: storage layout; a uniform would pad each to 16 bytes).
+        // elements: 4-byte scalars at stride 4, or `vec4`s of them at stride 16 (the form a
+        // uniform buffer can hold).
         for m in members {
             if let naga::TypeInner::Array { base, size, stride } = module.types[m.ty].inner {
                 let name = m.name.as_deref().unwrap_or_default();
                 let naga::ArraySize::Constant(n) = size else {
                     panic!("{}.{name} is a runtime-sized array", rust.name);
                 };
-                assert_eq!(stride, 4, "stride of {}.{name}", rust.name);
-                assert!(
+                let scalar = |inner: &naga::TypeInner| {
                     matches!(
-                        module.types[base].inner,
+                        inner,
                         naga::TypeInner::Scalar(naga::Scalar {
                             kind: naga::ScalarKind::Float | naga::ScalarKind::Uint,
                             width: 4
                         })
+                    )
+                };
+                let per_element = match &module.types[base].inner {
+                    inner if scalar(inner) => 1,
+                    naga::TypeInner::Vector {
+                        size: naga::VectorSize::Quad,
+                        scalar: s,
+                    } if scalar(&naga::TypeInner::Scalar(*s)) => 4,
+                    _ => panic!(
+                        "{}.{name} is not an array of 4-byte scalars or vec4s",
+                        rust.name
                     ),
-                    "{}.{name} is not an array of 4-byte scalars",
-                    rust.name
-                );
+                };
+                assert_eq!(stride, 4 * per_element, "stride of {}.{name}", rust.name);
                 if (rust.name, name) == ("StartState", "window") {
-                    assert_eq!(n.get() as usize, MAX_CHATTER_WINDOW, "StartState.window");
+                    assert_eq!(
+                        n.get() as usize * per_element as usize,
+                        MAX_CHATTER_WINDOW,
+                        "StartState.window"
+                    );
                 }
             }
         }
@@ -1555,6 +1578,55 @@ fn workgroup_size_changes_no_result() {
     }
 }
 
+/// Where the params live (a uniform array, the default for few scenarios, or a storage array)
+/// changes no result: the same 70 lanes give the same totals bit for bit, and a uniform too
+/// small for the scenarios is an error.
+#[test]
+fn params_memory_changes_no_result() {
+    let Some(mut shared) = shared_gpu("params_memory_changes_no_result") else {
+        return;
+    };
+    let device = shared.context_mut().device().clone();
+    assert!(
+        matches!(
+            shared.context_mut().params_memory(),
+            ParamsMemory::Uniform(_)
+        ),
+        "one scenario goes to a uniform by default"
+    );
+    let genomes = random_gains(0x5eed_0a00, 70);
+    let want = shared.evaluate_totals(&genomes).expect("default memory");
+    drop(shared);
+    let p = SimParams::<f32>::new(&scenario()).expect("params");
+    let (params, legs) = layout::pack_params(&p).expect("pack");
+    let packed = detune::gpu::pack_genomes(&genomes).expect("genomes");
+    for memory in [ParamsMemory::Storage, ParamsMemory::Uniform(1)] {
+        let mut ctx = detune::gpu::GpuContext::with_options(
+            device.clone(),
+            &[params],
+            &legs,
+            WORKGROUP_SIZE,
+            memory,
+        )
+        .expect("context");
+        assert_eq!(ctx.params_memory(), memory);
+        let (lanes, _) = ctx.run(&packed, None).expect("run");
+        let got: Vec<_> = lanes.iter().map(layout::totals_of).collect();
+        assert_eq!(got, want, "params in {memory:?}");
+    }
+    let two_legs: Vec<_> = legs.iter().chain(&legs).copied().collect();
+    let e = detune::gpu::GpuContext::with_options(
+        device,
+        &[params, params],
+        &two_legs,
+        WORKGROUP_SIZE,
+        ParamsMemory::Uniform(1),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("uniform") && e.contains("2 scenarios"), "{e}");
+}
+
 /// `detune bench --backend gpu` names the adapter and the workgroup size it measured with, has
 /// a GPU row per population and a robust-tuning row; `DETUNE_GPU_WORKGROUP_SIZE` picks the size,
 /// and a size that is not a power of two is an error naming the variable.
@@ -1597,6 +1669,7 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
         );
         assert_eq!(v["gpu"]["workgroup_size"], want);
         assert!(v["gpu"]["fused_fma"].is_boolean(), "{v}");
+        assert_eq!(v["gpu"]["params_memory"], "uniform", "{v}");
         let rows = v["rows"].as_array().expect("rows");
         assert!(rows
             .iter()
