@@ -31,7 +31,7 @@ pub const FMA_PROBE_SOURCE: &str = include_str!("../../shaders/probe_fma.wgsl");
 pub enum ParamsMemory {
     /// A uniform array of this many blocks (the binding is that large whatever the scenario
     /// count): every lane of a warp reads the same address, which a uniform serves from the
-    /// constant cache. Measured on lavapipe, 1.6–1.9× the storage array's throughput
+X
     /// (`docs/gpu.md`).
     Uniform(u32),
     /// A read-only storage array of any length (large ensembles, small uniform limits).
