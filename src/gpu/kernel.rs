@@ -31,8 +31,8 @@ pub const FMA_PROBE_SOURCE: &str = include_str!("../../shaders/probe_fma.wgsl");
 pub enum ParamsMemory {
     /// A uniform array of this many blocks (the binding is that large whatever the scenario
     /// count): every lane of a warp reads the same address, which a uniform serves from the
-X
-    /// (`docs/gpu.md`).
+    /// constant cache. On lavapipe 1.3–1.9× the storage array's throughput (`docs/gpu.md`);
+    /// not yet measured on a real GPU (`scripts/device-check.sh` compares the two).
     Uniform(u32),
     /// A read-only storage array of any length (large ensembles, small uniform limits).
     Storage,
