@@ -51,24 +51,25 @@ timeout 170 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATIO
   > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
 log "gpu sweep rc=$?"
 
-# 3. Workgroup size by measurement: the same 65 536 lanes at 32 to 512 invocations per group
-# (the kernel reads DETUNE_GPU_WORKGROUP_SIZE; results do not depend on it).
+# One GPU row at the sweep size under a kernel setting (VAR=VALUE; no result depends on either
+# setting below), labelled and appended to workgroups.txt; 30 s at most.
+gpu_row() {
+  env "$2" timeout 30 "$bin/detune" bench --backend gpu \
+    --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
+    --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
+}
+
+# 3. Workgroup size by measurement: the same 65 536 lanes at 32 to 512 invocations per group.
 log "workgroup sweep"
 for size in 32 64 128 256 512; do
-  DETUNE_GPU_WORKGROUP_SIZE=$size timeout 30 "$bin/detune" bench --backend gpu \
-    --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
-    --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/workgroup $size: /" \
-    | tee -a "$out/workgroups.txt"
+  gpu_row "workgroup $size" DETUNE_GPU_WORKGROUP_SIZE=$size
 done
 
 # 3b. Params in a uniform (the default for a single scenario) against a storage array, at the
-# default workgroup size (DETUNE_GPU_PARAMS; results do not depend on it).
+# default workgroup size.
 log "params memory"
 for memory in uniform storage; do
-  DETUNE_GPU_PARAMS=$memory timeout 30 "$bin/detune" bench --backend gpu \
-    --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
-    --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/params $memory: /" \
-    | tee -a "$out/workgroups.txt"
+  gpu_row "params $memory" DETUNE_GPU_PARAMS=$memory
 done
 
 # 4. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
