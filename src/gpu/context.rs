@@ -13,10 +13,15 @@
 //! dispatch it lands in, so a split batch gives bit-identical results.
 
 use std::sync::{mpsc, Arc, Mutex, PoisonError};
+use std::time::Duration;
 
 use super::kernel::{binding, Kernel, ParamsMemory};
 use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord};
 use super::{AdapterSummary, GpuError};
+
+/// How long a read-back waits for its map callback once the queue is idle (another thread
+/// polling the same device may be the one to run it).
+const MAP_CALLBACK_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// What the device reported asynchronously.
 #[derive(Debug, Default)]
@@ -286,13 +291,18 @@ impl GpuDevice {
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| GpuError::Poll(e.to_string()))?;
         self.check("waiting for the kernel")?;
-        match rx.try_recv() {
+        // The callback runs in whichever thread's poll picks it up: when another thread polls
+        // the same device at the same time, it may still be on its way when this poll returns.
+        match rx.recv_timeout(MAP_CALLBACK_TIMEOUT) {
             Ok(Ok(())) => {}
             Ok(Err(e)) => return Err(GpuError::Map(e.to_string())),
             Err(_) => {
-                return Err(GpuError::Map(
-                    "the map callback did not run after the queue was idle".to_string(),
-                ))
+                // Cancels the pending map, so the buffer stays usable for the next dispatch.
+                buffer.unmap();
+                return Err(GpuError::Map(format!(
+                    "the map callback did not run within {} s after the queue was idle",
+                    MAP_CALLBACK_TIMEOUT.as_secs()
+                )));
             }
         }
         let data = {

@@ -850,7 +850,7 @@ fn gpu_throughput() {
     let spec = ScenarioSpec::builtin("paper-circle").expect("built-in scenario");
     let sc = Scenario::resolve(spec, None, None).expect("paper circle resolves");
     let gpu_device = shared.context_mut().device().clone();
-    drop(shared);
+    // `shared` stays held: no other GPU test runs on the device meanwhile.
     let mut gpu = GpuEvaluator::with_device(gpu_device, &sc).expect("gpu backend");
     let adapter = gpu.adapter().clone();
     let label = if adapter.is_software() {
@@ -1505,7 +1505,7 @@ fn gpu_follows_sea_changes_along_the_voyage() {
         return;
     };
     let device = shared.context_mut().device().clone();
-    drop(shared);
+    // `shared` stays held: no other GPU test runs on the device meanwhile.
     let sc = builtin("paper-circle-changing", Some(1000.0));
     assert!(!sc.spec.changes.is_empty());
     let mut still = sc.clone();
@@ -1563,7 +1563,7 @@ fn workgroup_size_changes_no_result() {
     let device = shared.context_mut().device().clone();
     let genomes = random_gains(0x5eed_0900, 70);
     let want = shared.evaluate_totals(&genomes).expect("default size");
-    drop(shared);
+    // `shared` stays held: no other GPU test runs on the device meanwhile.
     let p = SimParams::<f32>::new(&scenario()).expect("params");
     let (params, legs) = layout::pack_params(&p).expect("pack");
     let packed = detune::gpu::pack_genomes(&genomes).expect("genomes");
@@ -1596,7 +1596,7 @@ fn params_memory_changes_no_result() {
     );
     let genomes = random_gains(0x5eed_0a00, 70);
     let want = shared.evaluate_totals(&genomes).expect("default memory");
-    drop(shared);
+    // `shared` stays held: no other GPU test runs on the device meanwhile.
     let p = SimParams::<f32>::new(&scenario()).expect("params");
     let (params, legs) = layout::pack_params(&p).expect("pack");
     let packed = detune::gpu::pack_genomes(&genomes).expect("genomes");
