@@ -198,24 +198,13 @@ impl BenchConfig {
         reps: Option<usize>,
     ) -> Result<Self> {
         let backends = BenchBackend::parse(backend)?;
-        let mut list = Vec::new();
-        for item in pops.split(',') {
-            let item = item.trim();
-            let pop = item
-                .parse::<usize>()
-                .ok()
-                .filter(|p| (1..=MAX_BENCH_POP).contains(p))
-                .ok_or_else(|| {
-                    Error::field(
-                        "--pop",
-                        item,
-                        format!("comma-separated populations, each in [1, {MAX_BENCH_POP}]"),
-                    )
-                })?;
-            if !list.contains(&pop) {
-                list.push(pop);
-            }
-        }
+        let list = parse_sizes(pops, MAX_BENCH_POP, |item| {
+            Error::field(
+                "--pop",
+                item,
+                format!("comma-separated populations, each in [1, {MAX_BENCH_POP}]"),
+            )
+        })?;
         if let Some(d) = duration_s {
             if !(d.is_finite() && (1.0..=1e5).contains(&d)) {
                 return Err(Error::field("--duration", d, "[1, 100000] s"));
@@ -246,28 +235,19 @@ impl BenchConfig {
     /// The robust-tuning rows: `members` a comma list of ensemble sizes, each in
     /// [1, [`MAX_BENCH_ENSEMBLE`]], or `none`; `pop` their population, in [4, [`MAX_BENCH_POP`]].
     pub fn with_ensembles(mut self, members: &str, pop: usize) -> Result<Self> {
-        self.ensembles.clear();
-        if members.trim() != "none" {
-            for item in members.split(',') {
-                let item = item.trim();
-                let n = item
-                    .parse::<usize>()
-                    .ok()
-                    .filter(|n| (1..=MAX_BENCH_ENSEMBLE).contains(n))
-                    .ok_or_else(|| {
-                        Error::field(
-                            "--ensemble",
-                            item,
-                            format!(
-                                "`none` or comma-separated ensemble sizes, each in [1, {MAX_BENCH_ENSEMBLE}]"
-                            ),
-                        )
-                    })?;
-                if !self.ensembles.contains(&n) {
-                    self.ensembles.push(n);
-                }
-            }
-        }
+        self.ensembles = if members.trim() == "none" {
+            Vec::new()
+        } else {
+            parse_sizes(members, MAX_BENCH_ENSEMBLE, |item| {
+                Error::field(
+                    "--ensemble",
+                    item,
+                    format!(
+                        "`none` or comma-separated ensemble sizes, each in [1, {MAX_BENCH_ENSEMBLE}]"
+                    ),
+                )
+            })?
+        };
         if !(4..=MAX_BENCH_POP).contains(&pop) {
             return Err(Error::field(
                 "--ensemble-pop",
@@ -278,6 +258,23 @@ impl BenchConfig {
         self.ensemble_pop = pop;
         Ok(self)
     }
+}
+
+/// A comma list of sizes in [1, `max`], first occurrences in order; `bad` names the flag for an
+/// item that is not one.
+fn parse_sizes(list: &str, max: usize, bad: impl Fn(&str) -> Error) -> Result<Vec<usize>> {
+    let mut sizes = Vec::new();
+    for item in list.split(',').map(str::trim) {
+        let n = item
+            .parse::<usize>()
+            .ok()
+            .filter(|n| (1..=max).contains(n))
+            .ok_or_else(|| bad(item))?;
+        if !sizes.contains(&n) {
+            sizes.push(n);
+        }
+    }
+    Ok(sizes)
 }
 
 /// The default run length for population `pop` at step `dt` [s]: the full 1500 s up to NP 1024,
