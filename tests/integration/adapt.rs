@@ -243,17 +243,7 @@ fn adapt_cli_names_its_horizon_backend() {
 fn simd_horizons_agree_with_scalar_horizons() {
     use crate::common::TestRng;
     let circle = builtin("paper-circle", Some(900.0));
-    let mut polyline = circle.spec.clone();
-    polyline.path = detune::path::PathSpec::Polyline {
-        waypoints_m: vec![
-            [0.0, 0.0],
-            [2500.0, 0.0],
-            [4500.0, 1500.0],
-            [6000.0, 1500.0],
-            [8000.0, 0.0],
-        ],
-    };
-    let polyline = detune::scenario::Scenario::resolve(polyline, None, None).unwrap();
+    let polyline = crate::common::polyline_scenario(900.0);
     for (sc, at) in [(&circle, 3_017), (&polyline, 4_000)] {
         let p = detune::sim::SimParams::<f64>::new(sc).unwrap();
         let c = &sc.spec.controller;

@@ -121,6 +121,22 @@ pub(crate) fn builtin(name: &str, duration_s: Option<f64>) -> Scenario {
     Scenario::resolve(spec, None, None).expect("valid scenario")
 }
 
+/// The paper scenario on a four-leg polyline (its lanes switch legs at different steps) over
+/// `duration_s`.
+pub(crate) fn polyline_scenario(duration_s: f64) -> Scenario {
+    let mut spec = builtin("paper-circle", Some(duration_s)).spec;
+    spec.path = detune::path::PathSpec::Polyline {
+        waypoints_m: vec![
+            [0.0, 0.0],
+            [2500.0, 0.0],
+            [4500.0, 1500.0],
+            [6000.0, 1500.0],
+            [8000.0, 0.0],
+        ],
+    };
+    Scenario::resolve(spec, None, None).expect("valid scenario")
+}
+
 /// A small seeded generator for test inputs (SplitMix64), so tests need no RNG crate setup.
 pub(crate) struct TestRng(pub u64);
 

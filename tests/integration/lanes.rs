@@ -9,9 +9,8 @@ use detune::bench::count_instance_step;
 use detune::cost::CostSummary;
 use detune::eval::lanes::{evaluate_chunks, lane_gains, LanePath, LaneRun};
 use detune::eval::{Counted, CpuEvaluator, Evaluator};
-use detune::path::PathSpec;
 use detune::real::{Interleave, Lanes, Mask, Real};
-use detune::scenario::{Scenario, ScenarioSpec};
+use detune::scenario::Scenario;
 use detune::sim::{simulate, NoSink, SimParams, Trajectory};
 use wide::{f32x8, f64x4};
 
@@ -307,26 +306,11 @@ fn a_lane_result_does_not_depend_on_its_neighbours() {
     assert_eq!(plain, batch64);
 }
 
-fn polyline_scenario() -> Scenario {
-    let mut spec = ScenarioSpec::builtin("paper-circle").unwrap();
-    spec.path = PathSpec::Polyline {
-        waypoints_m: vec![
-            [0.0, 0.0],
-            [2500.0, 0.0],
-            [4500.0, 1500.0],
-            [6000.0, 1500.0],
-            [8000.0, 0.0],
-        ],
-    };
-    spec.simulation.duration_s = 1200.0;
-    Scenario::resolve(spec, None, None).unwrap()
-}
-
 /// Polylines: lanes switch legs at their own step (the per-lane gather) and every lane ends as
 /// its scalar run does (f64x4 within 1e-9 relative in J, as on the circle).
 #[test]
 fn polyline_lanes_switch_legs_on_their_own() {
-    let sc = polyline_scenario();
+    let sc = crate::common::polyline_scenario(1200.0);
     let c = &sc.spec.controller;
     let mut rng = TestRng(4);
     let mut rows: Vec<[f64; 6]> = vec![c.baseline_gains];
