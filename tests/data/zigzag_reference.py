@@ -1,12 +1,17 @@
 """Zig-zag reference numbers for the KVLCC2 (case A) tests: 10/10 and 20/20, starboard and port
-first, computed with the project's reference implementation (reference/scripts/mmg_ref.py:
+first, computed with the project's reference implementation (tests/data/scripts/mmg_ref.py:
 kvlcc2_full, self_propulsion_n, zigzag, zigzag_metrics) at 15.5 kn, 1.76 deg/s, RK4 dt = 0.05 s.
 
-Usage: python3 zigzag_reference.py REFERENCE_SCRIPTS_DIR > zigzag_kvlcc2_reference.json
-(needs numpy, for zigzag_metrics)."""
-import json, math, sys
+Usage, from the repository root (needs numpy, for zigzag_metrics):
 
-sys.path.insert(0, sys.argv[1])
+    python3 tests/data/zigzag_reference.py > tests/data/zigzag_kvlcc2_reference.json
+
+mmg_ref.py is imported from the scripts/ folder next to this file; an optional first argument
+names another folder that holds an mmg_ref.py."""
+import json, math, os, sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "scripts"))
 import mmg_ref as M
 
 s = M.kvlcc2_full()
