@@ -10,9 +10,9 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use detune::cost::CostSummary;
 use detune::de::{Bounds, DeSettings, Optimizer};
 use detune::eval::{Counted, Evaluator, GENES};
+use detune::model::cost::CostSummary;
 use detune::scenario::ControllerSpec;
 use detune::Result;
 

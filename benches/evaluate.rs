@@ -16,12 +16,12 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use detune::bench::BenchBackend;
-use detune::cost::CostSummary;
-use detune::ensemble::EnsembleSpec;
 use detune::eval::lanes::{evaluate_chunks, LanePath};
 use detune::eval::Evaluator;
-use detune::real::{Interleave, Lanes};
+use detune::experiment::bench::BenchBackend;
+use detune::model::cost::CostSummary;
+use detune::numerics::real::{Interleave, Lanes};
+use detune::scenario::ensemble::EnsembleSpec;
 use detune::scenario::{Scenario, ScenarioSpec};
 use detune::sim::SimParams;
 use wide::{f32x8, f64x4};

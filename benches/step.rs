@@ -10,7 +10,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use detune::real::Scalar;
+use detune::numerics::real::Scalar;
 use detune::scenario::{Scenario, ScenarioSpec};
 use detune::sim::{rk4_step, simulate, NoSink, SimParams};
 

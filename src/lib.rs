@@ -1,10 +1,23 @@
 //! detune: tunes ship path-tracking controllers.
 //!
-//! A 3-DoF MMG ship ([`ship`]) in wind, waves and current ([`env`]) follows a path ([`path`])
-//! under an iterative sliding-mode controller ([`control`]); the closed loop is integrated by
-//! [`sim`] and scored by [`cost`]. Batches of controller gains are evaluated through the
-//! [`eval::Evaluator`] seam. The contract is the project's SPEC (model, controller, cost,
-//! optimiser and scenario); module docs cite its sections.
+//! A 3-DoF MMG ship in wind, waves and current follows a path under an iterative sliding-mode
+//! controller; differential evolution chooses the controller's gains by scoring whole batches
+//! of candidates on the CPU or a GPU. The modules are layers, each using only those listed
+//! before it (an architecture test holds the rule; `docs/architecture.md` draws it):
+//!
+//! 1. [`numerics`]: the `Real` abstraction, units, counts and the input-error vocabulary;
+//! 2. [`model`]: ship, sea, path, controller and cost, pure;
+//! 3. [`sim`]: the closed loop, RK4, runs, trajectories, voyages and manoeuvres;
+//! 4. [`scenario`]: scenario files, built-ins, ensembles of seas, compiling a scenario into
+//!    simulation parameters;
+//! 5. [`eval`] (batch evaluators: CPU, GPU) and [`de`] (the optimiser, a leaf that knows no
+//!    ship);
+//! 6. [`experiment`]: tune, robust tune, compare, adapt, bench as library functions;
+//! 7. [`report`]: summaries, tables, CSV and figures;
+//! 8. [`app`]: the command line.
+//!
+//! The model, its conventions and every decision the code relies on are in `docs/model.md`;
+//! module docs cite its sections.
 
 // Unit brackets in the docs ("[m]", "[rad/s]") follow the physics texts, not rustdoc links.
 #![allow(
@@ -12,26 +25,21 @@
     reason = "unit brackets such as [m] are not links"
 )]
 
-pub mod adapt;
-pub mod bench;
-pub mod cli;
-pub mod commands;
-pub mod config;
-pub mod control;
-pub mod cost;
-pub mod de;
-pub mod ensemble;
-pub mod env;
-pub mod error;
-pub mod eval;
-pub mod gpu;
-pub mod maneuver;
-pub mod path;
-pub mod real;
-pub mod report;
-pub mod scenario;
-pub mod ship;
-pub mod sim;
-pub mod voyage;
+pub mod numerics;
 
-pub use error::{Error, Result};
+pub mod model;
+
+pub mod sim;
+
+pub mod scenario;
+
+pub mod de;
+pub mod eval;
+
+pub mod experiment;
+
+pub mod report;
+
+pub mod app;
+
+pub use numerics::error::{Error, Result};

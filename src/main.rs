@@ -6,8 +6,8 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
-    let cli = detune::cli::Cli::parse();
-    match detune::commands::run(cli) {
+    let cli = detune::app::cli::Cli::parse();
+    match detune::app::commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("error: {err}");

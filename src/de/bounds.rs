@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::rng::uniform;
-use crate::error::{Error, Result};
+use crate::numerics::error::{Error, Result};
 use crate::scenario::{validate_bounds, ControllerSpec};
 
 /// The ISMC's ordered pair: k3 ≤ k4 (SPEC §4).

@@ -49,9 +49,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::cost::CostSummary;
-use crate::error::{Error, Result};
 use crate::eval::Counted;
+use crate::model::cost::CostSummary;
+use crate::numerics::error::{Error, Result};
 
 pub use bounds::{Bounds, ISMC_ORDERED};
 pub use init::SOBOL_MAX_GENES;

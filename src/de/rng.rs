@@ -6,7 +6,7 @@ use rand::RngCore;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::numerics::error::{Error, Result};
 
 /// A uniform f64 in [0, 1) from the top 53 bits of one 64-bit word.
 #[inline]

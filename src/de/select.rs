@@ -2,7 +2,7 @@
 //! one; of two infeasible ones the smaller violation wins; of two feasible ones the smaller J.
 //! J of an infeasible run is never compared: a run that stopped early has a small partial J.
 
-use crate::cost::CostSummary;
+use crate::model::cost::CostSummary;
 
 /// True when `a` is strictly better than `b`.
 pub fn deb_better(a: &CostSummary, b: &CostSummary) -> bool {

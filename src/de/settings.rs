@@ -6,7 +6,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::numerics::error::{Error, Result};
 
 /// Largest population accepted. A guard against a typo allocating gigabytes, far above what
 /// any backend evaluates in one batch today (65 536 on a GPU).

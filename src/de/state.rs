@@ -14,8 +14,8 @@ use super::bounds::Bounds;
 use super::observer::GenerationStats;
 use super::rng::RngState;
 use super::settings::DeSettings;
-use crate::cost::CostSummary;
-use crate::error::{Error, Result};
+use crate::model::cost::CostSummary;
+use crate::numerics::error::{Error, Result};
 
 /// Version of the checkpoint layout; a file with another version is refused.
 pub const STATE_FORMAT: u32 = 1;

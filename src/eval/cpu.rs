@@ -15,12 +15,12 @@ use wide::{f32x8, f64x4};
 
 use super::lanes::{evaluate_voyage_chunks, LanePath};
 use super::{Evaluator, MemberEvaluator, GENES};
-use crate::cost::CostSummary;
-use crate::error::{Error, Result};
-use crate::real::{Interleave, Lanes, Scalar};
+use crate::model::cost::CostSummary;
+use crate::numerics::error::{Error, Result};
+use crate::numerics::real::{Interleave, Lanes, Scalar};
 use crate::scenario::Scenario;
+use crate::sim::voyage::Voyage;
 use crate::sim::{NoSink, SimParams};
-use crate::voyage::Voyage;
 
 /// Vectors interleaved per chunk. One f64x4 chain leaves the FP pipes waiting on latency; two
 /// independent chains in one instruction stream measured +10–20 % for f64 and within noise for

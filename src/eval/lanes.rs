@@ -18,13 +18,13 @@
 
 use rayon::prelude::*;
 
-use crate::control::Gains;
-use crate::cost::{CostAccumulator, CostSummary};
 use crate::eval::GENES;
-use crate::path::{next_leg, Leg};
-use crate::real::{Lanes, Mask, Real, Scalar};
+use crate::model::control::Gains;
+use crate::model::cost::{CostAccumulator, CostSummary};
+use crate::model::path::{next_leg, Leg};
+use crate::numerics::real::{Lanes, Mask, Real, Scalar};
+use crate::sim::voyage::Voyage;
 use crate::sim::{rk4_step, sample_cost, Run, SimParams, State};
-use crate::voyage::Voyage;
 
 /// The widest lane count a [`LaneRun`] supports (two interleaved `f32x8`).
 pub const MAX_LANES: usize = 16;

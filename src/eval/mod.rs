@@ -6,12 +6,17 @@
 //! happen once, in [`Counted`], not in each backend.
 
 pub mod cpu;
+pub mod ensemble;
+pub mod gpu;
+pub mod horizon;
 pub mod lanes;
 
-use crate::cost::CostSummary;
-use crate::error::{Error, Result};
+use crate::model::cost::CostSummary;
+use crate::numerics::error::{Error, Result};
 
 pub use cpu::{CpuEnsemble, CpuEvaluator};
+pub use ensemble::EnsembleEvaluator;
+pub use horizon::HorizonEvaluator;
 
 /// Number of genes of an ISMC genome (k0..k5).
 pub const GENES: usize = 6;
@@ -34,7 +39,7 @@ pub trait Evaluator {
 /// Evaluates one batch of genomes in each of several scenarios (the members of an ensemble) at
 /// once, so a backend can schedule population × members as one batch: the CPU as one parallel
 /// loop ([`CpuEnsemble`]), the GPU as one dispatch. The optimiser never sees it: an
-/// [`crate::ensemble::EnsembleEvaluator`] combines its results into an [`Evaluator`].
+/// [`EnsembleEvaluator`] combines its results into an [`Evaluator`].
 pub trait MemberEvaluator {
     /// Backend and device, for reports.
     fn describe(&self) -> String;
@@ -107,10 +112,10 @@ impl<'a> Counted<'a> {
 }
 
 /// An evaluator whose candidates continue a snapshot of a run over a receding horizon
-/// (SPEC §8), pointed at each re-tune's snapshot in turn. The re-tuning loop
-/// ([`crate::adapt::adapt_on`]) sees only this, so it runs unchanged on the CPU
-/// ([`crate::adapt::HorizonEvaluator`]) or a GPU ([`crate::gpu::GpuHorizonEvaluator`]), and a
-/// backend keeps what is costly to set up (a thread pool, a compiled kernel) across re-tunes.
+/// (docs/model.md §8), pointed at each re-tune's snapshot in turn. The re-tuning loop of the
+/// experiment layer sees only this, so it runs unchanged on the CPU ([`HorizonEvaluator`]) or a
+/// GPU (`gpu::GpuHorizonEvaluator`), and a backend keeps what is costly to set up (a thread
+/// pool, a compiled kernel) across re-tunes.
 pub trait Horizon: Evaluator {
     /// From now on every candidate continues `run` for `horizon_steps` steps under `model`
     /// (the optimiser's copy of ship and sea), its cost restarted at the snapshot

@@ -34,8 +34,8 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::error::{Error, Result};
-use crate::path::PathSpec;
+use crate::model::path::PathSpec;
+use crate::numerics::error::{Error, Result};
 use crate::sim::Trajectory;
 
 /// One labelled closed-loop run, e.g. `Series { label: "ISMC (baseline)", traj: &baseline }`.

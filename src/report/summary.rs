@@ -6,8 +6,8 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::cost::CostSummary;
-use crate::error::{Error, Result};
+use crate::model::cost::CostSummary;
+use crate::numerics::error::{Error, Result};
 use crate::scenario::Scenario;
 
 /// Direction conventions, printed in every report (SPEC §1).

@@ -1,9 +1,10 @@
 //! Online re-tuning: exact snapshots across sea changes, the horizon cost, and reproducibility.
 
-use detune::adapt::{adapt, AdaptSettings, HorizonEvaluator};
+use detune::eval::HorizonEvaluator;
 use detune::eval::{Counted, Evaluator};
+use detune::experiment::adapt::{adapt, AdaptSettings};
+use detune::sim::voyage::Voyage;
 use detune::sim::{NoSink, Run, Trajectory};
-use detune::voyage::Voyage;
 
 use crate::common::builtin;
 
@@ -129,7 +130,7 @@ fn adapt_is_reproducible_and_applies_its_gains() {
 /// holds the rounded `f64` values.
 #[test]
 fn f64_models_and_snapshots_cast_to_f32_as_the_f32_path_builds_them() {
-    use detune::path::PathSpec;
+    use detune::model::path::PathSpec;
     use detune::scenario::{Scenario, ScenarioSpec};
     use detune::sim::SimParams;
     let mut scenarios: Vec<Scenario> = detune::scenario::BUILTIN_SCENARIOS
@@ -153,7 +154,7 @@ fn f64_models_and_snapshots_cast_to_f32_as_the_f32_path_builds_them() {
     run.advance(&p, &sc.spec.controller.baseline_gains, 3_017, &mut NoSink);
     let r32 = run.cast::<f32>();
     let s = &run.state;
-    let f = <f32 as detune::real::Real>::from_f64;
+    let f = <f32 as detune::numerics::real::Real>::from_f64;
     assert_eq!(
         [r32.state.x, r32.state.psi, r32.state.delta, r32.state.integ],
         [f(s.x), f(s.psi), f(s.delta), f(s.integ)]

@@ -21,7 +21,7 @@ fn assert_usage_error(args: &[&str], needles: &[&str]) {
 
 #[test]
 fn clap_definition_is_consistent() {
-    detune::cli::Cli::command().debug_assert();
+    detune::app::cli::Cli::command().debug_assert();
 }
 
 #[test]
@@ -231,8 +231,8 @@ fn examples_match_the_presets_and_run() {
         );
     }
     let ship = root.join("examples/kvlcc2.toml");
-    let parsed = detune::ship::load_ship(ship.to_str().unwrap(), None).unwrap();
-    assert_eq!(parsed, detune::ship::presets::kvlcc2());
+    let parsed = detune::scenario::load_ship(ship.to_str().unwrap(), None).unwrap();
+    assert_eq!(parsed, detune::model::ship::presets::kvlcc2());
     let wp = root.join("examples/waypoints.toml");
     let out = detune(&["simulate", "--scenario", wp.to_str().unwrap(), "--json"]);
     assert!(

@@ -1,8 +1,8 @@
 //! The closed loop on the paper scenario: baseline tracking, precision, determinism, divergence
 //! handling and exact snapshots.
 
-use detune::cost::CostSummary;
 use detune::eval::{Counted, CpuEvaluator, Evaluator};
+use detune::model::cost::CostSummary;
 use detune::sim::{simulate, NoSink, Run, SimParams, Trajectory};
 
 use crate::common::{builtin, TestRng};
@@ -56,7 +56,7 @@ fn f32_and_f64_models_agree_over_1500_s() {
     let p64 = SimParams::<f64>::new(&sc).unwrap();
     let p32 = SimParams::<f32>::new(&sc).unwrap();
     let g = sc.spec.controller.baseline_gains;
-    let g32 = g.map(<f32 as detune::real::Real>::from_f64);
+    let g32 = g.map(<f32 as detune::numerics::real::Real>::from_f64);
     let (mut t64, mut t32) = (Trajectory::default(), Trajectory::default());
     let a = simulate(&p64, &g, &mut t64);
     let b = simulate(&p32, &g32, &mut t32);

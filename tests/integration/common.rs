@@ -125,7 +125,7 @@ pub(crate) fn builtin(name: &str, duration_s: Option<f64>) -> Scenario {
 /// `duration_s`.
 pub(crate) fn polyline_scenario(duration_s: f64) -> Scenario {
     let mut spec = builtin("paper-circle", Some(duration_s)).spec;
-    spec.path = detune::path::PathSpec::Polyline {
+    spec.path = detune::model::path::PathSpec::Polyline {
         waypoints_m: vec![
             [0.0, 0.0],
             [2500.0, 0.0],

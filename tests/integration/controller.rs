@@ -1,6 +1,6 @@
 //! The ISMC's analytic derivatives against finite differences along a simulated trajectory.
 
-use detune::path::error_rates;
+use detune::model::path::error_rates;
 use detune::sim::{closed_loop_rhs, rk4_step, SimParams, State};
 
 use crate::common::builtin;

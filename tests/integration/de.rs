@@ -3,12 +3,12 @@
 
 use std::path::PathBuf;
 
-use detune::cost::CostSummary;
 use detune::de::{
     Bounds, DeResult, DeSettings, DeState, GenerationStats, Init, NoObserver, Observer, Optimizer,
     StopReason, Strategy,
 };
 use detune::eval::{Counted, CpuEvaluator, Evaluator};
+use detune::model::cost::CostSummary;
 use detune::scenario::{Scenario, ScenarioSpec};
 use detune::{Error, Result};
 

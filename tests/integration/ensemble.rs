@@ -1,8 +1,9 @@
 //! Robust tuning over disturbance ensembles: reproducible draws, host-side aggregation.
 
-use detune::cost::CostSummary;
-use detune::ensemble::{Aggregate, EnsembleEvaluator, EnsembleSpec, Spread, Statistic};
+use detune::eval::EnsembleEvaluator;
 use detune::eval::{Counted, CpuEnsemble, CpuEvaluator, MemberEvaluator};
+use detune::model::cost::CostSummary;
+use detune::scenario::ensemble::{Aggregate, EnsembleSpec, Spread, Statistic};
 
 use crate::common::{builtin, TestRng};
 
@@ -131,7 +132,7 @@ fn cpu_ensemble_equals_its_members_evaluated_alone() {
 /// GPU tolerance. Skips without an adapter unless DETUNE_REQUIRE_GPU=1.
 #[test]
 fn gpu_ensemble_is_one_dispatch_and_matches_its_members() {
-    use detune::gpu::{GpuDevice, GpuEnsemble, GpuEvaluator};
+    use detune::eval::gpu::{GpuDevice, GpuEnsemble, GpuEvaluator};
     let gpu = match GpuDevice::request() {
         Ok(gpu) => gpu,
         Err(e) if std::env::var("DETUNE_REQUIRE_GPU").is_ok_and(|v| v == "1") => {

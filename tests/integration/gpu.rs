@@ -11,12 +11,14 @@
 use std::io::Write;
 use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 
-use detune::cost::CostSummary;
+use detune::eval::gpu::kernel::{self, Kernel};
+use detune::eval::gpu::layout::{
+    self, struct_layouts, MAX_CHATTER_WINDOW, MAX_LEGS, WORKGROUP_SIZE,
+};
+use detune::eval::gpu::ParamsMemory;
+use detune::eval::gpu::{GpuDevice, GpuError, GpuEvaluator};
 use detune::eval::{CpuEvaluator, Evaluator};
-use detune::gpu::kernel::{self, Kernel};
-use detune::gpu::layout::{self, struct_layouts, MAX_CHATTER_WINDOW, MAX_LEGS, WORKGROUP_SIZE};
-use detune::gpu::ParamsMemory;
-use detune::gpu::{GpuDevice, GpuError, GpuEvaluator};
+use detune::model::cost::CostSummary;
 use detune::scenario::{ControllerSpec, Scenario, ScenarioSpec};
 
 use crate::common::builtin;
@@ -275,7 +277,7 @@ fn layout_matches_wgsl() {
         ("ONE_30TH", 1.0 / 30.0),
         ("ONE_840TH", 1.0 / 840.0),
     ] {
-        let want = <f32 as detune::real::Real>::from_f64(want);
+        let want = <f32 as detune::numerics::real::Real>::from_f64(want);
         match constant(&module, name) {
             naga::Literal::F32(got) => {
                 assert_eq!(
@@ -478,7 +480,7 @@ const TRACE_FIELDS: [&str; 15] = [
     "sigma4", "chatter",
 ];
 
-fn trace_row_gpu(r: &detune::gpu::TraceRecord) -> [f64; 15] {
+fn trace_row_gpu(r: &detune::eval::gpu::TraceRecord) -> [f64; 15] {
     [
         r.x, r.y, r.psi, r.u, r.v, r.r, r.delta, r.integ, r.y_e, r.phi_e, r.sigma1, r.sigma2,
         r.sigma3, r.sigma4, r.chatter,
@@ -490,7 +492,7 @@ fn trace_row_gpu(r: &detune::gpu::TraceRecord) -> [f64; 15] {
 #[derive(Default)]
 struct CpuTrace(Vec<[f64; 15]>);
 
-impl<T: detune::real::Scalar> detune::sim::Sink<T> for CpuTrace {
+impl<T: detune::numerics::real::Scalar> detune::sim::Sink<T> for CpuTrace {
     const RECORDS: bool = true;
     fn record(&mut self, rec: &detune::sim::StepRecord<T>) {
         let s = &rec.state;
@@ -518,7 +520,7 @@ impl<T: detune::real::Scalar> detune::sim::Sink<T> for CpuTrace {
     }
 }
 
-fn cpu_trace<T: detune::real::Scalar>(sc: &Scenario, gains: &[f64]) -> Vec<[f64; 15]> {
+fn cpu_trace<T: detune::numerics::real::Scalar>(sc: &Scenario, gains: &[f64]) -> Vec<[f64; 15]> {
     let p = SimParams::<T>::new(sc).expect("params");
     let mut sink = CpuTrace::default();
     simulate(
@@ -757,7 +759,7 @@ fn bad_input_is_an_error_not_a_panic() {
     );
     assert!(gpu.evaluate(&[], &mut []).is_ok(), "an empty batch");
 
-    let mut genome = detune::gpu::pack_genomes(&base).expect("pack")[0];
+    let mut genome = detune::eval::gpu::pack_genomes(&base).expect("pack")[0];
     genome.scenario = 3;
     let r = gpu.context_mut().run(&[genome], None);
     assert!(matches!(r, Err(GpuError::Input(_))), "{r:?}");
@@ -773,7 +775,7 @@ fn bad_input_is_an_error_not_a_panic() {
 
     let limit = device.limits().max_storage_buffer_binding_size;
     let steps = gpu.params().steps;
-    let row = std::mem::size_of::<detune::gpu::TraceRecord>() as u64;
+    let row = std::mem::size_of::<detune::eval::gpu::TraceRecord>() as u64;
     let lanes = usize::try_from(limit / (row * (steps as u64 + 1)) + 1).expect("lanes");
     let many = base.repeat(lanes);
     let r = gpu.evaluate_traced(&many, lanes, steps);
@@ -794,7 +796,7 @@ fn probe_and_describe_name_the_adapter() {
     let Some(gpu) = shared_gpu("probe_and_describe_name_the_adapter") else {
         return;
     };
-    let found = detune::gpu::probe().expect("probe finds the adapter the tests use");
+    let found = detune::eval::gpu::probe().expect("probe finds the adapter the tests use");
     assert_eq!(&found, gpu.adapter());
     assert_eq!(
         gpu.describe(),
@@ -809,7 +811,7 @@ fn probe_and_describe_name_the_adapter() {
 fn no_adapter_is_an_error() {
     const CHILD: &str = "DETUNE_NO_ADAPTER_CHILD";
     if std::env::var_os(CHILD).is_some() {
-        assert_eq!(detune::gpu::probe(), None);
+        assert_eq!(detune::eval::gpu::probe(), None);
         let r = GpuEvaluator::new(&scenario());
         assert!(
             matches!(r, Err(detune::Error::Gpu(GpuError::NoAdapter(_)))),
@@ -899,7 +901,7 @@ fn gpu_throughput() {
 /// The paper scenario on a straight line and on a polyline (whose legs switch during the run),
 /// and the paper circle, as three scenarios of one context: each genome names its scenario.
 fn path_scenarios() -> Vec<Scenario> {
-    use detune::path::PathSpec;
+    use detune::model::path::PathSpec;
     let paths = [
         PathSpec::paper_circle(),
         PathSpec::Line {
@@ -948,7 +950,7 @@ fn several_scenarios_and_path_kinds_in_one_dispatch() {
         legs.extend(l);
     }
     let device = shared.context_mut().device().clone();
-    let mut ctx = detune::gpu::GpuContext::new(device, &params, &legs).expect("context");
+    let mut ctx = detune::eval::gpu::GpuContext::new(device, &params, &legs).expect("context");
     let per_scenario = 16;
     let mut gains = Vec::new();
     for s in 0..scenarios.len() {
@@ -964,10 +966,10 @@ fn several_scenarios_and_path_kinds_in_one_dispatch() {
             lanes.push((s, g.to_vec()));
         }
     }
-    let genomes: Vec<detune::gpu::Genome> = lanes
+    let genomes: Vec<detune::eval::gpu::Genome> = lanes
         .iter()
         .map(|(s, g)| {
-            let mut genome = detune::gpu::pack_genomes(g).expect("pack")[0];
+            let mut genome = detune::eval::gpu::pack_genomes(g).expect("pack")[0];
             genome.scenario = u32::try_from(*s).expect("index");
             genome
         })
@@ -976,7 +978,7 @@ fn several_scenarios_and_path_kinds_in_one_dispatch() {
     let (results, rows) = ctx
         .run(
             &genomes,
-            Some(detune::gpu::RecordRequest {
+            Some(detune::eval::gpu::RecordRequest {
                 lanes: scenarios.len(),
                 steps,
             }),
@@ -1151,12 +1153,13 @@ fn fresh_runs_and_horizons_pack_alike() {
     assert_eq!(fresh.0.start.alive, 1);
     assert_eq!(
         fresh.0.start.prev_delta_deg,
-        p.initial.delta * <f32 as detune::real::Real>::from_f64(180.0 / std::f64::consts::PI)
+        p.initial.delta
+            * <f32 as detune::numerics::real::Real>::from_f64(180.0 / std::f64::consts::PI)
     );
 
     let gains = ControllerSpec::default()
         .baseline_gains
-        .map(<f32 as detune::real::Real>::from_f64);
+        .map(<f32 as detune::numerics::real::Real>::from_f64);
     let mut run = Run::start(&p);
     run.advance(&p, &gains, 100, &mut NoSink);
     let r = layout::pack_start(&run);
@@ -1187,8 +1190,8 @@ fn fresh_runs_and_horizons_pack_alike() {
 /// parameters in place).
 #[test]
 fn gpu_horizons_agree_with_cpu_horizons() {
-    use detune::adapt::HorizonEvaluator;
     use detune::eval::Horizon;
+    use detune::eval::HorizonEvaluator;
     let Some(mut shared) = shared_gpu("gpu_horizons_agree_with_cpu_horizons") else {
         return;
     };
@@ -1196,7 +1199,7 @@ fn gpu_horizons_agree_with_cpu_horizons() {
     let circle = scenario();
     let polyline = path_scenarios().swap_remove(2);
     let mut gpu =
-        detune::gpu::GpuHorizonEvaluator::with_device(device, &circle).expect("gpu horizon");
+        detune::eval::gpu::GpuHorizonEvaluator::with_device(device, &circle).expect("gpu horizon");
     let baseline = ControllerSpec::default().baseline_gains;
     for (name, sc, lanes, seed) in [
         ("circle", &circle, 96, 0x5eed_0101),
@@ -1349,7 +1352,8 @@ fn gpu_lanes_resume_a_cpu_snapshot() {
     let mut legs = layout::pack_params(&p).expect("pack").1;
     let mut snapshots = Vec::new();
     for g in gains.chunks(6) {
-        let g32: [f32; 6] = std::array::from_fn(|i| <f32 as detune::real::Real>::from_f64(g[i]));
+        let g32: [f32; 6] =
+            std::array::from_fn(|i| <f32 as detune::numerics::real::Real>::from_f64(g[i]));
         let mut run = Run::start(&p);
         run.advance(&p, &g32, k, &mut NoSink);
         let mut resumed = run.clone();
@@ -1364,10 +1368,10 @@ fn gpu_lanes_resume_a_cpu_snapshot() {
         snapshots.push((run, horizon.summary(&hp), hp));
     }
     let device = shared.context_mut().device().clone();
-    let mut ctx = detune::gpu::GpuContext::new(device, &params, &legs).expect("context");
+    let mut ctx = detune::eval::gpu::GpuContext::new(device, &params, &legs).expect("context");
     // Lanes 0..lanes: fresh (scenario 0); then lane i's snapshot (scenario 1 + i).
-    let mut genomes = detune::gpu::pack_genomes(&gains).expect("pack");
-    for (i, mut g) in detune::gpu::pack_genomes(&gains)
+    let mut genomes = detune::eval::gpu::pack_genomes(&gains).expect("pack");
+    for (i, mut g) in detune::eval::gpu::pack_genomes(&gains)
         .expect("pack")
         .into_iter()
         .enumerate()
@@ -1378,13 +1382,13 @@ fn gpu_lanes_resume_a_cpu_snapshot() {
     let (results, rows) = ctx
         .run(
             &genomes,
-            Some(detune::gpu::RecordRequest {
+            Some(detune::eval::gpu::RecordRequest {
                 lanes: 2 * lanes,
                 steps: n,
             }),
         )
         .expect("gpu run");
-    let traces: Vec<&[detune::gpu::TraceRecord]> = rows.chunks(n + 1).collect();
+    let traces: Vec<&[detune::eval::gpu::TraceRecord]> = rows.chunks(n + 1).collect();
     for (i, (run, cpu_horizon, hp)) in snapshots.iter().enumerate() {
         let (whole, resumed) = (traces[i], traces[lanes + i]);
         let cpu_rows = cpu_trace::<f32>(&sc, &gains[6 * i..6 * i + 6]);
@@ -1566,11 +1570,15 @@ fn workgroup_size_changes_no_result() {
     // `shared` stays held: no other GPU test runs on the device meanwhile.
     let p = SimParams::<f32>::new(&scenario()).expect("params");
     let (params, legs) = layout::pack_params(&p).expect("pack");
-    let packed = detune::gpu::pack_genomes(&genomes).expect("genomes");
+    let packed = detune::eval::gpu::pack_genomes(&genomes).expect("genomes");
     for size in [16, 32, 128] {
-        let mut ctx =
-            detune::gpu::GpuContext::with_workgroup_size(device.clone(), &[params], &legs, size)
-                .expect("context");
+        let mut ctx = detune::eval::gpu::GpuContext::with_workgroup_size(
+            device.clone(),
+            &[params],
+            &legs,
+            size,
+        )
+        .expect("context");
         assert_eq!(ctx.workgroup_size(), size);
         let (lanes, _) = ctx.run(&packed, None).expect("run");
         let got: Vec<_> = lanes.iter().map(layout::totals_of).collect();
@@ -1599,9 +1607,9 @@ fn params_memory_changes_no_result() {
     // `shared` stays held: no other GPU test runs on the device meanwhile.
     let p = SimParams::<f32>::new(&scenario()).expect("params");
     let (params, legs) = layout::pack_params(&p).expect("pack");
-    let packed = detune::gpu::pack_genomes(&genomes).expect("genomes");
+    let packed = detune::eval::gpu::pack_genomes(&genomes).expect("genomes");
     for memory in [ParamsMemory::Storage, ParamsMemory::Uniform(1)] {
-        let mut ctx = detune::gpu::GpuContext::with_options(
+        let mut ctx = detune::eval::gpu::GpuContext::with_options(
             device.clone(),
             &[params],
             &legs,
@@ -1615,7 +1623,7 @@ fn params_memory_changes_no_result() {
         assert_eq!(got, want, "params in {memory:?}");
     }
     let two_legs: Vec<_> = legs.iter().chain(&legs).copied().collect();
-    let e = detune::gpu::GpuContext::with_options(
+    let e = detune::eval::gpu::GpuContext::with_options(
         device,
         &[params, params],
         &two_legs,

@@ -5,11 +5,11 @@
 
 use crate::common::detune;
 
-use detune::bench::count_instance_step;
-use detune::cost::CostSummary;
 use detune::eval::lanes::{evaluate_chunks, lane_gains, LanePath, LaneRun};
 use detune::eval::{Counted, CpuEvaluator, Evaluator};
-use detune::real::{Interleave, Lanes, Mask, Real};
+use detune::experiment::bench::count_instance_step;
+use detune::model::cost::CostSummary;
+use detune::numerics::real::{Interleave, Lanes, Mask, Real};
 use detune::scenario::Scenario;
 use detune::sim::{simulate, NoSink, SimParams, Trajectory};
 use wide::{f32x8, f64x4};
@@ -39,7 +39,7 @@ fn max_error<V: Lanes>(
     worst
 }
 
-use detune::real::Scalar;
+use detune::numerics::real::Scalar;
 
 fn grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     (0..=n)

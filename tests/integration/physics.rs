@@ -3,12 +3,12 @@
 //! The open-loop ship (prescribed rudder, [`maneuver::open_loop_step`]) is the same plant the
 //! closed loop integrates ([`plant_rates`]), so these facts hold for both.
 
-use detune::env::{wave_forces, wind_forces, Disturbances, EnvConsts, GRAVITY};
-use detune::maneuver::{self, open_loop_step, still_water, RudderRamp, TurningOptions};
-use detune::scenario::KNOT;
-use detune::ship::{
+use detune::model::env::{wave_forces, wind_forces, Disturbances, EnvConsts, GRAVITY};
+use detune::model::ship::{
     accelerations, mmg_forces, presets, self_propulsion_rps, MassProperties, MmgConsts, ShipParams,
 };
+use detune::numerics::KNOT;
+use detune::sim::maneuver::{self, open_loop_step, still_water, RudderRamp, TurningOptions};
 use detune::sim::{plant_rates, State};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};

@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use detune::path::{PathSpec, TurnDirection};
+use detune::model::path::{PathSpec, TurnDirection};
 use detune::report::plot::{
     self, FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, Series,
 };

@@ -5,9 +5,9 @@
 //! rudder ramp 1.76 °/s, RK4 dt = 0.05 s. The container preset is checked against the KCS numbers
 //! through Froude similarity.
 
-use detune::maneuver::{self, TurningOptions, ZigzagOptions};
-use detune::scenario::KNOT;
-use detune::ship::{accelerations, mmg_forces, presets, self_propulsion_rps, MmgConsts};
+use detune::model::ship::{accelerations, mmg_forces, presets, self_propulsion_rps, MmgConsts};
+use detune::numerics::KNOT;
+use detune::sim::maneuver::{self, TurningOptions, ZigzagOptions};
 
 use crate::common::{json_f64, read_csv, read_json};
 

@@ -1,0 +1,331 @@
+//! Raw command-line flags (clap). They are turned into validated configuration
+//! ([`crate::app::config`]) before any work runs; degrees and knots here, SI inside.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// detune: tune ship path-tracking controllers (MMG ship, iterative sliding-mode control,
+/// differential evolution) on the CPU or a GPU.
+#[derive(Debug, Parser)]
+#[command(name = "detune", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run one controller on a scenario and print the SPEC §6 metrics.
+    Simulate(SimulateArgs),
+    /// Tune the ISMC gains k0..k5 with differential evolution.
+    Tune(TuneArgs),
+    /// The paper's experiment: baseline ISMC vs DE-tuned ISMC on one scenario, side by side.
+    Compare(TuneArgs),
+    /// Standard IMO manoeuvres (turning circle, zig-zag) with a prescribed rudder, calm water.
+    #[command(subcommand)]
+    Maneuver(ManeuverCommand),
+    /// Re-tune the gains online along the voyage (receding-horizon DE) and compare with fixed
+    /// baseline and offline-tuned gains.
+    Adapt(AdaptArgs),
+    /// Print a preset ship or a built-in scenario as TOML (a starting point for your own files).
+    Show(ShowArgs),
+    /// Measure evaluator throughput (instance-steps/s), DE overhead and the CPU's FLOP ceiling.
+    Bench(BenchArgs),
+}
+
+/// Scenario selection shared by every closed-loop command.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// Built-in scenario name or a scenario TOML file (default: paper-circle; for adapt:
+    /// paper-circle-changing).
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Ship preset (container5446, kvlcc2) or a ship TOML file; default: the scenario's.
+    #[arg(long)]
+    pub ship: Option<String>,
+    /// Run length [s] (overrides the scenario's simulation.duration_s).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// RK4 time step [s] (overrides simulation.dt_s). The chattering window is in steps, so
+    /// dt changes M and J.
+    #[arg(long, allow_negative_numbers = true)]
+    pub dt: Option<f64>,
+    /// Rudder-effort weight λ5 of the (δ/δ_max)² term (overrides cost.lambda[4]; the paper's J
+    /// has none, 0).
+    #[arg(long, allow_negative_numbers = true)]
+    pub rudder_weight: Option<f64>,
+}
+
+/// `detune simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The scenario.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Controller gains k0,k1,k2,k3,k4,k5 (units 1/m, m/s, rad/s, 1/s, 1/s², s).
+    #[arg(long, conflicts_with = "baseline", value_name = "K0,K1,K2,K3,K4,K5")]
+    pub gains: Option<String>,
+    /// Use the scenario's hand-tuned baseline gains (the default when --gains is absent).
+    #[arg(long)]
+    pub baseline: bool,
+    /// Write summary.json and trajectory.csv into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the summary as JSON on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Evaluator of J and the metrics: cpu (f64 reference), cpu-f32, gpu, auto. The time
+    /// series is always the CPU f64 reference.
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: BackendChoice,
+    /// With --out, do not write figures.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+/// What `detune show` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShowKind {
+    /// A ship preset (container5446, kvlcc2).
+    Ship,
+    /// A built-in scenario (paper-circle, ...).
+    Scenario,
+}
+
+/// `detune show`.
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    /// Ship or scenario.
+    pub kind: ShowKind,
+    /// Its name.
+    pub name: String,
+}
+
+/// Which evaluator runs the batches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendChoice {
+    /// The GPU when an adapter exists, else the CPU (f64).
+    Auto,
+    /// The CPU, f64 (the reference).
+    Cpu,
+    /// The CPU, f32 (the GPU's precision).
+    CpuF32,
+    /// The GPU (WGSL compute shader).
+    Gpu,
+}
+
+/// `detune tune` and `detune compare`.
+#[derive(Debug, Args)]
+pub struct TuneArgs {
+    /// The scenario (a scenario file may carry a `[de]` table of DE settings).
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Population size NP (default 60).
+    #[arg(long)]
+    pub pop: Option<usize>,
+    /// Generations G (default 50, the paper's).
+    #[arg(long)]
+    pub generations: Option<usize>,
+    /// Differential weight F (default 0.35, the paper's).
+    #[arg(long, allow_negative_numbers = true)]
+    pub f: Option<f64>,
+    /// Crossover rate CR (default 0.85, the paper's).
+    #[arg(long, allow_negative_numbers = true)]
+    pub cr: Option<f64>,
+    /// Mutation strategy: rand1bin (paper), best1bin, current-to-best1bin, jde.
+    #[arg(long)]
+    pub strategy: Option<String>,
+    /// Seed of the optimiser's random generator (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Initial population: random (paper), lhs, sobol.
+    #[arg(long)]
+    pub init: Option<String>,
+    /// Start from a purely random population, as in the paper (default: the baseline gains are
+    /// member 0, so the tune never returns worse than the baseline).
+    #[arg(long)]
+    pub no_baseline: bool,
+    /// Stop when the best J has not improved (relatively, by --stagnation-tol) for this many
+    /// generations.
+    #[arg(long)]
+    pub stagnation: Option<usize>,
+    /// Relative improvement that counts for --stagnation (default 1e-6).
+    #[arg(long, allow_negative_numbers = true)]
+    pub stagnation_tol: Option<f64>,
+    /// Stop as soon as a feasible member reaches this J.
+    #[arg(long, allow_negative_numbers = true)]
+    pub target_j: Option<f64>,
+    /// Evaluator: auto (GPU if found, else CPU), cpu, cpu-f32, gpu.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub backend: BackendChoice,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run folder (default: a new folder under runs/).
+    #[arg(long, conflicts_with = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run saved in this folder (same scenario and settings).
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+    /// Print the summary as JSON on stdout (progress still goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Print the effective scenario and DE settings as TOML (a file that round-trips) and exit.
+    #[arg(long)]
+    pub print_config: bool,
+    /// Do not write figures.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Robust tuning: score every candidate over N seas drawn from the scenario's `[ensemble]`
+    /// distributions (defaults around the paper's sea); reports out-of-sample results.
+    #[arg(long)]
+    pub ensemble: Option<usize>,
+    /// Seed of the ensemble draws (default 0).
+    #[arg(long)]
+    pub ensemble_seed: Option<u64>,
+    /// Aggregate of J over the ensemble: mean, worst, worst-decile (default mean).
+    #[arg(long)]
+    pub ensemble_statistic: Option<String>,
+    /// Members of the fresh out-of-sample ensemble (default max(4 N, 32)).
+    #[arg(long)]
+    pub out_of_sample: Option<usize>,
+}
+
+/// `detune maneuver ...`.
+#[derive(Debug, Subcommand)]
+pub enum ManeuverCommand {
+    /// Turning circle: rudder ramped to --rudder from a straight run.
+    Turning(TurningArgs),
+    /// |A|/|A| zig-zag: rudder ±|A|, heading threshold ±|A|, starboard first if A > 0.
+    Zigzag(ZigzagArgs),
+}
+
+/// Options shared by the manoeuvres.
+#[derive(Debug, Clone, Args)]
+pub struct ManeuverCommon {
+    /// Ship preset (container5446, kvlcc2) or a ship TOML file.
+    #[arg(long, default_value = "container5446")]
+    pub ship: String,
+    /// Approach speed [kn]; default: the ship's trial speed (kvlcc2 15.5, container5446 20).
+    #[arg(long)]
+    pub speed_kn: Option<f64>,
+    /// Rudder rate [deg/s]; default: the ship's (kvlcc2 1.76, container5446 2.32).
+    #[arg(long)]
+    pub rudder_rate: Option<f64>,
+    /// RK4 time step [s].
+    #[arg(long, default_value_t = 0.05)]
+    pub dt: f64,
+    /// Write the time series (CSV) and the result (JSON) into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `detune maneuver turning`.
+#[derive(Debug, Args)]
+pub struct TurningArgs {
+    /// Rudder angle [deg]; positive turns to starboard.
+    #[arg(long, allow_negative_numbers = true)]
+    pub rudder: f64,
+    /// Common options.
+    #[command(flatten)]
+    pub common: ManeuverCommon,
+}
+
+/// `detune maneuver zigzag`.
+#[derive(Debug, Args)]
+pub struct ZigzagArgs {
+    /// Rudder angle and heading threshold A [deg]; A > 0 starts to starboard.
+    #[arg(long, allow_negative_numbers = true)]
+    pub angle: f64,
+    /// Common options.
+    #[command(flatten)]
+    pub common: ManeuverCommon,
+}
+
+/// `detune adapt`.
+#[derive(Debug, Args)]
+pub struct AdaptArgs {
+    /// The scenario.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Re-tune every S seconds of simulated time (default 50).
+    #[arg(long, allow_negative_numbers = true)]
+    pub retune_every: Option<f64>,
+    /// Horizon of each candidate's run [s] (default 300).
+    #[arg(long, allow_negative_numbers = true)]
+    pub horizon: Option<f64>,
+    /// Population per re-tune (default 20).
+    #[arg(long)]
+    pub pop: Option<usize>,
+    /// Generations per re-tune (default 8).
+    #[arg(long)]
+    pub generations: Option<usize>,
+    /// Seed (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Perturb the optimiser's model by up to this fraction (hull derivatives, wind and current
+    /// speed, wave height), e.g. 0.1 for ±10 %.
+    #[arg(long, allow_negative_numbers = true)]
+    pub model_mismatch: Option<f64>,
+    /// Offline-tuned gains to compare with (default: tune them now on the whole voyage).
+    #[arg(long, value_name = "K0,K1,K2,K3,K4,K5")]
+    pub offline_gains: Option<String>,
+    /// Generations of the offline tune (default 50, NP 60).
+    #[arg(long)]
+    pub offline_generations: Option<usize>,
+    /// Evaluator of the re-tunes' horizons: cpu (f64 reference), cpu-f32, gpu (lanes start
+    /// from the snapshot), auto (a GPU if one is found that is not CPU-emulated, else cpu). The
+    /// offline tune and the voyages themselves always run on the CPU in f64.
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: BackendChoice,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run folder (default: a new folder under runs/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Do not write figures.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+/// `detune bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Backends: all (every backend this build has), cpu (cpu-f64 and cpu-f32), gpu, or one of
+    /// cpu-f64, cpu-f32, cpu-scalar (the scalar f64 reference).
+    #[arg(long, default_value = "all")]
+    pub backend: String,
+    /// Populations NP, comma-separated.
+    #[arg(long, default_value = "64,256,1024,4096,16384,65536")]
+    pub pop: String,
+    /// Simulated duration of every run [s] (default 1500 s up to NP 1024, shorter above so the
+    /// whole bench stays within a few minutes).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// CPU threads (default: all cores); a one-thread row is measured too, for the scaling.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Timed generations per row after one warm-up (default 5, or 3 when a generation takes
+    /// longer than 2 s).
+    #[arg(long)]
+    pub reps: Option<usize>,
+    /// Robust-tuning rows: ensemble sizes (seas per candidate), comma-separated, or `none`.
+    #[arg(long, default_value = "64")]
+    pub ensemble: String,
+    /// Population of the robust-tuning rows.
+    #[arg(long, default_value_t = 64)]
+    pub ensemble_pop: usize,
+    /// Print the report as JSON on stdout (progress still goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+}

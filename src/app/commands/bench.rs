@@ -1,0 +1,25 @@
+//! `detune bench`: validates the flags, runs [`crate::experiment::bench::run`] with progress on stderr, and
+//! prints the table or the JSON report on stdout.
+
+use crate::app::cli::BenchArgs;
+use crate::app::commands::print_stdout;
+use crate::experiment::bench::{run, BenchConfig};
+use crate::numerics::error::Result;
+
+/// Runs `detune bench`.
+pub fn bench_command(args: &BenchArgs) -> Result<()> {
+    let cfg = BenchConfig::new(
+        &args.backend,
+        &args.pop,
+        args.duration,
+        args.threads,
+        args.reps,
+    )?
+    .with_ensembles(&args.ensemble, args.ensemble_pop)?;
+    let report = run(&cfg, &mut |line| eprintln!("{line}"))?;
+    if args.json {
+        print_stdout(&(report.to_json()? + "\n"))
+    } else {
+        print_stdout(&report.table())
+    }
+}

@@ -1,0 +1,7 @@
+//! The app layer: the `detune` command line. Raw clap flags ([`cli`]) are overlaid on the
+//! files they name ([`config`]) and handed to the experiment layer; one thin file per command
+//! ([`commands`]) writes what comes back.
+
+pub mod cli;
+pub mod commands;
+pub mod config;

@@ -1,0 +1,60 @@
+//! The ensemble evaluator: one candidate scored over every member of an ensemble of seas, its
+//! cost the members' aggregate (docs/model.md §5, §6). The members are scored as one batch by a
+//! [`MemberEvaluator`]; aggregation runs on the host in member order, whichever backend scored
+//! them.
+
+use crate::model::cost::CostSummary;
+use crate::numerics::error::{Error, Result};
+use crate::scenario::ensemble::Aggregate;
+
+use super::{Evaluator, MemberEvaluator, GENES};
+
+/// Scores each genome over every member of an ensemble, then aggregates: the [`Evaluator`] the
+/// optimiser sees for a robust tune.
+pub struct EnsembleEvaluator {
+    members: Box<dyn MemberEvaluator>,
+    aggregate: Aggregate,
+}
+
+impl EnsembleEvaluator {
+    /// The members' batch backend, combined with `aggregate`.
+    pub fn new(members: Box<dyn MemberEvaluator>, aggregate: Aggregate) -> Result<Self> {
+        if members.members() == 0 {
+            return Err(Error::field("--ensemble", 0, "at least 1 member"));
+        }
+        aggregate.validate()?;
+        Ok(EnsembleEvaluator { members, aggregate })
+    }
+
+    /// Every member's results for `genomes`: `[member][row]`.
+    pub fn member_results(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>> {
+        let rows = genomes.len() / GENES;
+        let results = self.members.evaluate_members(genomes)?;
+        if results.len() != self.members.members() || results.iter().any(|m| m.len() != rows) {
+            return Err(Error::Runtime(format!(
+                "backend {} returned the wrong number of member results",
+                self.members.describe()
+            )));
+        }
+        Ok(results)
+    }
+}
+
+impl Evaluator for EnsembleEvaluator {
+    fn describe(&self) -> String {
+        format!(
+            "ensemble of {} on {}",
+            self.members.members(),
+            self.members.describe()
+        )
+    }
+
+    fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
+        let per_member = self.member_results(genomes)?;
+        for (row, slot) in out.iter_mut().enumerate() {
+            let members: Vec<CostSummary> = per_member.iter().map(|m| m[row]).collect();
+            *slot = self.aggregate.combine(&members);
+        }
+        Ok(())
+    }
+}

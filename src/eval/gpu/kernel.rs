@@ -1,0 +1,352 @@
+//! The WGSL kernel: the shader files concatenated into one module, and its compute pipeline.
+//!
+//! WGSL has no include mechanism, so the files of `shaders/` are joined in a fixed order (the
+//! structs and constants first, then each physics file, the entry point last). Shader and
+//! pipeline creation run inside validation error scopes: wgpu's default handler would panic on
+//! an invalid module, and the constructor must return an error instead.
+
+use super::GpuError;
+
+/// Name of the compute entry point.
+pub const ENTRY_POINT: &str = "evaluate";
+
+/// The shader files in concatenation order, with their names (for error messages and tests).
+pub const SHADER_FILES: [(&str, &str); 9] = [
+    ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
+    ("real.wgsl", include_str!("../../../shaders/real.wgsl")),
+    ("mmg.wgsl", include_str!("../../../shaders/mmg.wgsl")),
+    ("env.wgsl", include_str!("../../../shaders/env.wgsl")),
+    ("path.wgsl", include_str!("../../../shaders/path.wgsl")),
+    ("ismc.wgsl", include_str!("../../../shaders/ismc.wgsl")),
+    ("cost.wgsl", include_str!("../../../shaders/cost.wgsl")),
+    ("sim.wgsl", include_str!("../../../shaders/sim.wgsl")),
+    (
+        "evaluate.wgsl",
+        include_str!("../../../shaders/evaluate.wgsl"),
+    ),
+];
+
+/// The one-invocation module behind [`super::GpuDevice::fuses_fma`] (not part of the kernel).
+pub const FMA_PROBE_SOURCE: &str = include_str!("../../../shaders/probe_fma.wgsl");
+
+/// Where the kernel reads its scenarios' constants (binding 0, `params`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamsMemory {
+    /// A uniform array of this many blocks (the binding is that large whatever the scenario
+    /// count): every lane of a warp reads the same address, which a uniform serves from the
+    /// constant cache. On lavapipe 1.3–1.9× the storage array's throughput (`docs/gpu.md`);
+    /// not yet measured on a real GPU (`scripts/device-check.sh` compares the two).
+    Uniform(u32),
+    /// A read-only storage array of any length (large ensembles, small uniform limits).
+    Storage,
+}
+
+/// Most params blocks a uniform binding is declared with (64 × 992 bytes fits the 64 KiB
+/// uniform range of desktop GPUs).
+pub const MAX_UNIFORM_PARAMS: u32 = 64;
+
+/// Environment variable that forces where the params live (`uniform` or `storage`), so the
+/// two can be compared on a real GPU without a rebuild.
+pub const PARAMS_MEMORY_ENV: &str = "DETUNE_GPU_PARAMS";
+
+impl ParamsMemory {
+    /// Uniform when `scenarios` blocks fit in [`MAX_UNIFORM_PARAMS`] and in the device's
+    /// uniform range `uniform_limit` [bytes], storage otherwise; [`PARAMS_MEMORY_ENV`] forces
+    /// one (uniform then fails when they do not fit).
+    pub fn choose(scenarios: usize, uniform_limit: u64) -> Result<ParamsMemory, GpuError> {
+        Self::parse(
+            std::env::var(PARAMS_MEMORY_ENV).ok().as_deref(),
+            scenarios,
+            uniform_limit,
+        )
+    }
+
+    fn parse(
+        forced: Option<&str>,
+        scenarios: usize,
+        uniform_limit: u64,
+    ) -> Result<ParamsMemory, GpuError> {
+        let block = std::mem::size_of::<super::layout::Params>() as u64;
+        let blocks = u32::try_from(uniform_limit / block)
+            .unwrap_or(u32::MAX)
+            .min(MAX_UNIFORM_PARAMS);
+        let fits = blocks > 0 && scenarios <= blocks as usize;
+        match forced.map(str::trim) {
+            None if fits => Ok(ParamsMemory::Uniform(blocks)),
+            None | Some("storage") => Ok(ParamsMemory::Storage),
+            Some("uniform") if fits => Ok(ParamsMemory::Uniform(blocks)),
+            Some("uniform") => Err(GpuError::Input(format!(
+                "{PARAMS_MEMORY_ENV} = uniform: {scenarios} params blocks do not fit a uniform \
+                 binding ({blocks} at most on this device); use storage"
+            ))),
+            Some(other) => Err(GpuError::Input(format!(
+                "{PARAMS_MEMORY_ENV} = {other:?}: uniform or storage"
+            ))),
+        }
+    }
+
+    /// The WGSL declaration of binding 0.
+    pub fn declaration(self) -> String {
+        match self {
+            ParamsMemory::Uniform(n) => {
+                format!("@group(0) @binding(0) var<uniform> params: array<Params, {n}>;")
+            }
+            ParamsMemory::Storage => {
+                "@group(0) @binding(0) var<storage, read> params: array<Params>;".to_string()
+            }
+        }
+    }
+
+    /// `uniform` or `storage`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ParamsMemory::Uniform(_) => "uniform",
+            ParamsMemory::Storage => "storage",
+        }
+    }
+}
+
+/// The kernel's files in order, with the declaration of `params` after `layout.wgsl`.
+pub fn shader_files(memory: ParamsMemory) -> Vec<(&'static str, String)> {
+    let mut files = Vec::with_capacity(SHADER_FILES.len() + 1);
+    for (name, text) in SHADER_FILES {
+        files.push((name, text.to_string()));
+        if name == "layout.wgsl" {
+            files.push(("params binding", memory.declaration()));
+        }
+    }
+    files
+}
+
+/// The whole kernel as one WGSL module.
+pub fn shader_source(memory: ParamsMemory) -> String {
+    let mut src = String::new();
+    for (name, text) in shader_files(memory) {
+        src.push_str("// ---- ");
+        src.push_str(name);
+        src.push_str(" ----\n");
+        src.push_str(&text);
+        src.push('\n');
+    }
+    src
+}
+
+/// Binding numbers of group 0 (the WGSL `@binding`s of `evaluate.wgsl`).
+pub mod binding {
+    /// `array<Params, N>`, uniform, or `array<Params>`, read-only storage ([`super::ParamsMemory`]).
+    pub const PARAMS: u32 = 0;
+    /// `array<Leg>`, read-only storage.
+    pub const LEGS: u32 = 1;
+    /// `array<Genome>`, read-only storage.
+    pub const GENOMES: u32 = 2;
+    /// `array<LaneResult>`, read-write storage.
+    pub const RESULTS: u32 = 3;
+    /// `DispatchInfo`, uniform.
+    pub const INFO: u32 = 4;
+    /// `array<TraceRecord>`, read-write storage.
+    pub const TRACE: u32 = 5;
+}
+
+/// The compiled kernel: its bind group layout and compute pipeline.
+#[derive(Debug, Clone)]
+pub struct Kernel {
+    /// Layout of bind group 0.
+    pub bind_group_layout: wgpu::BindGroupLayout,
+    /// The compute pipeline of [`ENTRY_POINT`].
+    pub pipeline: wgpu::ComputePipeline,
+    /// Invocations per workgroup the pipeline was built with (the WGSL `override`
+    /// `WORKGROUP_SIZE`).
+    pub workgroup_size: u32,
+    /// Where `params` lives.
+    pub params_memory: ParamsMemory,
+}
+
+/// Environment variable that overrides the workgroup size (a power of two within the device's
+/// limits), so a sweep on a real GPU needs no rebuild.
+pub const WORKGROUP_SIZE_ENV: &str = "DETUNE_GPU_WORKGROUP_SIZE";
+
+/// The workgroup size to build with: [`WORKGROUP_SIZE_ENV`] if set, else
+/// [`super::layout::WORKGROUP_SIZE`]; `limit` is the device's largest (the smaller of its
+/// invocations per workgroup and its x dimension).
+pub fn workgroup_size(limit: u32) -> Result<u32, GpuError> {
+    parse_workgroup_size(std::env::var(WORKGROUP_SIZE_ENV).ok().as_deref(), limit)
+}
+
+fn parse_workgroup_size(text: Option<&str>, limit: u32) -> Result<u32, GpuError> {
+    let Some(text) = text else {
+        return Ok(super::layout::WORKGROUP_SIZE.min(limit));
+    };
+    text.trim()
+        .parse::<u32>()
+        .ok()
+        .filter(|n| n.is_power_of_two() && *n <= limit)
+        .ok_or_else(|| {
+            GpuError::Input(format!(
+                "{WORKGROUP_SIZE_ENV} = {text:?}: a power of two from 1 to {limit} (this device's limit)"
+            ))
+        })
+}
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+impl Kernel {
+    /// Compiles `wgsl` (normally [`shader_source`] of [`ParamsMemory::Storage`]) into the
+    /// kernel's pipeline on `device`. A module or pipeline that fails validation is an error,
+    /// never a panic.
+    pub fn new(device: &wgpu::Device, wgsl: &str) -> Result<Kernel, GpuError> {
+        Self::with_options(
+            device,
+            wgsl,
+            super::layout::WORKGROUP_SIZE,
+            ParamsMemory::Storage,
+        )
+    }
+
+    /// As [`Kernel::new`], with `workgroup_size` invocations per workgroup and `params` in
+    /// `memory` (which `wgsl` must declare: [`shader_source`] of the same `memory`).
+    pub fn with_options(
+        device: &wgpu::Device,
+        wgsl: &str,
+        workgroup_size: u32,
+        memory: ParamsMemory,
+    ) -> Result<Kernel, GpuError> {
+        // The shader translators can still panic on input that passed validation (naga 30's
+        // SPIR-V writer does on some pointer arguments); that is a pipeline error too.
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            Self::build(device, wgsl, workgroup_size, memory)
+        }))
+        .unwrap_or_else(|panic| {
+            let why = panic
+                .downcast_ref::<String>()
+                .map(String::as_str)
+                .or_else(|| panic.downcast_ref::<&str>().copied())
+                .unwrap_or("a panic without a message");
+            Err(GpuError::Pipeline(format!(
+                "the shader translator panicked: {why}"
+            )))
+        })
+    }
+
+    fn build(
+        device: &wgpu::Device,
+        wgsl: &str,
+        workgroup_size: u32,
+        memory: ParamsMemory,
+    ) -> Result<Kernel, GpuError> {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("detune evaluate"),
+            source: wgpu::ShaderSource::Wgsl(wgsl.into()),
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader(e.to_string()));
+        }
+
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("detune evaluate"),
+            entries: &[
+                match memory {
+                    ParamsMemory::Uniform(_) => uniform_entry(binding::PARAMS),
+                    ParamsMemory::Storage => storage_entry(binding::PARAMS, true),
+                },
+                storage_entry(binding::LEGS, true),
+                storage_entry(binding::GENOMES, true),
+                storage_entry(binding::RESULTS, false),
+                uniform_entry(binding::INFO),
+                storage_entry(binding::TRACE, false),
+            ],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("detune evaluate"),
+            bind_group_layouts: &[Some(&bind_group_layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("detune evaluate"),
+            layout: Some(&layout),
+            module: &module,
+            entry_point: Some(ENTRY_POINT),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &[("WORKGROUP_SIZE", f64::from(workgroup_size))],
+                ..Default::default()
+            },
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Pipeline(e.to_string()));
+        }
+        Ok(Kernel {
+            bind_group_layout,
+            pipeline,
+            workgroup_size,
+            params_memory: memory,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{parse_workgroup_size, ParamsMemory, MAX_UNIFORM_PARAMS};
+
+    #[test]
+    fn params_go_to_a_uniform_when_they_fit() {
+        let block = std::mem::size_of::<crate::eval::gpu::layout::Params>() as u64;
+        let parse = ParamsMemory::parse;
+        let all = ParamsMemory::Uniform(MAX_UNIFORM_PARAMS);
+        assert_eq!(parse(None, 1, 65536).unwrap(), all);
+        assert_eq!(parse(None, 64, 65536).unwrap(), all);
+        assert_eq!(parse(None, 65, 65536).unwrap(), ParamsMemory::Storage);
+        assert_eq!(parse(None, 16, 16384).unwrap(), ParamsMemory::Uniform(16));
+        assert_eq!(parse(None, 1, block - 1).unwrap(), ParamsMemory::Storage);
+        assert_eq!(
+            parse(Some("storage"), 1, 65536).unwrap(),
+            ParamsMemory::Storage
+        );
+        assert_eq!(parse(Some(" uniform"), 2, 65536).unwrap(), all);
+        for (forced, n) in [(Some("uniform"), 65), (Some("constant"), 1)] {
+            let e = parse(forced, n, 65536).unwrap_err().to_string();
+            assert!(e.contains("DETUNE_GPU_PARAMS"), "{e}");
+        }
+    }
+
+    #[test]
+    fn workgroup_size_is_a_power_of_two_within_the_limit() {
+        assert_eq!(parse_workgroup_size(None, 1024).unwrap(), 64);
+        assert_eq!(parse_workgroup_size(None, 32).unwrap(), 32);
+        assert_eq!(parse_workgroup_size(Some(" 256 "), 1024).unwrap(), 256);
+        for bad in ["0", "96", "2048", "x", "-64", ""] {
+            let e = parse_workgroup_size(Some(bad), 1024)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("DETUNE_GPU_WORKGROUP_SIZE") && e.contains("1024"),
+                "{bad}: {e}"
+            );
+        }
+    }
+}

@@ -1,0 +1,121 @@
+//! The library's one error type.
+//!
+//! Configuration errors name the input (a flag or a file field) and the allowed range, so a
+//! user can fix them without reading code; `main` maps them to exit code 2 and everything else
+//! to exit code 1.
+
+use std::fmt::Display;
+use std::path::{Path, PathBuf};
+
+/// Result with the library error.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong in detune.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A value outside its allowed range (a flag or a config field).
+    #[error("{field} = {value} is out of range: allowed {allowed}")]
+    Field {
+        /// The flag (`--pop`) or dotted file field (`wind.speed_ms`).
+        field: String,
+        /// The offending value as the user wrote it.
+        value: String,
+        /// The allowed range or set.
+        allowed: String,
+    },
+    /// A name that is not one of the known choices (preset, strategy, backend).
+    #[error("unknown {kind} `{name}`: expected one of {expected}")]
+    Unknown {
+        /// What was being named.
+        kind: String,
+        /// The name given.
+        name: String,
+        /// The valid names.
+        expected: String,
+    },
+    /// A malformed configuration file.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What the parser said.
+        message: String,
+    },
+    /// An input file (scenario, ship, settings) that cannot be read.
+    #[error("cannot read {path}: {source}")]
+    InputFile {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// An inconsistent combination of inputs.
+    #[error("{0}")]
+    Invalid(String),
+    /// A file-system failure.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A failure while running (not caused by the inputs).
+    #[error("{0}")]
+    Runtime(String),
+    /// A failure of the GPU backend (no adapter, validation, device lost, read-back).
+    #[error(transparent)]
+    Gpu(#[from] crate::eval::gpu::GpuError),
+}
+
+impl Error {
+    /// A value outside its allowed range.
+    pub fn field(
+        field: impl Into<String>,
+        value: impl Display,
+        allowed: impl Into<String>,
+    ) -> Self {
+        Error::Field {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+
+    /// A name outside the known set.
+    pub fn unknown(kind: &str, name: &str, expected: &[&str]) -> Self {
+        Error::Unknown {
+            kind: kind.to_string(),
+            name: name.to_string(),
+            expected: expected.join(", "),
+        }
+    }
+
+    /// A file-system failure on `path`.
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    /// An input file that cannot be read.
+    pub fn input_file(path: &Path, source: std::io::Error) -> Self {
+        Error::InputFile {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    /// True for errors the user's input caused (exit code 2).
+    pub fn is_usage(&self) -> bool {
+        matches!(
+            self,
+            Error::Field { .. }
+                | Error::Unknown { .. }
+                | Error::Parse { .. }
+                | Error::InputFile { .. }
+                | Error::Invalid(_)
+        )
+    }
+}
