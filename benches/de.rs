@@ -10,7 +10,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use detune::de::{Bounds, DeSettings, Optimizer};
+use detune::de::{DeSettings, Optimizer};
 use detune::eval::{Counted, Evaluator, GENES};
 use detune::model::cost::CostSummary;
 use detune::scenario::ControllerSpec;
@@ -38,7 +38,7 @@ impl Evaluator for Noop {
 
 fn generation(c: &mut Criterion) {
     let mut group = c.benchmark_group("de_generation");
-    let bounds = match Bounds::ismc(&ControllerSpec::default()) {
+    let bounds = match detune::experiment::ismc_bounds(&ControllerSpec::default()) {
         Ok(b) => b,
         Err(e) => panic!("default ISMC bounds: {e}"),
     };

@@ -117,16 +117,13 @@ pub enum BackendChoice {
     Gpu,
 }
 
-/// `detune tune` and `detune compare`.
-#[derive(Debug, Args)]
-pub struct TuneArgs {
-    /// The scenario (a scenario file may carry a `[de]` table of DE settings).
-    #[command(flatten)]
-    pub scenario: ScenarioArgs,
-    /// Population size NP (default 60).
+/// The DE flags of `tune`, `compare` and `adapt`, laid over the file's `[de]` table.
+#[derive(Debug, Clone, Default, Args)]
+pub struct DeFlags {
+    /// Population size NP (tune: default 60; adapt: per re-tune, default 20).
     #[arg(long)]
     pub pop: Option<usize>,
-    /// Generations G (default 50, the paper's).
+    /// Generations G (tune: default 50, the paper's; adapt: per re-tune, default 8).
     #[arg(long)]
     pub generations: Option<usize>,
     /// Differential weight F (default 0.35, the paper's).
@@ -158,6 +155,28 @@ pub struct TuneArgs {
     /// Stop as soon as a feasible member reaches this J.
     #[arg(long, allow_negative_numbers = true)]
     pub target_j: Option<f64>,
+}
+
+impl From<BackendChoice> for crate::eval::Backend {
+    fn from(b: BackendChoice) -> Self {
+        match b {
+            BackendChoice::Auto => crate::eval::Backend::Auto,
+            BackendChoice::Cpu => crate::eval::Backend::CpuF64,
+            BackendChoice::CpuF32 => crate::eval::Backend::CpuF32,
+            BackendChoice::Gpu => crate::eval::Backend::Gpu,
+        }
+    }
+}
+
+/// `detune tune` and `detune compare`.
+#[derive(Debug, Args)]
+pub struct TuneArgs {
+    /// The scenario (a scenario file may carry a `[de]` table of DE settings).
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// DE settings.
+    #[command(flatten)]
+    pub de: DeFlags,
     /// Evaluator: auto (GPU if found, else CPU), cpu, cpu-f32, gpu.
     #[arg(long, value_enum, default_value = "auto")]
     pub backend: BackendChoice,
@@ -260,15 +279,9 @@ pub struct AdaptArgs {
     /// Horizon of each candidate's run [s] (default 300).
     #[arg(long, allow_negative_numbers = true)]
     pub horizon: Option<f64>,
-    /// Population per re-tune (default 20).
-    #[arg(long)]
-    pub pop: Option<usize>,
-    /// Generations per re-tune (default 8).
-    #[arg(long)]
-    pub generations: Option<usize>,
-    /// Seed (default 0).
-    #[arg(long)]
-    pub seed: Option<u64>,
+    /// DE settings of every re-tune.
+    #[command(flatten)]
+    pub de: DeFlags,
     /// Perturb the optimiser's model by up to this fraction (hull derivatives, wind and current
     /// speed, wave height), e.g. 0.1 for ±10 %.
     #[arg(long, allow_negative_numbers = true)]

@@ -1,8 +1,12 @@
 //! Validated configuration built from raw flags ([`crate::app::cli`]) and files, before any work
 //! runs. Every error names the flag or file field and its allowed range.
 
-use crate::app::cli::ScenarioArgs;
+use std::path::PathBuf;
+
+use crate::app::cli::{DeFlags, ScenarioArgs, TuneArgs};
+use crate::de::{DeSettings, Init, Strategy};
 use crate::numerics::error::{Error, Result};
+use crate::scenario::ensemble::{EnsembleSpec, Statistic};
 use crate::scenario::load_ship;
 use crate::scenario::{load_scenario, validate_gains, Scenario};
 
@@ -74,4 +78,107 @@ pub fn parse_gains_flag(flag: &str, text: &str) -> Result<[f64; 6]> {
     }
     validate_gains(flag, &k)?;
     Ok(k)
+}
+
+/// DE settings: the scenario's `[de]` table (or the defaults) with the flags on top.
+pub fn de_settings(sc: &Scenario, args: &TuneArgs) -> Result<DeSettings> {
+    overlay_de(sc.spec.de.clone().unwrap_or_default(), &args.de)
+}
+
+/// `base` with every DE flag given in `flags` on top, validated: the one flag overlay of the
+/// tune, compare and adapt commands.
+pub fn overlay_de(mut s: DeSettings, args: &DeFlags) -> Result<DeSettings> {
+    if let Some(v) = args.pop {
+        s.pop = v;
+    }
+    if let Some(v) = args.generations {
+        s.generations = v;
+    }
+    if let Some(v) = args.f {
+        s.f = v;
+    }
+    if let Some(v) = args.cr {
+        s.cr = v;
+    }
+    if let Some(v) = &args.strategy {
+        s.strategy = v.parse::<Strategy>()?;
+    }
+    if let Some(v) = args.seed {
+        s.seed = v;
+    }
+    if let Some(v) = &args.init {
+        s.init = v.parse::<Init>()?;
+    }
+    if args.no_baseline {
+        s.include_baseline = false;
+    }
+    if let Some(v) = args.stagnation {
+        s.stagnation_generations = Some(v);
+    }
+    if let Some(v) = args.stagnation_tol {
+        s.stagnation_tol = v;
+    }
+    if let Some(v) = args.target_j {
+        s.target_j = Some(v);
+    }
+    s.validate()?;
+    Ok(s)
+}
+
+/// The ensemble of a tune: the scenario's `[ensemble]` table with the flags on top; `None`
+/// without members.
+pub fn ensemble_spec(sc: &Scenario, args: &TuneArgs) -> Result<Option<EnsembleSpec>> {
+    let mut e = sc.spec.ensemble.clone().unwrap_or_default();
+    if let Some(n) = args.ensemble {
+        if n == 0 {
+            return Err(Error::field("--ensemble", n, "1 to 4096 members"));
+        }
+        e.members = n;
+    }
+    if let Some(s) = args.ensemble_seed {
+        e.seed = s;
+    }
+    if let Some(st) = &args.ensemble_statistic {
+        e.aggregate.statistic = match st.as_str() {
+            "mean" => Statistic::Mean,
+            "worst" => Statistic::Worst,
+            "worst-decile" => Statistic::WorstDecile,
+            _ => {
+                return Err(Error::unknown(
+                    "--ensemble-statistic",
+                    st,
+                    &["mean", "worst", "worst-decile"],
+                ))
+            }
+        };
+    }
+    e.validate()?;
+    Ok((e.members > 0).then_some(e))
+}
+
+/// Checks `--threads` (1 to 1024); absent means all cores (0).
+pub fn threads(flag: Option<usize>) -> Result<usize> {
+    match flag {
+        Some(t) if t == 0 || t > 1024 => Err(Error::field("--threads", t, "1 to 1024")),
+        Some(t) => Ok(t),
+        None => Ok(0),
+    }
+}
+
+/// A new run folder under `runs/` named after the command, scenario and seed, with a numeric
+/// suffix when a folder of that name exists already (two runs started in the same second).
+pub fn default_run_dir(command: &str, scenario: &str, seed: u64) -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let base = PathBuf::from("runs");
+    let stem = format!("{command}-{scenario}-seed{seed}-{secs}");
+    let mut dir = base.join(&stem);
+    let mut n = 1;
+    while dir.exists() {
+        n += 1;
+        dir = base.join(format!("{stem}-{n}"));
+    }
+    dir
 }

@@ -7,10 +7,6 @@ use serde::{Deserialize, Serialize};
 
 use super::rng::uniform;
 use crate::numerics::error::{Error, Result};
-use crate::scenario::{validate_bounds, ControllerSpec};
-
-/// The ISMC's ordered pair: k3 ≤ k4 (SPEC §4).
-pub const ISMC_ORDERED: (usize, usize) = (3, 4);
 
 /// A box `lower ≤ x ≤ upper` (inclusive, per gene) and an optional ordered pair of genes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -36,16 +32,6 @@ impl Bounds {
         };
         b.validate()?;
         Ok(b)
-    }
-
-    /// The ISMC box of a scenario's controller (`controller.lower`/`upper`) with k3 ≤ k4.
-    pub fn ismc(controller: &ControllerSpec) -> Result<Self> {
-        validate_bounds(&controller.lower, &controller.upper)?;
-        Bounds::new(
-            controller.lower.to_vec(),
-            controller.upper.to_vec(),
-            Some(ISMC_ORDERED),
-        )
     }
 
     /// Number of genes.
@@ -268,15 +254,6 @@ mod tests {
         assert!(Bounds::new(vec![0.0, 0.0], vec![1.0, 1.0], Some((1, 1))).is_err());
         let err = Bounds::new(vec![0.0, 0.0], vec![2.0, 1.0], Some((0, 1))).unwrap_err();
         assert!(matches!(err, Error::Field { ref field, .. } if field == "bounds.ordered"));
-    }
-
-    #[test]
-    fn ismc_box_is_the_scenario_box_with_k3_le_k4() {
-        let c = ControllerSpec::default();
-        let b = Bounds::ismc(&c).unwrap();
-        assert_eq!(b.genes(), 6);
-        assert_eq!(b.ordered, Some((3, 4)));
-        assert!(b.contains(&c.baseline_gains));
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //!    violated bound; then the ordered pair (k3 ≤ k4 for the ISMC) repaired by swapping.
 //!    jDE (Brest, Greiner, Bošković, Mernik & Žumer 2006, IEEE TEVC 10:646–657) first redraws
 //!    each member's own F (in [0.1, 1.0)) and CR (in [0, 1)) with probability 0.1 each.
-//! 3. **Evaluate** all NP trials in **one** batch ([`Counted::evaluate`]).
+//! 3. **Evaluate** all NP trials in **one** batch ([`Objective::evaluate`]).
 //! 4. **Select** element-wise: the trial replaces x_i when it is at least as good under Deb's
 //!    rules (Deb 2000, CMAME 186:311–338): feasible beats infeasible, the smaller violation
 //!    between infeasible ones, J(trial) ≤ J(parent) between feasible ones (the paper's
@@ -36,6 +36,7 @@ mod bounds;
 mod init;
 mod observer;
 mod rng;
+mod score;
 mod select;
 mod settings;
 mod state;
@@ -49,14 +50,13 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::eval::Counted;
-use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
 
-pub use bounds::{Bounds, ISMC_ORDERED};
+pub use bounds::Bounds;
 pub use init::SOBOL_MAX_GENES;
 pub use observer::{GenerationStats, NoObserver, Observer, PhaseTimes};
 pub use rng::RngState;
+pub use score::{Fitness, Objective, Score};
 pub use select::{deb_better, deb_replaces};
 pub use settings::{DeSettings, Init, Strategy, MAX_GENERATIONS, MAX_POP};
 pub use state::{DeState, Stagnation, STATE_FORMAT};
@@ -89,11 +89,11 @@ impl fmt::Display for StopReason {
 
 /// What a run returns.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DeResult {
+pub struct DeResult<S> {
     /// Genes of the best member.
     pub best_genome: Vec<f64>,
     /// Its score.
-    pub best: CostSummary,
+    pub best: S,
     /// One entry per generation, from generation 0 (the initial population).
     pub history: Vec<GenerationStats>,
     /// Why the run ended.
@@ -106,9 +106,9 @@ pub struct DeResult {
 
 /// The population once it exists (after [`Optimizer::initialize`]).
 #[derive(Debug, Clone)]
-struct Population {
+struct Population<S> {
     x: Vec<f64>,
-    costs: Vec<CostSummary>,
+    costs: Vec<S>,
     control: Vec<[f64; 2]>,
     best: usize,
     generation: usize,
@@ -119,19 +119,19 @@ struct Population {
 
 /// The DE driver. Synchronous: [`Optimizer::step`] returns when a generation is done.
 #[derive(Debug, Clone)]
-pub struct Optimizer {
+pub struct Optimizer<S> {
     settings: DeSettings,
     bounds: Bounds,
     baseline: Option<Vec<f64>>,
     digest: String,
     rng: ChaCha8Rng,
-    pop: Option<Population>,
+    pop: Option<Population<S>>,
     // Reused across generations so a step allocates nothing of its own beyond the statistics.
     trials: Vec<f64>,
     trial_control: Vec<[f64; 2]>,
 }
 
-impl Optimizer {
+impl<S: Score> Optimizer<S> {
     /// A run of `settings` in `bounds`. `baseline` becomes row 0 when
     /// `settings.include_baseline` (and is ignored otherwise, or when `None`); it and every
     /// warm-start genome must lie in the bounds with the ordered pair satisfied.
@@ -209,7 +209,7 @@ impl Optimizer {
         settings: DeSettings,
         bounds: Bounds,
         digest: &str,
-        state: DeState,
+        state: DeState<S>,
     ) -> Result<Self> {
         settings.validate()?;
         bounds.validate()?;
@@ -330,7 +330,7 @@ impl Optimizer {
     }
 
     /// The members' scores (empty before initialisation).
-    pub fn costs(&self) -> &[CostSummary] {
+    pub fn costs(&self) -> &[S] {
         self.pop.as_ref().map_or(&[], |p| &p.costs)
     }
 
@@ -340,7 +340,7 @@ impl Optimizer {
     }
 
     /// The best member's genes and score, once initialised.
-    pub fn best(&self) -> Option<(&[f64], &CostSummary)> {
+    pub fn best(&self) -> Option<(&[f64], &S)> {
         let p = self.pop.as_ref()?;
         let d = self.bounds.genes();
         Some((&p.x[p.best * d..(p.best + 1) * d], &p.costs[p.best]))
@@ -353,7 +353,7 @@ impl Optimizer {
 
     /// Samples and evaluates the initial population (generation 0). On an evaluation error the
     /// optimiser is left as it was, so the call can be retried.
-    pub fn initialize(&mut self, eval: &mut Counted<'_>) -> Result<GenerationStats> {
+    pub fn initialize(&mut self, eval: &mut dyn Objective<Score = S>) -> Result<GenerationStats> {
         if self.pop.is_some() {
             return Err(Error::Invalid(
                 "the DE population is already initialised".into(),
@@ -418,7 +418,7 @@ impl Optimizer {
     /// Runs one generation: all trials from the frozen population, one batch evaluation,
     /// element-wise selection. It ignores the stopping rules ([`Optimizer::run`] applies them).
     /// On an evaluation error the optimiser is left as it was, so the call can be retried.
-    pub fn step(&mut self, eval: &mut Counted<'_>) -> Result<GenerationStats> {
+    pub fn step(&mut self, eval: &mut dyn Objective<Score = S>) -> Result<GenerationStats> {
         let Optimizer {
             settings,
             bounds,
@@ -497,7 +497,7 @@ impl Optimizer {
         let p = self.pop.as_ref()?;
         let best = &p.costs[p.best];
         if let Some(t) = self.settings.target_j {
-            if best.feasible && best.j <= t {
+            if best.feasible() && best.j() <= t {
                 return Some(StopReason::Target);
             }
         }
@@ -510,7 +510,7 @@ impl Optimizer {
     }
 
     /// The whole state, for a checkpoint; `None` before initialisation.
-    pub fn state(&self) -> Option<DeState> {
+    pub fn state(&self) -> Option<DeState<S>> {
         let p = self.pop.as_ref()?;
         let d = self.bounds.genes();
         Some(DeState {
@@ -537,10 +537,10 @@ impl Optimizer {
     /// it: a generation that was reported is on disk.
     pub fn run(
         &mut self,
-        eval: &mut Counted<'_>,
+        eval: &mut dyn Objective<Score = S>,
         observer: &mut dyn Observer,
         checkpoint: Option<&Path>,
-    ) -> Result<DeResult> {
+    ) -> Result<DeResult<S>> {
         if self.pop.is_none() {
             let stats = self.initialize(eval)?;
             self.save(checkpoint)?;
@@ -562,12 +562,12 @@ impl Optimizer {
     }
 
     /// The result so far, with `stop` as the reason; `None` before initialisation.
-    pub fn result(&self, stop: StopReason) -> Option<DeResult> {
+    pub fn result(&self, stop: StopReason) -> Option<DeResult<S>> {
         let p = self.pop.as_ref()?;
         let (genome, best) = self.best()?;
         Some(DeResult {
             best_genome: genome.to_vec(),
-            best: *best,
+            best: best.clone(),
             history: p.history.clone(),
             stop,
             generations: p.generation,
@@ -584,13 +584,13 @@ impl Optimizer {
 }
 
 /// One batch call, checked to return one score per row. A mismatch means the evaluator's genes
-/// differ from the bounds' (`Counted` reshapes the flat batch by the evaluator's count).
-fn evaluate(
-    eval: &mut Counted<'_>,
+/// differ from the bounds' (the evaluator reshapes the flat batch by its own count).
+fn evaluate<S: Score>(
+    eval: &mut dyn Objective<Score = S>,
     genomes: &[f64],
     rows: usize,
     genes: usize,
-) -> Result<Vec<CostSummary>> {
+) -> Result<Vec<S>> {
     let out = eval.evaluate(genomes)?;
     if out.len() != rows {
         return Err(Error::Invalid(format!(
@@ -606,8 +606,8 @@ fn evaluate(
 /// Statistics of the population as it now stands (`tally` of its scores), appended to its
 /// history. `select_from` is when selection began, so the selection time includes these
 /// statistics.
-fn finish_generation(
-    pop: &mut Population,
+fn finish_generation<S: Score>(
+    pop: &mut Population<S>,
     d: usize,
     tally: select::Tally,
     mut times: PhaseTimes,
@@ -617,10 +617,10 @@ fn finish_generation(
     let feasible = tally.feasible;
     let mut stats = GenerationStats {
         generation: pop.generation,
-        best_j: best.j,
+        best_j: best.j(),
         best_genome: pop.x[pop.best * d..(pop.best + 1) * d].to_vec(),
-        best_feasible: best.feasible,
-        best_violation: best.violation,
+        best_feasible: best.feasible(),
+        best_violation: best.violation(),
         mean_feasible_j: (feasible > 0).then(|| tally.feasible_j_sum / feasible as f64),
         feasible,
         population: pop.costs.len(),

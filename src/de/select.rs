@@ -2,22 +2,22 @@
 //! one; of two infeasible ones the smaller violation wins; of two feasible ones the smaller J.
 //! J of an infeasible run is never compared: a run that stopped early has a small partial J.
 
-use crate::model::cost::CostSummary;
+use super::Score;
 
 /// True when `a` is strictly better than `b`.
-pub fn deb_better(a: &CostSummary, b: &CostSummary) -> bool {
-    match (a.feasible, b.feasible) {
+pub fn deb_better<S: Score>(a: &S, b: &S) -> bool {
+    match (a.feasible(), b.feasible()) {
         (true, false) => true,
         (false, true) => false,
-        (true, true) => a.j < b.j,
-        (false, false) => a.violation < b.violation,
+        (true, true) => a.j() < b.j(),
+        (false, false) => a.violation() < b.violation(),
     }
 }
 
 /// DE's selection: true when the trial replaces its parent, i.e. it is at least as good.
 /// Ties go to the trial (SPEC §6: J(trial) ≤ J(parent)), which lets the population drift across
 /// plateaus instead of freezing on them.
-pub fn deb_replaces(trial: &CostSummary, parent: &CostSummary) -> bool {
+pub fn deb_replaces<S: Score>(trial: &S, parent: &S) -> bool {
     !deb_better(parent, trial)
 }
 
@@ -33,19 +33,19 @@ pub(super) struct Tally {
 impl Tally {
     /// Counts member `i`; members must be added in index order from 0.
     #[inline]
-    pub(super) fn add(&mut self, i: usize, costs: &[CostSummary]) {
+    pub(super) fn add<S: Score>(&mut self, i: usize, costs: &[S]) {
         let c = &costs[i];
         if deb_better(c, &costs[self.best]) {
             self.best = i;
         }
-        if c.feasible {
+        if c.feasible() {
             self.feasible += 1;
-            self.feasible_j_sum += c.j;
+            self.feasible_j_sum += c.j();
         }
     }
 
     /// The tally of all of `costs`.
-    pub(super) fn of(costs: &[CostSummary]) -> Self {
+    pub(super) fn of<S: Score>(costs: &[S]) -> Self {
         let mut t = Tally::default();
         for i in 0..costs.len() {
             t.add(i, costs);
@@ -58,12 +58,11 @@ impl Tally {
 mod tests {
     use super::*;
 
-    fn cost(j: f64, feasible: bool, violation: f64) -> CostSummary {
-        CostSummary {
+    fn cost(j: f64, feasible: bool, violation: f64) -> crate::de::Fitness {
+        crate::de::Fitness {
             j,
             feasible,
             violation,
-            ..CostSummary::default()
         }
     }
 

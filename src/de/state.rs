@@ -13,8 +13,8 @@ use serde::{Deserialize, Serialize};
 use super::bounds::Bounds;
 use super::observer::GenerationStats;
 use super::rng::RngState;
+use super::score::Score;
 use super::settings::DeSettings;
-use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
 
 /// Version of the checkpoint layout; a file with another version is refused.
@@ -37,23 +37,23 @@ pub struct Stagnation {
 
 impl Stagnation {
     /// A fresh counter at `best`.
-    pub(super) fn at(best: &CostSummary) -> Self {
+    pub(super) fn at<S: Score>(best: &S) -> Self {
         Stagnation {
             generations: 0,
-            feasible: best.feasible,
-            j: best.j,
-            violation: best.violation,
+            feasible: best.feasible(),
+            j: best.j(),
+            violation: best.violation(),
         }
     }
 
     /// Counts one generation ending with `best`: an improvement by more than `tol` relative
     /// (J for feasible, violation for infeasible, or becoming feasible) resets the counter.
-    pub(super) fn update(&mut self, best: &CostSummary, tol: f64) {
-        let improved = match (best.feasible, self.feasible) {
+    pub(super) fn update<S: Score>(&mut self, best: &S, tol: f64) {
+        let improved = match (best.feasible(), self.feasible) {
             (true, false) => true,
             (false, true) => false,
-            (true, true) => self.j - best.j > tol * self.j.abs(),
-            (false, false) => self.violation - best.violation > tol * self.violation.abs(),
+            (true, true) => self.j - best.j() > tol * self.j.abs(),
+            (false, false) => self.violation - best.violation() > tol * self.violation.abs(),
         };
         if improved {
             *self = Stagnation::at(best);
@@ -66,7 +66,7 @@ impl Stagnation {
 /// Everything a run needs to continue exactly where it was.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct DeState {
+pub struct DeState<S> {
     /// [`STATE_FORMAT`].
     pub format: u32,
     /// The caller's digest of what is being optimised (scenario, ship); resume refuses another.
@@ -82,7 +82,7 @@ pub struct DeState {
     /// Members, one row of genes each.
     pub population: Vec<Vec<f64>>,
     /// Score of each member.
-    pub costs: Vec<CostSummary>,
+    pub costs: Vec<S>,
     /// jDE's [F, CR] of each member; empty for the other strategies.
     pub control: Vec<[f64; 2]>,
     /// Index of the best member (Deb's rules, first of equals).
@@ -95,7 +95,7 @@ pub struct DeState {
     pub history: Vec<GenerationStats>,
 }
 
-impl DeState {
+impl<S: Score> DeState<S> {
     /// Writes the state to `path` so that a crash at any moment leaves either the old file or
     /// the new one: a temporary file in the same folder (same file system, so the rename is
     /// atomic), flushed to disk, then renamed over `path`, then the folder flushed.
@@ -138,7 +138,7 @@ impl DeState {
     /// Reads a state written by [`DeState::save_atomic`].
     pub fn load(path: &Path) -> Result<Self> {
         let text = fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let state: DeState = serde_json::from_str(&text).map_err(|e| Error::Parse {
+        let state: DeState<S> = serde_json::from_str(&text).map_err(|e| Error::Parse {
             path: path.to_path_buf(),
             message: format!("not a DE checkpoint: {e}"),
         })?;
@@ -159,12 +159,11 @@ impl DeState {
 mod tests {
     use super::*;
 
-    fn cost(j: f64, feasible: bool, violation: f64) -> CostSummary {
-        CostSummary {
+    fn cost(j: f64, feasible: bool, violation: f64) -> crate::de::Fitness {
+        crate::de::Fitness {
             j,
             feasible,
             violation,
-            ..CostSummary::default()
         }
     }
 

@@ -5,8 +5,10 @@
 //! it; the optimiser sees only `&mut dyn Evaluator`. Input checks and evaluation counting
 //! happen once, in [`Counted`], not in each backend.
 
+pub mod backend;
 pub mod cpu;
 pub mod ensemble;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod horizon;
 pub mod lanes;
@@ -14,6 +16,7 @@ pub mod lanes;
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
 
+pub use backend::Backend;
 pub use cpu::{CpuEnsemble, CpuEvaluator};
 pub use ensemble::EnsembleEvaluator;
 pub use horizon::HorizonEvaluator;

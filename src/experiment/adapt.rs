@@ -238,7 +238,7 @@ pub fn adapt_on(
     let dt = sc.spec.simulation.dt_s;
     let retune_steps = count(settings.retune_every_s / dt).max(1);
     let horizon_steps = count(settings.horizon_s / dt);
-    let bounds = Bounds::ismc(&sc.spec.controller)?;
+    let bounds = super::ismc_bounds(&sc.spec.controller)?;
     let baseline = sc.spec.controller.baseline_gains;
     let schedule = sc.spec.sea_schedule();
     let mut model_rng = ChaCha8Rng::seed_from_u64(settings.de.seed ^ 0x6d6f_6465_6c00);
@@ -330,4 +330,108 @@ pub fn after_change(
         Some(_) => None,
     };
     (settle, Some(rms))
+}
+
+/// One controller's showing on the voyage.
+#[derive(Debug, Clone, Serialize)]
+pub struct Showing {
+    /// `fixed baseline`, `fixed offline-tuned` or `adaptive (receding horizon)`.
+    pub label: &'static str,
+    /// Its cost and metrics over the whole voyage.
+    #[serde(flatten)]
+    pub cost: CostSummary,
+    /// Settling time after the first sea change [s] (`None`: no change, or never settled).
+    pub settling_after_change_s: Option<f64>,
+    /// RMS |y_e| after the first sea change [m].
+    pub rms_ye_after_change_m: Option<f64>,
+}
+
+/// The adaptive voyage beside the fixed baseline and fixed offline-tuned gains.
+#[derive(Debug, Clone)]
+pub struct AdaptComparison {
+    /// The receding-horizon run.
+    pub adaptive: AdaptResult,
+    /// The offline-tuned gains (given, or tuned on the whole voyage).
+    pub offline_gains: [f64; 6],
+    /// The scenario's baseline gains.
+    pub baseline_gains: [f64; 6],
+    /// The voyage under the baseline gains.
+    pub baseline_trajectory: Trajectory,
+    /// The voyage under the offline gains.
+    pub offline_trajectory: Trajectory,
+    /// Baseline, offline, adaptive, in that order.
+    pub runs: Vec<Showing>,
+    /// Time of the first sea change [s].
+    pub first_change_s: Option<f64>,
+}
+
+/// Runs the adaptive voyage on `horizon` and the two fixed controllers beside it: the
+/// baseline, and `offline` gains (or, when `None`, gains tuned with `offline_de` on the whole
+/// voyage on the f64 CPU reference, announced on stderr).
+pub fn compare_adaptive(
+    sc: &Scenario,
+    settings: &AdaptSettings,
+    horizon: &mut dyn Horizon,
+    offline: Option<[f64; 6]>,
+    offline_de: &DeSettings,
+    progress: impl FnMut(&RetuneRecord),
+) -> Result<AdaptComparison> {
+    settings.validate(sc)?;
+    let voyage = Voyage::<f64>::new(sc)?;
+    let baseline_gains = sc.spec.controller.baseline_gains;
+    let offline_gains = match offline {
+        Some(g) => g,
+        None => {
+            eprintln!(
+                "adapt: offline tune on the whole voyage (NP {} x G {})",
+                offline_de.pop, offline_de.generations
+            );
+            let mut cpu = crate::eval::CpuEvaluator::<f64>::new(sc, settings.threads)?;
+            super::tune_gains(sc, offline_de, &mut cpu)?
+        }
+    };
+    eprintln!(
+        "adapt: re-tune every {} s over {} s, NP {} x G {}, model mismatch {}, horizons on {}",
+        settings.retune_every_s,
+        settings.horizon_s,
+        settings.de.pop,
+        settings.de.generations,
+        settings.model_mismatch,
+        horizon.describe()
+    );
+    let adaptive = adapt_on(sc, settings, horizon, progress)?;
+    let mut baseline_trajectory = Trajectory::default();
+    let base = voyage.simulate(&baseline_gains, &mut baseline_trajectory);
+    let mut offline_trajectory = Trajectory::default();
+    let off = voyage.simulate(&offline_gains, &mut offline_trajectory);
+    let first_change_s = sc.spec.changes.first().map(|c| c.at_s);
+    let threshold = sc.spec.cost.settle_threshold_m;
+    let showing = |label, cost: CostSummary, traj: &Trajectory| {
+        let (settle, rms) =
+            first_change_s.map_or((None, None), |c| after_change(traj, c, threshold));
+        Showing {
+            label,
+            cost,
+            settling_after_change_s: settle,
+            rms_ye_after_change_m: rms,
+        }
+    };
+    let runs = vec![
+        showing("fixed baseline", base, &baseline_trajectory),
+        showing("fixed offline-tuned", off, &offline_trajectory),
+        showing(
+            "adaptive (receding horizon)",
+            adaptive.summary,
+            &adaptive.trajectory,
+        ),
+    ];
+    Ok(AdaptComparison {
+        adaptive,
+        offline_gains,
+        baseline_gains,
+        baseline_trajectory,
+        offline_trajectory,
+        runs,
+        first_change_s,
+    })
 }

@@ -27,9 +27,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use wide::{f32x8, f64x4};
 
-use crate::de::{Bounds, DeSettings, Optimizer};
-use crate::eval::EnsembleEvaluator;
-use crate::eval::{Counted, CpuEnsemble, CpuEvaluator, Evaluator, MemberEvaluator, GENES};
+use crate::de::{DeSettings, Optimizer};
+use crate::eval::{Backend, EnsembleEvaluator};
+use crate::eval::{Counted, Evaluator, GENES};
 use crate::model::cost::{CostAccumulator, CostSummary};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::real::Real;
@@ -122,16 +122,19 @@ impl BenchBackend {
         }
     }
 
-    /// The evaluator for `scenario` on `threads` threads (0: all cores). One arm per backend.
-    pub fn evaluator(self, scenario: &Scenario, threads: usize) -> Result<Box<dyn Evaluator>> {
+    /// The backend in the registry.
+    pub fn backend(self) -> Backend {
         match self {
-            BenchBackend::CpuF64 => Ok(Box::new(CpuEvaluator::<f64>::new(scenario, threads)?)),
-            BenchBackend::CpuF32 => Ok(Box::new(CpuEvaluator::<f32>::new(scenario, threads)?)),
-            BenchBackend::CpuScalar => {
-                Ok(Box::new(CpuEvaluator::<f64>::scalar(scenario, threads)?))
-            }
-            BenchBackend::Gpu => Ok(Box::new(crate::eval::gpu::GpuEvaluator::new(scenario)?)),
+            BenchBackend::CpuF64 => Backend::CpuF64,
+            BenchBackend::CpuF32 => Backend::CpuF32,
+            BenchBackend::CpuScalar => Backend::CpuScalar,
+            BenchBackend::Gpu => Backend::Gpu,
         }
+    }
+
+    /// The evaluator for `scenario` on `threads` threads (0: all cores).
+    pub fn evaluator(self, scenario: &Scenario, threads: usize) -> Result<Box<dyn Evaluator>> {
+        self.backend().batch(scenario, threads)
     }
 
     /// The robust-tuning evaluator over `members` (mean J): population × members as one batch,
@@ -142,19 +145,10 @@ impl BenchBackend {
         members: &[Scenario],
         threads: usize,
     ) -> Option<Result<Box<dyn Evaluator>>> {
-        let backend: Result<Box<dyn MemberEvaluator>> = match self {
-            BenchBackend::CpuF64 => {
-                CpuEnsemble::<f64>::new(members, threads).map(|e| Box::new(e) as _)
-            }
-            BenchBackend::CpuF32 => {
-                CpuEnsemble::<f32>::new(members, threads).map(|e| Box::new(e) as _)
-            }
-            BenchBackend::Gpu => {
-                crate::eval::gpu::GpuEnsemble::new(members).map(|e| Box::new(e) as _)
-            }
-            BenchBackend::CpuScalar => return None,
-        };
-        Some(backend.and_then(|b| {
+        if self == BenchBackend::CpuScalar {
+            return None;
+        }
+        Some(self.backend().members(members, threads).and_then(|b| {
             EnsembleEvaluator::new(b, Aggregate::default()).map(|e| Box::new(e) as _)
         }))
     }
@@ -501,7 +495,7 @@ impl Evaluator for NoopEvaluator {
 /// The optimiser's own time per candidate at population `pop` [µs]: median wall time of a DE
 /// generation with a no-op evaluator, divided by NP.
 pub fn de_overhead_us(scenario: &Scenario, pop: usize) -> Result<f64> {
-    let bounds = Bounds::ismc(&scenario.spec.controller)?;
+    let bounds = super::ismc_bounds(&scenario.spec.controller)?;
     let settings = DeSettings {
         pop: pop.max(DeSettings::default().strategy.min_pop()),
         ..DeSettings::default()
@@ -987,16 +981,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     let mut gpu = None;
     for &b in &cfg.backends {
         let built = if b == BenchBackend::Gpu {
-            crate::eval::gpu::GpuEvaluator::new(&base).and_then(|mut g| {
-                let fused_fma = g.context_mut().device().fuses_fma()?;
-                gpu = Some(GpuInfo {
-                    adapter: g.adapter().describe(),
-                    workgroup_size: g.context_mut().workgroup_size(),
-                    params_memory: g.context_mut().params_memory().name(),
-                    fused_fma,
-                });
-                Ok(())
-            })
+            gpu_info(&base).map(|info| gpu = Some(info))
         } else {
             b.evaluator(&base, threads).map(drop)
         };
@@ -1365,4 +1350,25 @@ mod tests {
         assert!((c.flops(false) - c.arithmetic() - extra).abs() < 1e-9);
         assert!(c.flops(true) < c.flops(false));
     }
+}
+
+/// The GPU's adapter, workgroup size, params memory and fma rounding, from a backend started
+/// on `base`.
+#[cfg(feature = "gpu")]
+fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
+    let mut g = crate::eval::gpu::GpuEvaluator::new(base)?;
+    let fused_fma = g.context_mut().device().fuses_fma()?;
+    Ok(GpuInfo {
+        adapter: g.adapter().describe(),
+        workgroup_size: g.context_mut().workgroup_size(),
+        params_memory: g.context_mut().params_memory().name(),
+        fused_fma,
+    })
+}
+
+/// A build without the GPU backend: the registry's error, which says so.
+#[cfg(not(feature = "gpu"))]
+fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
+    Backend::Gpu.batch(base, 0)?;
+    Err(Error::Invalid("no GPU backend in this build".into()))
 }

@@ -305,11 +305,19 @@ impl<T: Real> CostAccumulator<T> {
     /// What a restarted horizon carries over besides the runaway flag: the last rudder angle
     /// δ [deg], the last increment Δ [deg] and the chattering window (sample k in slot
     /// (k − 1) mod n), for packing a snapshot into another backend's layout.
+    #[cfg_attr(
+        not(feature = "gpu"),
+        expect(dead_code, reason = "the GPU start record reads it")
+    )]
     pub(crate) fn rudder_history(&self) -> (T, T, &[T]) {
         (self.prev_delta_deg, self.prev_increment, &self.window)
     }
 
     /// The step the metrics count from (0, or the snapshot of a restarted horizon).
+    #[cfg_attr(
+        not(feature = "gpu"),
+        expect(dead_code, reason = "the GPU start record reads it")
+    )]
     pub(crate) fn origin_step(&self) -> usize {
         self.origin_step
     }

@@ -1,6 +1,8 @@
-//! The library's one error type.
+//! The error vocabulary every layer reports with.
 //!
-//! Configuration errors name the input (a flag or a file field) and the allowed range, so a
+//! It sits at the bottom so that no layer has to reach a higher one to say what went wrong;
+//! a backend's own error type (the GPU's) enters it boxed as [`Error::Backend`]. Configuration
+//! errors name the input (a flag or a file field) and the allowed range, so a
 //! user can fix them without reading code; `main` maps them to exit code 2 and everything else
 //! to exit code 1.
 
@@ -63,9 +65,11 @@ pub enum Error {
     /// A failure while running (not caused by the inputs).
     #[error("{0}")]
     Runtime(String),
-    /// A failure of the GPU backend (no adapter, validation, device lost, read-back).
+    /// A failure inside an evaluation backend (for the GPU: no adapter, validation, device
+    /// lost, read-back). Boxed, so this type names no backend and a build without one has
+    /// nothing to leave out.
     #[error(transparent)]
-    Gpu(#[from] crate::eval::gpu::GpuError),
+    Backend(Box<dyn std::error::Error + Send + Sync>),
 }
 
 impl Error {
@@ -104,6 +108,14 @@ impl Error {
         Error::InputFile {
             path: path.to_path_buf(),
             source,
+        }
+    }
+
+    /// The backend error of type `E` inside an [`Error::Backend`], if that is what this is.
+    pub fn backend<E: std::error::Error + 'static>(&self) -> Option<&E> {
+        match self {
+            Error::Backend(e) => e.downcast_ref::<E>(),
+            _ => None,
         }
     }
 

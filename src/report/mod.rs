@@ -7,5 +7,8 @@
 //! an SVG for print, with an embedded font so the output does not depend on the fonts installed
 //! on the machine.
 
+pub mod adapt;
+pub mod figures;
 pub mod plot;
 pub mod summary;
+pub mod tune;

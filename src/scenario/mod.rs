@@ -21,6 +21,7 @@ use crate::model::path::PathSpec;
 use crate::model::ship::{self, ShipParams};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::{count, KNOT};
+use ensemble::EnsembleSpec;
 
 /// Names of the built-in scenarios.
 pub const BUILTIN_SCENARIOS: &[&str] = &[
@@ -641,4 +642,14 @@ pub fn validate_bounds(lower: &[f64; 6], upper: &[f64; 6]) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// The text a run's checkpoint digest hashes for its scenario: the scenario's TOML with the
+/// ensemble of a robust tune as its last table and no DE table. Frozen: run folders written by
+/// earlier versions hash the same text, so their checkpoints resume.
+pub fn digest_text(spec: &ScenarioSpec, ensemble: Option<&EnsembleSpec>) -> Result<String> {
+    let mut spec = spec.clone();
+    spec.de = None;
+    spec.ensemble = ensemble.cloned();
+    spec.to_toml()
 }

@@ -4,13 +4,17 @@
 use std::path::PathBuf;
 
 use detune::de::{
-    Bounds, DeResult, DeSettings, DeState, GenerationStats, Init, NoObserver, Observer, Optimizer,
-    StopReason, Strategy,
+    Bounds, DeSettings, GenerationStats, Init, NoObserver, Observer, StopReason, Strategy,
 };
 use detune::eval::{Counted, CpuEvaluator, Evaluator};
 use detune::model::cost::CostSummary;
 use detune::scenario::{Scenario, ScenarioSpec};
 use detune::{Error, Result};
+
+// The optimiser over the simulator's score type, which the analytic problems report too.
+type DeResult = detune::de::DeResult<CostSummary>;
+type DeState = detune::de::DeState<CostSummary>;
+type Optimizer = detune::de::Optimizer<CostSummary>;
 
 /// J and violation (> 0 means infeasible) of a genome.
 type Problem = fn(&[f64]) -> (f64, f64);
@@ -293,7 +297,7 @@ fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
     spec.cost.track_bound_after_s = 30.0;
     let baseline = spec.controller.baseline_gains;
     let sc = Scenario::resolve(spec, None, None).unwrap();
-    let bounds = Bounds::ismc(&sc.spec.controller).unwrap();
+    let bounds = detune::experiment::ismc_bounds(&sc.spec.controller).unwrap();
     let tune = |threads| {
         let mut cpu = CpuEvaluator::<f64>::new(&sc, threads).unwrap();
         let mut eval = Counted::new(&mut cpu);

@@ -743,18 +743,18 @@ fn bad_input_is_an_error_not_a_panic() {
     for (what, genes) in [("NaN", &nan), ("1e39", &huge)] {
         let r = gpu.evaluate(genes, &mut out);
         assert!(
-            matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))),
+            matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::Input(_)))),
             "{what}: {r:?}"
         );
     }
     let r = gpu.evaluate(&base[..5], &mut out);
     assert!(
-        matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))),
+        matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::Input(_)))),
         "{r:?}"
     );
     let r = gpu.evaluate(&base, &mut []);
     assert!(
-        matches!(r, Err(detune::Error::Gpu(GpuError::Input(_)))),
+        matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::Input(_)))),
         "{r:?}"
     );
     assert!(gpu.evaluate(&[], &mut []).is_ok(), "an empty batch");
@@ -780,7 +780,7 @@ fn bad_input_is_an_error_not_a_panic() {
     let many = base.repeat(lanes);
     let r = gpu.evaluate_traced(&many, lanes, steps);
     assert!(
-        matches!(r, Err(detune::Error::Gpu(GpuError::BufferTooLarge { .. }))),
+        matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::BufferTooLarge { .. }))),
         "a trace of {lanes} lanes: {r:?}"
     );
 
@@ -814,7 +814,7 @@ fn no_adapter_is_an_error() {
         assert_eq!(detune::eval::gpu::probe(), None);
         let r = GpuEvaluator::new(&scenario());
         assert!(
-            matches!(r, Err(detune::Error::Gpu(GpuError::NoAdapter(_)))),
+            matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::NoAdapter(_)))),
             "{r:?}"
         );
         return;
@@ -1082,7 +1082,7 @@ fn de_on_the_gpu_matches_de_on_the_cpu() {
         seed: 5,
         ..Default::default()
     };
-    let bounds = detune::de::Bounds::ismc(&sc.spec.controller).unwrap();
+    let bounds = detune::experiment::ismc_bounds(&sc.spec.controller).unwrap();
     let baseline = sc.spec.controller.baseline_gains;
     let run = |eval: &mut dyn Evaluator| {
         let mut opt =

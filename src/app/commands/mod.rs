@@ -2,7 +2,6 @@
 
 pub mod adapt;
 pub mod bench;
-pub mod figures;
 pub mod tune;
 
 use std::io::Write;
@@ -59,7 +58,7 @@ fn simulate_command(args: &SimulateArgs) -> Result<()> {
     let (cost, backend) = match args.backend {
         crate::app::cli::BackendChoice::Cpu => (reference, "cpu-f64".to_string()),
         choice => {
-            let mut eval = tune::make_evaluator(choice, &sc, 0)?;
+            let mut eval = crate::eval::Backend::from(choice).batch(&sc, 0)?;
             let name = eval.describe();
             let mut counted = crate::eval::Counted::new(eval.as_mut());
             (counted.evaluate(&gains)?[0], name)
@@ -80,7 +79,7 @@ fn simulate_command(args: &SimulateArgs) -> Result<()> {
             } else {
                 "ISMC (baseline gains)"
             };
-            figures::write_runs(
+            crate::report::figures::write_runs(
                 dir,
                 &sc,
                 &[crate::report::plot::Series {
@@ -193,27 +192,4 @@ fn write_series(series: &ManeuverSeries, path: &Path) -> Result<()> {
         .write_csv(&mut buf, 1)
         .map_err(|e| Error::io(path, e))?;
     write_atomic(path, &buf)
-}
-
-/// `--backend auto`: the GPU backend when a real adapter exists and it starts, else the f64 CPU
-/// backend with the reason on stderr. A software rasteriser (lavapipe, device type Cpu)
-/// emulates a GPU on the cores the native CPU backend already uses, so auto only takes real
-/// GPUs.
-pub(crate) fn auto_backend<T>(
-    gpu: impl FnOnce() -> Result<T>,
-    cpu: impl FnOnce() -> Result<T>,
-) -> Result<T> {
-    let reason = match crate::eval::gpu::probe() {
-        Some(a) if !a.is_software() => match gpu() {
-            Ok(backend) => return Ok(backend),
-            Err(e) => e.to_string(),
-        },
-        Some(a) => format!(
-            "{} is a CPU-emulated adapter; --backend gpu uses it",
-            a.describe()
-        ),
-        None => "no GPU adapter found".into(),
-    };
-    eprintln!("note: {reason}; using the CPU backend (f64)");
-    cpu()
 }

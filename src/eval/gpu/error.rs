@@ -1,4 +1,7 @@
-//! The GPU backend's error type, nested in [`crate::Error::Gpu`].
+//! The GPU backend's error type; the layers above see it boxed in the shared error
+//! ([`Error::Backend`]).
+
+use crate::numerics::error::Error;
 
 /// Everything that can go wrong in the GPU backend. None of these is a panic: the CLI's
 /// `--backend auto` falls back to the CPU on any of them.
@@ -71,4 +74,10 @@ pub enum GpuError {
     /// A scenario the GPU layout cannot hold.
     #[error("not supported by the GPU backend: {0}")]
     Unsupported(String),
+}
+
+impl From<GpuError> for Error {
+    fn from(e: GpuError) -> Self {
+        Error::Backend(Box::new(e))
+    }
 }

@@ -18,6 +18,10 @@
 use crate::model::path::{ErrorRates, PathErrors};
 use crate::numerics::real::{Mask, Real};
 
+/// The gains the ISMC needs ordered, k3 ≤ k4 (docs/model.md §4): the pair a search over its
+/// gains must keep ordered.
+pub const ORDERED_GAINS: (usize, usize) = (3, 4);
+
 /// Names of the six gains, in genome order.
 pub const GAIN_NAMES: [&str; 6] = ["k0", "k1", "k2", "k3", "k4", "k5"];
 

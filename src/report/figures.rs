@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::de::DeResult;
+use crate::experiment::tune::TuneResult;
 use crate::numerics::error::Result;
 use crate::report::plot::{
     write_fitness, write_gains, write_run_figures, FitnessPoint, FitnessSeries, GainAxis,
@@ -27,7 +27,7 @@ pub fn write_runs(dir: &Path, sc: &Scenario, series: &[Series<'_>]) -> Result<()
 pub fn write_tune_figures(
     dir: &Path,
     sc: &Scenario,
-    result: &DeResult,
+    result: &TuneResult,
     baseline: &Trajectory,
     tuned: &Trajectory,
 ) -> Result<()> {

@@ -1,0 +1,250 @@
+//! The backend registry: one enum of backends and one factory for each kind of evaluator
+//! (a batch over one scenario, a batch over the members of an ensemble, a receding horizon), so
+//! every experiment and front end chooses a backend the same way and `auto` means the same
+//! thing everywhere.
+//!
+//! `auto` takes the GPU only when a real adapter exists and the backend starts: a software
+//! rasteriser (lavapipe, device type Cpu) emulates a GPU on the cores the native CPU backend
+//! already uses, so it would only be slower. Otherwise `auto` is the f64 CPU reference, with the
+//! reason on stderr. A build without the `gpu` feature has no GPU backend: `gpu` is refused with
+//! a message that says so, and `auto` is the CPU.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    CpuEnsemble, CpuEvaluator, EnsembleEvaluator, Evaluator, Horizon, HorizonEvaluator,
+    MemberEvaluator,
+};
+use crate::numerics::error::{Error, Result};
+use crate::scenario::ensemble::EnsembleSpec;
+use crate::scenario::Scenario;
+
+/// Which evaluator runs the batches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Backend {
+    /// The GPU when a real (not CPU-emulated) adapter exists and starts, else the CPU (f64).
+    #[serde(rename = "auto")]
+    Auto,
+    /// The CPU in f64 SIMD lanes: the reference.
+    #[serde(rename = "cpu-f64")]
+    CpuF64,
+    /// The CPU in f32 SIMD lanes, rounded as the GPU rounds.
+    #[serde(rename = "cpu-f32")]
+    CpuF32,
+    /// The CPU f64 reference one scalar run per row, with the platform's libm.
+    #[serde(rename = "cpu-scalar")]
+    CpuScalar,
+    /// The WGSL compute shader.
+    #[serde(rename = "gpu")]
+    Gpu,
+}
+
+impl Backend {
+    /// Every backend, in the order reports list them.
+    pub const ALL: [Backend; 5] = [
+        Backend::Auto,
+        Backend::CpuF64,
+        Backend::CpuF32,
+        Backend::CpuScalar,
+        Backend::Gpu,
+    ];
+
+    /// Its name in flags, tables and JSON (`cpu` is accepted for `cpu-f64`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Auto => "auto",
+            Backend::CpuF64 => "cpu-f64",
+            Backend::CpuF32 => "cpu-f32",
+            Backend::CpuScalar => "cpu-scalar",
+            Backend::Gpu => "gpu",
+        }
+    }
+
+    /// True when this build has the backend (the GPU needs the `gpu` feature).
+    pub fn available(self) -> bool {
+        self != Backend::Gpu || cfg!(feature = "gpu")
+    }
+
+    /// True for the backends that compute in f32.
+    pub fn is_f32(self) -> bool {
+        matches!(self, Backend::CpuF32 | Backend::Gpu)
+    }
+
+    /// The evaluator of a batch of candidates over the whole of `sc`, on `threads` CPU
+    /// threads (0: all cores; the GPU ignores it).
+    pub fn batch(self, sc: &Scenario, threads: usize) -> Result<Box<dyn Evaluator>> {
+        match self {
+            Backend::CpuF64 => Ok(Box::new(CpuEvaluator::<f64>::new(sc, threads)?)),
+            Backend::CpuF32 => Ok(Box::new(CpuEvaluator::<f32>::new(sc, threads)?)),
+            Backend::CpuScalar => Ok(Box::new(CpuEvaluator::<f64>::scalar(sc, threads)?)),
+            Backend::Gpu => gpu::batch(sc),
+            Backend::Auto => auto(|| gpu::batch(sc), || Backend::CpuF64.batch(sc, threads)),
+        }
+    }
+
+    /// The evaluator of a batch of candidates in every one of `members` at once (population ×
+    /// members as one batch: one parallel loop on the CPU, one dispatch on the GPU).
+    pub fn members(self, members: &[Scenario], threads: usize) -> Result<Box<dyn MemberEvaluator>> {
+        match self {
+            Backend::CpuF64 => Ok(Box::new(CpuEnsemble::<f64>::new(members, threads)?)),
+            Backend::CpuF32 => Ok(Box::new(CpuEnsemble::<f32>::new(members, threads)?)),
+            Backend::CpuScalar => Err(Error::Invalid(
+                "the cpu-scalar backend has no ensemble path: use cpu-f64 (the same f64 model in \
+                 SIMD lanes)"
+                    .into(),
+            )),
+            Backend::Gpu => gpu::members(members),
+            Backend::Auto => auto(
+                || gpu::members(members),
+                || Backend::CpuF64.members(members, threads),
+            ),
+        }
+    }
+
+    /// The evaluator of a tune: `sc` alone, or the members of `ensemble` drawn around it and
+    /// scored as one batch, their costs aggregated on the host (docs/model.md §5).
+    pub fn tune(
+        self,
+        sc: &Scenario,
+        ensemble: Option<&EnsembleSpec>,
+        threads: usize,
+    ) -> Result<Box<dyn Evaluator>> {
+        let Some(e) = ensemble else {
+            return self.batch(sc, threads);
+        };
+        let members = e.draw(sc, e.members, e.seed)?;
+        let backend = self.members(&members, threads)?;
+        Ok(Box::new(EnsembleEvaluator::new(backend, e.aggregate)?))
+    }
+
+    /// The evaluator of receding horizons (docs/model.md §8): until its first
+    /// [`Horizon::retarget`] candidates run `sc` from t = 0 over its whole length.
+    pub fn horizon(self, sc: &Scenario, threads: usize) -> Result<Box<dyn Horizon>> {
+        match self {
+            Backend::CpuF64 => Ok(Box::new(HorizonEvaluator::<f64>::for_scenario(
+                sc, threads,
+            )?)),
+            Backend::CpuF32 => Ok(Box::new(HorizonEvaluator::<f32>::for_scenario(
+                sc, threads,
+            )?)),
+            Backend::CpuScalar => {
+                let p = crate::sim::SimParams::<f64>::new(sc)?;
+                let run = crate::sim::Run::start(&p);
+                let steps = p.steps;
+                Ok(Box::new(HorizonEvaluator::<f64>::scalar(
+                    p, &run, steps, threads,
+                )?))
+            }
+            Backend::Gpu => gpu::horizon(sc),
+            Backend::Auto => auto(|| gpu::horizon(sc), || Backend::CpuF64.horizon(sc, threads)),
+        }
+    }
+}
+
+impl fmt::Display for Backend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Backend {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        if s == "cpu" {
+            return Ok(Backend::CpuF64);
+        }
+        Backend::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| {
+                Error::unknown(
+                    "backend",
+                    s,
+                    &["auto", "cpu", "cpu-f64", "cpu-f32", "cpu-scalar", "gpu"],
+                )
+            })
+    }
+}
+
+/// The backend kind of an evaluator's description (`cpu-f64`, `cpu-f32`, `gpu`), the first
+/// word of [`Evaluator::describe`]: what checkpoint digests and file names record.
+pub fn kind_of(describe: &str) -> &str {
+    describe.split_whitespace().next().unwrap_or(describe)
+}
+
+/// The `auto` rule (module doc).
+fn auto<T>(gpu: impl FnOnce() -> Result<T>, cpu: impl FnOnce() -> Result<T>) -> Result<T> {
+    match gpu::real_adapter() {
+        Ok(()) => match gpu() {
+            Ok(backend) => return Ok(backend),
+            Err(e) => eprintln!("note: {e}; using the CPU backend (f64)"),
+        },
+        Err(Some(reason)) => eprintln!("note: {reason}; using the CPU backend (f64)"),
+        Err(None) => {}
+    }
+    cpu()
+}
+
+#[cfg(feature = "gpu")]
+mod gpu {
+    use super::super::gpu::{probe, GpuEnsemble, GpuEvaluator, GpuHorizonEvaluator};
+    use super::{Evaluator, Horizon, MemberEvaluator, Result, Scenario};
+
+    pub(super) fn batch(sc: &Scenario) -> Result<Box<dyn Evaluator>> {
+        Ok(Box::new(GpuEvaluator::new(sc)?))
+    }
+
+    pub(super) fn members(members: &[Scenario]) -> Result<Box<dyn MemberEvaluator>> {
+        Ok(Box::new(GpuEnsemble::new(members)?))
+    }
+
+    pub(super) fn horizon(sc: &Scenario) -> Result<Box<dyn Horizon>> {
+        Ok(Box::new(GpuHorizonEvaluator::new(sc)?))
+    }
+
+    /// `Ok` when a real GPU adapter exists, else why not.
+    pub(super) fn real_adapter() -> std::result::Result<(), Option<String>> {
+        match probe() {
+            Some(a) if !a.is_software() => Ok(()),
+            Some(a) => Err(Some(format!(
+                "{} is a CPU-emulated adapter; --backend gpu uses it",
+                a.describe()
+            ))),
+            None => Err(Some("no GPU adapter found".into())),
+        }
+    }
+}
+
+#[cfg(not(feature = "gpu"))]
+mod gpu {
+    use super::{Error, Evaluator, Horizon, MemberEvaluator, Result, Scenario};
+
+    fn missing<T>() -> Result<T> {
+        Err(Error::Invalid(
+            "--backend gpu: this detune was built without the `gpu` feature (rebuild with \
+             `cargo build --release --features gpu`, or use --backend cpu)"
+                .into(),
+        ))
+    }
+
+    pub(super) fn batch(_: &Scenario) -> Result<Box<dyn Evaluator>> {
+        missing()
+    }
+
+    pub(super) fn members(_: &[Scenario]) -> Result<Box<dyn MemberEvaluator>> {
+        missing()
+    }
+
+    pub(super) fn horizon(_: &Scenario) -> Result<Box<dyn Horizon>> {
+        missing()
+    }
+
+    /// A build without the GPU backend has no adapter to report.
+    pub(super) fn real_adapter() -> std::result::Result<(), Option<String>> {
+        Err(None)
+    }
+}

@@ -1,0 +1,181 @@
+//! Tuning the ISMC gains by DE on one scenario or on an ensemble of seas (docs/model.md §7):
+//! the inputs, the evaluator they call for, the run, and the reference re-runs of the best and
+//! the baseline gains that every tune report rests on.
+
+use std::path::Path;
+use std::time::Instant;
+
+use crate::de::{DeResult, DeSettings, DeState, Observer};
+use crate::eval::{Backend, Evaluator};
+use crate::model::cost::CostSummary;
+use crate::numerics::error::{Error, Result};
+use crate::scenario::ensemble::EnsembleSpec;
+use crate::scenario::Scenario;
+use crate::sim::voyage::Voyage;
+use crate::sim::Trajectory;
+
+use super::{optimise, Start};
+
+/// Name of the checkpoint file in a run folder.
+pub const CHECKPOINT: &str = "checkpoint.json";
+
+/// The DE state of a tune, as checkpoints hold it.
+pub type TuneState = DeState<CostSummary>;
+
+/// The outcome of a tune's DE run.
+pub type TuneResult = DeResult<CostSummary>;
+
+/// Everything a tune needs, validated.
+#[derive(Debug, Clone)]
+pub struct TuneInputs {
+    /// The scenario (with its ship).
+    pub scenario: Scenario,
+    /// DE settings.
+    pub de: DeSettings,
+    /// The ensemble of seas for a robust tune; `None` tunes on the scenario's own sea.
+    pub ensemble: Option<EnsembleSpec>,
+    /// Which backend scores the generations.
+    pub backend: Backend,
+    /// CPU threads (0: all cores).
+    pub threads: usize,
+}
+
+impl TuneInputs {
+    /// The evaluator of the generations: the scenario alone, or population × members of the
+    /// drawn ensemble as one batch, aggregated on the host. Built before anything is written,
+    /// so a missing GPU is reported at once.
+    pub fn evaluator(&self) -> Result<Box<dyn Evaluator>> {
+        self.backend
+            .tune(&self.scenario, self.ensemble.as_ref(), self.threads)
+    }
+
+    /// Instance-steps of one candidate: the run's steps times the ensemble's members.
+    pub fn steps_per_candidate(&self) -> u64 {
+        self.scenario.steps() as u64 * self.ensemble.as_ref().map_or(1, |e| e.members as u64)
+    }
+}
+
+/// A finished tune.
+#[derive(Debug, Clone)]
+pub struct Tuned {
+    /// The DE outcome.
+    pub result: TuneResult,
+    /// The backend that scored the generations ([`Evaluator::describe`]).
+    pub backend: String,
+    /// Wall time of the DE run in this process [s].
+    pub wall_s: f64,
+    /// Instance-steps of one candidate (steps × members).
+    pub steps_per_candidate: u64,
+}
+
+/// Runs the tune on `evaluator` (from [`TuneInputs::evaluator`]), from scratch or from a
+/// checkpoint, saving the state to `checkpoint` after every generation.
+pub fn tune(
+    inputs: &TuneInputs,
+    evaluator: &mut dyn Evaluator,
+    resume: Option<TuneState>,
+    observer: &mut dyn Observer,
+    checkpoint: Option<&Path>,
+) -> Result<Tuned> {
+    let backend = evaluator.describe();
+    let digest = run_digest(
+        &inputs.scenario,
+        crate::eval::backend::kind_of(&backend),
+        inputs.ensemble.as_ref(),
+    )?;
+    let start = match resume {
+        Some(state) => Start::Resume {
+            digest,
+            state: Box::new(state),
+        },
+        None => Start::Fresh { digest },
+    };
+    let started = Instant::now();
+    let result = optimise(
+        &inputs.scenario,
+        &inputs.de,
+        evaluator,
+        start,
+        observer,
+        checkpoint,
+    )?;
+    Ok(Tuned {
+        result,
+        backend,
+        wall_s: started.elapsed().as_secs_f64(),
+        steps_per_candidate: inputs.steps_per_candidate(),
+    })
+}
+
+/// A stable 64-bit FNV-1a digest, in hex.
+fn fnv1a(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// What a checkpoint is tied to: the scenario, the ensemble, the ship data and the backend
+/// kind (backends differ in precision, so a resume must use the same one). The scenario part
+/// hashes the TOML of the scenario with the ensemble as its last table, exactly as run folders
+/// written before the experiment file type existed hashed it, so their checkpoints still
+/// resume; a test holds that against a committed run folder.
+pub fn run_digest(sc: &Scenario, backend: &str, ensemble: Option<&EnsembleSpec>) -> Result<String> {
+    let ship = toml::to_string(&sc.ship)
+        .map_err(|e| Error::Runtime(format!("cannot encode ship: {e}")))?;
+    Ok(format!(
+        "scenario {} ship {} backend {}",
+        fnv1a(&crate::scenario::digest_text(&sc.spec, ensemble)?),
+        fnv1a(&ship),
+        backend
+    ))
+}
+
+/// The best and the baseline gains re-run on the f64 reference over the whole voyage: what a
+/// tune's summary, trajectories and figures show, whichever backend tuned.
+#[derive(Debug, Clone)]
+pub struct ReferenceRuns {
+    /// The tuned gains.
+    pub best_gains: [f64; 6],
+    /// Their cost.
+    pub best: CostSummary,
+    /// Their time series.
+    pub best_trajectory: Trajectory,
+    /// The scenario's baseline gains.
+    pub baseline_gains: [f64; 6],
+    /// Their cost.
+    pub baseline: CostSummary,
+    /// Their time series.
+    pub baseline_trajectory: Trajectory,
+}
+
+/// Re-runs `best_genome` and the baseline gains of `sc` on the f64 reference.
+pub fn reference_runs(sc: &Scenario, best_genome: &[f64]) -> Result<ReferenceRuns> {
+    let best_gains = gains_of(best_genome)?;
+    let baseline_gains = sc.spec.controller.baseline_gains;
+    let voyage = Voyage::<f64>::new(sc)?;
+    let mut best_trajectory = Trajectory::default();
+    let best = voyage.simulate(&best_gains, &mut best_trajectory);
+    let mut baseline_trajectory = Trajectory::default();
+    let baseline = voyage.simulate(&baseline_gains, &mut baseline_trajectory);
+    Ok(ReferenceRuns {
+        best_gains,
+        best,
+        best_trajectory,
+        baseline_gains,
+        baseline,
+        baseline_trajectory,
+    })
+}
+
+/// The ISMC gains of a DE genome.
+pub fn gains_of(genome: &[f64]) -> Result<[f64; 6]> {
+    <[f64; 6]>::try_from(genome).map_err(|_| {
+        Error::Invalid(format!(
+            "a genome of {} genes is not an ISMC gain vector (6 genes)",
+            genome.len()
+        ))
+    })
+}

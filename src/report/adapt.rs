@@ -1,0 +1,226 @@
+//! The report of `detune adapt`: `summary.json`, `gains.csv` (the gains at every re-tune),
+//! the trajectories, the figures (the gains drawn as steps in time, the paper's Fig. 8) and the
+//! printed table of the three controllers (docs/model.md §8, §9).
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::experiment::adapt::{AdaptComparison, AdaptSettings, RetuneRecord, Showing};
+use crate::numerics::error::{Error, Result};
+use crate::report::figures::write_runs;
+use crate::report::plot::{write_gains, GainAxis, GainPoint, GainSeries, Series};
+use crate::report::summary::write_atomic;
+use crate::report::tune::write_trajectory;
+use crate::scenario::Scenario;
+
+/// `summary.json` of an adapt run.
+#[derive(Debug, Serialize)]
+pub struct AdaptSummary<'a> {
+    scenario: &'a str,
+    /// The evaluator of the horizons (`cpu-f64 horizon (2 threads)`, `gpu horizon (...)`).
+    backend: &'a str,
+    first_change_s: Option<f64>,
+    settings: &'a AdaptSettings,
+    offline_gains: [f64; 6],
+    baseline_gains: [f64; 6],
+    runs: &'a [Showing],
+    retunes: &'a [RetuneRecord],
+    mean_real_time_factor: f64,
+    min_real_time_factor: f64,
+}
+
+/// Writes the data files of `c` into `dir` (`summary.json`, `gains.csv`, the three
+/// trajectories) and returns the summary's JSON.
+pub fn write_adapt_files(
+    dir: &Path,
+    sc: &Scenario,
+    settings: &AdaptSettings,
+    c: &AdaptComparison,
+) -> Result<String> {
+    let result = &c.adaptive;
+    let rtf: Vec<f64> = result.retunes.iter().map(|r| r.real_time_factor).collect();
+    let summary = AdaptSummary {
+        scenario: &sc.spec.name,
+        backend: &result.backend,
+        first_change_s: c.first_change_s,
+        settings,
+        offline_gains: c.offline_gains,
+        baseline_gains: c.baseline_gains,
+        runs: &c.runs,
+        retunes: &result.retunes,
+        mean_real_time_factor: mean_rtf(&rtf),
+        min_real_time_factor: rtf.iter().copied().fold(f64::INFINITY, f64::min),
+    };
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    let mut gains_csv =
+        String::from("t_s,k0,k1,k2,k3,k4,k5,horizon_J,horizon_feasible,wall_s,real_time_factor\n");
+    for r in &result.retunes {
+        let g = r.gains;
+        gains_csv.push_str(&format!(
+            "{:.2},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.9e},{},{:.4},{:.2}\n",
+            r.t_s,
+            g[0],
+            g[1],
+            g[2],
+            g[3],
+            g[4],
+            g[5],
+            r.horizon_j,
+            r.horizon_feasible,
+            r.wall_s,
+            r.real_time_factor
+        ));
+    }
+    write_atomic(&dir.join("gains.csv"), gains_csv.as_bytes())?;
+    write_trajectory(dir, "trajectory.csv", &result.trajectory)?;
+    write_trajectory(dir, "baseline_trajectory.csv", &c.baseline_trajectory)?;
+    write_trajectory(dir, "offline_trajectory.csv", &c.offline_trajectory)?;
+    Ok(json)
+}
+
+fn mean_rtf(rtf: &[f64]) -> f64 {
+    rtf.iter().sum::<f64>() / rtf.len().max(1) as f64
+}
+
+/// The figures of an adapt run: the three voyages overlaid, and the gains over time.
+pub fn write_adapt_figures(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> Result<()> {
+    let result = &c.adaptive;
+    write_runs(
+        dir,
+        sc,
+        &[
+            Series {
+                label: "fixed baseline",
+                traj: &c.baseline_trajectory,
+            },
+            Series {
+                label: "fixed offline-tuned",
+                traj: &c.offline_trajectory,
+            },
+            Series {
+                label: "adaptive",
+                traj: &result.trajectory,
+            },
+        ],
+    )?;
+    let end = sc.steps() as f64 * sc.spec.simulation.dt_s;
+    // The gains hold from one re-tune to the next: draw them as steps.
+    let adaptive: Vec<GainPoint> = result
+        .retunes
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| {
+            let until = result.retunes.get(i + 1).map_or(end, |next| next.t_s);
+            [
+                GainPoint {
+                    x: r.t_s,
+                    gains: r.gains,
+                },
+                GainPoint {
+                    x: until,
+                    gains: r.gains,
+                },
+            ]
+        })
+        .collect();
+    let constant = |g: [f64; 6]| {
+        vec![
+            GainPoint { x: 0.0, gains: g },
+            GainPoint { x: end, gains: g },
+        ]
+    };
+    let (off_pts, base_pts) = (constant(c.offline_gains), constant(c.baseline_gains));
+    write_gains(
+        dir,
+        &sc.spec.name,
+        GainAxis::Time,
+        &[
+            GainSeries {
+                label: "adaptive (at each re-tune)",
+                points: &adaptive,
+            },
+            GainSeries {
+                label: "offline-tuned",
+                points: &off_pts,
+            },
+            GainSeries {
+                label: "baseline",
+                points: &base_pts,
+            },
+        ],
+    )
+}
+
+/// The printed table: one column per controller.
+pub fn adapt_table(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> String {
+    let result = &c.adaptive;
+    let change = c.first_change_s;
+    let rtf: Vec<f64> = result.retunes.iter().map(|r| r.real_time_factor).collect();
+    let opt = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.2}"));
+    let mut text = format!(
+        "{} ({} s, dt {} s; sea change at {})\n{:<32}",
+        sc.spec.name,
+        sc.steps() as f64 * sc.spec.simulation.dt_s,
+        sc.spec.simulation.dt_s,
+        change.map_or("none".into(), |c| format!("{c} s")),
+        ""
+    );
+    for r in &c.runs {
+        text.push_str(&format!(" {:>22}", r.label));
+    }
+    text.push('\n');
+    type Cell = Box<dyn Fn(&Showing) -> String>;
+    let rows: [(&str, Cell); 9] = [
+        ("J", Box::new(|r: &Showing| format!("{:.4}", r.cost.j))),
+        (
+            "feasible",
+            Box::new(|r: &Showing| r.cost.feasible.to_string()),
+        ),
+        (
+            "RMS |y_e| last third [m]",
+            Box::new(move |r: &Showing| opt(r.cost.rms_ye_last_third_m)),
+        ),
+        (
+            "max |y_e| last third [m]",
+            Box::new(move |r: &Showing| opt(r.cost.max_ye_last_third_m)),
+        ),
+        (
+            "settling after change [s]",
+            Box::new(move |r: &Showing| opt(r.settling_after_change_s)),
+        ),
+        (
+            "RMS |y_e| after change [m]",
+            Box::new(move |r: &Showing| opt(r.rms_ye_after_change_m)),
+        ),
+        (
+            "max |rudder| [deg]",
+            Box::new(|r: &Showing| format!("{:.2}", r.cost.max_rudder_deg)),
+        ),
+        (
+            "rudder reversals [1/min]",
+            Box::new(|r: &Showing| format!("{:.2}", r.cost.reversals_per_min)),
+        ),
+        (
+            "chattering sum M [deg]",
+            Box::new(|r: &Showing| format!("{:.3}", r.cost.chatter_total_deg)),
+        ),
+    ];
+    for (name, f) in rows.iter() {
+        text.push_str(&format!("{name:<32}"));
+        for r in &c.runs {
+            text.push_str(&format!(" {:>22}", f(r)));
+        }
+        text.push('\n');
+    }
+    text.push_str(&format!(
+        "{} re-tunes, real-time factor mean {:.0}, worst {:.0} (horizons on {})\nrun folder: {}\n",
+        result.retunes.len(),
+        mean_rtf(&rtf),
+        rtf.iter().copied().fold(f64::INFINITY, f64::min),
+        result.backend,
+        dir.display()
+    ));
+    text
+}
