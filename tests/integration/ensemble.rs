@@ -131,6 +131,7 @@ fn cpu_ensemble_equals_its_members_evaluated_alone() {
 /// on its genome and its member's sea only), and agree with the CPU f64 reference within the
 /// GPU tolerance. Skips without an adapter unless DETUNE_REQUIRE_GPU=1.
 #[test]
+#[cfg(feature = "gpu")]
 fn gpu_ensemble_is_one_dispatch_and_matches_its_members() {
     use detune::eval::gpu::{GpuDevice, GpuEnsemble, GpuEvaluator};
     let gpu = match GpuDevice::request() {

@@ -9,6 +9,7 @@ mod closed_loop;
 mod controller;
 mod de;
 mod ensemble;
+#[cfg(feature = "gpu")]
 mod gpu;
 mod lanes;
 mod physics;
