@@ -1,0 +1,99 @@
+//! `detune maneuver`: the standard turning circle and zig-zag trials of a ship.
+
+use std::path::Path;
+
+use super::{ensure_dir, print_stdout};
+use crate::app::cli::{ManeuverCommand, ManeuverCommon};
+use crate::numerics::error::{Error, Result};
+use crate::report::summary::write_atomic;
+use crate::sim::maneuver::{
+    turning_run, zigzag_run, ManeuverSeries, TurningOptions, ZigzagOptions,
+};
+
+fn apply_common(common: &ManeuverCommon, speed: &mut f64, rate: &mut f64, dt: &mut f64) {
+    if let Some(v) = common.speed_kn {
+        *speed = v;
+    }
+    if let Some(v) = common.rudder_rate {
+        *rate = v;
+    }
+    *dt = common.dt;
+}
+
+/// Runs `detune maneuver turning|zigzag`.
+pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
+    let (common, json, series, table) = match cmd {
+        ManeuverCommand::Turning(a) => {
+            let ship = crate::scenario::load_ship(&a.common.ship, None)?;
+            let mut opts = TurningOptions::for_ship(&ship).with_rudder(a.rudder);
+            apply_common(
+                &a.common,
+                &mut opts.speed_kn,
+                &mut opts.rudder_rate_degs,
+                &mut opts.dt_s,
+            );
+            let run = turning_run::<f64>(&ship, &opts)?;
+            let r = &run.result;
+            let l = ship.lpp;
+            let table = format!(
+                "{} turning circle, rudder {:+} deg at {} deg/s, {} kn, {:.4} rps (self-propulsion), dt {} s\n\
+                 advance            {:9.1} m  ({:.3} L)\n\
+                 transfer           {:9.1} m  ({:.3} L)\n\
+                 tactical diameter  {:9.1} m  ({:.3} L)\n\
+                 steady diameter    {:9.1} m  ({:.3} L)\n\
+                 speed loss         {:9.1} %\n",
+                ship.name, opts.rudder_deg, opts.rudder_rate_degs, opts.speed_kn, r.propeller_rps, opts.dt_s,
+                r.advance_m, r.advance_m / l, r.transfer_m, r.transfer_m / l,
+                r.tactical_diameter_m, r.tactical_diameter_m / l,
+                r.steady_diameter_m, r.steady_diameter_m / l, r.speed_loss_pct
+            );
+            let json =
+                serde_json::to_string_pretty(r).map_err(|e| Error::Runtime(e.to_string()))?;
+            (&a.common, json, run.series, table)
+        }
+        ManeuverCommand::Zigzag(a) => {
+            let ship = crate::scenario::load_ship(&a.common.ship, None)?;
+            let mut opts = ZigzagOptions::for_ship(&ship, a.angle);
+            apply_common(
+                &a.common,
+                &mut opts.speed_kn,
+                &mut opts.rudder_rate_degs,
+                &mut opts.dt_s,
+            );
+            let run = zigzag_run::<f64>(&ship, &opts)?;
+            let r = &run.result;
+            let table = format!(
+                "{} {}/{} zig-zag ({} first) at {} deg/s, {} kn, {:.4} rps (self-propulsion), dt {} s\n\
+                 first overshoot    {:8.2} deg\n\
+                 second overshoot   {:8.2} deg\n\
+                 first reversal     {:8.1} s\n\
+                 second reversal    {:8.1} s\n",
+                ship.name, opts.rudder_deg.abs(), opts.heading_deg,
+                if opts.rudder_deg > 0.0 { "starboard" } else { "port" },
+                opts.rudder_rate_degs, opts.speed_kn, r.propeller_rps, opts.dt_s,
+                r.first_overshoot_deg, r.second_overshoot_deg, r.first_reversal_s, r.second_reversal_s
+            );
+            let json =
+                serde_json::to_string_pretty(r).map_err(|e| Error::Runtime(e.to_string()))?;
+            (&a.common, json, run.series, table)
+        }
+    };
+    if let Some(dir) = &common.out {
+        ensure_dir(dir)?;
+        write_atomic(&dir.join("maneuver.json"), json.as_bytes())?;
+        write_series(&series, &dir.join("maneuver.csv"))?;
+    }
+    if common.json {
+        print_stdout(&(json + "\n"))
+    } else {
+        print_stdout(&table)
+    }
+}
+
+fn write_series(series: &ManeuverSeries, path: &Path) -> Result<()> {
+    let mut buf = Vec::new();
+    series
+        .write_csv(&mut buf, 1)
+        .map_err(|e| Error::io(path, e))?;
+    write_atomic(path, &buf)
+}

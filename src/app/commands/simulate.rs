@@ -1,0 +1,60 @@
+//! `detune simulate`: one closed-loop run of given (or baseline) gains, on the f64 reference
+//! and optionally scored by another backend.
+
+use super::{ensure_dir, print_stdout};
+use crate::app::cli::SimulateArgs;
+use crate::app::config::{parse_gains, scenario_from_args};
+use crate::numerics::error::{Error, Result};
+use crate::report::summary::{write_atomic, RunSummary};
+use crate::sim::Trajectory;
+
+/// Runs `detune simulate`.
+pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
+    let sc = scenario_from_args(&args.scenario)?;
+    let gains = match &args.gains {
+        Some(text) => parse_gains(text)?,
+        None => sc.spec.controller.baseline_gains,
+    };
+    let voyage = crate::sim::voyage::Voyage::<f64>::new(&sc)?;
+    let mut trajectory = Trajectory::default();
+    let reference = voyage.simulate(&gains, &mut trajectory);
+    let (cost, backend) = match args.backend {
+        crate::app::cli::BackendChoice::Cpu => (reference, "cpu-f64".to_string()),
+        choice => {
+            let mut eval = crate::eval::Backend::from(choice).batch(&sc, 0)?;
+            let name = eval.describe();
+            let mut counted = crate::eval::Counted::new(eval.as_mut());
+            (counted.evaluate(&gains)?[0], name)
+        }
+    };
+    let summary = RunSummary::new(&sc, gains, cost, &backend);
+    if let Some(dir) = &args.out {
+        ensure_dir(dir)?;
+        write_atomic(&dir.join("summary.json"), summary.to_json()?.as_bytes())?;
+        let mut csv = Vec::new();
+        trajectory
+            .write_csv(&mut csv)
+            .map_err(|e| Error::io(&dir.join("trajectory.csv"), e))?;
+        write_atomic(&dir.join("trajectory.csv"), &csv)?;
+        if !args.no_plots {
+            let label = if args.gains.is_some() {
+                "ISMC (given gains)"
+            } else {
+                "ISMC (baseline gains)"
+            };
+            crate::report::figures::write_runs(
+                dir,
+                &sc,
+                &[crate::report::plot::Series {
+                    label,
+                    traj: &trajectory,
+                }],
+            )?;
+        }
+    }
+    if args.json {
+        print_stdout(&(summary.to_json()? + "\n"))
+    } else {
+        print_stdout(&summary.table())
+    }
+}
