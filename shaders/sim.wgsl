@@ -1,5 +1,5 @@
 // Twin of src/sim.rs: the closed loop (plant, path errors, ISMC, steering gear) and one
-// classical RK4 step on the full state (x, y, ψ, u, v, r, δ, I) (SPEC §2).
+// classical RK4 step on the full state (x, y, ψ, u, v, r, δ, I) (docs/model.md §2).
 //
 // The sim-level functions take the scenario index `sc` rather than a copy of `Params`, so each
 // constant is read from the params buffer where it is used (every lane of a scenario reads the

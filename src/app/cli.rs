@@ -18,7 +18,7 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run one controller on a scenario and print the SPEC §6 metrics.
+    /// Run one controller on a scenario and print the docs/model.md §6 metrics.
     Simulate(SimulateArgs),
     /// Tune the ISMC gains k0..k5 with differential evolution.
     Tune(TuneArgs),

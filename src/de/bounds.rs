@@ -1,4 +1,4 @@
-//! The search box and its repairs (SPEC §7): out-of-bounds mutant genes are resampled between
+//! The search box and its repairs (docs/model.md §7): out-of-bounds mutant genes are resampled between
 //! the parent's value and the violated bound, then an ordered pair `x_a ≤ x_b` is restored by
 //! swapping the two genes.
 

@@ -1,4 +1,4 @@
-//! Differential evolution (SPEC §7; paper §3.2 steps 1–5): chooses the genes (for the ISMC the
+//! Differential evolution (docs/model.md §7; paper §3.2 steps 1–5): chooses the genes (for the ISMC the
 //! gains k0..k5) that minimise J under Deb's feasibility rules.
 //!
 //! # Algorithm
@@ -19,7 +19,7 @@
 //! 4. **Select** element-wise: the trial replaces x_i when it is at least as good under Deb's
 //!    rules (Deb 2000, CMAME 186:311–338): feasible beats infeasible, the smaller violation
 //!    between infeasible ones, J(trial) ≤ J(parent) between feasible ones (the paper's
-//!    "f = 1/J" is a typo, SPEC §6). jDE keeps the trial's F and CR with it.
+//!    "f = 1/J" is a typo, docs/model.md §6). jDE keeps the trial's F and CR with it.
 //! 5. Stop after `generations`, or earlier on a target J or on stagnation.
 //!
 //! Selection is greedy, so the best member never gets worse: with the baseline in row 0 a tune

@@ -1,4 +1,4 @@
-//! Deb's feasibility rules (Deb 2000, §3; SPEC §6): a feasible candidate beats an infeasible
+//! Deb's feasibility rules (Deb 2000, §3; docs/model.md §6): a feasible candidate beats an infeasible
 //! one; of two infeasible ones the smaller violation wins; of two feasible ones the smaller J.
 //! J of an infeasible run is never compared: a run that stopped early has a small partial J.
 
@@ -15,7 +15,7 @@ pub fn deb_better<S: Score>(a: &S, b: &S) -> bool {
 }
 
 /// DE's selection: true when the trial replaces its parent, i.e. it is at least as good.
-/// Ties go to the trial (SPEC §6: J(trial) ≤ J(parent)), which lets the population drift across
+/// Ties go to the trial (docs/model.md §6: J(trial) ≤ J(parent)), which lets the population drift across
 /// plateaus instead of freezing on them.
 pub fn deb_replaces<S: Score>(trial: &S, parent: &S) -> bool {
     !deb_better(parent, trial)

@@ -141,7 +141,7 @@ impl FromStr for Init {
     }
 }
 
-/// Settings of one DE run (SPEC §7). Field names are those of the `[de]` table; the six with a
+/// Settings of one DE run (docs/model.md §7). Field names are those of the `[de]` table; the six with a
 /// command-line flag are named by the flag in error messages, the others as `de.<field>`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -253,7 +253,7 @@ pub struct LanePath<'a, E> {
 }
 
 impl<'a, E: Copy> LanePath<'a, E> {
-    /// `None` for a path that mixes lines and arcs (no path of the SPEC does; the CPU evaluator
+    /// `None` for a path that mixes lines and arcs (no built-in scenario does; the CPU evaluator
     /// then uses the scalar path).
     pub fn new(legs: &'a [Leg<E>]) -> Option<Self> {
         let is_line = |l: &Leg<E>| matches!(l, Leg::Line { .. });

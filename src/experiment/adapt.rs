@@ -1,4 +1,4 @@
-//! Online re-tuning along the voyage: a receding-horizon DE (SPEC §8; the paper's Fig. 8,
+//! Online re-tuning along the voyage: a receding-horizon DE (docs/model.md §8; the paper's Fig. 8,
 //! "when the disturbances change, the parameters adapt").
 //!
 //! Every T_r seconds of simulated time the whole simulation state is snapshotted (ship, rudder,
@@ -39,9 +39,9 @@ use crate::sim::{Run, SimParams, Trajectory};
 /// Settings of a receding-horizon run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AdaptSettings {
-    /// Re-tune every T_r seconds of simulated time [s]; default 50 (SPEC §8).
+    /// Re-tune every T_r seconds of simulated time [s]; default 50 (docs/model.md §8).
     pub retune_every_s: f64,
-    /// Horizon H of each candidate's run [s]; default 300 (SPEC §8).
+    /// Horizon H of each candidate's run [s]; default 300 (docs/model.md §8).
     pub horizon_s: f64,
     /// DE per re-tune (NP, G, F, CR, strategy, seed); default NP 20, G 8, the paper's F and CR.
     pub de: DeSettings,

@@ -2,7 +2,7 @@
 //! the CPU backend runs to this machine's floating-point ceiling.
 //!
 //! Unit: **instance-steps per second**, one RK4 step of one ship with its controller and cost
-//! update (SPEC §9), counted as NP × N per generation (N = duration / dt; a run that stops early
+//! update (docs/model.md §9), counted as NP × N per generation (N = duration / dt; a run that stops early
 //! still counts N, so the figure is what a DE generation of NP candidates costs).
 //!
 //! For each backend and population: one warm-up generation, then the median of several timed

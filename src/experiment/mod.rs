@@ -46,26 +46,34 @@ pub enum Start {
     },
 }
 
-/// Runs DE over the ISMC gains of `sc`: the one sequence every experiment uses (search box from
-/// the controller, baseline in row 0, every generation one checked batch).
-pub fn optimise(
+/// The DE optimiser over the ISMC gains of `sc` (search box from the controller, baseline in
+/// row 0), fresh or resumed: built before anything is written, so bad settings or a
+/// checkpoint that does not match are reported while the run folder is untouched.
+pub fn optimizer(
     sc: &Scenario,
     settings: &DeSettings,
-    evaluator: &mut dyn Evaluator,
     start: Start,
+) -> Result<Optimizer<CostSummary>> {
+    let bounds = ismc_bounds(&sc.spec.controller)?;
+    let baseline = sc.spec.controller.baseline_gains;
+    match start {
+        Start::Fresh { digest } => {
+            Ok(Optimizer::new(settings.clone(), bounds, Some(&baseline))?.with_digest(digest))
+        }
+        Start::Resume { digest, state } => {
+            Optimizer::resume(settings.clone(), bounds, &digest, *state)
+        }
+    }
+}
+
+/// Runs `optimizer` to its stop, every generation one checked batch on `evaluator`: the one
+/// sequence every experiment uses.
+pub fn optimise(
+    mut optimizer: Optimizer<CostSummary>,
+    evaluator: &mut dyn Evaluator,
     observer: &mut dyn Observer,
     checkpoint: Option<&Path>,
 ) -> Result<DeResult<CostSummary>> {
-    let bounds = ismc_bounds(&sc.spec.controller)?;
-    let baseline = sc.spec.controller.baseline_gains;
-    let mut optimizer = match start {
-        Start::Fresh { digest } => {
-            Optimizer::new(settings.clone(), bounds, Some(&baseline))?.with_digest(digest)
-        }
-        Start::Resume { digest, state } => {
-            Optimizer::resume(settings.clone(), bounds, &digest, *state)?
-        }
-    };
     let mut counted = Counted::new(evaluator);
     optimizer.run(&mut counted, observer, checkpoint)
 }
@@ -76,13 +84,12 @@ pub fn tune_gains(
     settings: &DeSettings,
     evaluator: &mut dyn Evaluator,
 ) -> Result<[f64; 6]> {
+    let start = Start::Fresh {
+        digest: String::new(),
+    };
     let r = optimise(
-        sc,
-        settings,
+        optimizer(sc, settings, start)?,
         evaluator,
-        Start::Fresh {
-            digest: String::new(),
-        },
         &mut NoObserver,
         None,
     )?;

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use crate::de::{DeResult, DeSettings, DeState, Observer};
+use crate::de::{DeResult, DeSettings, DeState, Observer, Optimizer};
 use crate::eval::{Backend, Evaluator};
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
@@ -14,7 +14,7 @@ use crate::scenario::Scenario;
 use crate::sim::voyage::Voyage;
 use crate::sim::Trajectory;
 
-use super::{optimise, Start};
+use super::{optimise, optimizer, Start};
 
 /// Name of the checkpoint file in a run folder.
 pub const CHECKPOINT: &str = "checkpoint.json";
@@ -68,19 +68,17 @@ pub struct Tuned {
     pub steps_per_candidate: u64,
 }
 
-/// Runs the tune on `evaluator` (from [`TuneInputs::evaluator`]), from scratch or from a
-/// checkpoint, saving the state to `checkpoint` after every generation.
-pub fn tune(
+/// The optimiser of a tune scored by a backend described as `backend`
+/// ([`Evaluator::describe`]), from scratch or continuing `resume`; refuses a checkpoint of
+/// another scenario, ship, backend kind or DE trajectory before anything runs.
+pub fn start(
     inputs: &TuneInputs,
-    evaluator: &mut dyn Evaluator,
+    backend: &str,
     resume: Option<TuneState>,
-    observer: &mut dyn Observer,
-    checkpoint: Option<&Path>,
-) -> Result<Tuned> {
-    let backend = evaluator.describe();
+) -> Result<Optimizer<CostSummary>> {
     let digest = run_digest(
         &inputs.scenario,
-        crate::eval::backend::kind_of(&backend),
+        crate::eval::backend::kind_of(backend),
         inputs.ensemble.as_ref(),
     )?;
     let start = match resume {
@@ -90,18 +88,23 @@ pub fn tune(
         },
         None => Start::Fresh { digest },
     };
+    optimizer(&inputs.scenario, &inputs.de, start)
+}
+
+/// Runs the tune prepared by [`start`] on `evaluator` (from [`TuneInputs::evaluator`]),
+/// saving the state to `checkpoint` after every generation.
+pub fn tune(
+    inputs: &TuneInputs,
+    optimizer: Optimizer<CostSummary>,
+    evaluator: &mut dyn Evaluator,
+    observer: &mut dyn Observer,
+    checkpoint: Option<&Path>,
+) -> Result<Tuned> {
     let started = Instant::now();
-    let result = optimise(
-        &inputs.scenario,
-        &inputs.de,
-        evaluator,
-        start,
-        observer,
-        checkpoint,
-    )?;
+    let result = optimise(optimizer, evaluator, observer, checkpoint)?;
     Ok(Tuned {
         result,
-        backend,
+        backend: evaluator.describe(),
         wall_s: started.elapsed().as_secs_f64(),
         steps_per_candidate: inputs.steps_per_candidate(),
     })

@@ -1,4 +1,4 @@
-//! The cost J, its feasibility and the report metrics (SPEC §6; paper eqs. 21–24).
+//! The cost J, its feasibility and the report metrics (docs/model.md §6; paper eqs. 21–24).
 //!
 //! Sampled after each RK4 step k = 1..N (the state at the end of the step, rudder clamped):
 //!
@@ -131,7 +131,7 @@ impl CostTerms {
     }
 }
 
-/// What one run scores: J, its terms, feasibility and the metrics of SPEC §6.
+/// What one run scores: J, its terms, feasibility and the metrics of docs/model.md §6.
 /// Metrics that do not exist for a run (after settling when it never settles) are `None`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct CostSummary {
@@ -280,7 +280,7 @@ impl<T: Real> CostAccumulator<T> {
         }
     }
 
-    /// Starts a fresh cost from step `origin` on (a re-tuning horizon, SPEC §8): every sum
+    /// Starts a fresh cost from step `origin` on (a re-tuning horizon, docs/model.md §8): every sum
     /// and metric restarts, while what describes the rudder's recent motion — the chattering
     /// window, the last angle and increment — and the runaway flag carry over, so the horizon's
     /// chattering measure continues the voyage's.
@@ -460,7 +460,7 @@ pub struct CostTotals {
 }
 
 impl CostTotals {
-    /// J, its terms, feasibility, violation and the metrics of SPEC §6. `steps` is N,
+    /// J, its terms, feasibility, violation and the metrics of docs/model.md §6. `steps` is N,
     /// `runaway_track` D_runaway [m], `dt` the step [s].
     pub fn summary(&self, steps: usize, runaway_track: f64, dt: f64) -> CostSummary {
         let n = steps as f64;

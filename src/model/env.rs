@@ -1,20 +1,20 @@
-//! Disturbances: wind, waves and a uniform current (SPEC §5). All are deterministic functions
+//! Disturbances: wind, waves and a uniform current (docs/model.md §5). All are deterministic functions
 //! of time and state, so every backend reproduces the same run.
 //!
 //! Conventions: wind and waves are given by the direction they **come from**, the current by
 //! the direction it **flows towards**, all clockwise from north in degrees at the interface.
 //!
-//! - Wind (Fossen's simplified coefficients, reference ship-model.md §4): relative wind from the
+//! - Wind (Fossen's simplified coefficients, docs/model.md §5.3): relative wind from the
 //!   ship's velocity **over ground**; X = ½ρ_a V_rw² C_X A_F, Y = ½ρ_a V_rw² C_Y A_L,
 //!   N = ½ρ_a V_rw² C_N A_L L with C_X = −c_x cos γ, C_Y = c_y sin γ, C_N = c_n sin 2γ and
 //!   γ = −atan2(v_rw, u_rw). They are evaluated without forming γ (V² cos γ = V u_rw,
 //!   V² sin γ = −V v_rw), which is exact and has no atan2(0, 0).
-//! - Waves: first-order Froude–Krylov force of a regular wave (ship-model.md §5(a)) with the
+//! - Waves: first-order Froude–Krylov force of a regular wave (docs/model.md §5.4) with the
 //!   phase θ = ω t − k (x cos μ + y sin μ) at midship (μ the direction the waves travel
 //!   towards), so the encounter frequency follows the ship's speed and heading; plus the
 //!   second-order mean drift of §5(b). ζ_a = h/2, deep water k = ω²/g.
 //! - Current: uniform and constant; the hydrodynamic forces use the velocity through the water
-//!   and the current is added to the ground track (ship-model.md §6, option 1).
+//!   and the current is added to the ground track (docs/model.md §5.2).
 
 use serde::{Deserialize, Serialize};
 
@@ -97,7 +97,7 @@ impl Frequency {
 pub struct Waves {
     /// Wave height h [m] (amplitude ζ_a = h/2; paper: 4).
     pub height_m: f64,
-    /// Wave frequency ω (paper: "0.6", taken as 0.6 rad/s, λ ≈ 171 m; see SPEC §5).
+    /// Wave frequency ω (paper: "0.6", taken as 0.6 rad/s, λ ≈ 171 m; see docs/model.md §5).
     pub frequency: Frequency,
     /// Direction the waves come from [deg]; default: the wind's direction.
     #[serde(default, skip_serializing_if = "Option::is_none")]

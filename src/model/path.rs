@@ -1,4 +1,4 @@
-//! Reference paths and the tracking errors of SPEC §3 (paper eq. 2).
+//! Reference paths and the tracking errors of docs/model.md §3 (paper eq. 2).
 //!
 //! A path is a sequence of legs (one for a circle or a line). For a ship position p the active
 //! leg gives the closest point O, the tangent direction φ_r (as the unit vector
@@ -351,7 +351,7 @@ mod tests {
     }
 }
 
-/// Time derivatives of the tracking errors (SPEC §3), exact for the projection point, from the
+/// Time derivatives of the tracking errors (docs/model.md §3), exact for the projection point, from the
 /// velocities through the water (u, v, r), their accelerations and the current over ground.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ErrorRates<T> {

@@ -649,7 +649,7 @@ impl<V: Lanes, const N: usize> Lanes for Interleave<V, N> {
     }
 }
 
-/// Wraps an angle to (−π, π] (SPEC §1: differences of angles are wrapped).
+/// Wraps an angle to (−π, π] (docs/model.md §1: differences of angles are wrapped).
 #[inline(always)]
 pub fn wrap_angle<T: Real>(a: T) -> T {
     let two_pi = T::from_f64(std::f64::consts::TAU);

@@ -1,4 +1,4 @@
-//! What a run leaves behind for a person to read (SPEC §9).
+//! What a run leaves behind for a person to read (docs/model.md §9).
 //!
 //! [`summary`] holds the run summary (JSON and the printed table). [`plot`] draws the report
 //! figures, the counterparts of the source paper's Figs. 4–8: the DE fitness curve, the

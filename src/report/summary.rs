@@ -1,4 +1,4 @@
-//! The run summary (SPEC §9): J, its terms, feasibility, the SPEC §6 metrics and the context a
+//! The run summary (docs/model.md §9): J, its terms, feasibility, the docs/model.md §6 metrics and the context a
 //! reader needs to interpret them (scenario, ship, propeller, dt, conventions).
 
 use std::io::Write;
@@ -10,7 +10,7 @@ use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::Scenario;
 
-/// Direction conventions, printed in every report (SPEC §1).
+/// Direction conventions, printed in every report (docs/model.md §1).
 pub const CONVENTIONS: &str = "x north, y east, heading clockwise from north; positive rudder \
     turns to starboard; y_e > 0 when the ship is to starboard of the path; wind and waves: \
     direction they come from; current: direction it flows towards";
@@ -37,7 +37,7 @@ pub struct RunSummary {
     pub ship_note: String,
     /// How the propeller rate was chosen.
     pub propeller: String,
-    /// Wave frequency as used [rad/s] (the paper's "0.6" read as rad/s, SPEC §5).
+    /// Wave frequency as used [rad/s] (the paper's "0.6" read as rad/s, docs/model.md §5).
     pub wave_frequency_rad_s: f64,
     /// Backend that ran it.
     pub backend: String,

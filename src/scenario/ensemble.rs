@@ -1,4 +1,4 @@
-//! Robust tuning over disturbance ensembles (SPEC §5, §8): a controller tuned for one draw of
+//! Robust tuning over disturbance ensembles (docs/model.md §5, §8): a controller tuned for one draw of
 //! the sea is fragile, so each candidate is scored over N seas drawn from stated distributions
 //! and the cost is an aggregate over them.
 //!

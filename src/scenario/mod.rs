@@ -157,7 +157,7 @@ impl Default for SimulationSpec {
     }
 }
 
-/// Cost weights, chattering measure, feasibility bounds (SPEC §6).
+/// Cost weights, chattering measure, feasibility bounds (docs/model.md §6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CostSpec {
@@ -198,7 +198,7 @@ impl Default for CostSpec {
     }
 }
 
-/// The default weights λ1..λ5 (SPEC §6).
+/// The default weights λ1..λ5 (docs/model.md §6).
 pub fn default_lambda() -> [f64; 5] {
     [
         1.0 / (10.0 * 10.0),
@@ -281,7 +281,7 @@ impl ScenarioSpec {
         let sea = match name {
             "paper-circle" => paper.clone(),
             "paper-circle-changing" => {
-                // Something to adapt to (SPEC §8): at 800 s the wind veers 90° (the waves with
+                // Something to adapt to (docs/model.md §8): at 800 s the wind veers 90° (the waves with
                 // it) and the current doubles.
                 let mut wind = paper.wind.clone();
                 wind.from_deg += 90.0;
@@ -587,7 +587,7 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
     Ok(())
 }
 
-/// Checks a gain vector: every gain finite and > 0, and k3 ≤ k4 (SPEC §4).
+/// Checks a gain vector: every gain finite and > 0, and k3 ≤ k4 (docs/model.md §4).
 pub fn validate_gains(field: &str, k: &[f64; 6]) -> Result<()> {
     for (i, &g) in k.iter().enumerate() {
         if !(g.is_finite() && g > 0.0) {
@@ -609,7 +609,7 @@ pub fn validate_gains(field: &str, k: &[f64; 6]) -> Result<()> {
 }
 
 /// Checks DE bounds: 0 < lower < upper, finite, and lo3 ≤ lo4, hi3 ≤ hi4 so the k3 ↔ k4 swap
-/// repair stays inside the box (SPEC §4).
+/// repair stays inside the box (docs/model.md §4).
 pub fn validate_bounds(lower: &[f64; 6], upper: &[f64; 6]) -> Result<()> {
     for i in 0..6 {
         if !(lower[i].is_finite() && lower[i] > 0.0) {

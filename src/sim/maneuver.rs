@@ -1,6 +1,6 @@
-//! Standard manoeuvres: the turning circle and the zig-zag test (SPEC §2; the definitions are
-//! those of the project's validation reference, `reference/validation.md` §2.1, and of its
-//! independent implementation `reference/scripts/mmg_ref.py`: `Rudder`, `rk4_step`, `turning`,
+//! Standard manoeuvres: the turning circle and the zig-zag test (docs/model.md §2; the definitions are
+//! those of the project's validation reference, `tests/data/README.md`, and of its
+//! independent implementation `tests/data/scripts/mmg_ref.py`: `Rudder`, `rk4_step`, `turning`,
 //! `turning_metrics`, `zigzag`, `zigzag_metrics`).
 //!
 //! # The run
@@ -79,7 +79,7 @@ pub const ZIGZAG_REVERSALS: usize = 5;
 pub const MAX_STEPS: usize = 2_000_000;
 
 /// Default step of the manoeuvres [s]: the reference's; turning indices agree to 2 mm between
-/// dt = 0.05 and 0.5 s (validation.md §2.3), zig-zag reversals are resolved to dt.
+/// dt = 0.05 and 0.5 s (the validation notes in tests/data/README.md (§2.3)), zig-zag reversals are resolved to dt.
 pub const DEFAULT_DT_S: f64 = 0.05;
 
 /// Options of a turning-circle test.
@@ -329,7 +329,7 @@ pub struct ZigzagRun {
     pub series: ManeuverSeries,
 }
 
-/// A rate-limited rudder moving at a constant rate towards its command (validation.md §2.1).
+/// A rate-limited rudder moving at a constant rate towards its command (the validation notes in tests/data/README.md (§2.1)).
 /// Between command changes δ(t) is exactly piecewise linear, so RK4 stages evaluate it
 /// exactly.
 #[derive(Debug, Clone, Copy, PartialEq)]

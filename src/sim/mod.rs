@@ -1,5 +1,5 @@
 //! The closed loop: ship + disturbances + path + ISMC, integrated with fixed-step classical RK4
-//! on the full state (x, y, ψ, u, v, r, δ, I), and the cost sampled after every step (SPEC §2,
+//! on the full state (x, y, ψ, u, v, r, δ, I), and the cost sampled after every step (docs/model.md §2,
 //! §6).
 //!
 //! Time is t_k = k·dt from the integer step index (never accumulated); the stage times are t_k,
@@ -367,7 +367,7 @@ impl<T: Scalar> Run<T> {
         }
     }
 
-    /// A receding horizon from this run (SPEC §8): the parameters `p` with the run ending
+    /// A receding horizon from this run (docs/model.md §8): the parameters `p` with the run ending
     /// `steps` steps from here and a cost of `steps` samples, and this run with its cost
     /// restarted here ([`CostAccumulator::restart_at`]). Every backend that scores candidates
     /// over a horizon builds it with this one function.
@@ -440,7 +440,7 @@ pub fn simulate<T: Scalar, S: Sink<T>>(
     run.summary(p)
 }
 
-/// A recorded time series in `f64` (SPEC §9 columns).
+/// A recorded time series in `f64` (docs/model.md §9 columns).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trajectory {
     /// The samples, k = 0..=N (fewer if the run ran away).

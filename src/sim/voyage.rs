@@ -1,4 +1,4 @@
-//! A voyage whose sea changes at given times (SPEC §8: "when the disturbances change, the
+//! A voyage whose sea changes at given times (docs/model.md §8: "when the disturbances change, the
 //! parameters adapt"). Each stretch between changes has its own [`SimParams`] (only the
 //! disturbance constants differ); one [`Run`] is carried across them, so the ship, the rudder,
 //! the controller integrator and the chattering window continue exactly through a change.

@@ -7,7 +7,7 @@ use detune::sim::{simulate, NoSink, Run, SimParams, Trajectory};
 
 use crate::common::{builtin, TestRng};
 
-/// The paper's claim for its hand-tuned ISMC, made precise (SPEC §4, issue acceptance): on the
+/// The paper's claim for its hand-tuned ISMC, made precise (docs/model.md §4, issue acceptance): on the
 /// paper circle in the paper's wind, waves and current, the baseline gains settle within
 /// 600 s, keep RMS |y_e| over the last third below 20 m and its max below 50 m, and never ask
 /// for more than 35° of rudder.
@@ -22,7 +22,7 @@ fn baseline_tracks_the_paper_circle() {
     assert!(s.rms_ye_last_third_m.unwrap() < 20.0);
     assert!(s.max_ye_last_third_m.unwrap() < 50.0);
     assert!(s.max_rudder_deg <= 35.0 + 1e-9);
-    // SPEC §6: the approach dominates J; the waves make the rudder reverse ~11 times a minute.
+    // docs/model.md §6: the approach dominates J; the waves make the rudder reverse ~11 times a minute.
     assert!(
         s.terms.track / s.j > 0.85,
         "track share {}",

@@ -1104,7 +1104,7 @@ fn de_on_the_gpu_matches_de_on_the_cpu() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Lanes that start from a snapshot (receding-horizon re-tuning, SPEC §8).
+// Lanes that start from a snapshot (receding-horizon re-tuning, docs/model.md §8).
 
 /// Steps done before the snapshot: 301.7 s into the 600 s test run, after the approach, with
 /// the window pointer in the middle of the 50-step chattering window.

@@ -4,6 +4,7 @@
 mod common;
 
 mod adapt;
+mod architecture;
 mod cli;
 mod closed_loop;
 mod controller;

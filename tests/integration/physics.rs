@@ -126,7 +126,7 @@ fn still_air_drags_a_moving_ship() {
     }
 }
 
-/// Rudder sign (SPEC §1): δ > 0 turns the ship to starboard. From a straight run, a +10° ramp
+/// Rudder sign (docs/model.md §1): δ > 0 turns the ship to starboard. From a straight run, a +10° ramp
 /// makes the yaw rate positive from the first step on and the heading grows to starboard;
 /// −10° does the opposite. (The lateral position first moves the other way — the stern is
 /// pushed out — so the test is on r and ψ.)
@@ -224,15 +224,15 @@ fn symmetric_ship_turns_mirror_each_other() {
 /// The presets are not symmetric, as real single-screw ships are not: γ_R and C_2 differ with
 /// the sign of the inflow angle. KVLCC2 turns a little wider to port in tactical diameter
 /// (+2.9 m) but tighter in its steady circle (−15 m), as the reference table shows
-/// (validation.md §2.2); the KCS-based container ship turns markedly tighter to port
-/// (TD 3.348 L against 3.575 L, validation.md §5), here at the Froude-equivalent of that run.
+/// (the validation notes in tests/data/README.md (§2.2)); the KCS-based container ship turns markedly tighter to port
+/// (TD 3.348 L against 3.575 L, the validation notes in tests/data/README.md (§5)), here at the Froude-equivalent of that run.
 #[test]
 fn preset_turning_asymmetry_matches_the_references() {
     let kvlcc2 = presets::kvlcc2();
     let opts = TurningOptions::for_ship(&kvlcc2);
     let stbd = maneuver::turning(&kvlcc2, &opts.clone().with_rudder(35.0)).unwrap();
     let port = maneuver::turning(&kvlcc2, &opts.with_rudder(-35.0)).unwrap();
-    // Reference: validation.md §2.2 (results_reference_turning.json, case A).
+    // Reference: the validation notes in tests/data/README.md (§2.2) (results_reference_turning.json, case A).
     let (td_s, td_p, ds_s, ds_p) = (961.8426, 964.7452, 719.4404, 704.2829);
     assert_close!(
         port.tactical_diameter_m - stbd.tactical_diameter_m,
@@ -256,7 +256,7 @@ fn preset_turning_asymmetry_matches_the_references() {
     opts.rudder_rate_degs = 2.32 / sqrt_s;
     let stbd = maneuver::turning(&boxship, &opts.clone().with_rudder(35.0)).unwrap();
     let port = maneuver::turning(&boxship, &opts.with_rudder(-35.0)).unwrap();
-    // Reference: validation.md §5 (results_kcs_turning.json, rate 2.32 deg/s).
+    // Reference: the validation notes in tests/data/README.md (§5) (results_kcs_turning.json, rate 2.32 deg/s).
     assert_close!(
         stbd.tactical_diameter_l - port.tactical_diameter_l,
         3.5750 - 3.3476,
@@ -274,7 +274,7 @@ fn preset_turning_asymmetry_matches_the_references() {
 }
 
 /// The closed-form x_G-coupled solution used on every backend solves the rigid-body plus
-/// added-mass equations of ship-model.md §1.2 exactly: M ν̇ = F − (C_RB + C_A) ν with
+/// added-mass equations of docs/model.md §2.2 exactly: M ν̇ = F − (C_RB + C_A) ν with
 /// M = [[m+m_x, 0, 0], [0, m+m_y, x_G m], [0, x_G m, I_zG + x_G² m + J_z]],
 /// C_RB = [[0, −m r, −m x_G r], [m r, 0, 0], [m x_G r, 0, 0]],
 /// C_A = [[0, 0, −m_y v], [0, 0, m_x u], [0, 0, 0]]; checked with a general LU solve at random

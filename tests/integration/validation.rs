@@ -1,7 +1,7 @@
 //! Validation of the MMG model and the standard manoeuvres against the independent reference
-//! implementation (`reference/scripts/mmg_ref.py`; numbers in `tests/data/`, see its README).
+//! implementation (`tests/data/scripts/mmg_ref.py`; numbers in `tests/data/`, see its README).
 //!
-//! KVLCC2 is validation.md case A: full scale, w_P0 = 0.35, x_P' = −0.48, 15.5 kn, self-propelled,
+//! KVLCC2 is the validation notes in tests/data/README.md (case A): full scale, w_P0 = 0.35, x_P' = −0.48, 15.5 kn, self-propelled,
 //! rudder ramp 1.76 °/s, RK4 dt = 0.05 s. The container preset is checked against the KCS numbers
 //! through Froude similarity.
 
@@ -18,7 +18,7 @@ fn kvlcc2_u0() -> f64 {
 }
 
 /// Self-propulsion: the propeller rate that makes the surge force vanish in straight running
-/// (X_H + X_P = 0 at v = r = δ = 0) is 1.7785106 rps for KVLCC2 at 15.5 kn (validation.md §2.1),
+/// (X_H + X_P = 0 at v = r = δ = 0) is 1.7785106 rps for KVLCC2 at 15.5 kn (the validation notes in tests/data/README.md (§2.1)),
 /// and the bisection lands on the reference's root to round-off.
 #[test]
 fn kvlcc2_self_propulsion_rate_at_15_5_kn() {
@@ -37,7 +37,7 @@ fn kvlcc2_self_propulsion_rate_at_15_5_kn() {
 
 /// Every intermediate quantity of the force model and the x_G-coupled equations of motion at
 /// six states (straight, +10° rudder, drifting turns both ways at ±35°, a different rpm)
-/// equals the reference to |Δ| ≤ 1e-9·|ref| + 1e-12·max|column| (validation.md §6: some
+/// equals the reference to |Δ| ≤ 1e-9·|ref| + 1e-12·max|column| (the validation notes in tests/data/README.md (§6): some
 /// entries are round-off residues or exact zeros).
 #[test]
 fn kvlcc2_force_check_every_intermediate_quantity() {
@@ -123,7 +123,7 @@ fn check_turning(case: &str, side: &str, got: &maneuver::TurningResult) {
         got.steady_diameter_m,
         want("steady_diam_kin_m")
     );
-    // Acceptance tolerances of validation.md §2.3.
+    // Acceptance tolerances of the validation notes in tests/data/README.md (§2.3.)
     assert_close!(
         got.advance_m,
         want("advance_m"),
@@ -204,7 +204,7 @@ fn check_turning(case: &str, side: &str, got: &maneuver::TurningResult) {
 /// The ±35° turning circles of KVLCC2 (a course-unstable tanker turning about three ship
 /// lengths in advance and tactical diameter, losing ~62 % of its speed in the steady turn)
 /// reproduce the reference: advance, transfer and tactical diameter within 0.5 m, steady
-/// diameter within 1 m (validation.md §2.2, case A, dt = 0.05 s).
+/// diameter within 1 m (the validation notes in tests/data/README.md (§2.2), case A, dt = 0.05 s).
 #[test]
 fn kvlcc2_turning_circles_case_a() {
     let ship = presets::kvlcc2();
@@ -220,7 +220,7 @@ fn kvlcc2_turning_circles_case_a() {
 }
 
 /// The turning indices are converged in dt (RK4 at 0.1 and 0.5 s give the same circle to a
-/// few mm, validation.md §2.3), and the model answers the reference's sensitivity variants the
+/// few mm, the validation notes in tests/data/README.md (§2.3)), and the model answers the reference's sensitivity variants the
 /// same way: the model-scale wake w_P0 = 0.40 at full scale (case B: less thrust per rps,
 /// 1.7502 rps, a wider turn) and the SOLAS rudder rate 65/28 °/s (case C: a shorter advance).
 #[test]
@@ -247,7 +247,7 @@ fn kvlcc2_turning_dt_and_sensitivity_cases() {
 
 /// The 1 s time series of both case-A turning circles (u, v_m, r, midship x0, y0, ψ, δ) is
 /// reproduced to one unit of each column's last printed decimal: the same RK4, dt and rudder
-/// ramp give the same trajectory, not just the same summary (validation.md §6).
+/// ramp give the same trajectory, not just the same summary (the validation notes in tests/data/README.md (§6)).
 #[test]
 fn kvlcc2_turning_time_series_case_a() {
     let ship = presets::kvlcc2();
@@ -363,7 +363,7 @@ fn kvlcc2_zigzag_against_reference() {
 /// Froude similarity: `container5446` is KCS geometrically scaled by s = 267/230 with every
 /// nondimensional coefficient unchanged, so at the Froude-equivalent speed U·√s with the rudder
 /// rate scaled by 1/√s (the same rudder travel per ship length) it must sail the KCS turning
-/// circles in ship lengths (validation.md §5, `results_kcs_turning.json`), to the printed
+/// circles in ship lengths (the validation notes in tests/data/README.md (§5), `results_kcs_turning.json`), to the printed
 /// three decimals, with the propeller at the KCS rate times 1/√s. The KCS runs are at Fn 0.26
 /// (12.348 m/s = 24.003 kn, "24 kn" in the tables).
 #[test]

@@ -8,7 +8,7 @@ use crate::app::config::{
 };
 use crate::app::progress::Progress;
 use crate::experiment::robust::{compare_out_of_sample, default_members};
-use crate::experiment::tune::{reference_runs, tune, TuneInputs, TuneState, CHECKPOINT};
+use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, TuneState, CHECKPOINT};
 use crate::numerics::error::{Error, Result};
 use crate::report::figures::write_tune_figures;
 use crate::report::summary::write_atomic;
@@ -53,6 +53,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         threads: threads(args.threads)?,
     };
     let mut evaluator = inputs.evaluator()?;
+    let optimizer = start(&inputs, &evaluator.describe(), resume)?;
     let (sc, settings) = (&inputs.scenario, &inputs.de);
 
     let command = if compare { "compare" } else { "tune" };
@@ -83,8 +84,8 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
     );
     let tuned = tune(
         &inputs,
+        optimizer,
         evaluator.as_mut(),
-        resume,
         &mut progress,
         Some(&dir.join(CHECKPOINT)),
     )?;

@@ -1,4 +1,4 @@
-//! The receding-horizon evaluator on a GPU (SPEC §8: "on a GPU each re-tune is one batch per
+//! The receding-horizon evaluator on a GPU (docs/model.md §8: "on a GPU each re-tune is one batch per
 //! generation").
 //!
 //! Every lane continues the voyage's snapshot over the horizon: the kernel starts it from the

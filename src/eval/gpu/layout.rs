@@ -394,7 +394,7 @@ gpu_struct! {
         /// value, cannot simplify their compensation away (see `shaders/cost.wgsl`).
         pub opaque_one: f32,
         /// The step this block's sea ends at (`NO_SEGMENT_END`: it never does); from that step
-        /// on a lane reads block `next_segment` (a voyage whose sea changes, SPEC §8).
+        /// on a lane reads block `next_segment` (a voyage whose sea changes, docs/model.md §8).
         pub segment_end: u32,
         /// The block of the voyage's next stretch.
         pub next_segment: u32,
@@ -639,7 +639,7 @@ pub fn pack_start(run: &Run<f32>) -> Result<StartState, GpuError> {
     })
 }
 
-/// The blocks of a voyage whose sea changes (SPEC §8), to be uploaded from block `first_block`
+/// The blocks of a voyage whose sea changes (docs/model.md §8), to be uploaded from block `first_block`
 /// on: one block per stretch, each naming the step it ends at and the block after it, with the
 /// stretch's legs (the same path each time). A voyage without changes is one block, as
 /// [`pack_params`] packs it. Lanes start in the first block and switch between steps, where the
@@ -675,7 +675,7 @@ pub fn pack_params(p: &SimParams<f32>) -> Result<(Params, Vec<Leg>), GpuError> {
     pack_params_from(p, &Run::start(p))
 }
 
-/// Packs a receding horizon (SPEC §8): lanes continue `run` for `horizon_steps` steps under
+/// Packs a receding horizon (docs/model.md §8): lanes continue `run` for `horizon_steps` steps under
 /// `p`, their cost restarted at the snapshot — the parameters and start that
 /// [`Run::horizon`] makes for the CPU.
 pub fn pack_horizon(

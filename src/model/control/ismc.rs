@@ -1,4 +1,4 @@
-//! Iterative sliding-mode controller, rudder as the only steering input (SPEC §4; paper eqs.
+//! Iterative sliding-mode controller, rudder as the only steering input (docs/model.md §4; paper eqs.
 //! 10, 15, 17, 18, with `tanh` wherever the paper prints `tan`).
 //!
 //! ```text
@@ -84,7 +84,7 @@ pub struct SteeringConsts<T> {
     pub max_rate: T,
 }
 
-/// The rudder rate the gear delivers (SPEC §2): the command clamped to ±δ̇_max, and zero when
+/// The rudder rate the gear delivers (docs/model.md §2): the command clamped to ±δ̇_max, and zero when
 /// the rudder is at a stop and the command would push it further.
 #[inline(always)]
 pub fn steering_gear<T: Real>(s: &SteeringConsts<T>, delta: T, rate_cmd: T) -> T {

@@ -3,9 +3,9 @@
 //! Symbols: u surge and v sway velocity of **midship** through the water [m/s], r yaw rate
 //! [rad/s] (positive to starboard), δ rudder angle [rad] (positive turns the ship to starboard),
 //! U = √(u² + v²), β = atan2(−v, u) the drift angle, v' = v/U, r' = r L/U. No x_G enters U or β
-//! (SPEC §2; shipmmg's x_G-in-U variant is a known departure from the standard).
+//! (docs/model.md §2; shipmmg's x_G-in-U variant is a known departure from the standard).
 //!
-//! Equations of motion at midship with the exact x_G coupling (reference ship-model.md §1.2):
+//! Equations of motion at midship with the exact x_G coupling (docs/model.md §2.2–2.6):
 //!
 //! ```text
 //! (m + m_x) u̇ − (m + m_y) v r − x_G m r²   = X
@@ -261,7 +261,7 @@ pub const MIN_SPEED: f64 = 1e-3;
 /// Smallest advance ratio in the propeller-race formula (K_T/J² is singular at J = 0).
 pub const MIN_ADVANCE_RATIO: f64 = 1e-3;
 
-/// Hull, propeller and rudder forces at midship (reference ship-model.md §1.4–1.6), from the
+/// Hull, propeller and rudder forces at midship (docs/model.md §2.2–2.6), from the
 /// velocities through the water and the rudder angle.
 #[inline(always)]
 pub fn mmg_forces<T: Real>(c: &MmgConsts<T>, u: T, v: T, r: T, delta: T) -> MmgForces<T> {

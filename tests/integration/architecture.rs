@@ -1,0 +1,322 @@
+//! The shape of the crate, held by a test: layers that run one way (docs/architecture.md), thin
+//! command files, and a repository that cites only itself.
+//!
+//! The layer check reads every `.rs` file under `src/`, drops comments, and collects every
+//! `crate::` path in the code — `use` lines and inline paths alike — and every `super::` path
+//! that climbs out of a layer's folder. A module may use its own layer and those below it.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The layers, bottom to top, with the top-level modules of each. A module may use the modules
+/// of its own layer (except where `SIBLINGS_APART` forbids it) and of every layer before it.
+const LAYERS: &[(&str, &[&str])] = &[
+    ("numerics", &["numerics"]),
+    ("model", &["model"]),
+    ("sim", &["sim"]),
+    ("scenario", &["scenario"]),
+    ("evaluators and DE", &["eval", "de"]),
+    ("experiment", &["experiment"]),
+    ("report", &["report"]),
+    ("app", &["app"]),
+];
+
+/// Modules of one layer that must not use each other: DE is a leaf that knows no evaluator,
+/// and the evaluators know no optimiser.
+const SIBLINGS_APART: &[(&str, &str)] = &[("eval", "de"), ("de", "eval")];
+
+/// The most lines a command file of the app layer may have: a command is glue.
+const MAX_COMMAND_LINES: usize = 150;
+
+fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let mut entries: Vec<_> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()))
+        .map(|e| e.expect("dir entry").path())
+        .collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// The code of a Rust file without its comments (line comments, doc comments, block
+/// comments); string literals are kept, so a path inside a string still counts.
+fn strip_comments(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let b = text.as_bytes();
+    let mut i = 0;
+    let mut in_str = false;
+    while i < b.len() {
+        if in_str {
+            if b[i] == b'\\' && i + 1 < b.len() {
+                out.push_str(&text[i..i + 2]);
+                i += 2;
+                continue;
+            }
+            if b[i] == b'"' {
+                in_str = false;
+            }
+            out.push(b[i] as char);
+            i += 1;
+        } else if b[i] == b'"' {
+            in_str = true;
+            out.push('"');
+            i += 1;
+        } else if text[i..].starts_with("//") {
+            while i < b.len() && b[i] != b'\n' {
+                i += 1;
+            }
+        } else if text[i..].starts_with("/*") {
+            let end = text[i + 2..].find("*/").map_or(b.len(), |e| i + 2 + e + 2);
+            i = end;
+        } else {
+            let ch = text[i..].chars().next().expect("char");
+            out.push(ch);
+            i += ch.len_utf8();
+        }
+    }
+    out
+}
+
+/// The top-level module a file belongs to (`src/eval/gpu/mod.rs` → `eval`); `None` for the
+/// crate root files (`lib.rs`, `main.rs`), which may name every layer.
+fn module_of(src: &Path, file: &Path) -> Option<String> {
+    let rel = file.strip_prefix(src).expect("under src");
+    let first = rel.components().next()?.as_os_str().to_string_lossy();
+    let name = first.trim_end_matches(".rs").to_string();
+    (rel.components().count() > 1 || !matches!(name.as_str(), "lib" | "main")).then_some(name)
+}
+
+fn layer_of(module: &str) -> Option<usize> {
+    LAYERS.iter().position(|(_, mods)| mods.contains(&module))
+}
+
+/// Every top-level module named by a `crate::` path in `code` (also `crate::{a, b}` groups).
+fn crate_paths(code: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    let mut rest = code;
+    while let Some(at) = rest.find("crate::") {
+        let before = rest[..at].chars().next_back();
+        rest = &rest[at + "crate::".len()..];
+        // `$crate::` in macros and `detune_crate::` are not this crate's paths.
+        if before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == '$') {
+            continue;
+        }
+        if let Some(group) = rest.strip_prefix('{') {
+            let end = group.find('}').unwrap_or(group.len());
+            for item in group[..end].split(',') {
+                let name: String = item
+                    .trim()
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                if !name.is_empty() {
+                    found.push(name);
+                }
+            }
+        } else {
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            if !name.is_empty() {
+                found.push(name);
+            }
+        }
+    }
+    found
+}
+
+/// The upward or sideways-forbidden uses in the tree `src`: (file, used module, why).
+fn violations(src: &Path) -> Vec<(PathBuf, String, String)> {
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    let mut bad = Vec::new();
+    for file in files {
+        let Some(module) = module_of(src, &file) else {
+            continue;
+        };
+        let Some(own) = layer_of(&module) else {
+            bad.push((file, module, "is in no layer of the rule table".into()));
+            continue;
+        };
+        let code = strip_comments(&std::fs::read_to_string(&file).expect("read source"));
+        for used in crate_paths(&code) {
+            // Root re-exports (`crate::Error`, `crate::Result`) are the numerics layer's.
+            let used_layer = match used.as_str() {
+                "Error" | "Result" => Some(0),
+                m => layer_of(m),
+            };
+            let Some(used_layer) = used_layer else {
+                bad.push((file.clone(), used, "names no known module".into()));
+                continue;
+            };
+            if used_layer > own {
+                bad.push((
+                    file.clone(),
+                    used.clone(),
+                    format!(
+                        "reaches up from layer `{}` to layer `{}`",
+                        LAYERS[own].0, LAYERS[used_layer].0
+                    ),
+                ));
+            } else if SIBLINGS_APART.contains(&(module.as_str(), used.as_str())) {
+                bad.push((file.clone(), used, format!("`{module}` must not use it")));
+            }
+        }
+    }
+    bad
+}
+
+fn report(bad: &[(PathBuf, String, String)]) -> String {
+    bad.iter()
+        .map(|(f, m, why)| format!("  {}: crate::{m} {why}", f.display()))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// No module of `src/` uses a layer above its own, and DE and the evaluators stay apart.
+#[test]
+fn layers_run_one_way() {
+    let bad = violations(&repo_root().join("src"));
+    assert!(bad.is_empty(), "layer violations:\n{}", report(&bad));
+}
+
+/// The check is not vacuous: a model file that imports the experiment layer (also inline, not
+/// on a `use` line), and DE naming an evaluator, are caught; a path in a comment is not.
+#[test]
+fn an_upward_import_fails_the_layer_check() {
+    let root = std::env::temp_dir().join(format!("detune-arch-fixture-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let write = |rel: &str, text: &str| {
+        let p = root.join(rel);
+        std::fs::create_dir_all(p.parent().expect("parent")).expect("mkdir");
+        std::fs::write(p, text).expect("write fixture");
+    };
+    write(
+        "lib.rs",
+        "pub mod model;\npub mod de;\npub mod experiment;\n",
+    );
+    write(
+        "model/cost.rs",
+        "use crate::numerics::real::Real;\n\
+         // crate::app in a comment is fine\n\
+         pub fn f() -> usize { crate::experiment::tune::steps() }\n",
+    );
+    write("de/mod.rs", "use crate::eval::Counted;\n");
+    write("experiment/mod.rs", "use crate::{model, de};\n");
+    let bad = violations(&root);
+    std::fs::remove_dir_all(&root).ok();
+    let named: Vec<(String, String)> = bad
+        .iter()
+        .map(|(f, m, _)| {
+            (
+                f.file_name().unwrap().to_string_lossy().into_owned(),
+                m.clone(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        named,
+        vec![
+            ("mod.rs".to_string(), "eval".to_string()),
+            ("cost.rs".to_string(), "experiment".to_string()),
+        ],
+        "{}",
+        report(&bad)
+    );
+}
+
+/// Every command file of the app layer is glue: at most 150 lines.
+#[test]
+fn command_files_are_thin() {
+    let dir = repo_root().join("src/app/commands");
+    let mut files = Vec::new();
+    rust_files(&dir, &mut files);
+    assert!(!files.is_empty(), "no command files in {}", dir.display());
+    let fat: BTreeMap<String, usize> = files
+        .iter()
+        .map(|f| {
+            let lines = std::fs::read_to_string(f).expect("read").lines().count();
+            (f.display().to_string(), lines)
+        })
+        .filter(|(_, n)| *n > MAX_COMMAND_LINES)
+        .collect();
+    assert!(
+        fat.is_empty(),
+        "command files over {MAX_COMMAND_LINES} lines (move logic to the experiment or report \
+         layer): {fat:?}"
+    );
+}
+
+/// The repository explains itself: no source, shader, test, bench, example, script or doc
+/// cites a file a reader of it does not have (the project's former contract or its shared
+/// reference folder). They cite `docs/model.md` instead.
+#[test]
+fn nothing_cites_files_outside_the_repository() {
+    let root = repo_root();
+    let mut files = Vec::new();
+    for dir in [
+        "src", "shaders", "tests", "benches", "examples", "scripts", "docs", ".ci",
+    ] {
+        collect(&root.join(dir), &mut files);
+    }
+    files.push(root.join("README.md"));
+    files.push(root.join("Cargo.toml"));
+    let needles = [
+        "SPEC",
+        "/work/shared",
+        "shared/reference",
+        "reference/scripts",
+        "reference/data",
+        "validation.md",
+        "ship-model.md",
+    ];
+    let this_file = root.join("tests/integration/architecture.rs");
+    let mut hits = Vec::new();
+    for f in files {
+        if f == this_file {
+            continue;
+        }
+        let Ok(text) = std::fs::read_to_string(&f) else {
+            continue; // binary files (figures, fonts)
+        };
+        for (n, line) in text.lines().enumerate() {
+            if let Some(needle) = needles.iter().find(|s| line.contains(*s)) {
+                hits.push(format!(
+                    "{}:{}: {needle}: {}",
+                    f.display(),
+                    n + 1,
+                    line.trim()
+                ));
+            }
+        }
+    }
+    assert!(
+        hits.is_empty(),
+        "references to files outside the repository:\n{}",
+        hits.join("\n")
+    );
+}
+
+fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries {
+        let p = e.expect("dir entry").path();
+        if p.is_dir() {
+            collect(&p, out);
+        } else {
+            out.push(p);
+        }
+    }
+}
