@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use crate::app::cli::{DeFlags, ScenarioArgs, TuneArgs};
 use crate::de::{DeSettings, Init, Strategy};
+use crate::experiment::spec::ExperimentSpec;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::{EnsembleSpec, Statistic};
 use crate::scenario::load_ship;
-use crate::scenario::{load_scenario, validate_gains, Scenario};
+use crate::scenario::{validate_gains, Scenario};
 
 /// The built-in scenario of every command but `adapt`.
 pub const DEFAULT_SCENARIO: &str = "paper-circle";
@@ -21,7 +22,13 @@ pub fn scenario_from_args(args: &ScenarioArgs) -> Result<Scenario> {
 
 /// As [`scenario_from_args`], with `default` when `--scenario` is absent.
 pub fn scenario_or(args: &ScenarioArgs, default: &str) -> Result<Scenario> {
-    let (mut spec, base) = load_scenario(args.scenario.as_deref().unwrap_or(default))?;
+    Ok(experiment_or(args, default)?.0)
+}
+
+/// As [`scenario_or`], with the file's `[de]` table.
+pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, Option<DeSettings>)> {
+    let (file, base) = ExperimentSpec::load(args.scenario.as_deref().unwrap_or(default))?;
+    let mut spec = file.scenario;
     if let Some(d) = args.duration {
         if !(d.is_finite() && (10.0..=1e5).contains(&d)) {
             return Err(Error::field("--duration", d, "[10, 100000] s"));
@@ -49,7 +56,7 @@ pub fn scenario_or(args: &ScenarioArgs, default: &str) -> Result<Scenario> {
         }
         None => None,
     };
-    Scenario::resolve(spec, ship, base.as_deref())
+    Ok((Scenario::resolve(spec, ship, base.as_deref())?, file.de))
 }
 
 /// Parses `--gains k0,k1,k2,k3,k4,k5`.
@@ -81,8 +88,8 @@ pub fn parse_gains_flag(flag: &str, text: &str) -> Result<[f64; 6]> {
 }
 
 /// DE settings: the scenario's `[de]` table (or the defaults) with the flags on top.
-pub fn de_settings(sc: &Scenario, args: &TuneArgs) -> Result<DeSettings> {
-    overlay_de(sc.spec.de.clone().unwrap_or_default(), &args.de)
+pub fn de_settings(file: Option<DeSettings>, args: &TuneArgs) -> Result<DeSettings> {
+    overlay_de(file.unwrap_or_default(), &args.de)
 }
 
 /// `base` with every DE flag given in `flags` on top, validated: the one flag overlay of the

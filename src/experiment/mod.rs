@@ -7,6 +7,7 @@
 pub mod adapt;
 pub mod bench;
 pub mod robust;
+pub mod spec;
 pub mod tune;
 
 use std::path::Path;

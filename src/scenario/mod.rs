@@ -254,9 +254,6 @@ pub struct ScenarioSpec {
     /// Disturbance ensemble for robust tuning (absent or 0 members: tune on this sea alone).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ensemble: Option<crate::scenario::ensemble::EnsembleSpec>,
-    /// DE settings for `detune tune` (absent: the defaults, overridden by flags).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub de: Option<crate::de::DeSettings>,
 }
 
 fn default_ship() -> String {
@@ -328,7 +325,6 @@ impl ScenarioSpec {
             cost: CostSpec::default(),
             changes,
             ensemble: None,
-            de: None,
         })
     }
 
@@ -364,16 +360,45 @@ impl ScenarioSpec {
 
     /// Reads a scenario TOML file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::input_file(path, e))?;
-        Self::from_toml(&text, path)
+        Ok(Self::from_file_with(path, &[])?.0)
     }
 
     /// Parses scenario TOML text (`origin` names it in errors).
     pub fn from_toml(text: &str, origin: &Path) -> Result<Self> {
-        toml::from_str(text).map_err(|e| Error::Parse {
+        Ok(Self::from_toml_with(text, origin, &[])?.0)
+    }
+
+    /// Reads a scenario TOML file that may also hold the top-level tables named in `others`
+    /// (the experiment layer's `[de]`), returned apart for their owner to parse.
+    pub fn from_file_with(path: &Path, others: &[&str]) -> Result<(Self, toml::Table)> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::input_file(path, e))?;
+        Self::from_toml_with(&text, path, others)
+    }
+
+    /// Parses scenario TOML text with the tables named in `others` set apart. Without such
+    /// tables the text is parsed directly, so errors point at their line.
+    pub fn from_toml_with(
+        text: &str,
+        origin: &Path,
+        others: &[&str],
+    ) -> Result<(Self, toml::Table)> {
+        let parse_error = |e: &dyn std::fmt::Display| Error::Parse {
             path: origin.to_path_buf(),
             message: e.to_string(),
-        })
+        };
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| parse_error(&e))?;
+        let mut apart = toml::Table::new();
+        for name in others {
+            if let Some(v) = table.remove(*name) {
+                apart.insert((*name).to_string(), v);
+            }
+        }
+        let spec = if apart.is_empty() {
+            toml::from_str(text).map_err(|e| parse_error(&e))?
+        } else {
+            table.try_into().map_err(|e| parse_error(&e))?
+        };
+        Ok((spec, apart))
     }
 
     /// The scenario as TOML text (round-trips through [`ScenarioSpec::from_toml`]).
@@ -382,11 +407,19 @@ impl ScenarioSpec {
     }
 }
 
-/// Loads `--scenario`: a built-in name or a TOML file. Returns the spec and the folder that
-/// relative ship paths are resolved against.
-pub fn load_scenario(name_or_path: &str) -> Result<(ScenarioSpec, Option<PathBuf>)> {
+/// Loads `--scenario`: a built-in name or a TOML file, whose top-level tables named in
+/// `others` are returned apart. Returns the spec, those tables and the folder that relative
+/// ship paths are resolved against.
+pub fn load_scenario(
+    name_or_path: &str,
+    others: &[&str],
+) -> Result<(ScenarioSpec, toml::Table, Option<PathBuf>)> {
     if BUILTIN_SCENARIOS.contains(&name_or_path) {
-        return Ok((ScenarioSpec::builtin(name_or_path)?, None));
+        return Ok((
+            ScenarioSpec::builtin(name_or_path)?,
+            toml::Table::new(),
+            None,
+        ));
     }
     let path = Path::new(name_or_path);
     if !(name_or_path.ends_with(".toml") || name_or_path.contains('/')) {
@@ -396,8 +429,8 @@ pub fn load_scenario(name_or_path: &str) -> Result<(ScenarioSpec, Option<PathBuf
             &[BUILTIN_SCENARIOS, &["a path to a .toml file"]].concat(),
         ));
     }
-    let spec = ScenarioSpec::from_file(path)?;
-    Ok((spec, path.parent().map(Path::to_path_buf)))
+    let (spec, apart) = ScenarioSpec::from_file_with(path, others)?;
+    Ok((spec, apart, path.parent().map(Path::to_path_buf)))
 }
 
 /// A validated scenario with its ship loaded and its propeller rate fixed: the input of every
@@ -649,7 +682,6 @@ pub fn validate_bounds(lower: &[f64; 6], upper: &[f64; 6]) -> Result<()> {
 /// earlier versions hash the same text, so their checkpoints resume.
 pub fn digest_text(spec: &ScenarioSpec, ensemble: Option<&EnsembleSpec>) -> Result<String> {
     let mut spec = spec.clone();
-    spec.de = None;
     spec.ensemble = ensemble.cloned();
     spec.to_toml()
 }

@@ -4,10 +4,11 @@
 use super::{ensure_dir, print_stdout};
 use crate::app::cli::TuneArgs;
 use crate::app::config::{
-    de_settings, default_run_dir, ensemble_spec, scenario_from_args, threads,
+    de_settings, default_run_dir, ensemble_spec, experiment_or, threads, DEFAULT_SCENARIO,
 };
 use crate::app::progress::Progress;
 use crate::experiment::robust::{compare_out_of_sample, default_members};
+use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, TuneState, CHECKPOINT};
 use crate::numerics::error::{Error, Result};
 use crate::report::figures::write_tune_figures;
@@ -16,8 +17,8 @@ use crate::report::tune::{robust_json, robust_table, write_tune_files, TuneSumma
 
 /// Runs `detune tune` (or `compare`, which prints the side-by-side table).
 pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
-    let sc = scenario_from_args(&args.scenario)?;
-    let settings = de_settings(&sc, args)?;
+    let (sc, file_de) = experiment_or(&args.scenario, DEFAULT_SCENARIO)?;
+    let settings = de_settings(file_de, args)?;
     crate::experiment::ismc_bounds(&sc.spec.controller)?;
     let ensemble = ensemble_spec(&sc, args)?;
     if let Some(n) = args.out_of_sample {
@@ -26,10 +27,13 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         }
     }
     if args.print_config {
-        let mut spec = sc.spec.clone();
-        spec.de = Some(settings);
-        spec.ensemble = ensemble;
-        return print_stdout(&spec.to_toml()?);
+        let mut scenario = sc.spec.clone();
+        scenario.ensemble = ensemble;
+        let file = ExperimentSpec {
+            scenario,
+            de: Some(settings),
+        };
+        return print_stdout(&file.to_toml()?);
     }
     let resume = match &args.resume {
         Some(dir) => {
@@ -62,9 +66,12 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         (None, None) => default_run_dir(command, &sc.spec.name, settings.seed),
     };
     ensure_dir(&dir)?;
-    let mut config = sc.spec.clone();
-    config.de = Some(settings.clone());
-    config.ensemble = inputs.ensemble.clone();
+    let mut scenario = sc.spec.clone();
+    scenario.ensemble = inputs.ensemble.clone();
+    let config = ExperimentSpec {
+        scenario,
+        de: Some(settings.clone()),
+    };
     write_atomic(&dir.join("config.toml"), config.to_toml()?.as_bytes())?;
     eprintln!(
         "{command}: {} on {}: NP {} x G {}, {} steps per run, backend {}; run folder {}",
