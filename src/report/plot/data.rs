@@ -1,0 +1,73 @@
+//! What callers hand in: borrowed, plotters-free views of their runs and histories, so a
+//! command can pass its trajectories and DE records as they are and needs no plotting types.
+
+use crate::sim::Trajectory;
+
+/// One labelled closed-loop run, e.g. `Series { label: "ISMC (baseline)", traj: &baseline }`.
+#[derive(Debug, Clone, Copy)]
+pub struct Series<'a> {
+    /// Legend text.
+    pub label: &'a str,
+    /// The recorded run.
+    pub traj: &'a Trajectory,
+}
+
+/// One DE generation of the fitness history.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitnessPoint {
+    /// Generation index (0 = the initial population).
+    pub generation: usize,
+    /// Best cost J in the population after this generation.
+    pub best_j: f64,
+    /// Mean cost J of the population; NaN when not recorded (it is then not drawn).
+    pub mean_j: f64,
+}
+
+/// A labelled DE fitness history (one optimiser run).
+#[derive(Debug, Clone, Copy)]
+pub struct FitnessSeries<'a> {
+    /// Legend text (may be empty when there is one run).
+    pub label: &'a str,
+    /// One point per generation, in order.
+    pub points: &'a [FitnessPoint],
+}
+
+/// The gains k0..k5 at one abscissa.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainPoint {
+    /// Generation (offline tuning) or time t [s] (online re-tuning); see [`GainAxis`].
+    pub x: f64,
+    /// k0 [1/m], k1 [m/s], k2 [rad/s], k3 [1/s], k4 [1/s²], k5 [s].
+    pub gains: [f64; 6],
+}
+
+impl GainPoint {
+    /// The gains in force at each sample of a run, against time t [s] (for online re-tuning).
+    pub fn from_trajectory(traj: &Trajectory) -> Vec<GainPoint> {
+        traj.rows
+            .iter()
+            .map(|r| GainPoint {
+                x: r.t,
+                gains: r.gains,
+            })
+            .collect()
+    }
+}
+
+/// A labelled gain history.
+#[derive(Debug, Clone, Copy)]
+pub struct GainSeries<'a> {
+    /// Legend text.
+    pub label: &'a str,
+    /// The points, in increasing `x`.
+    pub points: &'a [GainPoint],
+}
+
+/// What [`GainPoint::x`] measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GainAxis {
+    /// DE generation (offline tuning, best individual per generation).
+    Generation,
+    /// Simulation time t [s] (online re-tuning).
+    Time,
+}

@@ -1,0 +1,88 @@
+//! The commands with `--backend gpu`, run as child processes: what a user sees, end to end,
+//! beyond what the library tests reach (the summary's backend, the bench's adapter and
+//! workgroup size, the environment variable that picks it).
+
+use super::shared_gpu;
+
+/// `detune adapt --backend gpu` runs a short voyage end to end with its horizons on the GPU and
+/// names that backend in the summary.
+#[test]
+fn adapt_cli_runs_its_horizons_on_the_gpu() {
+    let Some(shared) = shared_gpu("adapt_cli_runs_its_horizons_on_the_gpu") else {
+        return;
+    };
+    // Held while the child runs, so no other GPU test shares the device with it.
+    let _held = shared;
+    let (out, dir) = crate::adapt::short_adapt("gpu");
+    let v = crate::common::json_stdout(&out);
+    let backend = v["backend"].as_str().expect("backend named");
+    assert!(backend.starts_with("gpu horizon ("), "{backend}");
+    let retunes = v["retunes"].as_array().expect("retunes");
+    assert_eq!(retunes.len(), 2);
+    for r in retunes {
+        assert!(r["real_time_factor"].as_f64().is_some_and(|x| x > 0.0));
+        assert!(r["horizon_J"].as_f64().is_some_and(f64::is_finite));
+    }
+    assert!(dir.join("summary.json").exists() && dir.join("gains.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `detune bench --backend gpu` names the adapter and the workgroup size it measured with, has
+/// a GPU row per population and a robust-tuning row; `DETUNE_GPU_WORKGROUP_SIZE` picks the size,
+/// and a size that is not a power of two is an error naming the variable.
+#[test]
+fn gpu_bench_reports_its_adapter_and_workgroup_size() {
+    let Some(shared) = shared_gpu("gpu_bench_reports_its_adapter_and_workgroup_size") else {
+        return;
+    };
+    // Held while the children run, so no other GPU test shares the device with them.
+    let _held = shared;
+    let bench = |size: Option<&str>| {
+        let mut cmd = std::process::Command::new(crate::common::detune_bin());
+        cmd.args([
+            "bench",
+            "--backend",
+            "gpu",
+            "--pop",
+            "8",
+            "--duration",
+            "10",
+            "--reps",
+            "1",
+            "--ensemble",
+            "2",
+            "--ensemble-pop",
+            "4",
+            "--json",
+        ]);
+        if let Some(size) = size {
+            cmd.env("DETUNE_GPU_WORKGROUP_SIZE", size);
+        }
+        cmd.output().expect("run detune")
+    };
+    for (size, want) in [(None, 64), (Some("32"), 32)] {
+        let out = bench(size);
+        let v = crate::common::json_stdout(&out);
+        assert!(
+            v["gpu"]["adapter"].as_str().is_some_and(|a| !a.is_empty()),
+            "{v}"
+        );
+        assert_eq!(v["gpu"]["workgroup_size"], want);
+        assert!(v["gpu"]["fused_fma"].is_boolean(), "{v}");
+        assert_eq!(v["gpu"]["params_memory"], "uniform", "{v}");
+        let rows = v["rows"].as_array().expect("rows");
+        assert!(rows
+            .iter()
+            .any(|r| r["backend"] == "gpu" && r["members"] == 1));
+        assert!(rows
+            .iter()
+            .any(|r| r["backend"] == "gpu" && r["members"] == 2 && r["pop"] == 4));
+    }
+    let out = bench(Some("48"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("DETUNE_GPU_WORKGROUP_SIZE") && stderr.contains("power of two"),
+        "{stderr}"
+    );
+}

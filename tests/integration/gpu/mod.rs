@@ -1,0 +1,170 @@
+//! The GPU backend against the CPU reference.
+//!
+//! `layout_matches_wgsl` and `fresh_runs_and_horizons_pack_alike` need no GPU. Every other test
+//! needs an adapter: without one it prints a visible `SKIPPED` line on stderr and passes, unless
+//! `DETUNE_REQUIRE_GPU=1`, where it fails. On a machine without a GPU, Mesa's lavapipe is one:
+//! `WGPU_BACKEND=vulkan NODEVICE_SELECT=1 DETUNE_REQUIRE_GPU=1 cargo test --test integration gpu`.
+//!
+//! The GPU tests share one evaluator for the paper circle shortened to 600 s (t_D = 400 s stays
+//! inside it), so the kernel is compiled once and lavapipe's CPU-emulated run stays short. That
+//! evaluator and the other fixtures live here; the tests are grouped by what they check:
+//! `layout` (the buffer structs and the shader, no GPU), `agreement` (results and trajectories
+//! against the CPU, with the tolerances the other groups reuse), `robustness` (divergent lanes
+//! and bad input), `dispatch` (batch order, splitting, workgroup size and params memory change
+//! no result), `horizon` (lanes that start from a snapshot, seas that change), `cli` (the
+//! commands on the GPU) and `throughput` (a measurement, ignored by default). The adapter tests
+//! stay in this file.
+
+mod agreement;
+mod cli;
+mod dispatch;
+mod horizon;
+mod layout;
+mod robustness;
+mod throughput;
+
+use std::io::Write;
+use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
+
+use detune::eval::gpu::{GpuDevice, GpuError, GpuEvaluator};
+use detune::eval::{CpuEvaluator, Evaluator};
+use detune::model::cost::CostSummary;
+use detune::scenario::{ControllerSpec, Scenario, ScenarioSpec};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Duration of the shared test scenario [s]: long enough to contain t_D = 400 s and 200 s of
+/// tracking after it, short enough for lavapipe.
+const TEST_DURATION_S: f64 = 600.0;
+
+/// Writes past the test harness's capture, so skips and measured spreads show in every log.
+fn note(line: &str) {
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
+fn scenario() -> Scenario {
+    let mut spec = ScenarioSpec::builtin("paper-circle").expect("built-in scenario");
+    spec.simulation.duration_s = TEST_DURATION_S;
+    Scenario::resolve(spec, None, None).expect("paper circle resolves")
+}
+
+fn require_gpu() -> bool {
+    std::env::var("DETUNE_REQUIRE_GPU").is_ok_and(|v| v == "1")
+}
+
+/// The shared evaluator, or `None` (after a visible skip line) when there is no adapter.
+fn shared_gpu(test: &str) -> Option<MutexGuard<'static, GpuEvaluator>> {
+    static SHARED: OnceLock<Result<Mutex<GpuEvaluator>, String>> = OnceLock::new();
+    let shared = SHARED.get_or_init(|| {
+        let gpu = GpuDevice::request().map_err(|e| e.to_string())?;
+        note(&format!("gpu tests run on {}", gpu.summary().describe()));
+        GpuEvaluator::with_device(gpu, &scenario())
+            .map(Mutex::new)
+            .map_err(|e| e.to_string())
+    });
+    match shared {
+        Ok(m) => Some(m.lock().unwrap_or_else(PoisonError::into_inner)),
+        Err(e) if require_gpu() => panic!("DETUNE_REQUIRE_GPU=1 but the GPU backend failed: {e}"),
+        Err(e) => {
+            note(&format!("SKIPPED {test}: no usable GPU adapter ({e})"));
+            None
+        }
+    }
+}
+
+/// `count` gain vectors uniform in the default DE box, k3 ≤ k4 repaired by swapping.
+fn random_gains(seed: u64, count: usize) -> Vec<f64> {
+    let c = ControllerSpec::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(count * 6);
+    for _ in 0..count {
+        let mut k: [f64; 6] = std::array::from_fn(|i| rng.random_range(c.lower[i]..c.upper[i]));
+        if k[3] > k[4] {
+            k.swap(3, 4);
+        }
+        out.extend_from_slice(&k);
+    }
+    out
+}
+
+fn cpu_eval<T: detune::eval::cpu::CpuPrecision>(
+    sc: &Scenario,
+    genomes: &[f64],
+) -> Vec<CostSummary> {
+    // The scalar path: the GPU mirrors the scalar model and its libm-accurate functions.
+    let mut cpu = CpuEvaluator::<T>::scalar(sc, 0).expect("cpu backend");
+    let mut out = vec![CostSummary::default(); genomes.len() / 6];
+    cpu.evaluate(genomes, &mut out).expect("cpu evaluation");
+    out
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
+}
+
+fn quantiles(mut v: Vec<f64>) -> String {
+    if v.is_empty() {
+        return "(none)".into();
+    }
+    v.sort_by(f64::total_cmp);
+    let q = |percent: usize| v[(v.len() - 1) * percent / 100];
+    format!(
+        "median {:.2e}, p90 {:.2e}, p99 {:.2e}, max {:.2e} (n = {})",
+        q(50),
+        q(90),
+        q(99),
+        q(100),
+        v.len()
+    )
+}
+
+/// `probe` finds the adapter the tests run on, and the description names it.
+#[test]
+fn probe_and_describe_name_the_adapter() {
+    let Some(gpu) = shared_gpu("probe_and_describe_name_the_adapter") else {
+        return;
+    };
+    let found = detune::eval::gpu::probe().expect("probe finds the adapter the tests use");
+    assert_eq!(&found, gpu.adapter());
+    assert_eq!(
+        gpu.describe(),
+        format!("gpu ({}, {})", found.name, found.backend)
+    );
+}
+
+// The child process filters on this test's path, `gpu::no_adapter_is_an_error`: it stays in
+// this file.
+/// With no usable backend (`WGPU_BACKEND=metal` on a machine without Metal, run in a child
+/// process so the environment of the other tests is untouched), `probe` says `None` and the
+/// constructor returns `GpuError::NoAdapter` instead of panicking.
+#[test]
+fn no_adapter_is_an_error() {
+    const CHILD: &str = "DETUNE_NO_ADAPTER_CHILD";
+    if std::env::var_os(CHILD).is_some() {
+        assert_eq!(detune::eval::gpu::probe(), None);
+        let r = GpuEvaluator::new(&scenario());
+        assert!(
+            matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::NoAdapter(_)))),
+            "{r:?}"
+        );
+        return;
+    }
+    if cfg!(target_os = "macos") || cfg!(target_os = "ios") {
+        note("SKIPPED no_adapter_is_an_error: Metal exists here");
+        return;
+    }
+    let exe = std::env::current_exe().expect("test binary");
+    let status = std::process::Command::new(exe)
+        .args([
+            "--exact",
+            "gpu::no_adapter_is_an_error",
+            "--test-threads",
+            "1",
+        ])
+        .env(CHILD, "1")
+        .env("WGPU_BACKEND", "metal")
+        .stdout(std::process::Stdio::null())
+        .status()
+        .expect("run the child test");
+    assert!(status.success(), "the child test failed: {status}");
+}

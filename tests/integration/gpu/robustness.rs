@@ -1,0 +1,133 @@
+//! Runs that go wrong and input that is wrong: divergent lanes stay finite and infeasible, and
+//! bad genes, unknown scenarios, broken shaders and oversized traces are errors, never panics —
+//! the backend must survive what a DE population throws at it.
+
+use detune::eval::gpu::kernel::Kernel;
+use detune::eval::gpu::GpuError;
+use detune::eval::Evaluator;
+use detune::model::cost::CostSummary;
+use detune::scenario::ControllerSpec;
+
+use super::{cpu_eval, note, scenario, shared_gpu};
+
+/// Gains far outside the DE box — of order one (the rudder sticks at ±35°), huge, tiny, and a
+/// k2 above the loop-sign limit k2* — make runs that diverge or lose the path. Every one is
+/// reported infeasible with a finite J and violation, never NaN, as on the CPU.
+#[test]
+fn divergent_lanes_are_infeasible_and_finite() {
+    let Some(mut gpu) = shared_gpu("divergent_lanes_are_infeasible_and_finite") else {
+        return;
+    };
+    let sc = scenario();
+    #[rustfmt::skip]
+    let genomes: Vec<f64> = [
+        [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+        [0.05, 50.0, 0.1, 0.5, 5.0, 1000.0],
+        [10.0, 1000.0, 10.0, 100.0, 1000.0, 1e6],
+        [1e-7, 1e-6, 1e-7, 1e-7, 1e-7, 1e-6],
+        [5e-3, 15.0, 0.08, 0.02, 1.0, 200.0],
+        [1e3, 1e4, 1e2, 1e3, 1e4, 1e7],
+    ]
+    .concat();
+    let rows = genomes.len() / 6;
+    let cpu = cpu_eval::<f32>(&sc, &genomes);
+    let mut out = vec![CostSummary::default(); rows];
+    gpu.evaluate(&genomes, &mut out).expect("gpu evaluation");
+    for (i, (g, c)) in out.iter().zip(&cpu).enumerate() {
+        note(&format!(
+            "divergent lane {i}: gpu feasible {} runaway {} steps {} J {:.4e} violation {:.1} | \
+             cpu f32 feasible {} runaway {} steps {}",
+            g.feasible,
+            g.runaway,
+            g.steps_run,
+            g.j,
+            g.violation,
+            c.feasible,
+            c.runaway,
+            c.steps_run
+        ));
+        assert!(!c.feasible, "test fixture: lane {i} is feasible on the CPU");
+        assert!(!g.feasible, "lane {i} is feasible on the GPU");
+        assert!(
+            g.j.is_finite() && g.violation.is_finite() && g.violation > 0.0,
+            "lane {i}: J {} violation {}",
+            g.j,
+            g.violation
+        );
+        for v in g.terms.as_array() {
+            assert!(v.is_finite(), "lane {i}: a term is {v}");
+        }
+        assert_eq!(
+            g.runaway, c.runaway,
+            "lane {i}: runaway differs from the CPU"
+        );
+    }
+    assert!(
+        out.iter().any(|g| g.runaway),
+        "no lane ran away: the fixture is too tame"
+    );
+}
+
+/// Bad input and impossible requests are `Err`s, never panics: malformed and non-finite genes,
+/// a result slice of the wrong length, an unknown scenario index, an invalid WGSL module, a
+/// trace larger than the device binds. An empty batch is fine.
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let Some(mut gpu) = shared_gpu("bad_input_is_an_error_not_a_panic") else {
+        return;
+    };
+    let base = ControllerSpec::default().baseline_gains.to_vec();
+    let mut out = vec![CostSummary::default(); 1];
+    let mut nan = base.clone();
+    nan[2] = f64::NAN;
+    let mut huge = base.clone();
+    huge[5] = 1e39; // finite in f64, infinite in f32
+    for (what, genes) in [("NaN", &nan), ("1e39", &huge)] {
+        let r = gpu.evaluate(genes, &mut out);
+        assert!(
+            matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::Input(_)))),
+            "{what}: {r:?}"
+        );
+    }
+    let r = gpu.evaluate(&base[..5], &mut out);
+    assert!(
+        matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::Input(_)))),
+        "{r:?}"
+    );
+    let r = gpu.evaluate(&base, &mut []);
+    assert!(
+        matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::Input(_)))),
+        "{r:?}"
+    );
+    assert!(gpu.evaluate(&[], &mut []).is_ok(), "an empty batch");
+
+    let mut genome = detune::eval::gpu::pack_genomes(&base).expect("pack")[0];
+    genome.scenario = 3;
+    let r = gpu.context_mut().run(&[genome], None);
+    assert!(matches!(r, Err(GpuError::Input(_))), "{r:?}");
+
+    let device = gpu.context_mut().device().device().clone();
+    let r = Kernel::new(&device, "fn broken( {");
+    assert!(matches!(r, Err(GpuError::Shader(_))), "{r:?}");
+    let r = Kernel::new(&device, "@compute @workgroup_size(1) fn other() {}");
+    assert!(
+        matches!(r, Err(GpuError::Pipeline(_))),
+        "no `evaluate` entry point: {r:?}"
+    );
+
+    let limit = device.limits().max_storage_buffer_binding_size;
+    let steps = gpu.params().steps;
+    let row = std::mem::size_of::<detune::eval::gpu::TraceRecord>() as u64;
+    let lanes = usize::try_from(limit / (row * (steps as u64 + 1)) + 1).expect("lanes");
+    let many = base.repeat(lanes);
+    let r = gpu.evaluate_traced(&many, lanes, steps);
+    assert!(
+        matches!(r, Err(ref e) if matches!(e.backend::<GpuError>(), Some(GpuError::BufferTooLarge { .. }))),
+        "a trace of {lanes} lanes: {r:?}"
+    );
+
+    // The device is still usable after all of that.
+    gpu.evaluate(&base, &mut out)
+        .expect("evaluation after errors");
+    assert!(out[0].feasible);
+}
