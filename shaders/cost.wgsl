@@ -1,4 +1,4 @@
-// Twin of src/cost.rs: the cost J, feasibility, violation and the metrics' raw totals (docs/model.md §6),
+// Twin of src/model/cost.rs: the cost J, feasibility, violation and the metrics' raw totals (docs/model.md §6),
 // accumulated per lane after every step. The update is branch-free on lane values exactly as
 // the Rust one is, so a lane that runs away at a sample updates its sums the same way (Kahan
 // adds of zero included) and then stops.

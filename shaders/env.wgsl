@@ -1,4 +1,4 @@
-// Twin of src/env.rs: wind, first-order and mean-drift wave forces (docs/model.md §5). Conventions and
+// Twin of src/model/env.rs: wind, first-order and mean-drift wave forces (docs/model.md §5). Conventions and
 // units as in the Rust module doc.
 
 // Twin of `wave_shapes`: (sin z / z, (z cos z − sin z)/z²), each with its Taylor series for

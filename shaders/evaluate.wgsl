@@ -1,4 +1,4 @@
-// Twin of src/eval/cpu.rs and of `simulate`/`Run::advance` in src/sim.rs: the entry point.
+// Twin of src/eval/cpu.rs and of `simulate`/`Run::advance` in src/sim/mod.rs: the entry point.
 // One invocation integrates one ship with its controller over the whole run and writes the raw
 // cost totals of its lane; a DE generation is one dispatch (or a few, when the host splits a
 // batch larger than one dispatch can hold).

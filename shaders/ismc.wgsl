@@ -1,4 +1,4 @@
-// Twin of src/control/ismc.rs: the iterative sliding-mode controller and the steering gear
+// Twin of src/model/control/ismc.rs: the iterative sliding-mode controller and the steering gear
 // (docs/model.md §4, paper eqs. 10, 15, 17, 18 with tanh). Gains k0..k5 in the Rust units.
 
 alias Gains = array<f32, 6>;

@@ -1,13 +1,13 @@
 // Buffer structs and shared constants of the detune kernel.
 //
-// Every struct here has a #[repr(C)] twin of the same name in src/gpu/layout.rs, with the same
-// members in the same order; the test `gpu::layout_matches_wgsl` compares names, offsets and
+// Every struct here has a #[repr(C)] twin of the same name in src/eval/gpu/layout/buffers.rs, with the same
+// members in the same order; the test `gpu::layout::layout_matches_wgsl` compares names, offsets and
 // sizes with naga, and the constants below with their Rust values (bit for bit for the floats).
 // Only 4-byte scalars, so the WGSL storage layout is the C layout; every struct is padded to a
 // multiple of 16 bytes. No physical constant lives in WGSL: the model's numbers arrive in
 // `Params`, packed per scenario from the CPU's f32 `SimParams` and the run its lanes start from.
 //
-// The shader files are concatenated by src/gpu/kernel.rs in this order: layout, real, mmg, env,
+// The shader files are concatenated by src/eval/gpu/kernel.rs in this order: layout, real, mmg, env,
 // path, ismc, cost, sim, evaluate. Each file is the twin of the Rust module with the same stem
 // and each function the twin of the Rust function with the same name; a Rust method
 // `Type::method` becomes `type_method`.
@@ -257,7 +257,7 @@ struct TraceRecord {
     valid: u32,
 }
 
-// The bindings of group 0 (numbers in src/gpu/kernel.rs `binding`). Binding 0, `params`, is
+// The bindings of group 0 (numbers in src/eval/gpu/kernel.rs `binding`). Binding 0, `params`, is
 // declared by the host after this file: a uniform array when the scenarios fit one (the
 // constants then sit in the constant cache), a storage array otherwise (`ParamsMemory`).
 // MAX_LEGS rows per scenario: scenario s uses rows s·MAX_LEGS .. s·MAX_LEGS + leg_count.

@@ -1,4 +1,4 @@
-// Twin of src/ship/mmg.rs: MMG standard-method forces at midship and the x_G-coupled equations
+// Twin of src/model/ship/mmg.rs: MMG standard-method forces at midship and the x_G-coupled equations
 // of motion (Yasukawa & Yoshimura 2015). Symbols and units as in the Rust module doc; every
 // expression keeps the Rust operand order, and fuses (`fma`) where the Rust `mul_add` does, so
 // both round the same way on a device that fuses `fma` (`GpuDevice::fuses_fma`).

@@ -1,4 +1,4 @@
-// Twin of src/path.rs: projection on the active leg, tracking errors and their rates (docs/model.md §3).
+// Twin of src/model/path.rs: projection on the active leg, tracking errors and their rates (docs/model.md §3).
 
 struct PathErrors {
     y_e: f32,

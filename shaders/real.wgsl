@@ -1,4 +1,4 @@
-// Twin of src/real.rs: the scalar functions the physics is written with.
+// Twin of src/numerics/real.rs: the scalar functions the physics is written with.
 //
 // sin/cos, atan2 and tanh are computed here instead of with the WGSL built-ins, because the
 // built-ins' accuracy is the driver's choice and Vulkan lets it be poor: sin and cos may be off

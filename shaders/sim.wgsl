@@ -1,4 +1,4 @@
-// Twin of src/sim.rs: the closed loop (plant, path errors, ISMC, steering gear) and one
+// Twin of src/sim/mod.rs: the closed loop (plant, path errors, ISMC, steering gear) and one
 // classical RK4 step on the full state (x, y, ψ, u, v, r, δ, I) (docs/model.md §2).
 //
 // The sim-level functions take the scenario index `sc` rather than a copy of `Params`, so each

@@ -1279,6 +1279,27 @@ impl BenchReport {
     }
 }
 
+/// The GPU's adapter, workgroup size, params memory and fma rounding, from a backend started
+/// on `base`.
+#[cfg(feature = "gpu")]
+fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
+    let mut g = crate::eval::gpu::GpuEvaluator::new(base)?;
+    let fused_fma = g.context_mut().device().fuses_fma()?;
+    Ok(GpuInfo {
+        adapter: g.adapter().describe(),
+        workgroup_size: g.context_mut().workgroup_size(),
+        params_memory: g.context_mut().params_memory().name(),
+        fused_fma,
+    })
+}
+
+/// A build without the GPU backend: the registry's error, which says so.
+#[cfg(not(feature = "gpu"))]
+fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
+    Backend::Gpu.batch(base, 0)?;
+    Err(Error::Invalid("no GPU backend in this build".into()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1350,25 +1371,4 @@ mod tests {
         assert!((c.flops(false) - c.arithmetic() - extra).abs() < 1e-9);
         assert!(c.flops(true) < c.flops(false));
     }
-}
-
-/// The GPU's adapter, workgroup size, params memory and fma rounding, from a backend started
-/// on `base`.
-#[cfg(feature = "gpu")]
-fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
-    let mut g = crate::eval::gpu::GpuEvaluator::new(base)?;
-    let fused_fma = g.context_mut().device().fuses_fma()?;
-    Ok(GpuInfo {
-        adapter: g.adapter().describe(),
-        workgroup_size: g.context_mut().workgroup_size(),
-        params_memory: g.context_mut().params_memory().name(),
-        fused_fma,
-    })
-}
-
-/// A build without the GPU backend: the registry's error, which says so.
-#[cfg(not(feature = "gpu"))]
-fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
-    Backend::Gpu.batch(base, 0)?;
-    Err(Error::Invalid("no GPU backend in this build".into()))
 }

@@ -307,6 +307,43 @@ fn nothing_cites_files_outside_the_repository() {
     );
 }
 
+/// Every source path that docs, shaders and comments cite (`src/…/x.rs`) exists, so a move of
+/// a file cannot leave its readers pointing at nothing.
+#[test]
+fn cited_source_files_exist() {
+    let root = repo_root();
+    let mut files = Vec::new();
+    for dir in ["src", "shaders", "tests", "benches", "docs", "assets"] {
+        collect(&root.join(dir), &mut files);
+    }
+    files.push(root.join("README.md"));
+    let mut missing = Vec::new();
+    for f in files {
+        let Ok(text) = std::fs::read_to_string(&f) else {
+            continue;
+        };
+        let mut rest = text.as_str();
+        while let Some(at) = rest.find("src/") {
+            let tail = &rest[at..];
+            let end = tail
+                .find(|c: char| !(c.is_alphanumeric() || "_/.-".contains(c)))
+                .unwrap_or(tail.len());
+            let cited = tail[..end].trim_end_matches('.');
+            let starts_word =
+                at == 0 || !rest[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_');
+            if starts_word && cited.ends_with(".rs") && !root.join(cited).exists() {
+                missing.push(format!("{}: {cited}", f.display()));
+            }
+            rest = &tail[end.max(4)..];
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "cited files that do not exist:\n{}",
+        missing.join("\n")
+    );
+}
+
 fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
