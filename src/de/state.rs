@@ -4,8 +4,7 @@
 //! `float_roundtrip` parser), so a run resumed from the state after generation g ends exactly
 //! where the uninterrupted run does.
 
-use std::fs::{self, File};
-use std::io::Write;
+use std::fs;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -16,6 +15,7 @@ use super::rng::RngState;
 use super::score::Score;
 use super::settings::DeSettings;
 use crate::numerics::error::{Error, Result};
+use crate::numerics::fs::write_atomic;
 
 /// Version of the checkpoint layout; a file with another version is refused.
 pub const STATE_FORMAT: u32 = 1;
@@ -96,43 +96,12 @@ pub struct DeState<S> {
 }
 
 impl<S: Score> DeState<S> {
-    /// Writes the state to `path` so that a crash at any moment leaves either the old file or
-    /// the new one: a temporary file in the same folder (same file system, so the rename is
-    /// atomic), flushed to disk, then renamed over `path`, then the folder flushed.
+    /// Writes the state to `path` atomically ([`write_atomic`]): a crash at any moment
+    /// leaves either the old checkpoint or the new one.
     pub fn save_atomic(&self, path: &Path) -> Result<()> {
-        let name = path.file_name().ok_or_else(|| {
-            Error::Invalid(format!(
-                "checkpoint path `{}` does not name a file",
-                path.display()
-            ))
-        })?;
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let tmp = dir.join(format!(
-            ".{}.tmp-{}",
-            name.to_string_lossy(),
-            std::process::id()
-        ));
         let json = serde_json::to_vec(self)
             .map_err(|e| Error::Runtime(format!("cannot encode the DE state: {e}")))?;
-        let written = (|| {
-            let mut f = File::create(&tmp)?;
-            f.write_all(&json)?;
-            f.sync_all()
-        })();
-        if let Err(e) = written.and_then(|()| fs::rename(&tmp, path)) {
-            // The temporary file is garbage either way; its removal error would hide the cause.
-            let _ = fs::remove_file(&tmp);
-            return Err(Error::io(path, e));
-        }
-        // The rename is durable only once the folder entry is; not every platform can open a
-        // folder for syncing, and the data itself is already safe, so this is best effort.
-        if let Ok(d) = File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
+        write_atomic(path, &json)
     }
 
     /// Reads a state written by [`DeState::save_atomic`].

@@ -8,9 +8,9 @@ use serde::Serialize;
 
 use crate::experiment::adapt::{AdaptComparison, AdaptSettings, RetuneRecord, Showing};
 use crate::numerics::error::{Error, Result};
+use crate::numerics::fs::write_atomic;
 use crate::report::figures::write_runs;
 use crate::report::plot::{write_gains, GainAxis, GainPoint, GainSeries, Series};
-use crate::report::summary::write_atomic;
 use crate::report::tune::write_trajectory;
 use crate::scenario::Scenario;
 

@@ -1,9 +1,6 @@
 //! The run summary (docs/model.md §9): J, its terms, feasibility, the docs/model.md §6 metrics and the context a
 //! reader needs to interpret them (scenario, ship, propeller, dt, conventions).
 
-use std::io::Write;
-use std::path::Path;
-
 use serde::Serialize;
 
 use crate::model::cost::CostSummary;
@@ -155,23 +152,4 @@ impl RunSummary {
         line("backend", self.backend.clone());
         s
     }
-}
-
-/// Writes `text` to `path` atomically (temporary file in the same folder, then rename), so a
-/// killed run never leaves a half-written file.
-pub fn write_atomic(path: &Path, text: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp"));
-    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    f.write_all(text).map_err(|e| Error::io(&tmp, e))?;
-    f.sync_all().map_err(|e| Error::io(&tmp, e))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }

@@ -328,3 +328,76 @@ fn ensemble_tune_writes_the_out_of_sample_report() {
     assert_eq!(bad.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Run folders written before the experiment layer existed (`tests/data/run-v1/`: a plain and
+/// a robust tune of 2 generations, NP 8, 60 s, by commit a07f1a3) still resume: their
+/// `config.toml` loads, their checkpoint's digest matches, and 2 more generations end exactly
+/// where an uninterrupted 4-generation run of today's binary ends.
+#[test]
+fn run_folders_of_the_previous_format_resume() {
+    let root = crate::common::repo_root().join("tests/data/run-v1");
+    for (case, extra) in [
+        ("plain", &[][..]),
+        ("ensemble", &["--ensemble", "2", "--out-of-sample", "2"][..]),
+    ] {
+        let dir = temp_dir(&format!("resume-v1-{case}"));
+        let folder = dir.join("run");
+        std::fs::create_dir_all(&folder).unwrap();
+        for f in ["config.toml", "checkpoint.json"] {
+            std::fs::copy(root.join(case).join(f), folder.join(f)).unwrap();
+        }
+        let config = folder.join("config.toml");
+        let mut resume = vec![
+            "tune",
+            "--scenario",
+            config.to_str().unwrap(),
+            "--resume",
+            folder.to_str().unwrap(),
+            "--generations",
+            "4",
+            "--backend",
+            "cpu",
+            "--no-plots",
+            "--json",
+        ];
+        if case == "ensemble" {
+            resume.extend(["--out-of-sample", "2"]);
+        }
+        let resumed = detune(&resume);
+        assert_eq!(
+            resumed.status.code(),
+            Some(0),
+            "{case}: {}",
+            String::from_utf8_lossy(&resumed.stderr)
+        );
+        let straight_dir = dir.join("straight");
+        let mut straight = vec![
+            "tune",
+            "--scenario",
+            "paper-circle",
+            "--duration",
+            "60",
+            "--pop",
+            "8",
+            "--generations",
+            "4",
+            "--backend",
+            "cpu",
+            "--no-plots",
+            "--json",
+            "--out",
+            straight_dir.to_str().unwrap(),
+        ];
+        straight.extend(extra);
+        let straight = detune(&straight);
+        assert_eq!(straight.status.code(), Some(0), "{case}");
+        let (a, b) = (
+            crate::common::json_stdout(&resumed),
+            crate::common::json_stdout(&straight),
+        );
+        for key in ["J", "backend_J", "gains", "evaluations", "generations"] {
+            assert_eq!(a[key], b[key], "{case}: {key}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -5,7 +5,7 @@ use std::path::Path;
 use super::{ensure_dir, print_stdout};
 use crate::app::cli::{ManeuverCommand, ManeuverCommon};
 use crate::numerics::error::{Error, Result};
-use crate::report::summary::write_atomic;
+use crate::numerics::fs::write_atomic;
 use crate::sim::maneuver::{
     turning_run, zigzag_run, ManeuverSeries, TurningOptions, ZigzagOptions,
 };

@@ -5,7 +5,8 @@ use super::{ensure_dir, print_stdout};
 use crate::app::cli::SimulateArgs;
 use crate::app::config::{parse_gains, scenario_from_args};
 use crate::numerics::error::{Error, Result};
-use crate::report::summary::{write_atomic, RunSummary};
+use crate::numerics::fs::write_atomic;
+use crate::report::summary::RunSummary;
 use crate::sim::Trajectory;
 
 /// Runs `detune simulate`.

@@ -11,8 +11,8 @@ use crate::experiment::robust::{compare_out_of_sample, default_members};
 use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, TuneState, CHECKPOINT};
 use crate::numerics::error::{Error, Result};
+use crate::numerics::fs::write_atomic;
 use crate::report::figures::write_tune_figures;
-use crate::report::summary::write_atomic;
 use crate::report::tune::{robust_json, robust_table, write_tune_files, TuneSummary};
 
 /// Runs `detune tune` (or `compare`, which prints the side-by-side table).

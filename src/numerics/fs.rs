@@ -1,0 +1,43 @@
+//! The one way detune writes a file: atomically, so that a crash or a full disk at any moment
+//! leaves either the old file or the new one, and never a temporary behind.
+
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::Path;
+
+use super::error::{Error, Result};
+
+/// Writes `bytes` to `path`: a temporary file in the same folder (same file system, so the
+/// rename is atomic; its name carries the process id, so two processes never share one),
+/// flushed to disk, renamed over `path`, then the folder flushed. On any error the temporary
+/// file is removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| Error::Invalid(format!("`{}` does not name a file", path.display())))?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let written = (|| {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written.and_then(|()| fs::rename(&tmp, path)) {
+        // The temporary file is garbage either way; its removal error would hide the cause.
+        let _ = fs::remove_file(&tmp);
+        return Err(Error::io(path, e));
+    }
+    // The rename is durable only once the folder entry is; not every platform can open a
+    // folder for syncing, and the data itself is already safe, so this is best effort.
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
