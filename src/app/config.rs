@@ -25,8 +25,16 @@ pub fn scenario_or(args: &ScenarioArgs, default: &str) -> Result<Scenario> {
     Ok(experiment_or(args, default)?.0)
 }
 
-/// As [`scenario_or`], with the file's `[de]` table.
-pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, Option<DeSettings>)> {
+/// The experiment file's tables beside its scenario.
+pub struct FileTables {
+    /// `[de]`.
+    pub de: Option<DeSettings>,
+    /// `[ensemble]`.
+    pub ensemble: Option<EnsembleSpec>,
+}
+
+/// As [`scenario_or`], with the file's `[de]` and `[ensemble]` tables.
+pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, FileTables)> {
     let (file, base) = ExperimentSpec::load(args.scenario.as_deref().unwrap_or(default))?;
     let mut spec = file.scenario;
     if let Some(d) = args.duration {
@@ -56,7 +64,11 @@ pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, Op
         }
         None => None,
     };
-    Ok((Scenario::resolve(spec, ship, base.as_deref())?, file.de))
+    let tables = FileTables {
+        de: file.de,
+        ensemble: file.ensemble,
+    };
+    Ok((Scenario::resolve(spec, ship, base.as_deref())?, tables))
 }
 
 /// Parses `--gains k0,k1,k2,k3,k4,k5`.
@@ -134,8 +146,8 @@ pub fn overlay_de(mut s: DeSettings, args: &DeFlags) -> Result<DeSettings> {
 
 /// The ensemble of a tune: the scenario's `[ensemble]` table with the flags on top; `None`
 /// without members.
-pub fn ensemble_spec(sc: &Scenario, args: &TuneArgs) -> Result<Option<EnsembleSpec>> {
-    let mut e = sc.spec.ensemble.clone().unwrap_or_default();
+pub fn ensemble_spec(file: Option<EnsembleSpec>, args: &TuneArgs) -> Result<Option<EnsembleSpec>> {
+    let mut e = file.unwrap_or_default();
     if let Some(n) = args.ensemble {
         if n == 0 {
             return Err(Error::field("--ensemble", n, "1 to 4096 members"));

@@ -1,6 +1,7 @@
-//! The experiment file: a scenario plus the optimiser's settings. A scenario file may carry a
-//! `[de]` table; the scenario layer sets it apart unread and this layer parses it, so the
-//! scenario knows nothing of the optimiser while the file format stays one TOML file.
+//! The experiment file: a scenario plus what an experiment does with it — the optimiser's
+//! settings (`[de]`) and the ensemble of seas of a robust tune (`[ensemble]`). The scenario
+//! layer sets those tables apart unread and this layer parses them, so a scenario knows
+//! neither while the file format stays one TOML file.
 
 use std::path::{Path, PathBuf};
 
@@ -8,53 +9,68 @@ use serde::{Deserialize, Serialize};
 
 use crate::de::DeSettings;
 use crate::numerics::error::{Error, Result};
+use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::{load_scenario, ScenarioSpec};
 
 /// The top-level tables of a scenario file that belong to the experiment, not the scenario.
-const EXPERIMENT_TABLES: &[&str] = &["de"];
+const EXPERIMENT_TABLES: &[&str] = &["ensemble", "de"];
 
-/// A scenario and the DE settings a file gives for it.
+/// A scenario and the DE settings and ensemble a file gives for it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExperimentSpec {
-    /// The scenario (its `[ensemble]` table included).
+    /// The scenario.
     pub scenario: ScenarioSpec,
+    /// The file's `[ensemble]` table: the seas of a robust tune (absent or 0 members: tune on
+    /// the scenario's own sea).
+    pub ensemble: Option<EnsembleSpec>,
     /// The file's `[de]` table (absent: the defaults, overridden by flags).
     pub de: Option<DeSettings>,
 }
 
+/// The experiment's tables, in the order files have always had them.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct DeTable {
-    de: DeSettings,
+struct Tables {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    ensemble: Option<EnsembleSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    de: Option<DeSettings>,
 }
 
 impl ExperimentSpec {
-    /// Loads `--scenario`: a built-in name or a TOML file, with its `[de]` table if any.
-    /// Returns the folder that relative ship paths are resolved against too.
+    /// Loads `--scenario`: a built-in name or a TOML file, with its `[ensemble]` and `[de]`
+    /// tables if any (the ensemble checked). Returns the folder that relative ship paths are
+    /// resolved against too.
     pub fn load(name_or_path: &str) -> Result<(Self, Option<PathBuf>)> {
         let (scenario, apart, base) = load_scenario(name_or_path, EXPERIMENT_TABLES)?;
-        let de = match apart.get("de") {
-            None => None,
-            Some(_) => {
-                let t: DeTable = apart.try_into().map_err(|e| Error::Parse {
-                    path: Path::new(name_or_path).to_path_buf(),
-                    message: format!("[de]: {e}"),
-                })?;
-                Some(t.de)
-            }
+        let tables: Tables = apart.try_into().map_err(|e| Error::Parse {
+            path: Path::new(name_or_path).to_path_buf(),
+            message: format!("[ensemble] or [de]: {e}"),
+        })?;
+        if let Some(e) = &tables.ensemble {
+            e.validate()?;
+        }
+        let file = ExperimentSpec {
+            scenario,
+            ensemble: tables.ensemble,
+            de: tables.de,
         };
-        Ok((ExperimentSpec { scenario, de }, base))
+        Ok((file, base))
     }
 
-    /// The file as TOML: the scenario, then the `[de]` table (round-trips through
+    /// The file as TOML: the scenario, then `[ensemble]` and `[de]` (round-trips through
     /// [`ExperimentSpec::load`]).
     pub fn to_toml(&self) -> Result<String> {
         let mut text = self.scenario.to_toml()?;
-        if let Some(de) = &self.de {
-            let table = toml::to_string(&DeTable { de: de.clone() })
-                .map_err(|e| Error::Runtime(format!("cannot write TOML: {e}")))?;
+        let tables = Tables {
+            ensemble: self.ensemble.clone(),
+            de: self.de.clone(),
+        };
+        let tables = toml::to_string(&tables)
+            .map_err(|e| Error::Runtime(format!("cannot write TOML: {e}")))?;
+        if !tables.is_empty() {
             text.push('\n');
-            text.push_str(&table);
+            text.push_str(&tables);
         }
         Ok(text)
     }

@@ -251,9 +251,6 @@ pub struct ScenarioSpec {
     /// Changes of the sea along the voyage, in time order (`[[changes]]` tables).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub changes: Vec<DisturbanceChange>,
-    /// Disturbance ensemble for robust tuning (absent or 0 members: tune on this sea alone).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ensemble: Option<crate::scenario::ensemble::EnsembleSpec>,
 }
 
 fn default_ship() -> String {
@@ -324,7 +321,6 @@ impl ScenarioSpec {
             simulation: SimulationSpec::default(),
             cost: CostSpec::default(),
             changes,
-            ensemble: None,
         })
     }
 
@@ -562,9 +558,6 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
         ));
     }
 
-    if let Some(e) = &s.ensemble {
-        e.validate()?;
-    }
     let c = &s.controller;
     in_range("controller.epsilon", c.epsilon, 0.0, 1.0, "rad/s")?;
     validate_bounds(&c.lower, &c.upper)?;
@@ -681,7 +674,14 @@ pub fn validate_bounds(lower: &[f64; 6], upper: &[f64; 6]) -> Result<()> {
 /// ensemble of a robust tune as its last table and no DE table. Frozen: run folders written by
 /// earlier versions hash the same text, so their checkpoints resume.
 pub fn digest_text(spec: &ScenarioSpec, ensemble: Option<&EnsembleSpec>) -> Result<String> {
-    let mut spec = spec.clone();
-    spec.ensemble = ensemble.cloned();
-    spec.to_toml()
+    /// The layout the digest was defined on: the scenario's tables, then `[ensemble]`.
+    #[derive(Serialize)]
+    struct DigestV1<'a> {
+        #[serde(flatten)]
+        spec: &'a ScenarioSpec,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        ensemble: Option<&'a EnsembleSpec>,
+    }
+    toml::to_string(&DigestV1 { spec, ensemble })
+        .map_err(|e| Error::Runtime(format!("cannot write TOML: {e}")))
 }

@@ -17,20 +17,19 @@ use crate::report::tune::{robust_json, robust_table, write_tune_files, TuneSumma
 
 /// Runs `detune tune` (or `compare`, which prints the side-by-side table).
 pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
-    let (sc, file_de) = experiment_or(&args.scenario, DEFAULT_SCENARIO)?;
-    let settings = de_settings(file_de, args)?;
+    let (sc, file) = experiment_or(&args.scenario, DEFAULT_SCENARIO)?;
+    let settings = de_settings(file.de, args)?;
     crate::experiment::ismc_bounds(&sc.spec.controller)?;
-    let ensemble = ensemble_spec(&sc, args)?;
+    let ensemble = ensemble_spec(file.ensemble, args)?;
     if let Some(n) = args.out_of_sample {
         if !(1..=4096).contains(&n) {
             return Err(Error::field("--out-of-sample", n, "1 to 4096 members"));
         }
     }
     if args.print_config {
-        let mut scenario = sc.spec.clone();
-        scenario.ensemble = ensemble;
         let file = ExperimentSpec {
-            scenario,
+            scenario: sc.spec.clone(),
+            ensemble,
             de: Some(settings),
         };
         return print_stdout(&file.to_toml()?);
@@ -66,10 +65,9 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         (None, None) => default_run_dir(command, &sc.spec.name, settings.seed),
     };
     ensure_dir(&dir)?;
-    let mut scenario = sc.spec.clone();
-    scenario.ensemble = inputs.ensemble.clone();
     let config = ExperimentSpec {
-        scenario,
+        scenario: sc.spec.clone(),
+        ensemble: inputs.ensemble.clone(),
         de: Some(settings.clone()),
     };
     write_atomic(&dir.join("config.toml"), config.to_toml()?.as_bytes())?;
