@@ -577,7 +577,7 @@ pub fn peak_gflops(threads: usize) -> Result<(f64, f64)> {
 }
 
 /// Operations of the model at the [`Real`] level (every call of the physics code), from a
-/// counting [`Real`] ([`Tally`]); transcendental calls count once each.
+/// counting [`Real`] ([`CountedOps`]); transcendental calls count once each.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct OpCounts {
     /// Additions.
@@ -674,7 +674,7 @@ fn tally(f: impl FnOnce(&mut OpCounts)) {
 /// An `f64` that counts every [`Real`] operation done on it (per thread), to count the
 /// operations of the model from its own code.
 #[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
-pub struct Tally(pub f64);
+pub struct CountedOps(pub f64);
 
 /// One more operation of a kind.
 fn bump(count: &mut f64) {
@@ -683,11 +683,11 @@ fn bump(count: &mut f64) {
 
 macro_rules! tally_binop {
     ($tr:ident, $f:ident, $field:ident, $op:tt) => {
-        impl $tr for Tally {
-            type Output = Tally;
-            fn $f(self, o: Tally) -> Tally {
+        impl $tr for CountedOps {
+            type Output = CountedOps;
+            fn $f(self, o: CountedOps) -> CountedOps {
                 tally(|c| bump(&mut c.$field));
-                Tally(self.0 $op o.0)
+                CountedOps(self.0 $op o.0)
             }
         }
     };
@@ -697,77 +697,77 @@ tally_binop!(Sub, sub, sub, -);
 tally_binop!(Mul, mul, mul, *);
 tally_binop!(Div, div, div, /);
 
-impl Neg for Tally {
-    type Output = Tally;
-    fn neg(self) -> Tally {
+impl Neg for CountedOps {
+    type Output = CountedOps;
+    fn neg(self) -> CountedOps {
         tally(|c| c.neg += 1.0);
-        Tally(-self.0)
+        CountedOps(-self.0)
     }
 }
-impl AddAssign for Tally {
-    fn add_assign(&mut self, o: Tally) {
+impl AddAssign for CountedOps {
+    fn add_assign(&mut self, o: CountedOps) {
         *self = *self + o;
     }
 }
-impl SubAssign for Tally {
-    fn sub_assign(&mut self, o: Tally) {
+impl SubAssign for CountedOps {
+    fn sub_assign(&mut self, o: CountedOps) {
         *self = *self - o;
     }
 }
-impl MulAssign for Tally {
-    fn mul_assign(&mut self, o: Tally) {
+impl MulAssign for CountedOps {
+    fn mul_assign(&mut self, o: CountedOps) {
         *self = *self * o;
     }
 }
 
-impl Real for Tally {
+impl Real for CountedOps {
     type Mask = bool;
     fn from_f64(x: f64) -> Self {
-        Tally(x)
+        CountedOps(x)
     }
     fn mul_add(self, a: Self, b: Self) -> Self {
         tally(|c| c.fma += 1.0);
-        Tally(self.0.mul_add(a.0, b.0))
+        CountedOps(self.0.mul_add(a.0, b.0))
     }
     fn flip_sign(self) -> Self {
         -self
     }
     fn sqrt(self) -> Self {
         tally(|c| c.sqrt += 1.0);
-        Tally(self.0.sqrt())
+        CountedOps(self.0.sqrt())
     }
     fn sin_cos(self) -> (Self, Self) {
         tally(|c| c.sin_cos += 1.0);
         let (s, c) = self.0.sin_cos();
-        (Tally(s), Tally(c))
+        (CountedOps(s), CountedOps(c))
     }
     fn atan2(self, x: Self) -> Self {
         tally(|c| c.atan2 += 1.0);
-        Tally(self.0.atan2(x.0))
+        CountedOps(self.0.atan2(x.0))
     }
     fn exp(self) -> Self {
         tally(|c| c.exp += 1.0);
-        Tally(self.0.exp())
+        CountedOps(self.0.exp())
     }
     fn tanh(self) -> Self {
         tally(|c| c.tanh += 1.0);
-        Tally(self.0.tanh())
+        CountedOps(self.0.tanh())
     }
     fn abs(self) -> Self {
         tally(|c| c.abs_floor_min_max += 1.0);
-        Tally(self.0.abs())
+        CountedOps(self.0.abs())
     }
     fn floor(self) -> Self {
         tally(|c| c.abs_floor_min_max += 1.0);
-        Tally(self.0.floor())
+        CountedOps(self.0.floor())
     }
     fn min(self, o: Self) -> Self {
         tally(|c| c.abs_floor_min_max += 1.0);
-        Tally(self.0.min(o.0))
+        CountedOps(self.0.min(o.0))
     }
     fn max(self, o: Self) -> Self {
         tally(|c| c.abs_floor_min_max += 1.0);
-        Tally(self.0.max(o.0))
+        CountedOps(self.0.max(o.0))
     }
     fn gt(self, o: Self) -> bool {
         tally(|c| c.compare += 1.0);
@@ -801,8 +801,8 @@ impl Real for Tally {
 /// after 2N/3 are weighted by how many steps fall on each side. The model is branch-free, so the
 /// counts do not depend on the state.
 pub fn count_instance_step(scenario: &Scenario) -> Result<OpCounts> {
-    let p = SimParams::<Tally>::new(scenario)?;
-    let gains = scenario.spec.controller.baseline_gains.map(Tally);
+    let p = SimParams::<CountedOps>::new(scenario)?;
+    let gains = scenario.spec.controller.baseline_gains.map(CountedOps);
     let leg = &p.legs[0];
     let n = p.steps;
     let count_at = |k: usize| {

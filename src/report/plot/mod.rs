@@ -44,7 +44,7 @@ pub use data::{FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, Ser
 use figures::{ErrorsFigure, FitnessFigure, GainsFigure, Panel, RudderFigure, TrajectoryFigure};
 use prepare::{
     bounds_of, exact_span, finite, has_finite, include_zero, min_max_decimate, no_data, padded,
-    reference_path, series_legend, thin, time_curves, with_no_data, Bounds, Curve, GAIN_LABELS,
+    reference_path, series_legend, thin, time_curves, with_no_data, DataRange, Curve, GAIN_LABELS,
     MAX_TIME_POINTS, MAX_XY_POINTS,
 };
 use render::{fmt_plain, write_figure};
@@ -194,7 +194,7 @@ pub fn write_errors(dir: &Path, scenario: &str, series: &[Series<'_>]) -> Result
     // One error may be all NaN while the other is not; its panel then shows a default range.
     let value_bounds = |curves: &[Curve]| {
         bounds_of(curves.iter().map(|c| c.points.as_slice()))
-            .map_or(Bounds { lo: -1.0, hi: 1.0 }, |b| b.1)
+            .map_or(DataRange { lo: -1.0, hi: 1.0 }, |b| b.1)
     };
     let (ye_b, phi_b) = (value_bounds(&y_e), value_bounds(&phi_e));
     let fig = ErrorsFigure {
@@ -233,7 +233,7 @@ pub fn write_rudder(
     let delta = time_curves(series, |r| r.delta_deg);
     let (t, d) = bounds_of(delta.iter().map(|c| c.points.as_slice()))
         .ok_or_else(|| no_data(RUDDER, series.is_empty()))?;
-    let d = Bounds {
+    let d = DataRange {
         lo: d.lo.min(-max_rudder_deg),
         hi: d.hi.max(max_rudder_deg),
     };
@@ -276,7 +276,7 @@ pub fn write_gains(
                 })
                 .collect();
             let y = bounds_of(curves.iter().map(|c| c.points.as_slice()))
-                .map_or(Bounds { lo: 0.0, hi: 1.0 }, |b| b.1);
+                .map_or(DataRange { lo: 0.0, hi: 1.0 }, |b| b.1);
             Panel {
                 y_range: padded(y, 0.08),
                 y_desc: GAIN_LABELS[k],

@@ -41,7 +41,7 @@ impl Curve {
 
 /// Finite extent of some values.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Bounds {
+pub(super) struct DataRange {
     pub(super) lo: f64,
     pub(super) hi: f64,
 }
@@ -57,20 +57,20 @@ pub(super) fn has_finite(points: &[(f64, f64)]) -> bool {
 /// The x and y extents of all finite points, or `None` when there is none.
 pub(super) fn bounds_of<'p>(
     sets: impl IntoIterator<Item = &'p [(f64, f64)]>,
-) -> Option<(Bounds, Bounds)> {
-    let mut out: Option<(Bounds, Bounds)> = None;
+) -> Option<(DataRange, DataRange)> {
+    let mut out: Option<(DataRange, DataRange)> = None;
     for &(x, y) in sets.into_iter().flatten() {
         if !(x.is_finite() && y.is_finite()) {
             continue;
         }
         out = Some(match out {
-            None => (Bounds { lo: x, hi: x }, Bounds { lo: y, hi: y }),
+            None => (DataRange { lo: x, hi: x }, DataRange { lo: y, hi: y }),
             Some((bx, by)) => (
-                Bounds {
+                DataRange {
                     lo: bx.lo.min(x),
                     hi: bx.hi.max(x),
                 },
-                Bounds {
+                DataRange {
                     lo: by.lo.min(y),
                     hi: by.hi.max(y),
                 },
@@ -81,7 +81,7 @@ pub(super) fn bounds_of<'p>(
 }
 
 /// `b` widened by `frac` of its span on each side; a single value gets a visible range.
-pub(super) fn padded(b: Bounds, frac: f64) -> Range<f64> {
+pub(super) fn padded(b: DataRange, frac: f64) -> Range<f64> {
     let span = b.hi - b.lo;
     if span > 1e-12 * b.hi.abs().max(b.lo.abs()) && span > 0.0 {
         (b.lo - frac * span)..(b.hi + frac * span)
@@ -93,7 +93,7 @@ pub(super) fn padded(b: Bounds, frac: f64) -> Range<f64> {
 
 /// A time or generation axis: exactly the recorded span, so the curves start and end at the
 /// frame; ±1 around a single value.
-pub(super) fn exact_span(b: Bounds) -> Range<f64> {
+pub(super) fn exact_span(b: DataRange) -> Range<f64> {
     if b.hi > b.lo {
         b.lo..b.hi
     } else {
@@ -102,8 +102,8 @@ pub(super) fn exact_span(b: Bounds) -> Range<f64> {
 }
 
 /// Error axes keep zero in view: "how far from zero" is what the reader looks for.
-pub(super) fn include_zero(b: Bounds) -> Bounds {
-    Bounds {
+pub(super) fn include_zero(b: DataRange) -> DataRange {
+    DataRange {
         lo: b.lo.min(0.0),
         hi: b.hi.max(0.0),
     }
@@ -231,12 +231,12 @@ pub(super) fn reference_path(
     path.legs::<f64>()?;
     let track_points = || tracks.iter().flatten().copied().filter(|p| finite(*p));
     // Along-track extent of the tracks on the line through `p` (north, east) heading `h` [rad].
-    let along = |p: [f64; 2], h: f64| -> Option<Bounds> {
+    let along = |p: [f64; 2], h: f64| -> Option<DataRange> {
         let (s, c) = h.sin_cos();
         track_points()
             .map(|(e, n)| (n - p[0]) * c + (e - p[1]) * s)
             .fold(None, |b, d| {
-                Some(b.map_or(Bounds { lo: d, hi: d }, |b: Bounds| Bounds {
+                Some(b.map_or(DataRange { lo: d, hi: d }, |b: DataRange| DataRange {
                     lo: b.lo.min(d),
                     hi: b.hi.max(d),
                 }))
@@ -264,7 +264,7 @@ pub(super) fn reference_path(
             heading_deg,
         } => {
             let h = heading_deg.to_radians();
-            let b = along(*point_m, h).unwrap_or(Bounds { lo: 0.0, hi: 0.0 });
+            let b = along(*point_m, h).unwrap_or(DataRange { lo: 0.0, hi: 0.0 });
             let pad = (0.05 * (b.hi - b.lo)).max(50.0);
             (
                 vec![at(*point_m, h, b.lo - pad), at(*point_m, h, b.hi + pad)],
