@@ -4,6 +4,7 @@
 #   scripts/same-results.sh OLD_BINARY NEW_BINARY [OUT_DIR]
 set -euo pipefail
 old=$1 new=$2 out=${3:-$(mktemp -d)}
+mkdir -p "$out"
 cd "$(dirname "$0")/.."
 strip() { # drop what depends on timing, threads or folders
   python3 - "$1" <<'PY'

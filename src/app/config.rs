@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use crate::app::cli::{DeFlags, ScenarioArgs, TuneArgs};
 use crate::de::{DeSettings, Init, Strategy};
 use crate::experiment::spec::ExperimentSpec;
+use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::{EnsembleSpec, Statistic};
 use crate::scenario::load_ship;
@@ -72,12 +73,12 @@ pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, Fi
 }
 
 /// Parses `--gains k0,k1,k2,k3,k4,k5`.
-pub fn parse_gains(text: &str) -> Result<[f64; 6]> {
+pub fn parse_gains(text: &str) -> Result<Gains> {
     parse_gains_flag("--gains", text)
 }
 
 /// Parses six comma-separated gains given with `flag`.
-pub fn parse_gains_flag(flag: &str, text: &str) -> Result<[f64; 6]> {
+pub fn parse_gains_flag(flag: &str, text: &str) -> Result<Gains> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != 6 {
         return Err(Error::field(
@@ -95,6 +96,7 @@ pub fn parse_gains_flag(flag: &str, text: &str) -> Result<[f64; 6]> {
             .parse::<f64>()
             .map_err(|_| Error::field(format!("{flag} k{i}"), p, "a number"))?;
     }
+    let k = Gains(k);
     validate_gains(flag, &k)?;
     Ok(k)
 }

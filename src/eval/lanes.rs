@@ -19,7 +19,7 @@
 use rayon::prelude::*;
 
 use crate::eval::GENES;
-use crate::model::control::Gains;
+use crate::model::control::GainVector;
 use crate::model::cost::{CostAccumulator, CostSummary};
 use crate::model::path::{next_leg, Leg};
 use crate::numerics::real::{Lanes, Mask, Real, Scalar};
@@ -85,7 +85,12 @@ impl<V: Lanes> LaneRun<V> {
     /// Runs every lane to the end of the scenario, or until no lane is alive. `path` holds the
     /// path legs in the lane precision (`p.legs` lane by lane), for the per-lane gather and leg
     /// switch.
-    pub fn finish(&mut self, p: &SimParams<V>, path: &LanePath<'_, V::Elem>, gains: &Gains<V>) {
+    pub fn finish(
+        &mut self,
+        p: &SimParams<V>,
+        path: &LanePath<'_, V::Elem>,
+        gains: &GainVector<V>,
+    ) {
         self.advance(p, path, gains, usize::MAX);
     }
 
@@ -94,7 +99,7 @@ impl<V: Lanes> LaneRun<V> {
         &mut self,
         p: &SimParams<V>,
         path: &LanePath<'_, V::Elem>,
-        gains: &Gains<V>,
+        gains: &GainVector<V>,
         max_steps: usize,
     ) {
         let single_leg = p.legs.len() == 1;
@@ -224,7 +229,7 @@ fn evaluate_segments<'p, V: Lanes>(
 }
 
 /// Per-lane gains: lane `l` of gene `g` is `rows[l][g]`, converted to the lane precision.
-pub fn lane_gains<V: Lanes>(rows: impl Fn(usize) -> [f64; 6]) -> Gains<V> {
+pub fn lane_gains<V: Lanes>(rows: impl Fn(usize) -> [f64; 6]) -> GainVector<V> {
     let rows: Vec<[f64; 6]> = (0..V::LANES).map(rows).collect();
     std::array::from_fn(|g| V::from_fn(|l| <V::Elem as Real>::from_f64(rows[l][g])))
 }

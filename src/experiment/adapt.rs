@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
 use crate::eval::{Counted, Horizon, HorizonEvaluator, GENES};
+use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
 use crate::model::env::Disturbances;
 use crate::numerics::count;
@@ -117,7 +118,7 @@ pub struct RetuneRecord {
     /// Simulated time of the snapshot [s].
     pub t_s: f64,
     /// Gains applied from here to the next re-tune.
-    pub gains: [f64; 6],
+    pub gains: Gains,
     /// Their J over the horizon, on the optimiser's model.
     #[serde(rename = "horizon_J")]
     pub horizon_j: f64,
@@ -270,12 +271,12 @@ pub fn adapt_on(
             }
             None => de.include_baseline = true,
         }
-        let mut opt = Optimizer::new(de, bounds.clone(), Some(&baseline))?;
+        let mut opt = Optimizer::new(de, bounds.clone(), Some(baseline.as_genome()))?;
         let result = {
             let mut counted = Counted::new(&mut *horizon);
             opt.run(&mut counted, &mut NoObserver, None)?
         };
-        let gains: [f64; 6] = std::array::from_fn(|i| result.best_genome[i]);
+        let gains = Gains(std::array::from_fn(|i| result.best_genome[i]));
         let best_index = opt
             .population()
             .chunks_exact(GENES)
@@ -352,9 +353,9 @@ pub struct AdaptComparison {
     /// The receding-horizon run.
     pub adaptive: AdaptResult,
     /// The offline-tuned gains (given, or tuned on the whole voyage).
-    pub offline_gains: [f64; 6],
+    pub offline_gains: Gains,
     /// The scenario's baseline gains.
-    pub baseline_gains: [f64; 6],
+    pub baseline_gains: Gains,
     /// The voyage under the baseline gains.
     pub baseline_trajectory: Trajectory,
     /// The voyage under the offline gains.
@@ -372,7 +373,7 @@ pub fn compare_adaptive(
     sc: &Scenario,
     settings: &AdaptSettings,
     horizon: &mut dyn Horizon,
-    offline: Option<[f64; 6]>,
+    offline: Option<Gains>,
     offline_de: &DeSettings,
     progress: impl FnMut(&RetuneRecord),
 ) -> Result<AdaptComparison> {

@@ -15,6 +15,7 @@ use std::path::Path;
 use crate::de::{Bounds, DeResult, DeSettings, DeState, NoObserver, Observer, Optimizer};
 use crate::eval::{Counted, Evaluator};
 use crate::model::control::ismc::ORDERED_GAINS;
+use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
 use crate::numerics::error::Result;
 use crate::scenario::{validate_bounds, ControllerSpec, Scenario};
@@ -59,7 +60,10 @@ pub fn optimizer(
     let baseline = sc.spec.controller.baseline_gains;
     match start {
         Start::Fresh { digest } => {
-            Ok(Optimizer::new(settings.clone(), bounds, Some(&baseline))?.with_digest(digest))
+            Ok(
+                Optimizer::new(settings.clone(), bounds, Some(baseline.as_genome()))?
+                    .with_digest(digest),
+            )
         }
         Start::Resume { digest, state } => {
             Optimizer::resume(settings.clone(), bounds, &digest, *state)
@@ -84,7 +88,7 @@ pub fn tune_gains(
     sc: &Scenario,
     settings: &DeSettings,
     evaluator: &mut dyn Evaluator,
-) -> Result<[f64; 6]> {
+) -> Result<Gains> {
     let start = Start::Fresh {
         digest: String::new(),
     };
@@ -94,7 +98,7 @@ pub fn tune_gains(
         &mut NoObserver,
         None,
     )?;
-    Ok(std::array::from_fn(|i| r.best_genome[i]))
+    tune::gains_of(&r.best_genome)
 }
 
 /// A run's cost is what DE optimises: J, and Deb's feasibility and violation.

@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use crate::de::DeSettings;
 use crate::eval::{Backend, CpuEnsemble, MemberEvaluator};
+use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::{EnsembleSpec, Spread};
 use crate::scenario::Scenario;
@@ -19,7 +20,7 @@ pub struct OutOfSample {
     /// `robust-tuned`, `single-scenario-tuned` or `baseline`.
     pub label: &'static str,
     /// The gains.
-    pub gains: [f64; 6],
+    pub gains: Gains,
     /// Spread of J over the members.
     #[serde(rename = "J")]
     pub j: Spread,
@@ -76,12 +77,12 @@ pub fn compare_out_of_sample(
     let fresh_seed = ensemble.seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
     eprintln!("robust: scoring three gain vectors over {members} fresh seas (seed {fresh_seed})");
     let seas = ensemble.draw(sc, members, fresh_seed)?;
-    let candidates: [(&'static str, [f64; 6]); 3] = [
+    let candidates: [(&'static str, Gains); 3] = [
         ("robust-tuned", gains_of(robust_genome)?),
         ("single-scenario-tuned", single),
         ("baseline", sc.spec.controller.baseline_gains),
     ];
-    let genomes: Vec<f64> = candidates.iter().flat_map(|(_, g)| *g).collect();
+    let genomes: Vec<f64> = candidates.iter().flat_map(|(_, g)| g.0).collect();
     // Scored on the f64 reference whatever backend tuned.
     let per_member = CpuEnsemble::<f64>::new(&seas, threads)?.evaluate_members(&genomes)?;
     let results = candidates

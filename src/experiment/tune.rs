@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use crate::de::{DeResult, DeSettings, DeState, Observer, Optimizer};
 use crate::eval::{Backend, Evaluator};
+use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::EnsembleSpec;
@@ -141,13 +142,13 @@ pub fn run_digest(sc: &Scenario, backend: &str, ensemble: Option<&EnsembleSpec>)
 #[derive(Debug, Clone)]
 pub struct ReferenceRuns {
     /// The tuned gains.
-    pub best_gains: [f64; 6],
+    pub best_gains: Gains,
     /// Their cost.
     pub best: CostSummary,
     /// Their time series.
     pub best_trajectory: Trajectory,
     /// The scenario's baseline gains.
-    pub baseline_gains: [f64; 6],
+    pub baseline_gains: Gains,
     /// Their cost.
     pub baseline: CostSummary,
     /// Their time series.
@@ -174,8 +175,8 @@ pub fn reference_runs(sc: &Scenario, best_genome: &[f64]) -> Result<ReferenceRun
 }
 
 /// The ISMC gains of a DE genome.
-pub fn gains_of(genome: &[f64]) -> Result<[f64; 6]> {
-    <[f64; 6]>::try_from(genome).map_err(|_| {
+pub fn gains_of(genome: &[f64]) -> Result<Gains> {
+    Gains::from_genome(genome).ok_or_else(|| {
         Error::Invalid(format!(
             "a genome of {} genes is not an ISMC gain vector (6 genes)",
             genome.len()

@@ -7,11 +7,12 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::experiment::adapt::{AdaptComparison, AdaptSettings, RetuneRecord, Showing};
+use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
+use crate::report::csv::{gains_rows, write_table, write_trajectory, GAINS_HEADER};
 use crate::report::figures::write_runs;
 use crate::report::plot::{write_gains, GainAxis, GainPoint, GainSeries, Series};
-use crate::report::tune::write_trajectory;
 use crate::scenario::Scenario;
 
 /// `summary.json` of an adapt run.
@@ -22,8 +23,8 @@ pub struct AdaptSummary<'a> {
     backend: &'a str,
     first_change_s: Option<f64>,
     settings: &'a AdaptSettings,
-    offline_gains: [f64; 6],
-    baseline_gains: [f64; 6],
+    offline_gains: Gains,
+    baseline_gains: Gains,
     runs: &'a [Showing],
     retunes: &'a [RetuneRecord],
     mean_real_time_factor: f64,
@@ -54,26 +55,11 @@ pub fn write_adapt_files(
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
     write_atomic(&dir.join("summary.json"), json.as_bytes())?;
-    let mut gains_csv =
-        String::from("t_s,k0,k1,k2,k3,k4,k5,horizon_J,horizon_feasible,wall_s,real_time_factor\n");
-    for r in &result.retunes {
-        let g = r.gains;
-        gains_csv.push_str(&format!(
-            "{:.2},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.9e},{},{:.4},{:.2}\n",
-            r.t_s,
-            g[0],
-            g[1],
-            g[2],
-            g[3],
-            g[4],
-            g[5],
-            r.horizon_j,
-            r.horizon_feasible,
-            r.wall_s,
-            r.real_time_factor
-        ));
-    }
-    write_atomic(&dir.join("gains.csv"), gains_csv.as_bytes())?;
+    write_table(
+        &dir.join("gains.csv"),
+        GAINS_HEADER,
+        gains_rows(&result.retunes),
+    )?;
     write_trajectory(dir, "trajectory.csv", &result.trajectory)?;
     write_trajectory(dir, "baseline_trajectory.csv", &c.baseline_trajectory)?;
     write_trajectory(dir, "offline_trajectory.csv", &c.offline_trajectory)?;
@@ -125,7 +111,7 @@ pub fn write_adapt_figures(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> Re
             ]
         })
         .collect();
-    let constant = |g: [f64; 6]| {
+    let constant = |g: Gains| {
         vec![
             GainPoint { x: 0.0, gains: g },
             GainPoint { x: end, gains: g },

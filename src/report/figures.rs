@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use crate::experiment::tune::TuneResult;
+use crate::model::control::Gains;
 use crate::numerics::error::Result;
 use crate::report::plot::{
     write_fitness, write_gains, write_run_figures, FitnessPoint, FitnessSeries, GainAxis,
@@ -67,7 +68,7 @@ pub fn write_tune_figures(
         .iter()
         .map(|h| GainPoint {
             x: h.generation as f64,
-            gains: std::array::from_fn(|i| h.best_genome[i]),
+            gains: Gains(std::array::from_fn(|i| h.best_genome[i])),
         })
         .collect();
     write_gains(

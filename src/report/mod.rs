@@ -8,6 +8,7 @@
 //! on the machine.
 
 pub mod adapt;
+pub mod csv;
 pub mod figures;
 pub mod plot;
 pub mod summary;

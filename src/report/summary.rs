@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::Scenario;
@@ -19,7 +20,7 @@ pub struct RunSummary {
     #[serde(flatten)]
     pub cost: CostSummary,
     /// Gains k0..k5.
-    pub gains: [f64; 6],
+    pub gains: Gains,
     /// Propeller rate [rps].
     pub propeller_rps: f64,
     /// RK4 step [s].
@@ -44,7 +45,7 @@ pub struct RunSummary {
 
 impl RunSummary {
     /// Bundles a cost summary with its context.
-    pub fn new(sc: &Scenario, gains: [f64; 6], cost: CostSummary, backend: &str) -> Self {
+    pub fn new(sc: &Scenario, gains: Gains, cost: CostSummary, backend: &str) -> Self {
         RunSummary {
             cost,
             gains,

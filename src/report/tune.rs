@@ -6,15 +6,16 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::de::{DeSettings, GenerationStats, StopReason};
+use crate::de::{DeSettings, StopReason};
 use crate::experiment::robust::RobustComparison;
 use crate::experiment::tune::{ReferenceRuns, Tuned};
+use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
+use crate::report::csv::{history_rows, write_table, write_trajectory, HISTORY_HEADER};
 use crate::report::summary::RunSummary;
 use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::Scenario;
-use crate::sim::Trajectory;
 
 /// What `summary.json` of a tune holds beyond the run summary of the best gains.
 #[derive(Debug, Serialize)]
@@ -137,21 +138,14 @@ pub fn write_tune_files(
 ) -> Result<String> {
     let json = summary.to_json()?;
     write_atomic(&dir.join("summary.json"), json.as_bytes())?;
-    write_atomic(
+    write_table(
         &dir.join("history.csv"),
-        history_csv(&tuned.result.history).as_bytes(),
+        HISTORY_HEADER,
+        history_rows(&tuned.result.history),
     )?;
     write_trajectory(dir, "trajectory.csv", &runs.best_trajectory)?;
     write_trajectory(dir, "baseline_trajectory.csv", &runs.baseline_trajectory)?;
     Ok(json)
-}
-
-/// Writes one trajectory as `dir/name` (CSV).
-pub fn write_trajectory(dir: &Path, name: &str, t: &Trajectory) -> Result<()> {
-    let mut buf = Vec::new();
-    t.write_csv(&mut buf)
-        .map_err(|e| Error::io(&dir.join(name), e))?;
-    write_atomic(&dir.join(name), &buf)
 }
 
 /// `robust.json` of a robust tune, every object's keys in alphabetical order (through a JSON
@@ -194,36 +188,6 @@ pub fn robust_table(c: &RobustComparison) -> String {
         ));
     }
     text
-}
-
-/// `history.csv`: one row per generation.
-pub fn history_csv(history: &[GenerationStats]) -> String {
-    let mut s = String::from(
-        "generation,best_J,mean_feasible_J,feasible,population,best_feasible,k0,k1,k2,k3,k4,k5,evaluations,trials_s,evaluate_s,select_s\n",
-    );
-    for h in history {
-        let g = &h.best_genome;
-        s.push_str(&format!(
-            "{},{:.9e},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{},{:.6},{:.6},{:.6}\n",
-            h.generation,
-            h.best_j,
-            h.mean_feasible_j.map_or(String::new(), |m| format!("{m:.9e}")),
-            h.feasible,
-            h.population,
-            h.best_feasible,
-            g[0],
-            g[1],
-            g[2],
-            g[3],
-            g[4],
-            g[5],
-            h.evaluations,
-            h.timing.trials_s,
-            h.timing.evaluate_s,
-            h.timing.select_s
-        ));
-    }
-    s
 }
 
 /// The paper's comparison, baseline ISMC vs DE-ISMC, one metric per row.
@@ -311,7 +275,7 @@ pub fn comparison_table(base: &RunSummary, best: &RunSummary) -> String {
     for (name, x, y) in rows {
         s.push_str(&format!("{name:<36} {x:>16} {y:>16}\n"));
     }
-    let fmt_gains = |g: &[f64; 6]| {
+    let fmt_gains = |g: &Gains| {
         g.iter()
             .map(|k| format!("{k:.4e}"))
             .collect::<Vec<_>>()

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::model::control::Gains;
 use crate::model::cost::{ChatterPenalty, MAX_CHATTER_WINDOW};
 use crate::model::env::{Current, Disturbances, Waves, Wind};
 use crate::model::path::PathSpec;
@@ -120,7 +121,7 @@ pub struct ControllerSpec {
     /// ε of the reaching law δ̇_c = −k5 σ4 − ε tanh σ4 [rad/s]; paper: 0.001.
     pub epsilon: f64,
     /// Hand-tuned "ISMC" gains k0..k5 (units: 1/m, m/s, rad/s, 1/s, 1/s², s).
-    pub baseline_gains: [f64; 6],
+    pub baseline_gains: Gains,
     /// Lower DE bounds of k0..k5.
     pub lower: [f64; 6],
     /// Upper DE bounds of k0..k5.
@@ -131,7 +132,7 @@ impl Default for ControllerSpec {
     fn default() -> Self {
         ControllerSpec {
             epsilon: 0.001,
-            baseline_gains: [0.0015, 8.0, 0.005, 0.002, 0.4, 20.0],
+            baseline_gains: Gains([0.0015, 8.0, 0.005, 0.002, 0.4, 20.0]),
             lower: [5e-4, 1.0, 0.002, 5e-4, 0.05, 5.0],
             upper: [5e-3, 15.0, 0.01, 0.02, 1.0, 200.0],
         }
@@ -614,7 +615,7 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
 }
 
 /// Checks a gain vector: every gain finite and > 0, and k3 ≤ k4 (docs/model.md §4).
-pub fn validate_gains(field: &str, k: &[f64; 6]) -> Result<()> {
+pub fn validate_gains(field: &str, k: &Gains) -> Result<()> {
     for (i, &g) in k.iter().enumerate() {
         if !(g.is_finite() && g > 0.0) {
             return Err(Error::field(
@@ -624,7 +625,7 @@ pub fn validate_gains(field: &str, k: &[f64; 6]) -> Result<()> {
             ));
         }
     }
-    if k[3] > k[4] {
+    if k.k3() > k.k4() {
         return Err(Error::field(
             format!("{field}[3] (k3)"),
             k[3],

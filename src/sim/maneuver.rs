@@ -280,37 +280,6 @@ pub struct ManeuverSeries {
     pub samples: Vec<ManeuverSample>,
 }
 
-impl ManeuverSeries {
-    /// The CSV header (units in the names; angles in degrees).
-    pub const CSV_HEADER: &'static str = "t_s,x_m,y_m,psi_deg,u_ms,v_ms,r_degs,delta_deg";
-
-    /// Writes every `stride`-th sample (1 = every step; 0 is read as 1) as CSV, the last
-    /// sample always included.
-    pub fn write_csv<W: std::io::Write>(&self, mut w: W, stride: usize) -> std::io::Result<()> {
-        writeln!(w, "{}", Self::CSV_HEADER)?;
-        let stride = stride.max(1);
-        let last = self.samples.len().saturating_sub(1);
-        for (i, s) in self.samples.iter().enumerate() {
-            if i % stride != 0 && i != last {
-                continue;
-            }
-            writeln!(
-                w,
-                "{:.3},{:.3},{:.3},{:.5},{:.6},{:.6},{:.6},{:.5}",
-                s.t,
-                s.x,
-                s.y,
-                s.psi.to_degrees(),
-                s.u,
-                s.v,
-                s.r.to_degrees(),
-                s.delta.to_degrees()
-            )?;
-        }
-        Ok(())
-    }
-}
-
 /// A turning circle: its measures and its time series.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TurningRun {
@@ -873,29 +842,6 @@ mod tests {
         short.run_length_s = Some(100.0);
         let msg = turning(&ship, &short).unwrap_err().to_string();
         assert!(msg.contains("run_length_s"), "{msg}");
-    }
-
-    #[test]
-    fn csv_keeps_every_stride_th_sample_and_the_last() {
-        let sample = |t: f64| ManeuverSample {
-            t,
-            x: 0.0,
-            y: 0.0,
-            psi: 0.0,
-            u: 1.0,
-            v: 0.0,
-            r: 0.0,
-            delta: 0.0,
-        };
-        let series = ManeuverSeries {
-            samples: (0..5).map(|k| sample(f64::from(k))).collect(),
-        };
-        let mut out = Vec::new();
-        series.write_csv(&mut out, 3).unwrap();
-        let text = String::from_utf8(out).unwrap();
-        let times: Vec<&str> = text.lines().skip(1).map(|l| &l[..5]).collect();
-        assert_eq!(text.lines().next(), Some(ManeuverSeries::CSV_HEADER));
-        assert_eq!(times, ["0.000", "3.000", "4.000"]);
     }
 
     #[test]

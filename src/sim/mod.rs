@@ -12,7 +12,9 @@
 pub mod maneuver;
 pub mod voyage;
 
-use crate::model::control::{ismc_rudder_rate, steering_gear, Gains, IsmcOutput, SteeringConsts};
+use crate::model::control::{
+    ismc_rudder_rate, steering_gear, GainVector, Gains, IsmcOutput, SteeringConsts,
+};
 use crate::model::cost::{CostAccumulator, CostConsts, CostSample, CostSummary};
 use crate::model::env::{wave_forces, wind_forces, EnvConsts};
 use crate::model::path::{error_rates, next_leg, path_errors, Leg, PathErrors};
@@ -203,7 +205,7 @@ pub struct ClosedLoop<T> {
 pub fn closed_loop_rhs<T: Real>(
     p: &SimParams<T>,
     leg: &Leg<T>,
-    gains: &Gains<T>,
+    gains: &GainVector<T>,
     s: &State<T>,
     t: T,
 ) -> ClosedLoop<T> {
@@ -235,7 +237,7 @@ pub fn closed_loop_rhs<T: Real>(
 pub fn rk4_step<T: Real>(
     p: &SimParams<T>,
     leg: &Leg<T>,
-    gains: &Gains<T>,
+    gains: &GainVector<T>,
     s: &State<T>,
     k: usize,
 ) -> State<T> {
@@ -298,7 +300,7 @@ pub struct StepRecord<T> {
     /// Chattering measure M after step k [deg].
     pub chatter: T,
     /// Gains in force during the step.
-    pub gains: Gains<T>,
+    pub gains: GainVector<T>,
 }
 
 /// Receives a run's samples. Cost-only runs use [`NoSink`], which compiles the diagnostics
@@ -385,7 +387,7 @@ impl<T: Scalar> Run<T> {
         self.step < p.steps && self.cost.alive
     }
 
-    fn emit<S: Sink<T>>(&self, p: &SimParams<T>, gains: &Gains<T>, sink: &mut S) {
+    fn emit<S: Sink<T>>(&self, p: &SimParams<T>, gains: &GainVector<T>, sink: &mut S) {
         let t = T::from_f64(self.step as f64) * p.dt;
         let out = closed_loop_rhs(p, &p.legs[self.leg], gains, &self.state, t);
         sink.record(&StepRecord {
@@ -403,7 +405,7 @@ impl<T: Scalar> Run<T> {
     pub fn advance<S: Sink<T>>(
         &mut self,
         p: &SimParams<T>,
-        gains: &Gains<T>,
+        gains: &GainVector<T>,
         max_steps: usize,
         sink: &mut S,
     ) {
@@ -432,7 +434,7 @@ impl<T: Scalar> Run<T> {
 /// Runs one controller over the whole scenario and returns its cost summary.
 pub fn simulate<T: Scalar, S: Sink<T>>(
     p: &SimParams<T>,
-    gains: &Gains<T>,
+    gains: &GainVector<T>,
     sink: &mut S,
 ) -> CostSummary {
     let mut run = Run::start(p);
@@ -475,7 +477,7 @@ pub struct TrajectoryRow {
     /// Chattering measure M [deg].
     pub chatter_deg: f64,
     /// Gains k0..k5.
-    pub gains: [f64; 6],
+    pub gains: Gains,
 }
 
 impl<T: Scalar> Sink<T> for Trajectory {
@@ -495,27 +497,7 @@ impl<T: Scalar> Sink<T> for Trajectory {
             phi_e_deg: rec.errors.phi_e.to_f64().to_degrees(),
             sigma: rec.control.sigma.map(Scalar::to_f64),
             chatter_deg: rec.chatter.to_f64(),
-            gains: rec.gains.map(Scalar::to_f64),
+            gains: Gains(rec.gains.map(Scalar::to_f64)),
         });
-    }
-}
-
-impl Trajectory {
-    /// The CSV header (units in the names).
-    pub const CSV_HEADER: &'static str = "t_s,x_m,y_m,psi_deg,u_ms,v_ms,r_degs,delta_deg,ye_m,phie_deg,sigma1_ms,sigma2_rad,sigma3_rads,sigma4_rads2,M_deg,k0,k1,k2,k3,k4,k5";
-
-    /// Writes the series as CSV.
-    pub fn write_csv<W: std::io::Write>(&self, mut w: W) -> std::io::Result<()> {
-        writeln!(w, "{}", Self::CSV_HEADER)?;
-        for r in &self.rows {
-            writeln!(
-                w,
-                "{:.2},{:.3},{:.3},{:.5},{:.6},{:.6},{:.6},{:.5},{:.4},{:.5},{:.6e},{:.6e},{:.6e},{:.6e},{:.5},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
-                r.t, r.x, r.y, r.psi_deg, r.u, r.v, r.r_degs, r.delta_deg, r.y_e, r.phi_e_deg,
-                r.sigma[0], r.sigma[1], r.sigma[2], r.sigma[3], r.chatter_deg,
-                r.gains[0], r.gains[1], r.gains[2], r.gains[3], r.gains[4], r.gains[5]
-            )?;
-        }
-        Ok(())
     }
 }

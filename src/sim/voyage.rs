@@ -4,7 +4,7 @@
 //! the controller integrator and the chattering window continue exactly through a change.
 //! The change time is uniform across a batch, so switching costs nothing per step.
 
-use crate::model::control::Gains;
+use crate::model::control::GainVector;
 use crate::model::cost::CostSummary;
 use crate::numerics::real::{Real, Scalar};
 use crate::sim::{Run, SimParams, Sink};
@@ -56,7 +56,7 @@ impl<T: Scalar> Voyage<T> {
     pub fn advance<S: Sink<T>>(
         &self,
         run: &mut Run<T>,
-        gains: &Gains<T>,
+        gains: &GainVector<T>,
         max_steps: usize,
         sink: &mut S,
     ) {
@@ -71,7 +71,7 @@ impl<T: Scalar> Voyage<T> {
     }
 
     /// One controller over the whole voyage.
-    pub fn simulate<S: Sink<T>>(&self, gains: &Gains<T>, sink: &mut S) -> CostSummary {
+    pub fn simulate<S: Sink<T>>(&self, gains: &GainVector<T>, sink: &mut S) -> CostSummary {
         let p = self.first();
         let mut run = Run::start(p);
         self.advance(&mut run, gains, usize::MAX, sink);

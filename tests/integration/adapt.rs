@@ -46,7 +46,7 @@ fn horizon_cost_is_the_mean_over_the_horizon() {
     voyage.advance(&mut run, &g, s0, &mut NoSink);
     let mut eval = HorizonEvaluator::<f64>::new(p.clone(), &run, h, 1).unwrap();
     let mut counted = Counted::new(&mut eval as &mut dyn Evaluator);
-    let got = counted.evaluate(&g).unwrap()[0];
+    let got = counted.evaluate(g.as_genome()).unwrap()[0];
 
     let l = sc.spec.cost.lambda;
     let m_bar = sc.spec.cost.chatter_target_deg;
@@ -181,7 +181,7 @@ fn cpu_horizons_retarget_and_agree_across_precisions() {
     let mut f32_re = HorizonEvaluator::<f32>::for_scenario(&sc, 1).unwrap();
     f32_re.retarget(&p, &run, h).unwrap();
     assert!(f32_re.describe().starts_with("cpu-f32 horizon"));
-    let score = |e: &mut dyn Evaluator| Counted::new(e).evaluate(&g).unwrap()[0];
+    let score = |e: &mut dyn Evaluator| Counted::new(e).evaluate(g.as_genome()).unwrap()[0];
     let (a, b, c) = (score(&mut f64_new), score(&mut f64_re), score(&mut f32_re));
     assert_eq!(a, b);
     assert_eq!(c.steps_run, h);

@@ -307,9 +307,9 @@ fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
             seed: 5,
             ..DeSettings::default()
         };
-        let mut opt = Optimizer::new(s, bounds.clone(), Some(&baseline)).unwrap();
+        let mut opt = Optimizer::new(s, bounds.clone(), Some(baseline.as_genome())).unwrap();
         opt.initialize(&mut eval).unwrap();
-        assert_eq!(bits(&opt.population()[..6]), bits(&baseline));
+        assert_eq!(bits(&opt.population()[..6]), bits(baseline.as_genome()));
         let baseline_cost = opt.costs()[0];
         let r = opt.run(&mut eval, &mut NoObserver, None).unwrap();
         assert!(!deb_worse(&r.best, &baseline_cost));

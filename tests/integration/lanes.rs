@@ -313,7 +313,7 @@ fn polyline_lanes_switch_legs_on_their_own() {
     let sc = crate::common::polyline_scenario(1200.0);
     let c = &sc.spec.controller;
     let mut rng = TestRng(4);
-    let mut rows: Vec<[f64; 6]> = vec![c.baseline_gains];
+    let mut rows: Vec<[f64; 6]> = vec![c.baseline_gains.0];
     rows.extend((0..3).map(|_| rng.gains_in(&c.lower, &c.upper)));
     let p = SimParams::<f64x4>::new(&sc).unwrap();
     let scalar = SimParams::<f64>::new(&sc).unwrap();

@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use detune::model::control::Gains;
 use detune::model::path::{PathSpec, TurnDirection};
 use detune::report::plot::{
     self, FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, Series,
@@ -85,9 +86,9 @@ fn gain_history(baseline: &[f64; 6]) -> Vec<GainPoint> {
             let wobble = 1.0 + 0.15 * (f64::from(g) * 1.3).sin() * (1.0 - w);
             GainPoint {
                 x: f64::from(g),
-                gains: std::array::from_fn(|k| {
+                gains: Gains(std::array::from_fn(|k| {
                     (baseline[k] + w * (TUNED[k] - baseline[k])) * wobble
-                }),
+                })),
             }
         })
         .collect()
@@ -314,7 +315,7 @@ fn empty_and_nan_data_give_an_error_or_a_plot_never_a_panic() {
         phi_e_deg: f64::NAN,
         sigma: [f64::NAN; 4],
         chatter_deg: f64::NAN,
-        gains: [f64::NAN; 6],
+        gains: Gains([f64::NAN; 6]),
     };
     let all_nan = Trajectory {
         rows: vec![nan_row; 50],
@@ -368,7 +369,7 @@ fn empty_and_nan_data_give_an_error_or_a_plot_never_a_panic() {
                     },
                     y_e: v(5.0 * (-t / 80.0).exp()),
                     phi_e_deg: f64::NAN,
-                    gains: [v(0.001), 5.0, 0.003, 0.001, 0.2, v(t)],
+                    gains: Gains([v(0.001), 5.0, 0.003, 0.001, 0.2, v(t)]),
                     ..nan_row
                 }
             })

@@ -6,6 +6,7 @@ use super::{ensure_dir, print_stdout};
 use crate::app::cli::{ManeuverCommand, ManeuverCommon};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
+use crate::report::csv::{maneuver_rows, write_table, MANEUVER_HEADER};
 use crate::sim::maneuver::{
     turning_run, zigzag_run, ManeuverSeries, TurningOptions, ZigzagOptions,
 };
@@ -91,9 +92,5 @@ pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
 }
 
 fn write_series(series: &ManeuverSeries, path: &Path) -> Result<()> {
-    let mut buf = Vec::new();
-    series
-        .write_csv(&mut buf, 1)
-        .map_err(|e| Error::io(path, e))?;
-    write_atomic(path, &buf)
+    write_table(path, MANEUVER_HEADER, maneuver_rows(series, 1))
 }

@@ -4,8 +4,9 @@
 use super::{ensure_dir, print_stdout};
 use crate::app::cli::SimulateArgs;
 use crate::app::config::{parse_gains, scenario_from_args};
-use crate::numerics::error::{Error, Result};
+use crate::numerics::error::Result;
 use crate::numerics::fs::write_atomic;
+use crate::report::csv::write_trajectory;
 use crate::report::summary::RunSummary;
 use crate::sim::Trajectory;
 
@@ -25,18 +26,14 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
             let mut eval = crate::eval::Backend::from(choice).batch(&sc, 0)?;
             let name = eval.describe();
             let mut counted = crate::eval::Counted::new(eval.as_mut());
-            (counted.evaluate(&gains)?[0], name)
+            (counted.evaluate(gains.as_genome())?[0], name)
         }
     };
     let summary = RunSummary::new(&sc, gains, cost, &backend);
     if let Some(dir) = &args.out {
         ensure_dir(dir)?;
         write_atomic(&dir.join("summary.json"), summary.to_json()?.as_bytes())?;
-        let mut csv = Vec::new();
-        trajectory
-            .write_csv(&mut csv)
-            .map_err(|e| Error::io(&dir.join("trajectory.csv"), e))?;
-        write_atomic(&dir.join("trajectory.csv"), &csv)?;
+        write_trajectory(dir, "trajectory.csv", &trajectory)?;
         if !args.no_plots {
             let label = if args.gains.is_some() {
                 "ISMC (given gains)"

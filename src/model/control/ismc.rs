@@ -15,6 +15,8 @@
 //! at the current state (the controller is given measured accelerations, paper eq. 18).
 //! sech² x is formed as 1 − tanh² x.
 
+use serde::{Deserialize, Serialize};
+
 use crate::model::path::{ErrorRates, PathErrors};
 use crate::numerics::real::{Mask, Real};
 
@@ -25,8 +27,68 @@ pub const ORDERED_GAINS: (usize, usize) = (3, 4);
 /// Names of the six gains, in genome order.
 pub const GAIN_NAMES: [&str; 6] = ["k0", "k1", "k2", "k3", "k4", "k5"];
 
-/// Controller gains k0..k5 (units in the module doc).
-pub type Gains<T> = [T; 6];
+/// Controller gains k0..k5 in the working precision, as the loop uses them (units in the
+/// module doc).
+pub type GainVector<T> = [T; 6];
+
+/// The ISMC's gains k0..k5 as files, reports and users give them (f64, units in the module
+/// doc). Serialised as the plain array `[k0, k1, k2, k3, k4, k5]`; it derefs to that array, so
+/// the loop takes `&gains` where it takes a [`GainVector<f64>`]. DE sees plain rows of genes
+/// and turns them into gains at its edge.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct Gains(pub [f64; 6]);
+
+impl Gains {
+    /// The gains of a genome of exactly six genes; `None` for another length.
+    pub fn from_genome(genome: &[f64]) -> Option<Self> {
+        <[f64; 6]>::try_from(genome).ok().map(Gains)
+    }
+
+    /// The gains as a genome: the plain row of genes DE and the batch evaluators see.
+    pub fn as_genome(&self) -> &[f64] {
+        &self.0
+    }
+
+    /// k0: the slope of the cross-track guidance [1/m].
+    pub fn k0(&self) -> f64 {
+        self.0[0]
+    }
+    /// k1: the cross-track approach speed [m/s].
+    pub fn k1(&self) -> f64 {
+        self.0[1]
+    }
+    /// k2: the integral gain of the heading surface, the largest heading rate asked for
+    /// [rad/s].
+    pub fn k2(&self) -> f64 {
+        self.0[2]
+    }
+    /// k3: the heading surface's gain [1/s] (k3 ≤ k4).
+    pub fn k3(&self) -> f64 {
+        self.0[3]
+    }
+    /// k4: the rate surface's gain [1/s²].
+    pub fn k4(&self) -> f64 {
+        self.0[4]
+    }
+    /// k5: the reaching-law gain [s].
+    pub fn k5(&self) -> f64 {
+        self.0[5]
+    }
+}
+
+impl std::ops::Deref for Gains {
+    type Target = [f64; 6];
+    fn deref(&self) -> &[f64; 6] {
+        &self.0
+    }
+}
+
+impl From<[f64; 6]> for Gains {
+    fn from(k: [f64; 6]) -> Self {
+        Gains(k)
+    }
+}
 
 /// What the controller computes at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,7 +107,7 @@ pub struct IsmcOutput<T> {
 /// `yaw_acc` (ṙ) and the integrator state `integ` (I).
 #[inline(always)]
 pub fn ismc_rudder_rate<T: Real>(
-    k: &Gains<T>,
+    k: &GainVector<T>,
     epsilon: T,
     e: &PathErrors<T>,
     rates: &ErrorRates<T>,

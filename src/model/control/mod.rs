@@ -2,4 +2,6 @@
 
 pub mod ismc;
 
-pub use ismc::{ismc_rudder_rate, steering_gear, Gains, IsmcOutput, SteeringConsts, GAIN_NAMES};
+pub use ismc::{
+    ismc_rudder_rate, steering_gear, GainVector, Gains, IsmcOutput, SteeringConsts, GAIN_NAMES,
+};

@@ -1,6 +1,7 @@
 //! What callers hand in: borrowed, plotters-free views of their runs and histories, so a
 //! command can pass its trajectories and DE records as they are and needs no plotting types.
 
+use crate::model::control::Gains;
 use crate::sim::Trajectory;
 
 /// One labelled closed-loop run, e.g. `Series { label: "ISMC (baseline)", traj: &baseline }`.
@@ -38,7 +39,7 @@ pub struct GainPoint {
     /// Generation (offline tuning) or time t [s] (online re-tuning); see [`GainAxis`].
     pub x: f64,
     /// k0 [1/m], k1 [m/s], k2 [rad/s], k3 [1/s], k4 [1/s²], k5 [s].
-    pub gains: [f64; 6],
+    pub gains: Gains,
 }
 
 impl GainPoint {

@@ -44,7 +44,7 @@ pub use data::{FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, Ser
 use figures::{ErrorsFigure, FitnessFigure, GainsFigure, Panel, RudderFigure, TrajectoryFigure};
 use prepare::{
     bounds_of, exact_span, finite, has_finite, include_zero, min_max_decimate, no_data, padded,
-    reference_path, series_legend, thin, time_curves, with_no_data, DataRange, Curve, GAIN_LABELS,
+    reference_path, series_legend, thin, time_curves, with_no_data, Curve, DataRange, GAIN_LABELS,
     MAX_TIME_POINTS, MAX_XY_POINTS,
 };
 use render::{fmt_plain, write_figure};

@@ -236,10 +236,12 @@ pub(super) fn reference_path(
         track_points()
             .map(|(e, n)| (n - p[0]) * c + (e - p[1]) * s)
             .fold(None, |b, d| {
-                Some(b.map_or(DataRange { lo: d, hi: d }, |b: DataRange| DataRange {
-                    lo: b.lo.min(d),
-                    hi: b.hi.max(d),
-                }))
+                Some(
+                    b.map_or(DataRange { lo: d, hi: d }, |b: DataRange| DataRange {
+                        lo: b.lo.min(d),
+                        hi: b.hi.max(d),
+                    }),
+                )
             })
     };
     let at = |p: [f64; 2], h: f64, d: f64| (p[1] + d * h.sin(), p[0] + d * h.cos());

@@ -476,8 +476,12 @@ fn de_on_the_gpu_matches_de_on_the_cpu() {
     let bounds = detune::experiment::ismc_bounds(&sc.spec.controller).unwrap();
     let baseline = sc.spec.controller.baseline_gains;
     let run = |eval: &mut dyn Evaluator| {
-        let mut opt =
-            detune::de::Optimizer::new(settings.clone(), bounds.clone(), Some(&baseline)).unwrap();
+        let mut opt = detune::de::Optimizer::new(
+            settings.clone(),
+            bounds.clone(),
+            Some(baseline.as_genome()),
+        )
+        .unwrap();
         let mut counted = detune::eval::Counted::new(eval);
         opt.run(&mut counted, &mut detune::de::NoObserver, None)
             .unwrap()
