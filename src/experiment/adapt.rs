@@ -76,7 +76,7 @@ impl AdaptSettings {
     /// Checks ranges against the scenario's step and length.
     pub fn validate(&self, sc: &Scenario) -> Result<()> {
         let dt = sc.spec.simulation.dt_s;
-        let duration = sc.steps() as f64 * dt;
+        let duration = sc.run_length_s();
         if !(self.retune_every_s.is_finite()
             && self.retune_every_s >= dt
             && self.retune_every_s <= duration)

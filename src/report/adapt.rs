@@ -91,7 +91,7 @@ pub fn write_adapt_figures(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> Re
             },
         ],
     )?;
-    let end = sc.steps() as f64 * sc.spec.simulation.dt_s;
+    let end = sc.run_length_s();
     // The gains hold from one re-tune to the next: draw them as steps.
     let adaptive: Vec<GainPoint> = result
         .retunes
@@ -148,7 +148,7 @@ pub fn adapt_table(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> String {
     let mut text = format!(
         "{} ({} s, dt {} s; sea change at {})\n{:<32}",
         sc.spec.name,
-        sc.steps() as f64 * sc.spec.simulation.dt_s,
+        sc.run_length_s(),
         sc.spec.simulation.dt_s,
         change.map_or("none".into(), |c| format!("{c} s")),
         ""

@@ -51,7 +51,7 @@ impl RunSummary {
             gains,
             propeller_rps: sc.propeller_rps,
             dt_s: sc.spec.simulation.dt_s,
-            duration_s: sc.steps() as f64 * sc.spec.simulation.dt_s,
+            duration_s: sc.run_length_s(),
             scenario: sc.spec.name.clone(),
             ship: sc.ship.name.clone(),
             ship_note: sc.ship.note.clone(),

@@ -481,6 +481,11 @@ impl Scenario {
         steps_of(&self.spec.simulation)
     }
 
+    /// Simulated length of a run, N·dt [s] (the duration rounded to whole steps).
+    pub fn run_length_s(&self) -> f64 {
+        self.steps() as f64 * self.spec.simulation.dt_s
+    }
+
     /// Initial speed U0 = √(u0² + v0²) [m/s].
     pub fn initial_speed(&self) -> f64 {
         let u0 = self.spec.initial.speed_kn * KNOT;
