@@ -56,3 +56,16 @@ impl Score for Fitness {
         self.violation
     }
 }
+
+/// A borrowed objective is an objective, so a caller keeps its own after a run.
+impl<O: Objective + ?Sized> Objective for &mut O {
+    type Score = O::Score;
+
+    fn describe(&self) -> String {
+        (**self).describe()
+    }
+
+    fn evaluate(&mut self, genomes: &[f64]) -> Result<Vec<Self::Score>> {
+        (**self).evaluate(genomes)
+    }
+}

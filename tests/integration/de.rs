@@ -6,15 +6,13 @@ use std::path::PathBuf;
 use detune::de::{
     Bounds, DeSettings, GenerationStats, Init, NoObserver, Observer, StopReason, Strategy,
 };
-use detune::eval::{Counted, CpuEvaluator, Evaluator};
-use detune::model::cost::CostSummary;
-use detune::scenario::{Scenario, ScenarioSpec};
+use detune::de::{Fitness, Objective};
 use detune::{Error, Result};
 
-// The optimiser over the simulator's score type, which the analytic problems report too.
-type DeResult = detune::de::DeResult<CostSummary>;
-type DeState = detune::de::DeState<CostSummary>;
-type Optimizer = detune::de::Optimizer<CostSummary>;
+// DE on its own: analytic objectives that report the plainest score, no ship anywhere.
+type DeResult = detune::de::DeResult<Fitness>;
+type DeState = detune::de::DeState<Fitness>;
+type Optimizer = detune::de::Optimizer<Fitness>;
 
 /// J and violation (> 0 means infeasible) of a genome.
 type Problem = fn(&[f64]) -> (f64, f64);
@@ -40,32 +38,32 @@ impl Analytic {
     }
 }
 
-impl Evaluator for Analytic {
+impl Objective for Analytic {
+    type Score = Fitness;
+
     fn describe(&self) -> String {
         "analytic".into()
     }
 
-    fn genes(&self) -> usize {
-        self.genes
-    }
-
-    fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
-        self.batches.push(out.len());
-        for (g, o) in genomes.chunks_exact(self.genes).zip(out) {
-            if let Some(b) = &self.bounds {
-                if !b.contains(g) {
-                    self.outside.push(g.to_vec());
+    fn evaluate(&mut self, genomes: &[f64]) -> Result<Vec<Fitness>> {
+        let out: Vec<Fitness> = genomes
+            .chunks_exact(self.genes)
+            .map(|g| {
+                if let Some(b) = &self.bounds {
+                    if !b.contains(g) {
+                        self.outside.push(g.to_vec());
+                    }
                 }
-            }
-            let (j, v) = (self.problem)(g);
-            *o = CostSummary {
-                j,
-                feasible: v <= 0.0,
-                violation: v.max(0.0),
-                ..CostSummary::default()
-            };
-        }
-        Ok(())
+                let (j, v) = (self.problem)(g);
+                Fitness {
+                    j,
+                    feasible: v <= 0.0,
+                    violation: v.max(0.0),
+                }
+            })
+            .collect();
+        self.batches.push(out.len());
+        Ok(out)
     }
 }
 
@@ -116,16 +114,16 @@ fn settings(pop: usize, generations: usize, strategy: Strategy, seed: u64) -> De
 }
 
 fn run(s: DeSettings, bounds: &Bounds, baseline: Option<&[f64]>, eval: &mut Analytic) -> DeResult {
-    let mut counted = Counted::new(eval);
+    let mut counted = eval;
     let mut opt = Optimizer::new(s, bounds.clone(), baseline).unwrap();
     opt.run(&mut counted, &mut NoObserver, None).unwrap()
 }
 
-fn timeless(h: &[GenerationStats]) -> Vec<GenerationStats> {
+pub(crate) fn timeless(h: &[GenerationStats]) -> Vec<GenerationStats> {
     h.iter().map(GenerationStats::without_timing).collect()
 }
 
-fn bits(x: &[f64]) -> Vec<u64> {
+pub(crate) fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
 
@@ -288,46 +286,6 @@ fn de_same_seed_same_outcome() {
     }
 }
 
-/// The simulator on 1 and 2 threads gives the same tiny tune bit for bit (NP 8, 2 generations,
-/// 60 s of the paper circle), and the baseline gains are member 0.
-#[test]
-fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
-    let mut spec = ScenarioSpec::builtin("paper-circle").unwrap();
-    spec.simulation.duration_s = 60.0;
-    spec.cost.track_bound_after_s = 30.0;
-    let baseline = spec.controller.baseline_gains;
-    let sc = Scenario::resolve(spec, None, None).unwrap();
-    let bounds = detune::experiment::ismc_bounds(&sc.spec.controller).unwrap();
-    let tune = |threads| {
-        let mut cpu = CpuEvaluator::<f64>::new(&sc, threads).unwrap();
-        let mut eval = Counted::new(&mut cpu);
-        let s = DeSettings {
-            pop: 8,
-            generations: 2,
-            seed: 5,
-            ..DeSettings::default()
-        };
-        let mut opt = Optimizer::new(s, bounds.clone(), Some(baseline.as_genome())).unwrap();
-        opt.initialize(&mut eval).unwrap();
-        assert_eq!(bits(&opt.population()[..6]), bits(baseline.as_genome()));
-        let baseline_cost = opt.costs()[0];
-        let r = opt.run(&mut eval, &mut NoObserver, None).unwrap();
-        assert!(!deb_worse(&r.best, &baseline_cost));
-        (r, opt.state().unwrap())
-    };
-    let (one, s1) = tune(1);
-    let (two, s2) = tune(2);
-    assert_eq!(bits(&one.best_genome), bits(&two.best_genome));
-    assert_eq!(timeless(&one.history), timeless(&two.history));
-    assert_eq!(s1.costs, s2.costs);
-    assert_eq!(s1.population, s2.population);
-    assert_eq!(one.evaluations, 24);
-}
-
-fn deb_worse(a: &CostSummary, b: &CostSummary) -> bool {
-    detune::de::deb_better(b, a)
-}
-
 /// Checks that a resumed run equals the uninterrupted one: same history (wall times aside),
 /// population, costs, jDE parameters and generator position.
 fn assert_same_run(a: &DeState, b: &DeState, what: &str) {
@@ -357,7 +315,7 @@ fn de_checkpoint_resume_is_bit_identical() {
                 ..settings(10, 12, st, 21)
             };
             let mut full_eval = Analytic::new(d, problem, None);
-            let mut counted = Counted::new(&mut full_eval);
+            let mut counted = &mut full_eval;
             let mut full = Optimizer::new(s.clone(), b.clone(), None)
                 .unwrap()
                 .with_digest("abc");
@@ -367,7 +325,7 @@ fn de_checkpoint_resume_is_bit_identical() {
             for g in [0, 5] {
                 let path = scratch(&format!("resume-{st}-{d}-{g}"));
                 let mut eval = Analytic::new(d, problem, None);
-                let mut counted = Counted::new(&mut eval);
+                let mut counted = &mut eval;
                 let mut first = Optimizer::new(s.clone(), b.clone(), None)
                     .unwrap()
                     .with_digest("abc");
@@ -381,7 +339,7 @@ fn de_checkpoint_resume_is_bit_identical() {
                 let loaded = DeState::load(&path).unwrap();
                 let mut second = Optimizer::resume(s.clone(), b.clone(), "abc", loaded).unwrap();
                 let mut eval = Analytic::new(d, problem, None);
-                let mut counted = Counted::new(&mut eval);
+                let mut counted = &mut eval;
                 let r = second.run(&mut counted, &mut NoObserver, None).unwrap();
                 assert_eq!(
                     eval.batches.len(),
@@ -418,7 +376,7 @@ fn de_run_checkpoints_every_generation_and_can_be_extended() {
         );
     };
     let mut eval = Analytic::new(3, rosenbrock, None);
-    let mut counted = Counted::new(&mut eval);
+    let mut counted = &mut eval;
     let mut opt = Optimizer::new(s.clone(), b.clone(), None)
         .unwrap()
         .with_digest("d");
@@ -432,13 +390,13 @@ fn de_run_checkpoints_every_generation_and_can_be_extended() {
         ..s.clone()
     };
     let mut eval = Analytic::new(3, rosenbrock, None);
-    let mut counted = Counted::new(&mut eval);
+    let mut counted = &mut eval;
     let mut resumed = Optimizer::resume(longer.clone(), b.clone(), "d", on_disk).unwrap();
     let r = resumed.run(&mut counted, &mut NoObserver, None).unwrap();
     assert_eq!(r.generations, 9);
 
     let mut eval = Analytic::new(3, rosenbrock, None);
-    let mut counted = Counted::new(&mut eval);
+    let mut counted = &mut eval;
     let mut straight = Optimizer::new(longer, b, None).unwrap().with_digest("d");
     straight.run(&mut counted, &mut NoObserver, None).unwrap();
     assert_same_run(
@@ -456,7 +414,7 @@ fn de_resume_refuses_other_inputs() {
     let b = cube(2, -1.0, 1.0);
     let s = settings(6, 3, Strategy::Rand1Bin, 1);
     let mut eval = Analytic::new(2, sphere, None);
-    let mut counted = Counted::new(&mut eval);
+    let mut counted = &mut eval;
     let mut opt = Optimizer::new(s.clone(), b.clone(), None)
         .unwrap()
         .with_digest("ship-A");
@@ -542,7 +500,7 @@ fn de_baseline_is_member_zero_and_never_beaten_by_worse() {
             ..settings(10, 20, st, 8)
         };
         let mut eval = Analytic::new(4, rosenbrock, None);
-        let mut counted = Counted::new(&mut eval);
+        let mut counted = &mut eval;
         let mut opt = Optimizer::new(s.clone(), b.clone(), Some(&baseline)).unwrap();
         opt.initialize(&mut counted).unwrap();
         assert_eq!(&opt.population()[..4], &baseline);
@@ -551,7 +509,7 @@ fn de_baseline_is_member_zero_and_never_beaten_by_worse() {
         assert_eq!(r.best.j, 0.0);
 
         let mut eval = Analytic::new(4, rosenbrock, None);
-        let mut counted = Counted::new(&mut eval);
+        let mut counted = &mut eval;
         let s = DeSettings {
             include_baseline: false,
             ..s
@@ -582,7 +540,7 @@ fn de_warm_start_fills_the_first_rows() {
         ..settings(5, 3, Strategy::Rand1Bin, 0)
     };
     let mut eval = Analytic::new(3, sphere, Some(&b));
-    let mut counted = Counted::new(&mut eval);
+    let mut counted = &mut eval;
     let mut opt = Optimizer::new(s.clone(), b.clone(), Some(&base)).unwrap();
     opt.initialize(&mut counted).unwrap();
     assert_eq!(
@@ -803,7 +761,7 @@ fn de_observer_sees_every_generation_and_can_stop() {
     }
     let b = cube(2, -1.0, 1.0);
     let mut eval = Analytic::new(2, sphere, None);
-    let mut counted = Counted::new(&mut eval);
+    let mut counted = &mut eval;
     let mut opt = Optimizer::new(settings(6, 50, Strategy::Rand1Bin, 0), b, None).unwrap();
     let mut obs = StopAfter {
         seen: Vec::new(),
@@ -828,7 +786,7 @@ fn de_observer_sees_every_generation_and_can_stop() {
 fn de_misuse_is_an_error() {
     let b = cube(3, -1.0, 1.0);
     let mut eval = Analytic::new(6, sphere, None);
-    let mut counted = Counted::new(&mut eval);
+    let mut counted = &mut eval;
     let mut opt = Optimizer::new(settings(8, 2, Strategy::Rand1Bin, 0), b.clone(), None).unwrap();
     assert!(opt.step(&mut counted).is_err());
     let e = opt.initialize(&mut counted).unwrap_err();
@@ -837,31 +795,29 @@ fn de_misuse_is_an_error() {
 
     // A failing batch, then a working one: the run equals one that never failed.
     struct FailOnce(Analytic, bool);
-    impl Evaluator for FailOnce {
+    impl Objective for FailOnce {
+        type Score = Fitness;
         fn describe(&self) -> String {
             "flaky".into()
         }
-        fn genes(&self) -> usize {
-            self.0.genes
-        }
-        fn evaluate(&mut self, g: &[f64], out: &mut [CostSummary]) -> Result<()> {
+        fn evaluate(&mut self, g: &[f64]) -> Result<Vec<Fitness>> {
             if std::mem::take(&mut self.1) {
                 return Err(Error::Runtime("device lost".into()));
             }
-            self.0.evaluate(g, out)
+            self.0.evaluate(g)
         }
     }
     let s = settings(8, 3, Strategy::Jde, 4);
     let mut flaky = FailOnce(Analytic::new(3, sphere, None), false);
     let mut a = Optimizer::new(s.clone(), b.clone(), None).unwrap();
-    a.initialize(&mut Counted::new(&mut flaky)).unwrap();
+    a.initialize(&mut flaky).unwrap();
     flaky.1 = true;
-    let mut counted = Counted::new(&mut flaky);
+    let mut counted = &mut flaky;
     assert!(a.step(&mut counted).is_err());
     a.run(&mut counted, &mut NoObserver, None).unwrap();
 
     let mut eval = Analytic::new(3, sphere, None);
-    let mut counted = Counted::new(&mut eval);
+    let mut counted = &mut eval;
     let mut plain = Optimizer::new(s, b, None).unwrap();
     plain.run(&mut counted, &mut NoObserver, None).unwrap();
     assert_same_run(

@@ -5,6 +5,8 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
 use crate::common::{detune, temp_dir};
+use crate::de::{bits, timeless};
+use detune::model::cost::CostSummary;
 use std::time::{Duration, Instant};
 
 /// A small, fast tune: 150 s runs (t_D moved inside), NP 8.
@@ -400,4 +402,47 @@ fn run_folders_of_the_previous_format_resume() {
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
+}
+
+/// DE over the simulator: on 1 and 2 threads gives the same tiny tune bit for bit (NP 8, 2 generations,
+/// 60 s of the paper circle), and the baseline gains are member 0.
+#[test]
+fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
+    let mut spec = detune::scenario::ScenarioSpec::builtin("paper-circle").unwrap();
+    spec.simulation.duration_s = 60.0;
+    spec.cost.track_bound_after_s = 30.0;
+    let baseline = spec.controller.baseline_gains;
+    let sc = detune::scenario::Scenario::resolve(spec, None, None).unwrap();
+    let bounds = detune::experiment::ismc_bounds(&sc.spec.controller).unwrap();
+    let tune = |threads| {
+        let mut cpu = detune::eval::CpuEvaluator::<f64>::new(&sc, threads).unwrap();
+        let mut eval = detune::eval::Counted::new(&mut cpu);
+        let s = detune::de::DeSettings {
+            pop: 8,
+            generations: 2,
+            seed: 5,
+            ..detune::de::DeSettings::default()
+        };
+        let mut opt = detune::de::Optimizer::<CostSummary>::new(
+            s,
+            bounds.clone(),
+            Some(baseline.as_genome()),
+        )
+        .unwrap();
+        opt.initialize(&mut eval).unwrap();
+        assert_eq!(bits(&opt.population()[..6]), bits(baseline.as_genome()));
+        let baseline_cost = opt.costs()[0];
+        let r = opt
+            .run(&mut eval, &mut detune::de::NoObserver, None)
+            .unwrap();
+        assert!(!detune::de::deb_better(&baseline_cost, &r.best));
+        (r, opt.state().unwrap())
+    };
+    let (one, s1) = tune(1);
+    let (two, s2) = tune(2);
+    assert_eq!(bits(&one.best_genome), bits(&two.best_genome));
+    assert_eq!(timeless(&one.history), timeless(&two.history));
+    assert_eq!(s1.costs, s2.costs);
+    assert_eq!(s1.population, s2.population);
+    assert_eq!(one.evaluations, 24);
 }
