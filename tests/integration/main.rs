@@ -15,5 +15,6 @@ mod gpu;
 mod lanes;
 mod physics;
 mod plots;
+mod run_folder;
 mod tune;
 mod validation;
