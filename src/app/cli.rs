@@ -71,9 +71,13 @@ pub struct SimulateArgs {
     /// Use the scenario's hand-tuned baseline gains (the default when --gains is absent).
     #[arg(long)]
     pub baseline: bool,
-    /// Write summary.json and trajectory.csv into this folder.
+    /// Write summary.json and trajectory.csv into this folder (new or empty, or a detune run
+    /// folder with --force).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace detune's files in an existing detune run folder given with --out.
+    #[arg(long, requires = "out")]
+    pub force: bool,
     /// Print the summary as JSON on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -183,9 +187,13 @@ pub struct TuneArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Run folder (default: a new folder under runs/).
+    /// Run folder (default: a new folder under runs/): new or empty, or a detune run folder
+    /// with --force.
     #[arg(long, conflicts_with = "resume")]
     pub out: Option<PathBuf>,
+    /// Replace detune's files in an existing detune run folder given with --out.
+    #[arg(long, requires = "out")]
+    pub force: bool,
     /// Continue the run saved in this folder (same scenario and settings).
     #[arg(long)]
     pub resume: Option<PathBuf>,
@@ -300,9 +308,13 @@ pub struct AdaptArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Run folder (default: a new folder under runs/).
+    /// Run folder (default: a new folder under runs/): new or empty, or a detune run folder
+    /// with --force.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace detune's files in an existing detune run folder given with --out.
+    #[arg(long, requires = "out")]
+    pub force: bool,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,

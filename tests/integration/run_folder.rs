@@ -52,7 +52,9 @@ fn a_foreign_folder_is_never_written() {
             assert_eq!(out.status.code(), Some(2), "{args:?}: {e}");
             assert!(e.contains("--out"), "{args:?}: {e}");
             if !force {
-                assert!(e.contains("--resume") && e.contains("--force"), "{e}");
+                assert!(e.contains("--force"), "{e}");
+                // Only a tune can be continued.
+                assert_eq!(e.contains("--resume"), cmd[0] == "tune", "{e}");
             }
         }
     }

@@ -1,9 +1,10 @@
 //! `detune adapt`: online re-tuning along a voyage, against the fixed baseline and fixed
 //! offline-tuned gains (docs/model.md §8).
 
-use super::{ensure_dir, print_stdout};
+use super::print_stdout;
 use crate::app::cli::AdaptArgs;
 use crate::app::config::{default_run_dir, overlay_de, parse_gains_flag, scenario_or, threads};
+use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
 use crate::experiment::adapt::{compare_adaptive, AdaptSettings};
@@ -46,7 +47,8 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir("adapt", &sc.spec.name, settings.de.seed));
-    ensure_dir(&dir)?;
+    let folder = RunFolder::create(&dir, args.force, false)?;
+    let dir = folder.path();
     let comparison = compare_adaptive(&sc, &settings, &mut *horizon, offline, &offline_de, |r| {
         eprintln!(
             "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
@@ -66,12 +68,12 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
                 .join(" ")
         );
     })?;
-    let json = write_adapt_files(&dir, &sc, &settings, &comparison)?;
+    let json = write_adapt_files(dir, &sc, &settings, &comparison)?;
     if !args.no_plots {
-        write_adapt_figures(&dir, &sc, &comparison)?;
+        write_adapt_figures(dir, &sc, &comparison)?;
     }
     if args.json {
         return print_stdout(&(json + "\n"));
     }
-    print_stdout(&adapt_table(&dir, &sc, &comparison))
+    print_stdout(&adapt_table(dir, &sc, &comparison))
 }

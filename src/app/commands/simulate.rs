@@ -1,9 +1,10 @@
 //! `detune simulate`: one closed-loop run of given (or baseline) gains, on the f64 reference
 //! and optionally scored by another backend.
 
-use super::{ensure_dir, print_stdout};
+use super::print_stdout;
 use crate::app::cli::SimulateArgs;
 use crate::app::config::{parse_gains, scenario_from_args};
+use crate::app::run_folder::RunFolder;
 use crate::numerics::error::Result;
 use crate::numerics::fs::write_atomic;
 use crate::report::csv::write_trajectory;
@@ -31,7 +32,8 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
     };
     let summary = RunSummary::new(&sc, gains, cost, &backend);
     if let Some(dir) = &args.out {
-        ensure_dir(dir)?;
+        let folder = RunFolder::create(dir, args.force, false)?;
+        let dir = folder.path();
         write_atomic(&dir.join("summary.json"), summary.to_json()?.as_bytes())?;
         write_trajectory(dir, "trajectory.csv", &trajectory)?;
         if !args.no_plots {

@@ -1,12 +1,13 @@
 //! `detune tune` and `detune compare`: flags to tune inputs, the run folder, the experiment,
 //! and its report (docs/model.md §7, §9).
 
-use super::{ensure_dir, print_stdout};
+use super::print_stdout;
 use crate::app::cli::TuneArgs;
 use crate::app::config::{
     de_settings, default_run_dir, ensemble_spec, experiment_or, threads, DEFAULT_SCENARIO,
 };
 use crate::app::progress::Progress;
+use crate::app::run_folder::RunFolder;
 use crate::experiment::robust::{compare_out_of_sample, default_members};
 use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, TuneState, CHECKPOINT};
@@ -60,11 +61,16 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
     let (sc, settings) = (&inputs.scenario, &inputs.de);
 
     let command = if compare { "compare" } else { "tune" };
-    let dir = match (&args.resume, &args.out) {
-        (Some(d), _) | (None, Some(d)) => d.clone(),
-        (None, None) => default_run_dir(command, &sc.spec.name, settings.seed),
+    let folder = match (&args.resume, &args.out) {
+        (Some(d), _) => RunFolder::resume(d)?,
+        (None, Some(d)) => RunFolder::create(d, args.force, true)?,
+        (None, None) => RunFolder::create(
+            &default_run_dir(command, &sc.spec.name, settings.seed),
+            false,
+            true,
+        )?,
     };
-    ensure_dir(&dir)?;
+    let dir = folder.path().to_path_buf();
     let config = ExperimentSpec {
         scenario: sc.spec.clone(),
         ensemble: inputs.ensemble.clone(),
