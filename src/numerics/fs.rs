@@ -41,3 +41,28 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A write that fails at the rename (the target is a folder) reports the target and leaves
+    /// no temporary file behind; a write that succeeds replaces the old content.
+    #[test]
+    fn a_failed_write_leaves_no_temporary() {
+        let dir = std::env::temp_dir().join(format!("detune-fs-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(dir.join("summary.json")).unwrap();
+        let err = write_atomic(&dir.join("summary.json"), b"{}").unwrap_err();
+        assert!(err.to_string().contains("summary.json"), "{err}");
+        let names: Vec<String> = fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["summary.json"], "only the folder that blocked the write");
+        write_atomic(&dir.join("a.txt"), b"old").unwrap();
+        write_atomic(&dir.join("a.txt"), b"new").unwrap();
+        assert_eq!(fs::read(dir.join("a.txt")).unwrap(), b"new");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+}
