@@ -6,4 +6,5 @@ pub mod cli;
 pub mod commands;
 pub mod config;
 pub mod progress;
+pub mod resume;
 pub mod run_folder;

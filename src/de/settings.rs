@@ -273,7 +273,7 @@ impl DeSettings {
     /// The first setting that shapes the trajectory of a run and differs between `self` and
     /// `other`, as (field, this value, other value). The stopping rules (`generations`,
     /// stagnation, target) are not compared: a resumed run may be extended or cut short.
-    pub(super) fn trajectory_difference(
+    pub fn trajectory_difference(
         &self,
         other: &DeSettings,
     ) -> Option<(&'static str, String, String)> {

@@ -59,7 +59,11 @@ mod tests {
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect();
-        assert_eq!(names, ["summary.json"], "only the folder that blocked the write");
+        assert_eq!(
+            names,
+            ["summary.json"],
+            "only the folder that blocked the write"
+        );
         write_atomic(&dir.join("a.txt"), b"old").unwrap();
         write_atomic(&dir.join("a.txt"), b"new").unwrap();
         assert_eq!(fs::read(dir.join("a.txt")).unwrap(), b"new");

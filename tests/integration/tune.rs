@@ -446,3 +446,96 @@ fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
     assert_eq!(s1.population, s2.population);
     assert_eq!(one.evaluations, 24);
 }
+
+/// `tune --resume DIR` alone continues the run from any directory, with a ship from a file
+/// kept in the folder; a flag that defines the run and contradicts the folder is exit 2 naming
+/// the flag and both values; `--generations` extends the run and says so, ending where an
+/// uninterrupted run of that length ends.
+#[test]
+fn resume_takes_every_setting_from_the_folder() {
+    let dir = temp_dir("resume-alone");
+    let ship = dir.join("my-ship.toml");
+    let shown = detune(&["show", "ship", "kvlcc2"]);
+    std::fs::write(&ship, &shown.stdout).unwrap();
+    let run = dir.join("run");
+    let common = [
+        "--duration",
+        "60",
+        "--pop",
+        "8",
+        "--backend",
+        "cpu",
+        "--no-plots",
+    ];
+    let mut first = vec![
+        "tune",
+        "--generations",
+        "2",
+        "--ship",
+        ship.to_str().unwrap(),
+    ];
+    first.extend(common);
+    first.extend(["--out", run.to_str().unwrap()]);
+    let out = detune(&first);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_file(&ship).unwrap();
+
+    for (flag, value) in [
+        ("--pop", "9"),
+        ("--seed", "3"),
+        ("--duration", "61"),
+        ("--dt", "0.05"),
+        ("--rudder-weight", "2"),
+        ("--backend", "cpu-f32"),
+        ("--scenario", "paper-circle-calm"),
+    ] {
+        let out = detune(&["tune", "--resume", run.to_str().unwrap(), flag, value]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {e}");
+        assert!(e.contains(flag) && e.contains(value), "{flag}: {e}");
+    }
+
+    let other_dir = temp_dir("resume-elsewhere");
+    let resumed = std::process::Command::new(crate::common::detune_bin())
+        .current_dir(&other_dir)
+        .args([
+            "tune",
+            "--resume",
+            run.to_str().unwrap(),
+            "--generations",
+            "4",
+        ])
+        .args(["--backend", "cpu", "--no-plots", "--json", "--threads", "1"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&resumed.stderr);
+    assert_eq!(resumed.status.code(), Some(0), "{e}");
+    assert!(e.contains("--generations 4 extends"), "{e}");
+    std::fs::write(&ship, &shown.stdout).unwrap();
+    let straight_dir = dir.join("straight");
+    let mut straight = vec![
+        "tune",
+        "--generations",
+        "4",
+        "--ship",
+        ship.to_str().unwrap(),
+    ];
+    straight.extend(common);
+    straight.extend(["--json", "--out", straight_dir.to_str().unwrap()]);
+    let straight = detune(&straight);
+    assert_eq!(straight.status.code(), Some(0));
+    let (a, b) = (
+        crate::common::json_stdout(&resumed),
+        crate::common::json_stdout(&straight),
+    );
+    for key in ["J", "backend_J", "gains", "evaluations", "generations"] {
+        assert_eq!(a[key], b[key], "{key}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&other_dir);
+}

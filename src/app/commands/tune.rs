@@ -7,10 +7,11 @@ use crate::app::config::{
     de_settings, default_run_dir, ensemble_spec, experiment_or, threads, DEFAULT_SCENARIO,
 };
 use crate::app::progress::Progress;
+use crate::app::resume::{check_backend, keep_ship, resume_from};
 use crate::app::run_folder::RunFolder;
 use crate::experiment::robust::{compare_out_of_sample, default_members};
 use crate::experiment::spec::ExperimentSpec;
-use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, TuneState, CHECKPOINT};
+use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, CHECKPOINT};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::report::figures::write_tune_figures;
@@ -18,15 +19,24 @@ use crate::report::tune::{robust_json, robust_table, write_tune_files, TuneSumma
 
 /// Runs `detune tune` (or `compare`, which prints the side-by-side table).
 pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
-    let (sc, file) = experiment_or(&args.scenario, DEFAULT_SCENARIO)?;
-    let settings = de_settings(file.de, args)?;
-    crate::experiment::ismc_bounds(&sc.spec.controller)?;
-    let ensemble = ensemble_spec(file.ensemble, args)?;
     if let Some(n) = args.out_of_sample {
         if !(1..=4096).contains(&n) {
             return Err(Error::field("--out-of-sample", n, "1 to 4096 members"));
         }
     }
+    let (sc, settings, ensemble, resume) = match &args.resume {
+        Some(dir) => {
+            let r = resume_from(dir, args)?;
+            (r.scenario, r.de, r.ensemble, Some(r.state))
+        }
+        None => {
+            let (sc, file) = experiment_or(&args.scenario, DEFAULT_SCENARIO)?;
+            let settings = de_settings(file.de, args)?;
+            let ensemble = ensemble_spec(file.ensemble, args)?;
+            (sc, settings, ensemble, None)
+        }
+    };
+    crate::experiment::ismc_bounds(&sc.spec.controller)?;
     if args.print_config {
         let file = ExperimentSpec {
             scenario: sc.spec.clone(),
@@ -35,20 +45,6 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         };
         return print_stdout(&file.to_toml()?);
     }
-    let resume = match &args.resume {
-        Some(dir) => {
-            let path = dir.join(CHECKPOINT);
-            if !path.exists() {
-                return Err(Error::field(
-                    "--resume",
-                    dir.display(),
-                    format!("a run folder holding {CHECKPOINT}"),
-                ));
-            }
-            Some(TuneState::load(&path)?)
-        }
-        None => None,
-    };
     let inputs = TuneInputs {
         scenario: sc,
         de: settings,
@@ -57,6 +53,9 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         threads: threads(args.threads)?,
     };
     let mut evaluator = inputs.evaluator()?;
+    if let Some(state) = &resume {
+        check_backend(state, &evaluator.describe())?;
+    }
     let optimizer = start(&inputs, &evaluator.describe(), resume)?;
     let (sc, settings) = (&inputs.scenario, &inputs.de);
 
@@ -71,6 +70,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         )?,
     };
     let dir = folder.path().to_path_buf();
+    keep_ship(&dir, sc)?;
     let config = ExperimentSpec {
         scenario: sc.spec.clone(),
         ensemble: inputs.ensemble.clone(),

@@ -1,0 +1,197 @@
+//! `tune --resume DIR` and `compare --resume DIR`: every setting comes from the run folder
+//! (`config.toml`, and `ship.toml` when the run's ship came from a file), so the folder alone
+//! continues the run from any directory. Flags that define the run may be given again, but one
+//! that contradicts the folder is a usage error naming the flag and both values; flags that
+//! only affect execution (`--threads`, `--json`, `--no-plots`, a `--backend` of the same
+//! precision) are free, and `--generations` may extend or shorten the run.
+
+use std::path::Path;
+
+use crate::app::cli::TuneArgs;
+use crate::app::config::{ensemble_spec, experiment_or, overlay_de, DEFAULT_SCENARIO};
+use crate::de::DeSettings;
+use crate::eval::backend::kind_of;
+use crate::experiment::spec::ExperimentSpec;
+use crate::experiment::tune::{TuneState, CHECKPOINT};
+use crate::model::ship::presets::PRESET_NAMES;
+use crate::model::ship::ShipParams;
+use crate::numerics::error::{Error, Result};
+use crate::numerics::fs::write_atomic;
+use crate::scenario::ensemble::EnsembleSpec;
+use crate::scenario::Scenario;
+
+/// The copy of a file-given ship in a run folder.
+pub const SHIP_COPY: &str = "ship.toml";
+
+/// What a resumed tune runs with.
+#[derive(Debug)]
+pub struct Resumed {
+    /// The run's scenario, from the folder.
+    pub scenario: Scenario,
+    /// The DE settings: the folder's, with the stopping rules of the flags.
+    pub de: DeSettings,
+    /// The run's ensemble.
+    pub ensemble: Option<EnsembleSpec>,
+    /// The saved optimiser state.
+    pub state: TuneState,
+}
+
+/// Keeps a copy of the ship of `sc` in `dir` when it came from a file, so a resume finds it
+/// wherever it runs.
+pub fn keep_ship(dir: &Path, sc: &Scenario) -> Result<()> {
+    if PRESET_NAMES.contains(&sc.spec.ship.as_str()) {
+        return Ok(());
+    }
+    let text = toml::to_string(&sc.ship)
+        .map_err(|e| Error::Runtime(format!("cannot write the ship as TOML: {e}")))?;
+    write_atomic(&dir.join(SHIP_COPY), text.as_bytes())
+}
+
+/// Loads the run in `dir` and checks the flags of `args` against it.
+pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
+    let shown = dir.display();
+    let checkpoint = dir.join(CHECKPOINT);
+    let config = dir.join("config.toml");
+    if !checkpoint.is_file() || !config.is_file() {
+        return Err(Error::field(
+            "--resume",
+            shown,
+            format!("a run folder holding {CHECKPOINT} and config.toml"),
+        ));
+    }
+    let state = TuneState::load(&checkpoint)?;
+    let config_name = config.to_string_lossy().into_owned();
+    let (file, base) = ExperimentSpec::load(&config_name)?;
+    let ship = match PRESET_NAMES.contains(&file.scenario.ship.as_str()) {
+        true => None,
+        false => Some(load_ship_copy(dir)?),
+    };
+    let scenario = Scenario::resolve(file.scenario.clone(), ship, base.as_deref())?;
+    check_scenario_flags(dir, args, &scenario)?;
+
+    let saved = file.de.clone().unwrap_or_default();
+    let de = overlay_de(saved.clone(), &args.de)?;
+    if let Some((flag, was, now)) = saved.trajectory_difference(&de) {
+        return Err(Error::Invalid(format!(
+            "{flag} {now} contradicts the run in {shown}, which has {flag} {was}: drop the flag \
+             to resume that run, or start a new one"
+        )));
+    }
+    if de.generations != saved.generations {
+        eprintln!(
+            "resume: --generations {} {} the run in {shown} (it was started for {})",
+            de.generations,
+            if de.generations > saved.generations {
+                "extends"
+            } else {
+                "shortens"
+            },
+            saved.generations
+        );
+    }
+    let ensemble = ensemble_spec(file.ensemble.clone(), args)?;
+    if ensemble != file.ensemble.filter(|e| e.members > 0) {
+        let members = |e: &Option<EnsembleSpec>| e.as_ref().map_or(0, |e| e.members);
+        return Err(Error::Invalid(format!(
+            "the ensemble flags (--ensemble, --ensemble-seed, --ensemble-statistic) contradict \
+             the run in {shown} ({} members there, {} asked): drop them to resume that run",
+            members(&ExperimentSpec::load(&config_name)?.0.ensemble),
+            members(&ensemble)
+        )));
+    }
+    Ok(Resumed {
+        scenario,
+        de,
+        ensemble,
+        state,
+    })
+}
+
+/// A resumed run must score on the backend kind its checkpoint's results came from (the last
+/// word of its digest): another precision would mix two models in one population.
+pub fn check_backend(state: &TuneState, describe: &str) -> Result<()> {
+    let was = state.digest.rsplit(' ').next().unwrap_or("");
+    let now = kind_of(describe);
+    if was == now {
+        return Ok(());
+    }
+    Err(Error::Invalid(format!(
+        "--backend: the run was tuned on {was} and its checkpoint holds {was} results; this run \
+         would score on {now} (another precision): resume with a {was} backend"
+    )))
+}
+
+fn load_ship_copy(dir: &Path) -> Result<ShipParams> {
+    let path = dir.join(SHIP_COPY);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::input_file(&path, e))?;
+    let ship: ShipParams = toml::from_str(&text).map_err(|e| Error::Parse {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    ship.validate()?;
+    Ok(ship)
+}
+
+/// Scenario flags given with `--resume` must describe the folder's scenario.
+fn check_scenario_flags(dir: &Path, args: &TuneArgs, folder: &Scenario) -> Result<()> {
+    let a = &args.scenario;
+    let given = a.scenario.is_some()
+        || a.ship.is_some()
+        || a.duration.is_some()
+        || a.dt.is_some()
+        || a.rudder_weight.is_some();
+    if !given {
+        return Ok(());
+    }
+    let shown = dir.display();
+    let s = &folder.spec;
+    let contradiction = |flag: &str, now: String, was: String| {
+        Err(Error::Invalid(format!(
+            "{flag} {now} contradicts the run in {shown}, which has {was}: drop the flag to \
+             resume that run, or start a new one"
+        )))
+    };
+    if let Some(d) = a.duration {
+        if d != s.simulation.duration_s {
+            return contradiction(
+                "--duration",
+                d.to_string(),
+                format!("simulation.duration_s = {}", s.simulation.duration_s),
+            );
+        }
+    }
+    if let Some(dt) = a.dt {
+        if dt != s.simulation.dt_s {
+            return contradiction(
+                "--dt",
+                dt.to_string(),
+                format!("simulation.dt_s = {}", s.simulation.dt_s),
+            );
+        }
+    }
+    if let Some(w) = a.rudder_weight {
+        if w != s.cost.lambda[4] {
+            return contradiction(
+                "--rudder-weight",
+                w.to_string(),
+                format!("cost.lambda[4] = {}", s.cost.lambda[4]),
+            );
+        }
+    }
+    let (flags, _) = experiment_or(a, a.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO))?;
+    if a.ship.is_some() && flags.ship != folder.ship {
+        return contradiction(
+            "--ship",
+            a.ship.clone().unwrap_or_default(),
+            format!("the ship `{}` (other ship data)", s.ship),
+        );
+    }
+    if a.scenario.is_some() && flags.spec != folder.spec {
+        return contradiction(
+            "--scenario",
+            a.scenario.clone().unwrap_or_default(),
+            format!("another scenario, `{}` (see its config.toml)", s.name),
+        );
+    }
+    Ok(())
+}
