@@ -9,6 +9,10 @@ fn main() -> ExitCode {
     let cli = detune::app::cli::Cli::parse();
     match detune::app::commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(err @ detune::Error::Interrupted { .. }) => {
+            eprintln!("{err}");
+            ExitCode::from(err.exit_code())
+        }
         Err(err) => {
             eprintln!("error: {err}");
             let mut source = std::error::Error::source(&err);
@@ -16,11 +20,7 @@ fn main() -> ExitCode {
                 eprintln!("  caused by: {cause}");
                 source = cause.source();
             }
-            if err.is_usage() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
+            ExitCode::from(err.exit_code())
         }
     }
 }

@@ -8,3 +8,4 @@ pub mod config;
 pub mod progress;
 pub mod resume;
 pub mod run_folder;
+pub mod signals;

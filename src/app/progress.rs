@@ -40,6 +40,10 @@ impl Progress {
 }
 
 impl Observer for Progress {
+    fn stop_requested(&mut self) -> bool {
+        crate::app::signals::received().is_some()
+    }
+
     fn generation(&mut self, s: &GenerationStats) {
         let first = *self
             .first_evals

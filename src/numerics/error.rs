@@ -65,6 +65,16 @@ pub enum Error {
     /// A failure while running (not caused by the inputs).
     #[error("{0}")]
     Runtime(String),
+    /// The run was stopped by a signal at a safe point (its last checkpoint kept); the message
+    /// says how to continue.
+    #[error("{message}")]
+    Interrupted {
+        /// The process exit code for the signal: 128 + its number (130 SIGINT, 143 SIGTERM,
+        /// 129 SIGHUP).
+        code: u8,
+        /// What was interrupted and how to continue.
+        message: String,
+    },
     /// A failure inside an evaluation backend (for the GPU: no adapter, validation, device
     /// lost, read-back). Boxed, so this type names no backend and a build without one has
     /// nothing to leave out.
@@ -116,6 +126,16 @@ impl Error {
         match self {
             Error::Backend(e) => e.downcast_ref::<E>(),
             _ => None,
+        }
+    }
+
+    /// The process exit code: 2 for usage errors, 128 + the signal for an interrupted run, 1
+    /// otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Interrupted { code, .. } => *code,
+            e if e.is_usage() => 2,
+            _ => 1,
         }
     }
 

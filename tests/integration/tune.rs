@@ -539,3 +539,71 @@ fn resume_takes_every_setting_from_the_folder() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&other_dir);
 }
+
+/// SIGINT, SIGTERM and SIGHUP stop a tune at the next generation boundary with its checkpoint
+/// kept, a line saying how to continue, and exit 130 / 143 / 129; `--resume DIR` then goes on.
+#[test]
+fn signals_stop_a_tune_at_a_checkpoint() {
+    for (signal, code) in [("INT", 130), ("TERM", 143), ("HUP", 129)] {
+        let dir = temp_dir(&format!("signal-{signal}"));
+        let run = dir.join("run");
+        let child = Command::new(crate::common::detune_bin())
+            .args([
+                "tune",
+                "--duration",
+                "60",
+                "--pop",
+                "8",
+                "--generations",
+                "100000",
+            ])
+            .args(["--backend", "cpu", "--threads", "1", "--no-plots", "--out"])
+            .arg(&run)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let started = Instant::now();
+        while !run.join("checkpoint.json").exists() && started.elapsed() < Duration::from_secs(60) {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let sent = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let out = child.wait_with_output().unwrap();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{signal}: {e}");
+        assert!(
+            e.contains("interrupted") && e.contains("detune tune --resume"),
+            "{signal}: {e}"
+        );
+        let saved: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap())
+                .unwrap();
+        let generation = saved["generation"].as_u64().unwrap();
+        assert!(
+            e.contains(&format!("generation {generation}")),
+            "the line names the checkpointed generation {generation}: {e}"
+        );
+        let next = (generation + 1).to_string();
+        let resumed = detune(&[
+            "tune",
+            "--resume",
+            run.to_str().unwrap(),
+            "--generations",
+            &next,
+            "--backend",
+            "cpu",
+            "--no-plots",
+        ]);
+        assert_eq!(
+            resumed.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&resumed.stderr)
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

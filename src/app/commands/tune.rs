@@ -9,6 +9,7 @@ use crate::app::config::{
 use crate::app::progress::Progress;
 use crate::app::resume::{check_backend, keep_ship, resume_from};
 use crate::app::run_folder::RunFolder;
+use crate::app::signals::check_interrupted;
 use crate::experiment::robust::{compare_out_of_sample, default_members};
 use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, CHECKPOINT};
@@ -88,6 +89,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         dir.display()
     );
 
+    crate::app::signals::install()?;
     let mut progress = Progress::new(
         settings.generations,
         inputs.steps_per_candidate(),
@@ -101,6 +103,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         Some(&dir.join(CHECKPOINT)),
     )?;
     drop(progress);
+    check_interrupted(tuned.result.generations, command, &dir)?;
     let runs = reference_runs(sc, &tuned.result.best_genome)?;
     let summary = TuneSummary::new(sc, settings, &tuned, &runs, &dir);
     let json = write_tune_files(&dir, &summary, &tuned, &runs)?;

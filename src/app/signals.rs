@@ -1,0 +1,69 @@
+//! Graceful interrupts. SIGINT, SIGTERM and SIGHUP during a tune are noted, and the run stops at
+//! the next generation boundary with its checkpoint intact (the progress observer asks DE to
+//! stop); a second SIGINT exits at once, as a user pressing Ctrl-C twice expects.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
+
+use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+
+use crate::numerics::error::{Error, Result};
+
+/// The signals handled, with their names and exit codes (128 + the signal number).
+const HANDLED: [(i32, &str); 3] = [(SIGINT, "SIGINT"), (SIGTERM, "SIGTERM"), (SIGHUP, "SIGHUP")];
+
+struct Flags {
+    /// The last signal received (0: none).
+    last: Arc<AtomicUsize>,
+    /// Set by the first SIGINT: a second one exits at once.
+    interrupted: Arc<AtomicBool>,
+}
+
+static FLAGS: OnceLock<Flags> = OnceLock::new();
+
+/// Installs the handlers (once per process; later calls do nothing).
+pub fn install() -> Result<()> {
+    if FLAGS.get().is_some() {
+        return Ok(());
+    }
+    let flags = Flags {
+        last: Arc::new(AtomicUsize::new(0)),
+        interrupted: Arc::new(AtomicBool::new(false)),
+    };
+    let fail = |e: std::io::Error| Error::Runtime(format!("cannot install signal handlers: {e}"));
+    // The shutdown check runs before the flag is set, so only a second SIGINT exits.
+    signal_hook::flag::register_conditional_shutdown(SIGINT, 130, Arc::clone(&flags.interrupted))
+        .map_err(fail)?;
+    signal_hook::flag::register(SIGINT, Arc::clone(&flags.interrupted)).map_err(fail)?;
+    for (sig, _) in HANDLED {
+        let value = usize::try_from(sig).unwrap_or(0);
+        signal_hook::flag::register_usize(sig, Arc::clone(&flags.last), value).map_err(fail)?;
+    }
+    let _ = FLAGS.set(flags);
+    Ok(())
+}
+
+/// The signal received so far, as (name, exit code); `None` when none was.
+pub fn received() -> Option<(&'static str, u8)> {
+    let last = FLAGS.get()?.last.load(Ordering::SeqCst);
+    HANDLED
+        .iter()
+        .find(|(sig, _)| usize::try_from(*sig).ok() == Some(last))
+        .map(|(sig, name)| (*name, u8::try_from(128 + sig).unwrap_or(1)))
+}
+
+/// After a DE run that may have stopped on a signal: the error that ends the command with the
+/// signal's exit code and says how to continue (`detune COMMAND --resume DIR`).
+pub fn check_interrupted(generation: usize, command: &str, dir: &std::path::Path) -> Result<()> {
+    match received() {
+        None => Ok(()),
+        Some((name, code)) => Err(Error::Interrupted {
+            code,
+            message: format!(
+                "interrupted ({name}) at generation {generation}; its checkpoint is kept: \
+                 continue with `detune {command} --resume {}`",
+                dir.display()
+            ),
+        }),
+    }
+}
