@@ -258,3 +258,53 @@ fn bad_adapt_and_bench_flags_are_usage_errors() {
     assert_usage_error(&["bench", "--pop", "0"], &["--pop"]);
     assert_usage_error(&["bench", "--backend", "tpu"], &["tpu"]);
 }
+
+/// Every fixed-length array in a scenario file has exactly its length: one element too many
+/// (a number, a string or `nan`) or too few is exit 2 naming the field and the length it needs,
+/// never silently cut.
+#[test]
+fn arrays_have_exactly_their_length() {
+    let dir = temp_dir("array-lengths");
+    let base = detune(&["show", "scenario", "paper-circle"]);
+    let base = String::from_utf8(base.stdout).unwrap();
+    let cases = [
+        (
+            "baseline_gains = [",
+            "baseline_gains = [1.0, ",
+            "baseline_gains",
+            6,
+        ),
+        ("lower = [", "lower = [\"x\", ", "lower", 6),
+        ("upper = [", "upper = [nan, ", "upper", 6),
+        ("lambda = [", "lambda = [0.5, ", "lambda", 5),
+        (
+            "coefficients = [",
+            "coefficients = [0.5, ",
+            "coefficients",
+            3,
+        ),
+    ];
+    for (i, (find, replace, field, n)) in cases.iter().enumerate() {
+        assert!(base.contains(find), "{find} not in the scenario");
+        let file = dir.join(format!("s{i}.toml"));
+        std::fs::write(&file, base.replacen(find, replace, 1)).unwrap();
+        let out = detune(&["simulate", "--scenario", file.to_str().unwrap()]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{field}: {e}");
+        assert!(
+            e.contains(field) && e.contains(&n.to_string()),
+            "{field}: {e}"
+        );
+    }
+    let ensemble = dir.join("ensemble.toml");
+    std::fs::write(
+        &ensemble,
+        format!("{base}\n[ensemble]\nmembers = 2\nwind_speed_ms = [10.0, 20.0, 30.0]\n"),
+    )
+    .unwrap();
+    let out = detune(&["simulate", "--scenario", ensemble.to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(e.contains("wind_speed_ms") && e.contains('2'), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
