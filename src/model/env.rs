@@ -36,7 +36,10 @@ pub struct Wind {
     /// Direction the wind comes from, clockwise from north [deg] (paper: 140).
     pub from_deg: f64,
     /// Fossen's coefficients (c_x, c_y, c_n) [-]; default (0.90, 0.95, 0.20).
-    #[serde(default = "default_wind_coefficients")]
+    #[serde(
+        default = "default_wind_coefficients",
+        deserialize_with = "crate::numerics::exact::array"
+    )]
     pub coefficients: [f64; 3],
     /// Air density ρ_a [kg/m³]; default 1.225.
     #[serde(default = "default_air_density")]

@@ -3,6 +3,7 @@
 //! layer above reports bad input with.
 
 pub mod error;
+pub mod exact;
 pub mod fs;
 pub mod real;
 pub mod units;

@@ -139,18 +139,25 @@ pub struct EnsembleSpec {
     /// Seed of the draws (`--ensemble-seed`).
     pub seed: u64,
     /// Wind speed [m/s].
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub wind_speed_ms: [f64; 2],
     /// Direction the wind comes from [deg].
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub wind_from_deg: [f64; 2],
     /// Current speed [m/s].
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub current_speed_ms: [f64; 2],
     /// Direction the current flows towards [deg].
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub current_towards_deg: [f64; 2],
     /// Wave height [m].
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub wave_height_m: [f64; 2],
     /// Wave frequency [rad/s].
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub wave_frequency_rad_s: [f64; 2],
     /// Wave direction relative to the wind's [deg].
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub wave_offset_deg: [f64; 2],
     /// How members combine.
     pub aggregate: Aggregate,

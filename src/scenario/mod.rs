@@ -123,8 +123,10 @@ pub struct ControllerSpec {
     /// Hand-tuned "ISMC" gains k0..k5 (units: 1/m, m/s, rad/s, 1/s, 1/s², s).
     pub baseline_gains: Gains,
     /// Lower DE bounds of k0..k5.
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub lower: [f64; 6],
     /// Upper DE bounds of k0..k5.
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub upper: [f64; 6],
 }
 
@@ -164,6 +166,7 @@ impl Default for SimulationSpec {
 pub struct CostSpec {
     /// λ1..λ5 in SI: [1/m², 1/rad², -, s²/rad², -]. Defaults normalise each term by a reference
     /// scale: 1/(10 m)², 1/(5°)², 1, 1/(0.5°/s)², 0 (no rudder-effort term, as in the paper).
+    #[serde(deserialize_with = "crate::numerics::exact::array")]
     pub lambda: [f64; 5],
     /// Chattering window n [steps]; 50 (paper).
     pub chatter_window_steps: usize,

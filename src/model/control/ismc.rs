@@ -37,7 +37,7 @@ pub type GainVector<T> = [T; 6];
 /// and turns them into gains at its edge.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(transparent)]
-pub struct Gains(pub [f64; 6]);
+pub struct Gains(#[serde(deserialize_with = "crate::numerics::exact::array")] pub [f64; 6]);
 
 impl Gains {
     /// The gains of a genome of exactly six genes; `None` for another length.
