@@ -308,3 +308,30 @@ fn arrays_have_exactly_their_length() {
     assert!(e.contains("wind_speed_ms") && e.contains('2'), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Checked before any work: ensemble flags without an ensemble are an error, not ignored, and
+/// an input file larger than any scenario or ship (here an endless one) is refused at once.
+#[test]
+fn inputs_are_checked_before_work() {
+    for flags in [
+        &["--ensemble-statistic", "worst"][..],
+        &["--ensemble-seed", "3"][..],
+        &["--out-of-sample", "40"][..],
+    ] {
+        let mut args = vec!["tune", "--print-config"];
+        args.extend(flags);
+        let out = detune(&args);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}: {e}");
+        assert!(
+            e.contains(flags[0]) && e.contains("--ensemble"),
+            "{flags:?}: {e}"
+        );
+    }
+    for flag in ["--scenario", "--ship"] {
+        let out = detune(&["simulate", flag, "/dev/zero"]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {e}");
+        assert!(e.contains("/dev/zero") && e.contains("MiB"), "{flag}: {e}");
+    }
+}
