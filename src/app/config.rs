@@ -149,6 +149,18 @@ pub fn overlay_de(mut s: DeSettings, args: &DeFlags) -> Result<DeSettings> {
 /// The ensemble of a tune: the scenario's `[ensemble]` table with the flags on top; `None`
 /// without members.
 pub fn ensemble_spec(file: Option<EnsembleSpec>, args: &TuneArgs) -> Result<Option<EnsembleSpec>> {
+    let has_members = args.ensemble.is_some() || file.as_ref().is_some_and(|e| e.members > 0);
+    let alone = [
+        ("--ensemble-seed", args.ensemble_seed.is_some()),
+        ("--ensemble-statistic", args.ensemble_statistic.is_some()),
+        ("--out-of-sample", args.out_of_sample.is_some()),
+    ];
+    if let Some((flag, _)) = alone.iter().find(|(_, given)| *given && !has_members) {
+        return Err(Error::Invalid(format!(
+            "{flag} applies to a robust tune: give --ensemble N (or an [ensemble] table with \
+             members) or drop {flag}"
+        )));
+    }
     let mut e = file.unwrap_or_default();
     if let Some(n) = args.ensemble {
         if n == 0 {

@@ -123,7 +123,7 @@ pub fn check_backend(state: &TuneState, describe: &str) -> Result<()> {
 
 fn load_ship_copy(dir: &Path) -> Result<ShipParams> {
     let path = dir.join(SHIP_COPY);
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::input_file(&path, e))?;
+    let text = crate::numerics::fs::read_input(&path)?;
     let ship: ShipParams = toml::from_str(&text).map_err(|e| Error::Parse {
         path: path.clone(),
         message: e.to_string(),

@@ -42,6 +42,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// The largest input file (scenario, ship, run configuration) detune reads [bytes]: such files
+/// are a few kB, so anything this large is a mistake (a device, a data file) and would
+/// otherwise be read into memory whole, or forever.
+pub const MAX_INPUT_BYTES: u64 = 16 << 20;
+
+/// Reads a text input file of at most [`MAX_INPUT_BYTES`].
+pub fn read_input(path: &Path) -> Result<String> {
+    use std::io::Read;
+    let file = File::open(path).map_err(|e| Error::input_file(path, e))?;
+    let mut text = String::new();
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| Error::input_file(path, e))?;
+    if text.len() as u64 > MAX_INPUT_BYTES {
+        return Err(Error::Invalid(format!(
+            "{}: larger than {} MiB; a scenario or ship file is a few kB",
+            path.display(),
+            MAX_INPUT_BYTES >> 20
+        )));
+    }
+    Ok(text)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -371,7 +371,7 @@ impl ScenarioSpec {
     /// Reads a scenario TOML file that may also hold the top-level tables named in `others`
     /// (the experiment layer's `[de]`), returned apart for their owner to parse.
     pub fn from_file_with(path: &Path, others: &[&str]) -> Result<(Self, toml::Table)> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::input_file(path, e))?;
+        let text = crate::numerics::fs::read_input(path)?;
         Self::from_toml_with(&text, path, others)
     }
 

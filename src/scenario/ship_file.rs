@@ -23,7 +23,7 @@ pub fn load_ship(name_or_path: &str, base_dir: Option<&Path>) -> Result<ShipPara
         Some(dir) if Path::new(name_or_path).is_relative() => dir.join(name_or_path),
         _ => Path::new(name_or_path).to_path_buf(),
     };
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::input_file(&path, e))?;
+    let text = crate::numerics::fs::read_input(&path)?;
     let ship: ShipParams = toml::from_str(&text).map_err(|e| Error::Parse {
         path: path.clone(),
         message: e.to_string(),
