@@ -60,6 +60,12 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
         ));
     }
     let state = TuneState::load(&checkpoint)?;
+    if !state.is_verified() {
+        eprintln!(
+            "note: {} predates checkpoint checksums, so it cannot be verified unchanged",
+            checkpoint.display()
+        );
+    }
     let config_name = config.to_string_lossy().into_owned();
     let (file, base) = ExperimentSpec::load(&config_name)?;
     let ship = match PRESET_NAMES.contains(&file.scenario.ship.as_str()) {

@@ -527,6 +527,7 @@ impl<S: Score> Optimizer<S> {
             stagnation: p.stagnation,
             rng: RngState::of(&self.rng),
             history: p.history.clone(),
+            checksum: None,
         })
     }
 

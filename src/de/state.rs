@@ -16,6 +16,7 @@ use super::score::Score;
 use super::settings::DeSettings;
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
+use crate::numerics::hash::fnv1a;
 
 /// Version of the checkpoint layout; a file with another version is refused.
 pub const STATE_FORMAT: u32 = 1;
@@ -93,15 +94,32 @@ pub struct DeState<S> {
     pub rng: RngState,
     /// One entry per generation so far, from generation 0.
     pub history: Vec<GenerationStats>,
+    /// FNV-1a of the state's JSON without this field, written by [`DeState::save_atomic`]:
+    /// an edited checkpoint is refused. Absent in checkpoints written before it existed,
+    /// which still load, unverified.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checksum: Option<String>,
 }
 
 impl<S: Score> DeState<S> {
     /// Writes the state to `path` atomically ([`write_atomic`]): a crash at any moment
     /// leaves either the old checkpoint or the new one.
     pub fn save_atomic(&self, path: &Path) -> Result<()> {
-        let json = serde_json::to_vec(self)
-            .map_err(|e| Error::Runtime(format!("cannot encode the DE state: {e}")))?;
-        write_atomic(path, &json)
+        let mut sealed = self.clone();
+        sealed.checksum = Some(self.content_checksum()?);
+        write_atomic(path, &encode(&sealed)?)
+    }
+
+    /// The checksum of everything but the checksum itself.
+    fn content_checksum(&self) -> Result<String> {
+        let mut bare = self.clone();
+        bare.checksum = None;
+        Ok(fnv1a(&encode(&bare)?))
+    }
+
+    /// True when the state carries a checksum, i.e. was verified when it was loaded.
+    pub fn is_verified(&self) -> bool {
+        self.checksum.is_some()
     }
 
     /// Reads a state written by [`DeState::save_atomic`].
@@ -111,6 +129,16 @@ impl<S: Score> DeState<S> {
             path: path.to_path_buf(),
             message: format!("not a DE checkpoint: {e}"),
         })?;
+        if let Some(saved) = &state.checksum {
+            if *saved != state.content_checksum()? {
+                return Err(Error::Invalid(format!(
+                    "{}: the checkpoint was changed after detune wrote it (its checksum does not \
+                     match its content), so a run resumed from it would not be the run it \
+                     continues; restore the file or start a new run",
+                    path.display()
+                )));
+            }
+        }
         if state.format != STATE_FORMAT {
             return Err(Error::Parse {
                 path: path.to_path_buf(),
@@ -122,6 +150,11 @@ impl<S: Score> DeState<S> {
         }
         Ok(state)
     }
+}
+
+fn encode<T: Serialize>(state: &T) -> Result<Vec<u8>> {
+    serde_json::to_vec(state)
+        .map_err(|e| Error::Runtime(format!("cannot encode the DE state: {e}")))
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@ use crate::eval::{Backend, Evaluator};
 use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
+use crate::numerics::hash::fnv1a;
 use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::Scenario;
 use crate::sim::voyage::Voyage;
@@ -111,16 +112,6 @@ pub fn tune(
     })
 }
 
-/// A stable 64-bit FNV-1a digest, in hex.
-fn fnv1a(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
-
 /// What a checkpoint is tied to: the scenario, the ensemble, the ship data and the backend
 /// kind (backends differ in precision, so a resume must use the same one). The scenario part
 /// hashes the TOML of the scenario with the ensemble as its last table, exactly as run folders
@@ -131,8 +122,8 @@ pub fn run_digest(sc: &Scenario, backend: &str, ensemble: Option<&EnsembleSpec>)
         .map_err(|e| Error::Runtime(format!("cannot encode ship: {e}")))?;
     Ok(format!(
         "scenario {} ship {} backend {}",
-        fnv1a(&crate::scenario::digest_text(&sc.spec, ensemble)?),
-        fnv1a(&ship),
+        fnv1a(crate::scenario::digest_text(&sc.spec, ensemble)?.as_bytes()),
+        fnv1a(ship.as_bytes()),
         backend
     ))
 }

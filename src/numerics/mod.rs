@@ -5,6 +5,7 @@
 pub mod error;
 pub mod exact;
 pub mod fs;
+pub mod hash;
 pub mod real;
 pub mod units;
 

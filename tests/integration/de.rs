@@ -383,7 +383,10 @@ fn de_run_checkpoints_every_generation_and_can_be_extended() {
     opt.run(&mut counted, &mut observer, Some(&path)).unwrap();
     assert_eq!(seen, vec![0, 1, 2, 3, 4]);
     let on_disk = DeState::load(&path).unwrap();
-    assert_eq!(on_disk, opt.state().unwrap());
+    assert!(on_disk.is_verified(), "a checkpoint carries its checksum");
+    let mut unsealed = on_disk.clone();
+    unsealed.checksum = None;
+    assert_eq!(unsealed, opt.state().unwrap());
 
     let longer = DeSettings {
         generations: 9,

@@ -607,3 +607,77 @@ fn signals_stop_a_tune_at_a_checkpoint() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// A checkpoint edited after detune wrote it (one gene, the generator's position, the
+/// evaluation count) is refused with exit 2; an unedited one resumes.
+#[test]
+fn an_edited_checkpoint_is_refused() {
+    let dir = temp_dir("edited-checkpoint");
+    let run = dir.join("run");
+    let first = detune(&[
+        "tune",
+        "--duration",
+        "30",
+        "--pop",
+        "6",
+        "--generations",
+        "1",
+        "--backend",
+        "cpu",
+        "--no-plots",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        first.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let path = run.join("checkpoint.json");
+    let original = std::fs::read_to_string(&path).unwrap();
+    let edits: [(&str, fn(&mut serde_json::Value)); 3] = [
+        ("a gene", |v| {
+            v["population"][1][0] = serde_json::json!(0.001)
+        }),
+        ("the generator", |v| {
+            let w = v["rng"]["word_pos"].as_u64().unwrap_or(0);
+            v["rng"]["word_pos"] = serde_json::json!(w + 4);
+        }),
+        ("the evaluation count", |v| {
+            v["evaluations"] = serde_json::json!(5)
+        }),
+    ];
+    for (what, edit) in edits {
+        let mut v: serde_json::Value = serde_json::from_str(&original).unwrap();
+        edit(&mut v);
+        std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+        let out = detune(&[
+            "tune",
+            "--resume",
+            run.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--no-plots",
+        ]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{what}: {e}");
+        assert!(e.contains("checksum"), "{what}: {e}");
+    }
+    std::fs::write(&path, &original).unwrap();
+    let out = detune(&[
+        "tune",
+        "--resume",
+        run.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--no-plots",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
