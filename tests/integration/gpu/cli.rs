@@ -80,9 +80,33 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
     }
     let out = bench(Some("48"));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "a bad setting is a usage error: {stderr}"
+    );
     assert!(
         stderr.contains("DETUNE_GPU_WORKGROUP_SIZE") && stderr.contains("power of two"),
         "{stderr}"
     );
+    // `--backend all` does not drop its GPU rows over a bad setting: it stops naming it.
+    let all = std::process::Command::new(crate::common::detune_bin())
+        .args([
+            "bench",
+            "--backend",
+            "all",
+            "--pop",
+            "8",
+            "--duration",
+            "10",
+            "--reps",
+            "1",
+        ])
+        .args(["--ensemble", "none", "--json"])
+        .env("DETUNE_GPU_WORKGROUP_SIZE", "48")
+        .output()
+        .expect("run detune");
+    let stderr = String::from_utf8_lossy(&all.stderr);
+    assert_eq!(all.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("DETUNE_GPU_WORKGROUP_SIZE"), "{stderr}");
 }
