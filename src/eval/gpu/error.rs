@@ -71,6 +71,10 @@ pub enum GpuError {
     /// A batch the backend cannot run (malformed or non-finite genomes, bad indices).
     #[error("bad input for the GPU backend: {0}")]
     Input(String),
+    /// A `DETUNE_GPU_*` environment variable with a value outside its range: the user's
+    /// setting, so a usage error.
+    #[error("{0}")]
+    Setting(String),
     /// A scenario the GPU layout cannot hold.
     #[error("not supported by the GPU backend: {0}")]
     Unsupported(String),
@@ -78,6 +82,10 @@ pub enum GpuError {
 
 impl From<GpuError> for Error {
     fn from(e: GpuError) -> Self {
-        Error::Backend(Box::new(e))
+        match e {
+            // A bad setting is the user's input: exit 2 like any other, named as they wrote it.
+            GpuError::Setting(message) => Error::Invalid(message),
+            e => Error::Backend(Box::new(e)),
+        }
     }
 }

@@ -75,11 +75,11 @@ impl ParamsMemory {
             None if fits => Ok(ParamsMemory::Uniform(blocks)),
             None | Some("storage") => Ok(ParamsMemory::Storage),
             Some("uniform") if fits => Ok(ParamsMemory::Uniform(blocks)),
-            Some("uniform") => Err(GpuError::Input(format!(
+            Some("uniform") => Err(GpuError::Setting(format!(
                 "{PARAMS_MEMORY_ENV} = uniform: {scenarios} params blocks do not fit a uniform \
                  binding ({blocks} at most on this device); use storage"
             ))),
-            Some(other) => Err(GpuError::Input(format!(
+            Some(other) => Err(GpuError::Setting(format!(
                 "{PARAMS_MEMORY_ENV} = {other:?}: uniform or storage"
             ))),
         }
@@ -181,7 +181,7 @@ fn parse_workgroup_size(text: Option<&str>, limit: u32) -> Result<u32, GpuError>
         .ok()
         .filter(|n| n.is_power_of_two() && *n <= limit)
         .ok_or_else(|| {
-            GpuError::Input(format!(
+            GpuError::Setting(format!(
                 "{WORKGROUP_SIZE_ENV} = {text:?}: a power of two from 1 to {limit} (this device's limit)"
             ))
         })

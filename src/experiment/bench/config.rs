@@ -75,6 +75,8 @@ impl BenchBackend {
     pub fn parse(name: &str) -> Result<Vec<BenchBackend>> {
         use BenchBackend::*;
         Ok(match name {
+            // A build without the GPU backend has no GPU row to skip.
+            "all" if !crate::eval::Backend::Gpu.available() => vec![CpuF64, CpuF32],
             "all" => vec![CpuF64, CpuF32, Gpu],
             "cpu" => vec![CpuF64, CpuF32],
             "gpu" => vec![Gpu],

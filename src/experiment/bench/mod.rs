@@ -72,7 +72,9 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         };
         match built {
             Ok(()) => backends.push(b),
-            Err(e) if cfg.skip_missing => notes.push(format!("{} skipped: {e}", b.name())),
+            Err(e) if cfg.skip_missing && !e.is_usage() => {
+                notes.push(format!("{} skipped: {e}", b.name()))
+            }
             Err(e) => return Err(e),
         }
     }
