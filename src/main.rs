@@ -6,7 +6,33 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // Parsed first: clap exits on --help and on bad flags, and would leave the folder behind.
     let cli = detune::app::cli::Cli::parse();
+    let runtime_dir = private_runtime_dir();
+    let code = run(cli);
+    if let Some(dir) = runtime_dir {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    code
+}
+
+/// Mesa's Vulkan drivers complain on stderr, twice, when `XDG_RUNTIME_DIR` is unset (a headless
+/// box, a batch job), in words that read like detune's own error. When it is unset, point it at
+/// a private folder for this process, before any thread starts; it is removed at exit.
+fn private_runtime_dir() -> Option<std::path::PathBuf> {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return None;
+    }
+    let dir = std::env::temp_dir().join(format!("detune-runtime-{}", std::process::id()));
+    let mut builder = std::fs::DirBuilder::new();
+    #[cfg(unix)]
+    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
+    builder.create(&dir).ok()?;
+    std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    Some(dir)
+}
+
+fn run(cli: detune::app::cli::Cli) -> ExitCode {
     match detune::app::commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err @ detune::Error::Interrupted { .. }) => {
