@@ -335,3 +335,31 @@ fn inputs_are_checked_before_work() {
         assert!(e.contains("/dev/zero") && e.contains("MiB"), "{flag}: {e}");
     }
 }
+
+/// One rule for t_D and short runs: a run shorter than `cost.track_bound_after_s`, from a file
+/// or from `--duration`, applies the track bound from its end, and says so in a note naming
+/// the field.
+#[test]
+fn a_short_run_moves_t_d_with_a_note() {
+    let dir = temp_dir("short-run");
+    let base = String::from_utf8(detune(&["show", "scenario", "paper-circle"]).stdout).unwrap();
+    let file = dir.join("short.toml");
+    std::fs::write(
+        &file,
+        base.replace("duration_s = 1500.0", "duration_s = 100.0"),
+    )
+    .unwrap();
+    for args in [
+        vec!["simulate", "--scenario", file.to_str().unwrap()],
+        vec!["simulate", "--duration", "100"],
+    ] {
+        let out = detune(&args);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {e}");
+        assert!(
+            e.contains("note") && e.contains("cost.track_bound_after_s"),
+            "{args:?}: {e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
