@@ -43,8 +43,6 @@ pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, Fi
             return Err(Error::field("--duration", d, "[10, 100000] s"));
         }
         spec.simulation.duration_s = d;
-        // Keep t_D inside a shortened run rather than rejecting the shorter run.
-        spec.cost.track_bound_after_s = spec.cost.track_bound_after_s.min(d);
     }
     if let Some(dt) = args.dt {
         if !(dt.is_finite() && (0.001..=1.0).contains(&dt)) {
@@ -69,7 +67,11 @@ pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, Fi
         de: file.de,
         ensemble: file.ensemble,
     };
-    Ok((Scenario::resolve(spec, ship, base.as_deref())?, tables))
+    let sc = Scenario::resolve(spec, ship, base.as_deref())?;
+    for note in &sc.notes {
+        eprintln!("note: {note}");
+    }
+    Ok((sc, tables))
 }
 
 /// Parses `--gains k0,k1,k2,k3,k4,k5`.

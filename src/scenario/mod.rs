@@ -445,16 +445,29 @@ pub struct Scenario {
     pub propeller_rps: f64,
     /// True when the rate is the computed self-propulsion value.
     pub self_propelled: bool,
+    /// What resolving changed in the scenario's definition, for the user to read.
+    pub notes: Vec<String>,
 }
 
 impl Scenario {
     /// Validates `spec`, loads its ship (unless `ship` overrides it) and computes the propeller
     /// rate.
     pub fn resolve(
-        spec: ScenarioSpec,
+        mut spec: ScenarioSpec,
         ship: Option<ShipParams>,
         base: Option<&Path>,
     ) -> Result<Self> {
+        let mut notes = Vec::new();
+        // One rule for files and --duration alike: a run shorter than t_D applies the track
+        // bound from its end.
+        let (t_d, end) = (spec.cost.track_bound_after_s, spec.simulation.duration_s);
+        if t_d.is_finite() && end.is_finite() && t_d > end {
+            spec.cost.track_bound_after_s = end;
+            notes.push(format!(
+                "cost.track_bound_after_s = {t_d} s is past the run's end \
+                 (simulation.duration_s = {end} s): the track bound applies from {end} s"
+            ));
+        }
         let ship = match ship {
             Some(s) => s,
             None => load_ship(&spec.ship, base)?,
@@ -476,6 +489,7 @@ impl Scenario {
             ship,
             propeller_rps,
             self_propelled,
+            notes,
         })
     }
 
@@ -602,8 +616,8 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
         "cost.track_bound_after_s",
         cost.track_bound_after_s,
         0.0,
-        sim.duration_s,
-        "s (up to simulation.duration_s)",
+        1e5,
+        "s (past simulation.duration_s it is moved to the run's end)",
     )?;
     in_range(
         "cost.runaway_yaw_rate_degs",
