@@ -363,3 +363,70 @@ fn a_short_run_moves_t_d_with_a_note() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// One validation for every backend: gains or DE bounds beyond what f32 holds are refused up
+/// front on the f32 backends with exit 2 naming the value and the f32 range, instead of
+/// turning into infinities mid-run.
+#[test]
+fn f32_backends_refuse_values_beyond_f32() {
+    let huge = "0.0015,8,0.005,0.002,0.4,1e39";
+    let out = detune(&[
+        "simulate",
+        "--backend",
+        "cpu-f32",
+        "--gains",
+        huge,
+        "--duration",
+        "20",
+    ]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(e.contains("--gains") && e.contains("f32"), "{e}");
+    let f64_run = detune(&[
+        "simulate",
+        "--backend",
+        "cpu",
+        "--gains",
+        huge,
+        "--duration",
+        "20",
+    ]);
+    assert_eq!(f64_run.status.code(), Some(0), "the f64 reference holds it");
+
+    let dir = temp_dir("f32-bounds");
+    let base = String::from_utf8(detune(&["show", "scenario", "paper-circle"]).stdout).unwrap();
+    let file = dir.join("wide.toml");
+    std::fs::write(
+        &file,
+        base.replace(
+            "upper = [0.005, 15.0, 0.01, 0.02, 1.0, 200.0]",
+            "upper = [0.005, 15.0, 0.01, 0.02, 1.0, 1e300]",
+        ),
+    )
+    .unwrap();
+    assert!(std::fs::read_to_string(&file).unwrap().contains("1e300"));
+    let out = detune(&[
+        "tune",
+        "--scenario",
+        file.to_str().unwrap(),
+        "--backend",
+        "cpu-f32",
+        "--duration",
+        "20",
+        "--generations",
+        "1",
+        "--pop",
+        "4",
+        "--no-plots",
+        "--out",
+        dir.join("run").to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("controller.upper[5]") && e.contains("f32"),
+        "{e}"
+    );
+    assert!(!dir.join("run").exists(), "nothing written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
