@@ -176,6 +176,34 @@ pub fn kind_of(describe: &str) -> &str {
     describe.split_whitespace().next().unwrap_or(describe)
 }
 
+/// One validation for every backend: an evaluator described as `describe` that computes in
+/// f32 (cpu-f32, the GPU, or an ensemble on either) must be able to hold every one of
+/// `values` — magnitudes within f32's normal range or zero — or the run would turn them into
+/// infinities or zeros mid-way. Refused up front naming `field[i]` and the range.
+pub fn check_values(describe: &str, field: &str, values: &[f64]) -> Result<()> {
+    let Some(kind) = describe
+        .split_whitespace()
+        .find(|w| *w == "cpu-f32" || *w == "gpu")
+    else {
+        return Ok(());
+    };
+    let (lo, hi) = (f64::from(f32::MIN_POSITIVE), f64::from(f32::MAX));
+    for (i, &v) in values.iter().enumerate() {
+        let a = v.abs();
+        if a > hi || (a != 0.0 && a < lo) {
+            return Err(Error::field(
+                format!("{field}[{i}]"),
+                v,
+                format!(
+                    "0 or a magnitude from {lo:e} to {hi:e}: the {kind} backend computes in \
+                     f32 (--backend cpu keeps f64)"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The `auto` rule (module doc).
 fn auto<T>(gpu: impl FnOnce() -> Result<T>, cpu: impl FnOnce() -> Result<T>) -> Result<T> {
     match gpu::real_adapter() {

@@ -6,6 +6,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::de::{DeResult, DeSettings, DeState, Observer, Optimizer};
+use crate::eval::backend::check_values;
 use crate::eval::{Backend, Evaluator};
 use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
@@ -47,8 +48,22 @@ impl TuneInputs {
     /// drawn ensemble as one batch, aggregated on the host. Built before anything is written,
     /// so a missing GPU is reported at once.
     pub fn evaluator(&self) -> Result<Box<dyn Evaluator>> {
-        self.backend
-            .tune(&self.scenario, self.ensemble.as_ref(), self.threads)
+        let e = self
+            .backend
+            .tune(&self.scenario, self.ensemble.as_ref(), self.threads)?;
+        let c = &self.scenario.spec.controller;
+        let describe = e.describe();
+        check_values(&describe, "controller.lower", &c.lower)?;
+        check_values(&describe, "controller.upper", &c.upper)?;
+        check_values(
+            &describe,
+            "controller.baseline_gains",
+            c.baseline_gains.as_genome(),
+        )?;
+        for (r, g) in self.de.initial_population.iter().enumerate() {
+            check_values(&describe, &format!("de.initial_population[{r}]"), g)?;
+        }
+        Ok(e)
     }
 
     /// Instance-steps of one candidate: the run's steps times the ensemble's members.

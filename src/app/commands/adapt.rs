@@ -42,6 +42,13 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
     offline_de.validate()?;
     // Before the run folder and the offline tune, so a missing GPU is reported at once.
     let mut horizon = Backend::from(args.backend).horizon(&sc, settings.threads)?;
+    let c = &sc.spec.controller;
+    for (field, values) in [
+        ("controller.lower", &c.lower),
+        ("controller.upper", &c.upper),
+    ] {
+        crate::eval::backend::check_values(&horizon.describe(), field, values)?;
+    }
 
     let dir = args
         .out

@@ -26,6 +26,7 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         choice => {
             let mut eval = crate::eval::Backend::from(choice).batch(&sc, 0)?;
             let name = eval.describe();
+            crate::eval::backend::check_values(&name, "--gains", gains.as_genome())?;
             let mut counted = crate::eval::Counted::new(eval.as_mut());
             (counted.evaluate(gains.as_genome())?[0], name)
         }
