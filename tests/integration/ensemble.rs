@@ -140,7 +140,10 @@ fn gpu_ensemble_is_one_dispatch_and_matches_its_members() {
             panic!("DETUNE_REQUIRE_GPU=1 but no GPU: {e}")
         }
         Err(e) => {
-            eprintln!("SKIPPED gpu_ensemble_is_one_dispatch_and_matches_its_members: {e}");
+            // Written past the harness's capture, as the GPU tests skip: a skip must be seen.
+            crate::gpu::note(&format!(
+                "SKIPPED gpu_ensemble_is_one_dispatch_and_matches_its_members: {e}"
+            ));
             return;
         }
     };

@@ -202,6 +202,16 @@ fn kill_9_and_resume_end_exactly_as_an_uninterrupted_run() {
         !status.success(),
         "the child finished before it was killed; make the run longer"
     );
+    // The kill must land mid-run: the checkpoint it left is before the last generation.
+    let at_kill = std::fs::read_to_string(killed.join("checkpoint.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["generation"].as_u64())
+        .expect("a checkpoint at the kill");
+    assert!(
+        at_kill < 8,
+        "killed after the last generation ({at_kill}); make the run longer"
+    );
 
     let mut refused = args.clone();
     refused.retain(|a| a != "--out" && a != killed.to_str().unwrap());
@@ -404,8 +414,9 @@ fn run_folders_of_the_previous_format_resume() {
     }
 }
 
-/// DE over the simulator: on 1 and 2 threads gives the same tiny tune bit for bit (NP 8, 2 generations,
-/// 60 s of the paper circle), and the baseline gains are member 0.
+/// DE over the simulator: on 1 and 3 threads gives the same tiny tune bit for bit (NP 24, many
+/// SIMD chunks, so three threads really split each batch; 2 generations, 60 s of the paper
+/// circle), and the baseline gains are member 0.
 #[test]
 fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
     let mut spec = detune::scenario::ScenarioSpec::builtin("paper-circle").unwrap();
@@ -418,7 +429,7 @@ fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
         let mut cpu = detune::eval::CpuEvaluator::<f64>::new(&sc, threads).unwrap();
         let mut eval = detune::eval::Counted::new(&mut cpu);
         let s = detune::de::DeSettings {
-            pop: 8,
+            pop: 24,
             generations: 2,
             seed: 5,
             ..detune::de::DeSettings::default()
@@ -439,12 +450,12 @@ fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
         (r, opt.state().unwrap())
     };
     let (one, s1) = tune(1);
-    let (two, s2) = tune(2);
+    let (two, s2) = tune(3);
     assert_eq!(bits(&one.best_genome), bits(&two.best_genome));
     assert_eq!(timeless(&one.history), timeless(&two.history));
     assert_eq!(s1.costs, s2.costs);
     assert_eq!(s1.population, s2.population);
-    assert_eq!(one.evaluations, 24);
+    assert_eq!(one.evaluations, 72);
 }
 
 /// `tune --resume DIR` alone continues the run from any directory, with a ship from a file

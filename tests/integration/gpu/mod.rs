@@ -38,7 +38,7 @@ use rand_chacha::ChaCha8Rng;
 const TEST_DURATION_S: f64 = 600.0;
 
 /// Writes past the test harness's capture, so skips and measured spreads show in every log.
-fn note(line: &str) {
+pub(crate) fn note(line: &str) {
     let _ = writeln!(std::io::stderr(), "{line}");
 }
 
@@ -154,7 +154,7 @@ fn no_adapter_is_an_error() {
         return;
     }
     let exe = std::env::current_exe().expect("test binary");
-    let status = std::process::Command::new(exe)
+    let out = std::process::Command::new(exe)
         .args([
             "--exact",
             "gpu::no_adapter_is_an_error",
@@ -163,8 +163,13 @@ fn no_adapter_is_an_error() {
         ])
         .env(CHILD, "1")
         .env("WGPU_BACKEND", "metal")
-        .stdout(std::process::Stdio::null())
-        .status()
+        .output()
         .expect("run the child test");
-    assert!(status.success(), "the child test failed: {status}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "the child test failed: {stdout}");
+    // A filter that matched nothing would pass too: the child must have run this one test.
+    assert!(
+        stdout.contains("1 passed"),
+        "the child ran no test: {stdout}"
+    );
 }
