@@ -430,3 +430,56 @@ fn f32_backends_refuse_values_beyond_f32() {
     assert!(!dir.join("run").exists(), "nothing written");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Messages name the field the user wrote: a `[de]` or `[ensemble]` value from a file by its
+/// file field, `--offline-generations` by itself, and a bad `simulation.dt_s` or
+/// `steering.max_angle_deg` by itself rather than a field checked against it.
+#[test]
+fn messages_name_the_field_the_user_wrote() {
+    let dir = temp_dir("named-fields");
+    let base =
+        String::from_utf8(detune(&["show", "scenario", "paper-circle-changing"]).stdout).unwrap();
+    let cases: [(&str, String, &[&str], &str); 5] = [
+        (
+            "de",
+            format!("{base}\n[de]\npop = 2\n"),
+            &["tune", "--print-config"],
+            "de.pop",
+        ),
+        (
+            "ensemble",
+            format!("{base}\n[ensemble]\nmembers = 4097\n"),
+            &["tune", "--print-config"],
+            "ensemble.members",
+        ),
+        (
+            "dt",
+            base.replace("dt_s = 0.1", "dt_s = nan"),
+            &["simulate"],
+            "simulation.dt_s",
+        ),
+        (
+            "angle",
+            base.replace("max_angle_deg = 35.0", "max_angle_deg = -1.0"),
+            &["simulate"],
+            "steering.max_angle_deg",
+        ),
+        (
+            "offline",
+            base.clone(),
+            &["adapt", "--offline-generations", "0"],
+            "--offline-generations",
+        ),
+    ];
+    for (name, text, cmd, field) in cases {
+        let file = dir.join(format!("{name}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let mut args = cmd.to_vec();
+        args.extend(["--scenario", file.to_str().unwrap()]);
+        let out = detune(&args);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {e}");
+        assert!(e.starts_with(&format!("error: {field}")), "{name}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
