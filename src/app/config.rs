@@ -144,8 +144,41 @@ pub fn overlay_de(mut s: DeSettings, args: &DeFlags) -> Result<DeSettings> {
     if let Some(v) = args.target_j {
         s.target_j = Some(v);
     }
-    s.validate()?;
+    s.validate().map_err(|e| name_as_written(e, args))?;
     Ok(s)
+}
+
+/// A DE setting out of range is named as the user wrote it: the flag when it was given, the
+/// `[de]` field of the file otherwise.
+fn name_as_written(e: Error, args: &DeFlags) -> Error {
+    let Error::Field {
+        field,
+        value,
+        allowed,
+    } = e
+    else {
+        return e;
+    };
+    let given = match field.as_str() {
+        "--pop" => args.pop.is_some(),
+        "--generations" => args.generations.is_some(),
+        "--f" => args.f.is_some(),
+        "--cr" => args.cr.is_some(),
+        "--stagnation" => args.stagnation.is_some(),
+        "--stagnation-tol" => args.stagnation_tol.is_some(),
+        "--target-j" => args.target_j.is_some(),
+        _ => true,
+    };
+    let field = match (given, field.as_str()) {
+        (true, _) => field,
+        (false, "--stagnation") => "de.stagnation_generations".into(),
+        (false, flag) => format!("de.{}", flag.trim_start_matches("--").replace('-', "_")),
+    };
+    Error::Field {
+        field,
+        value,
+        allowed,
+    }
 }
 
 /// The ensemble of a tune: the scenario's `[ensemble]` table with the flags on top; `None`
@@ -165,7 +198,7 @@ pub fn ensemble_spec(file: Option<EnsembleSpec>, args: &TuneArgs) -> Result<Opti
     }
     let mut e = file.unwrap_or_default();
     if let Some(n) = args.ensemble {
-        if n == 0 {
+        if n == 0 || n > 4096 {
             return Err(Error::field("--ensemble", n, "1 to 4096 members"));
         }
         e.members = n;

@@ -187,7 +187,7 @@ impl EnsembleSpec {
     pub fn validate(&self) -> Result<()> {
         if self.members > 4096 {
             return Err(Error::field(
-                "--ensemble",
+                "ensemble.members",
                 self.members,
                 "0 to 4096 members",
             ));

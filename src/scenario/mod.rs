@@ -524,20 +524,10 @@ fn in_range(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
 
 /// Checks every numeric field of a scenario against its allowed range.
 pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
-    let i = &s.initial;
-    in_range("initial.x_m", i.x_m, -1e7, 1e7, "m")?;
-    in_range("initial.y_m", i.y_m, -1e7, 1e7, "m")?;
-    in_range("initial.heading_deg", i.heading_deg, -360.0, 360.0, "deg")?;
-    in_range("initial.speed_kn", i.speed_kn, 1.0, 40.0, "kn")?;
-    in_range("initial.sway_ms", i.sway_ms, -5.0, 5.0, "m/s")?;
-    in_range("initial.yaw_rate_degs", i.yaw_rate_degs, -2.0, 2.0, "deg/s")?;
-    in_range(
-        "initial.rudder_deg",
-        i.rudder_deg,
-        -s.steering.max_angle_deg,
-        s.steering.max_angle_deg,
-        "deg (within steering.max_angle_deg)",
-    )?;
+    // The fields others are checked against come first, so a bad one is named itself.
+    let sim = &s.simulation;
+    in_range("simulation.dt_s", sim.dt_s, 0.001, 1.0, "s")?;
+    in_range("simulation.duration_s", sim.duration_s, 10.0, 1e5, "s")?;
     in_range(
         "steering.max_angle_deg",
         s.steering.max_angle_deg,
@@ -551,6 +541,20 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
         0.1,
         20.0,
         "deg/s",
+    )?;
+    let i = &s.initial;
+    in_range("initial.x_m", i.x_m, -1e7, 1e7, "m")?;
+    in_range("initial.y_m", i.y_m, -1e7, 1e7, "m")?;
+    in_range("initial.heading_deg", i.heading_deg, -360.0, 360.0, "deg")?;
+    in_range("initial.speed_kn", i.speed_kn, 1.0, 40.0, "kn")?;
+    in_range("initial.sway_ms", i.sway_ms, -5.0, 5.0, "m/s")?;
+    in_range("initial.yaw_rate_degs", i.yaw_rate_degs, -2.0, 2.0, "deg/s")?;
+    in_range(
+        "initial.rudder_deg",
+        i.rudder_deg,
+        -s.steering.max_angle_deg,
+        s.steering.max_angle_deg,
+        "deg (within steering.max_angle_deg)",
     )?;
     s.disturbances().validate("")?;
     let mut previous = 0.0;
@@ -569,9 +573,6 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
     }
     s.path.legs::<f64>()?;
 
-    let sim = &s.simulation;
-    in_range("simulation.dt_s", sim.dt_s, 0.001, 1.0, "s")?;
-    in_range("simulation.duration_s", sim.duration_s, 10.0, 1e5, "s")?;
     let steps = steps_of(sim);
     if steps > 10_000_000 {
         return Err(Error::field(

@@ -262,7 +262,7 @@ fn bad_de_table_fields_are_usage_errors() {
     let dir = temp_dir("de-table");
     let base = "name = \"t\"\n[path]\nkind = \"circle\"\ncenter_m = [2000.0, 2000.0]\nradius_m = 2000.0\ndirection = \"clockwise\"\n";
     let cases = [
-        ("[de]\npop = 2\n", "--pop"),
+        ("[de]\npop = 2\n", "de.pop"),
         ("[de]\nstrategy = \"best9\"\n", "best9"),
         ("[de]\nmutation = 0.5\n", "mutation"),
         (

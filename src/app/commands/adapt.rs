@@ -39,7 +39,18 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
     if let Some(g) = args.offline_generations {
         offline_de.generations = g;
     }
-    offline_de.validate()?;
+    offline_de.validate().map_err(|e| match e {
+        crate::Error::Field {
+            field,
+            value,
+            allowed,
+        } if field == "--generations" => crate::Error::Field {
+            field: "--offline-generations".into(),
+            value,
+            allowed,
+        },
+        e => e,
+    })?;
     // Before the run folder and the offline tune, so a missing GPU is reported at once.
     let mut horizon = Backend::from(args.backend).horizon(&sc, settings.threads)?;
     let c = &sc.spec.controller;
