@@ -483,3 +483,74 @@ fn messages_name_the_field_the_user_wrote() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `compare` prints the paper's side-by-side table and writes the run folder; `maneuver
+/// turning` (both ways) and `zigzag` print their measures as JSON and write their time series
+/// with `--out`.
+#[test]
+fn compare_and_maneuvers_run_from_the_command_line() {
+    let dir = temp_dir("compare-maneuver");
+    let run = dir.join("compare");
+    let out = detune(&[
+        "compare",
+        "--duration",
+        "60",
+        "--pop",
+        "6",
+        "--generations",
+        "1",
+        "--backend",
+        "cpu",
+        "--no-plots",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        table.contains("ISMC (baseline)") && table.contains("DE-ISMC"),
+        "{table}"
+    );
+    for f in [
+        "summary.json",
+        "history.csv",
+        "trajectory.csv",
+        "config.toml",
+        "checkpoint.json",
+    ] {
+        assert!(run.join(f).is_file(), "{f}");
+    }
+    for rudder in ["35", "-35"] {
+        let out = detune(&["maneuver", "turning", "--rudder", rudder, "--json"]);
+        let v = crate::common::json_stdout(&out);
+        let td = v["tactical_diameter_m"]
+            .as_f64()
+            .expect("tactical diameter");
+        assert!(td > 0.0 && td.is_finite(), "{v}");
+        let turned = v["final_heading_change_deg"].as_f64().unwrap();
+        assert!(
+            turned > 360.0,
+            "a full turn (the heading change's magnitude): {v}"
+        );
+    }
+    let zig = dir.join("zigzag");
+    let out = detune(&[
+        "maneuver",
+        "zigzag",
+        "--angle",
+        "10",
+        "--json",
+        "--out",
+        zig.to_str().unwrap(),
+    ]);
+    let v = crate::common::json_stdout(&out);
+    let overshoot = v["first_overshoot_deg"].as_f64().expect("first overshoot");
+    assert!(overshoot > 0.0 && overshoot < 20.0, "{v}");
+    assert!(zig.join("maneuver.csv").is_file() && zig.join("maneuver.json").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
