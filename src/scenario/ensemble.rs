@@ -238,7 +238,16 @@ impl EnsembleSpec {
                     value: uniform(self.wave_frequency_rad_s),
                     unit: FrequencyUnit::RadPerSecond,
                 };
-                s.waves.from_deg = Some(s.wind.from_deg + uniform(self.wave_offset_deg));
+                // Wind direction and offset may each span their whole range; their sum is
+                // brought back into the field's [-360, 360] (a draw inside it is unchanged).
+                let waves_from = s.wind.from_deg + uniform(self.wave_offset_deg);
+                s.waves.from_deg = Some(if waves_from > 360.0 {
+                    waves_from - 360.0
+                } else if waves_from < -360.0 {
+                    waves_from + 360.0
+                } else {
+                    waves_from
+                });
                 // The propeller stays at the base's rate: the sea does not change the engine
                 // setting.
                 s.changes.clear();

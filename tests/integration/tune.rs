@@ -692,3 +692,48 @@ fn an_edited_checkpoint_is_refused() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Ensemble ranges that are each valid stay valid together: wind from anywhere with waves
+/// offset by up to ±180° draws no sea outside the fields' ranges, so the out-of-sample
+/// scoring after both tunes cannot fail and `robust.json` is written.
+#[test]
+fn wide_ensemble_ranges_draw_valid_seas() {
+    let dir = temp_dir("wide-ensemble");
+    let base = String::from_utf8(detune(&["show", "scenario", "paper-circle"]).stdout).unwrap();
+    let file = dir.join("wide.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "{base}\n[ensemble]\nmembers = 4\nwind_from_deg = [-360.0, 360.0]\n\
+             wave_offset_deg = [-180.0, 180.0]\n"
+        ),
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let out = detune(&[
+        "tune",
+        "--scenario",
+        file.to_str().unwrap(),
+        "--duration",
+        "20",
+        "--pop",
+        "4",
+        "--generations",
+        "1",
+        "--out-of-sample",
+        "16",
+        "--backend",
+        "cpu",
+        "--no-plots",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(run.join("robust.json").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
