@@ -506,12 +506,7 @@ fn compare_and_maneuvers_run_from_the_command_line() {
         run.to_str().unwrap(),
     ]);
     let table = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_exit(&out, 0);
     assert!(
         table.contains("ISMC (baseline)") && table.contains("DE-ISMC"),
         "{table}"

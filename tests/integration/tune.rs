@@ -222,12 +222,7 @@ fn kill_9_and_resume_end_exactly_as_an_uninterrupted_run() {
         "0.5".into(),
     ]);
     let out = run(&refused);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_exit(&out, 2);
     assert!(String::from_utf8_lossy(&out.stderr).contains("resume"));
 
     let mut resume = args.clone();
@@ -488,12 +483,7 @@ fn resume_takes_every_setting_from_the_folder() {
     first.extend(common);
     first.extend(["--out", run.to_str().unwrap()]);
     let out = detune(&first);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_exit(&out, 0);
     std::fs::remove_file(&ship).unwrap();
 
     for (flag, value) in [
@@ -609,12 +599,7 @@ fn signals_stop_a_tune_at_a_checkpoint() {
             "cpu",
             "--no-plots",
         ]);
-        assert_eq!(
-            resumed.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&resumed.stderr)
-        );
+        crate::common::assert_exit(&resumed, 0);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
@@ -639,12 +624,7 @@ fn an_edited_checkpoint_is_refused() {
         "--out",
         run.to_str().unwrap(),
     ]);
-    assert_eq!(
-        first.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&first.stderr)
-    );
+    crate::common::assert_exit(&first, 0);
     let path = run.join("checkpoint.json");
     let original = std::fs::read_to_string(&path).unwrap();
     let edits: [(&str, fn(&mut serde_json::Value)); 3] = [
@@ -684,12 +664,7 @@ fn an_edited_checkpoint_is_refused() {
         "cpu",
         "--no-plots",
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_exit(&out, 0);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -728,12 +703,7 @@ fn wide_ensemble_ranges_draw_valid_seas() {
         "--out",
         run.to_str().unwrap(),
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::common::assert_exit(&out, 0);
     assert!(run.join("robust.json").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
