@@ -627,7 +627,8 @@ fn an_edited_checkpoint_is_refused() {
     crate::common::assert_exit(&first, 0);
     let path = run.join("checkpoint.json");
     let original = std::fs::read_to_string(&path).unwrap();
-    let edits: [(&str, fn(&mut serde_json::Value)); 3] = [
+    type Edit = fn(&mut serde_json::Value);
+    let edits: [(&str, Edit); 3] = [
         ("a gene", |v| {
             v["population"][1][0] = serde_json::json!(0.001)
         }),
