@@ -17,8 +17,9 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use detune::eval::lanes::{evaluate_chunks, LanePath};
+use detune::eval::Backend;
 use detune::eval::Evaluator;
-use detune::experiment::bench::BenchBackend;
+use detune::experiment::bench::ensemble_evaluator;
 use detune::model::cost::CostSummary;
 use detune::numerics::real::{Interleave, Lanes};
 use detune::scenario::ensemble::EnsembleSpec;
@@ -58,8 +59,8 @@ fn genomes(sc: &Scenario, rows: usize) -> Vec<f64> {
     out
 }
 
-fn evaluator(b: BenchBackend, sc: &Scenario, threads: usize) -> Box<dyn Evaluator> {
-    match b.evaluator(sc, threads) {
+fn evaluator(b: Backend, sc: &Scenario, threads: usize) -> Box<dyn Evaluator> {
+    match b.batch(sc, threads) {
         Ok(e) => e,
         Err(e) => panic!("{}: {e}", b.name()),
     }
@@ -70,7 +71,7 @@ fn batches(c: &mut Criterion) {
     let steps = sc.steps() as u64;
     let mut group = c.benchmark_group("evaluate");
     group.sample_size(10);
-    for backend in [BenchBackend::CpuF64, BenchBackend::CpuF32] {
+    for backend in [Backend::CpuF64, Backend::CpuF32] {
         let mut eval = evaluator(backend, &sc, 0);
         for pop in [64usize, 1024] {
             let g = genomes(&sc, pop);
@@ -88,7 +89,7 @@ fn batches(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("scalar");
     group.sample_size(10);
-    let mut eval = evaluator(BenchBackend::CpuScalar, &sc, 0);
+    let mut eval = evaluator(Backend::CpuScalar, &sc, 0);
     let pop = 64;
     let g = genomes(&sc, pop);
     let mut out = vec![CostSummary::default(); pop];
@@ -103,7 +104,7 @@ fn batches(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("gpu");
     group.sample_size(10);
-    match BenchBackend::Gpu.evaluator(&sc, 0) {
+    match Backend::Gpu.batch(&sc, 0) {
         Ok(mut eval) => {
             for pop in [64usize, 1024] {
                 let g = genomes(&sc, pop);
@@ -137,12 +138,8 @@ fn ensembles(c: &mut Criterion) {
     group.throughput(Throughput::Elements(
         (pop * seas.len()) as u64 * sc.steps() as u64,
     ));
-    for backend in [
-        BenchBackend::CpuF64,
-        BenchBackend::CpuF32,
-        BenchBackend::Gpu,
-    ] {
-        let mut eval = match backend.ensemble_evaluator(&seas, 0) {
+    for backend in [Backend::CpuF64, Backend::CpuF32, Backend::Gpu] {
+        let mut eval = match ensemble_evaluator(backend, &seas, 0) {
             Some(Ok(e)) => e,
             Some(Err(e)) => {
                 eprintln!("ensemble {} skipped: {e}", backend.name());

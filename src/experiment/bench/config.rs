@@ -1,8 +1,6 @@
 //! The bench's settings: its constants, the backends it measures and the validated `detune bench`
 //! flags, apart from the measuring so that the flag checks read (and are tested) on their own.
 
-use serde::Serialize;
-
 use crate::eval::{Backend, EnsembleEvaluator, Evaluator};
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::Aggregate;
@@ -39,106 +37,49 @@ pub(super) const SCALING_POP: usize = 1024;
 /// Seed of the benchmark's random gains.
 pub(super) const SEED: u64 = 2021;
 
-/// An evaluator the bench can measure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub enum BenchBackend {
-    /// SIMD lanes, f64 (four per chunk).
-    #[serde(rename = "cpu-f64")]
-    CpuF64,
-    /// SIMD lanes, f32 (eight per chunk).
-    #[serde(rename = "cpu-f32")]
-    CpuF32,
-    /// The scalar f64 reference (libm, one run per row).
-    #[serde(rename = "cpu-scalar")]
-    CpuScalar,
-    /// The WGSL compute backend.
-    #[serde(rename = "gpu")]
-    Gpu,
+/// The names `detune bench --backend` accepts: groups first, then single backends.
+pub const BACKEND_NAMES: [&str; 6] = ["all", "cpu", "gpu", "cpu-f64", "cpu-f32", "cpu-scalar"];
+
+/// The backends of a `--backend` value: `all` (every backend this build has), `cpu` (cpu-f64
+/// and cpu-f32), `gpu`, or one backend by name. `auto` is no row of its own: it is one of these.
+pub fn parse_backends(name: &str) -> Result<Vec<Backend>> {
+    use Backend::*;
+    Ok(match name {
+        // A build without the GPU backend has no GPU row to skip.
+        "all" if !Gpu.available() => vec![CpuF64, CpuF32],
+        "all" => vec![CpuF64, CpuF32, Gpu],
+        "cpu" => vec![CpuF64, CpuF32],
+        "gpu" => vec![Gpu],
+        "cpu-f64" => vec![CpuF64],
+        "cpu-f32" => vec![CpuF32],
+        "cpu-scalar" => vec![CpuScalar],
+        _ => return Err(Error::unknown("--backend", name, &BACKEND_NAMES)),
+    })
 }
 
-impl BenchBackend {
-    /// The names `--backend` accepts: groups first, then single backends.
-    pub const NAMES: [&'static str; 6] = ["all", "cpu", "gpu", "cpu-f64", "cpu-f32", "cpu-scalar"];
-
-    /// The name in tables and JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            BenchBackend::CpuF64 => "cpu-f64",
-            BenchBackend::CpuF32 => "cpu-f32",
-            BenchBackend::CpuScalar => "cpu-scalar",
-            BenchBackend::Gpu => "gpu",
-        }
+/// The robust-tuning evaluator of `backend` over `members` (mean J): population × members as
+/// one batch, as `detune tune --ensemble` runs it. `None` for the scalar reference, which has
+/// no ensemble path.
+pub fn ensemble_evaluator(
+    backend: Backend,
+    members: &[Scenario],
+    threads: usize,
+) -> Option<Result<Box<dyn Evaluator>>> {
+    if backend == Backend::CpuScalar {
+        return None;
     }
-
-    /// `--backend` values: `all` (every backend this build has), `cpu` (cpu-f64 and cpu-f32),
-    /// `gpu`, or one backend by name.
-    pub fn parse(name: &str) -> Result<Vec<BenchBackend>> {
-        use BenchBackend::*;
-        Ok(match name {
-            // A build without the GPU backend has no GPU row to skip.
-            "all" if !crate::eval::Backend::Gpu.available() => vec![CpuF64, CpuF32],
-            "all" => vec![CpuF64, CpuF32, Gpu],
-            "cpu" => vec![CpuF64, CpuF32],
-            "gpu" => vec![Gpu],
-            "cpu-f64" => vec![CpuF64],
-            "cpu-f32" => vec![CpuF32],
-            "cpu-scalar" => vec![CpuScalar],
-            _ => return Err(Error::unknown("--backend", name, &Self::NAMES)),
-        })
-    }
-
-    /// Precision of the model arithmetic, for the FLOP ceiling.
-    pub(super) fn precision(self) -> Precision {
-        match self {
-            BenchBackend::CpuF32 | BenchBackend::Gpu => Precision::F32,
-            BenchBackend::CpuF64 | BenchBackend::CpuScalar => Precision::F64,
-        }
-    }
-
-    /// The backend in the registry.
-    pub fn backend(self) -> Backend {
-        match self {
-            BenchBackend::CpuF64 => Backend::CpuF64,
-            BenchBackend::CpuF32 => Backend::CpuF32,
-            BenchBackend::CpuScalar => Backend::CpuScalar,
-            BenchBackend::Gpu => Backend::Gpu,
-        }
-    }
-
-    /// The evaluator for `scenario` on `threads` threads (0: all cores).
-    pub fn evaluator(self, scenario: &Scenario, threads: usize) -> Result<Box<dyn Evaluator>> {
-        self.backend().batch(scenario, threads)
-    }
-
-    /// The robust-tuning evaluator over `members` (mean J): population × members as one batch,
-    /// as `detune tune --ensemble` runs it. `None` for the scalar reference, which has no
-    /// ensemble path.
-    pub fn ensemble_evaluator(
-        self,
-        members: &[Scenario],
-        threads: usize,
-    ) -> Option<Result<Box<dyn Evaluator>>> {
-        if self == BenchBackend::CpuScalar {
-            return None;
-        }
-        Some(self.backend().members(members, threads).and_then(|b| {
+    Some(
+        backend.members(members, threads).and_then(|b| {
             EnsembleEvaluator::new(b, Aggregate::default()).map(|e| Box::new(e) as _)
-        }))
-    }
-}
-
-/// Floating-point precision.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Precision {
-    F64,
-    F32,
+        }),
+    )
 }
 
 /// Validated `detune bench` settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchConfig {
     /// Backends in order.
-    pub backends: Vec<BenchBackend>,
+    pub backends: Vec<Backend>,
     /// `all` was asked for: a backend this build lacks is skipped with a note, not an error.
     pub skip_missing: bool,
     /// Populations NP in order.
@@ -157,7 +98,7 @@ pub struct BenchConfig {
 }
 
 impl BenchConfig {
-    /// Checks the raw flags: `backend` one of [`BenchBackend::NAMES`], `pops` a comma list of
+    /// Checks the raw flags: `backend` one of [`Backend::NAMES`], `pops` a comma list of
     /// populations in [1, [`MAX_BENCH_POP`]], `duration` in [1, 1e5] s, `threads` in [1, 1024],
     /// `reps` in [1, 100].
     pub fn new(
@@ -167,7 +108,7 @@ impl BenchConfig {
         threads: Option<usize>,
         reps: Option<usize>,
     ) -> Result<Self> {
-        let backends = BenchBackend::parse(backend)?;
+        let backends = parse_backends(backend)?;
         let list = parse_sizes(pops, MAX_BENCH_POP, |item| {
             Error::field(
                 "--pop",
@@ -278,7 +219,7 @@ mod tests {
     fn config_checks_every_flag() {
         let c = BenchConfig::new("cpu", "64, 256,64", None, None, None).unwrap();
         assert_eq!(c.pops, [64, 256]);
-        assert_eq!(c.backends, [BenchBackend::CpuF64, BenchBackend::CpuF32]);
+        assert_eq!(c.backends, [Backend::CpuF64, Backend::CpuF32]);
         assert!(!c.skip_missing);
         assert!(
             BenchConfig::new("all", "64", None, None, None)

@@ -14,7 +14,7 @@
 //! ([`peak_gflops`]) and the operation count of one instance-step ([`count_instance_step`]),
 //! so every ratio it prints comes from one run on one machine.
 //!
-//! Adding a backend is one arm of [`BenchBackend::evaluator`]; without a GPU adapter the GPU
+//! Adding a backend is one arm of [`crate::eval::Backend`]; without a GPU adapter the GPU
 //! row is skipped with a note (or is an error when `--backend gpu` asks for it alone).
 //!
 //! [`Optimizer`]: crate::de::Optimizer
@@ -28,15 +28,15 @@ mod timing;
 
 pub use ceiling::peak_gflops;
 pub use config::{
-    default_duration_s, BenchBackend, BenchConfig, DEFAULT_ENSEMBLE, DEFAULT_ENSEMBLE_POP,
-    FULL_DURATION_S, GENERATION_BUDGET, MAX_BENCH_ENSEMBLE, MAX_BENCH_POP,
+    default_duration_s, ensemble_evaluator, parse_backends, BenchConfig, BACKEND_NAMES,
+    DEFAULT_ENSEMBLE, DEFAULT_ENSEMBLE_POP, FULL_DURATION_S, GENERATION_BUDGET, MAX_BENCH_ENSEMBLE,
+    MAX_BENCH_POP,
 };
 pub use host::{commit, device, peak_rss_mib, utc_now};
 pub use opcount::{count_instance_step, CountedOps, OpCounts, FLOPS_PER_CALL};
 pub use report::{BenchReport, BenchRow, Ceiling, Device, GpuInfo, ScalarReference};
 pub use timing::de_overhead_us;
 
-#[cfg(not(feature = "gpu"))]
 use crate::eval::Backend;
 #[cfg(not(feature = "gpu"))]
 use crate::numerics::error::Error;
@@ -65,10 +65,10 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     let mut notes = Vec::new();
     let mut gpu = None;
     for &b in &cfg.backends {
-        let built = if b == BenchBackend::Gpu {
+        let built = if b == Backend::Gpu {
             gpu_info(&base).map(|info| gpu = Some(info))
         } else {
-            b.evaluator(&base, threads).map(drop)
+            b.batch(&base, threads).map(drop)
         };
         match built {
             Ok(()) => backends.push(b),
@@ -95,12 +95,12 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         f64_peak, f32_peak
     ));
 
-    let needs_scalar = backends.iter().any(|b| *b != BenchBackend::CpuScalar);
+    let needs_scalar = backends.iter().any(|b| *b != Backend::CpuScalar);
     let scalar_reference = if needs_scalar {
         let duration = cfg.duration_s.unwrap_or(FULL_DURATION_S);
         let sc = scenario(duration)?;
         let genomes = random_batch(&sc, SCALAR_REFERENCE_POP, SEED);
-        let mut eval = BenchBackend::CpuScalar.evaluator(&sc, threads)?;
+        let mut eval = Backend::CpuScalar.batch(&sc, threads)?;
         let samples = time_generations(eval.as_mut(), &genomes, Some(3))?;
         let (median, _, _) = stats(&samples);
         let r = ScalarReference {
@@ -144,12 +144,12 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         for &b in &backends {
             let mut thread_counts = vec![threads];
             // The GPU backend takes no thread count: a one-thread row would measure nothing new.
-            let cpu_simd = !matches!(b, BenchBackend::CpuScalar | BenchBackend::Gpu);
+            let cpu_simd = !matches!(b, Backend::CpuScalar | Backend::Gpu);
             if threads > 1 && Some(pop) == scaling_pop && cpu_simd {
                 thread_counts.push(1);
             }
             for &t in &thread_counts {
-                let mut eval = b.evaluator(&sc, t)?;
+                let mut eval = b.batch(&sc, t)?;
                 let row = measure.row(
                     b,
                     eval.as_mut(),
@@ -180,7 +180,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         let genomes = random_batch(&sc, pop, SEED ^ pop as u64);
         let de_us = de_overhead_us(&sc, pop)?;
         for &b in &backends {
-            let Some(eval) = b.ensemble_evaluator(&seas, threads) else {
+            let Some(eval) = ensemble_evaluator(b, &seas, threads) else {
                 continue;
             };
             let mut eval = eval?;

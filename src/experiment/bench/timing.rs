@@ -8,10 +8,10 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::config::{BenchBackend, Precision};
 use super::host::peak_rss_mib;
 use super::report::{BenchRow, ScalarReference};
 use crate::de::{DeSettings, Optimizer};
+use crate::eval::Backend;
 use crate::eval::{Counted, Evaluator, GENES};
 use crate::model::cost::CostSummary;
 use crate::numerics::error::Result;
@@ -141,7 +141,7 @@ impl Measure {
     )]
     pub(super) fn row(
         &self,
-        backend: BenchBackend,
+        backend: Backend,
         eval: &mut dyn Evaluator,
         genomes: &[f64],
         members: usize,
@@ -154,7 +154,7 @@ impl Measure {
         let samples = time_generations(eval, genomes, self.reps)?;
         let (median, min, max) = stats(&samples);
         let rate = (pop * members * steps) as f64 / median;
-        let precision = usize::from(backend.precision() == Precision::F32);
+        let precision = usize::from(backend.is_f32());
         let peak = self.peaks[precision][usize::from(threads == 1)];
         let gflops = rate * self.flops_per_step[precision] / 1e9;
         Ok(BenchRow {
