@@ -95,13 +95,14 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
             saved.generations
         );
     }
-    let ensemble = ensemble_spec(file.ensemble.clone(), args)?;
-    if ensemble != file.ensemble.filter(|e| e.members > 0) {
+    let saved_ensemble = file.ensemble.filter(|e| e.members > 0);
+    let ensemble = ensemble_spec(saved_ensemble.clone(), args)?;
+    if ensemble != saved_ensemble {
         let members = |e: &Option<EnsembleSpec>| e.as_ref().map_or(0, |e| e.members);
         return Err(Error::Invalid(format!(
             "the ensemble flags (--ensemble, --ensemble-seed, --ensemble-statistic) contradict \
              the run in {shown} ({} members there, {} asked): drop them to resume that run",
-            members(&ExperimentSpec::load(&config_name)?.0.ensemble),
+            members(&saved_ensemble),
             members(&ensemble)
         )));
     }

@@ -7,6 +7,7 @@ use std::sync::{Arc, OnceLock};
 
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 
+use crate::de::StopReason;
 use crate::numerics::error::{Error, Result};
 
 /// The signals handled, with their names and exit codes (128 + the signal number).
@@ -52,10 +53,16 @@ pub fn received() -> Option<(&'static str, u8)> {
         .map(|(sig, name)| (*name, u8::try_from(128 + sig).unwrap_or(1)))
 }
 
-/// After a DE run that may have stopped on a signal: the error that ends the command with the
-/// signal's exit code and says how to continue (`detune COMMAND --resume DIR`).
-pub fn check_interrupted(generation: usize, command: &str, dir: &std::path::Path) -> Result<()> {
-    match received() {
+/// After a DE run: when a signal stopped it (`stop` is a requested stop), the error that ends
+/// the command with the signal's exit code and says how to continue (`detune COMMAND --resume
+/// DIR`). A signal that came after the last generation stops nothing and is not reported.
+pub fn check_interrupted(
+    stop: StopReason,
+    generation: usize,
+    command: &str,
+    dir: &std::path::Path,
+) -> Result<()> {
+    match received().filter(|_| stop == StopReason::Requested) {
         None => Ok(()),
         Some((name, code)) => Err(Error::Interrupted {
             code,

@@ -103,7 +103,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         Some(&dir.join(CHECKPOINT)),
     )?;
     drop(progress);
-    check_interrupted(tuned.result.generations, command, &dir)?;
+    check_interrupted(tuned.result.stop, tuned.result.generations, command, &dir)?;
     let runs = reference_runs(sc, &tuned.result.best_genome)?;
     let summary = TuneSummary::new(sc, settings, &tuned, &runs, &dir);
     let json = write_tune_files(&dir, &summary, &tuned, &runs)?;
