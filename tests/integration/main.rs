@@ -3,6 +3,7 @@
 #[macro_use]
 mod common;
 
+mod absurd_input;
 mod adapt;
 mod architecture;
 mod cli;
@@ -13,6 +14,7 @@ mod ensemble;
 #[cfg(feature = "gpu")]
 mod gpu;
 mod lanes;
+mod messages;
 mod physics;
 mod plots;
 mod run_folder;
