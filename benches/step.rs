@@ -28,7 +28,7 @@ fn bench_step<T: Scalar>(c: &mut Criterion, name: &str) {
         let mut s = p.initial;
         let mut k = 0;
         b.iter(|| {
-            s = rk4_step(&p, &p.legs[0], &gains, black_box(&s), k);
+            s = rk4_step(&p, &p.legs[0], &gains, black_box(&s), k).state;
             k = (k + 1) % 1000;
             if k == 0 {
                 s = p.initial;

@@ -16,6 +16,7 @@ struct CostSample {
     v: f32,
     r: f32,
     curvature: f32,
+    controller_within: bool,
 }
 
 // The chattering window lives here, in the lane's private (function) memory, laid out as the
@@ -80,8 +81,20 @@ fn cost_accumulator_runs_away(c: CostParams, s: CostSample) -> bool {
         && s.u <= c.surge_hi
         && abs(s.v) <= c.max_sway
         && abs(s.r) <= c.max_yaw_rate
-        && (1.0 - s.curvature * s.y_e) >= c.min_path_scale;
+        && (1.0 - s.curvature * s.y_e) >= c.min_path_scale
+        && s.controller_within;
     return !within;
+}
+
+// Twin of `CostAccumulator::controller_within`: the controller's surfaces and rudder-rate
+// command within the controller limit, by magnitude.
+fn cost_accumulator_controller_within(c: CostParams, sigma: vec4<f32>, rate_cmd: f32) -> bool {
+    let limit = c.controller_limit;
+    return abs(sigma.x) <= limit
+        && abs(sigma.y) <= limit
+        && abs(sigma.z) <= limit
+        && abs(sigma.w) <= limit
+        && abs(rate_cmd) <= limit;
 }
 
 // Twin of the `reset` closure in `CostAccumulator::update`: add (if live), then zero the sum

@@ -85,7 +85,8 @@ fn simulate(lane: u32, g: Genome) -> LaneResult {
             sc = params[sc].next_segment;
         }
         let leg = legs[base + leg_index];
-        state = rk4_step(sc, leg, gains, state, step);
+        let stepped = rk4_step(sc, leg, gains, state, step);
+        state = stepped.state;
         step += 1u;
         let sc_psi = real_sin_cos(state.psi);
         let e = path_errors(leg, params[sc].min_radius, state.x, state.y, sc_psi.y, sc_psi.x);
@@ -93,7 +94,16 @@ fn simulate(lane: u32, g: Genome) -> LaneResult {
             &cost,
             params[sc].cost,
             step,
-            CostSample(e.y_e, e.phi_e, state.delta, state.u, state.v, state.r, e.curvature),
+            CostSample(
+                e.y_e,
+                e.phi_e,
+                state.delta,
+                state.u,
+                state.v,
+                state.r,
+                e.curvature,
+                stepped.controller_within,
+            ),
         );
         if (recording && cost.alive && step - first <= info.record_steps) {
             run_emit(sc, lane, gains, leg, state, step, step - first, cost.chatter_now);

@@ -138,9 +138,13 @@ struct CostParams {
     max_sway: f32,
     max_yaw_rate: f32,
     min_path_scale: f32,
+    controller_limit: f32,
     settle_threshold: f32,
     steps: u32,
     last_third_after: u32,
+    pad0: f32,
+    pad1: f32,
+    pad2: f32,
 }
 
 // Where a lane starts: a fresh run (step 0) or a snapshot whose cost restarts there.

@@ -109,18 +109,31 @@ fn closed_loop_rhs(sc: u32, leg: Leg, gains: Gains, s: State, t: f32) -> ClosedL
     return ClosedLoop(rate, errors, control, plant.acc);
 }
 
+// Twin of `Step`: the stepped state and whether the controller at the start state stayed
+// within the controller limit.
+struct Step {
+    state: State,
+    controller_within: bool,
+}
+
 // Twin of `rk4_step`: one step from index k (t_k = f32(k)·dt, never accumulated), stage times
 // t_k, t_k + dt/2, t_k + dt, then the rudder clamp.
-fn rk4_step(sc: u32, leg: Leg, gains: Gains, s: State, k: u32) -> State {
+fn rk4_step(sc: u32, leg: Leg, gains: Gains, s: State, k: u32) -> Step {
     let dt = params[sc].dt;
     let half = dt * 0.5;
     let t0 = f32(k) * dt;
-    let k1 = closed_loop_rhs(sc, leg, gains, s, t0).rate;
+    let first = closed_loop_rhs(sc, leg, gains, s, t0);
+    let controller_within = cost_accumulator_controller_within(
+        params[sc].cost,
+        first.control.sigma,
+        first.control.rudder_rate_cmd,
+    );
+    let k1 = first.rate;
     let k2 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k1, half), t0 + half).rate;
     let k3 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k2, half), t0 + half).rate;
     let k4 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k3, dt), t0 + dt).rate;
     var next = state_rk4_combine(s, k1, k2, k3, k4, dt);
     let max_angle = params[sc].steering.max_angle;
     next.delta = min(max(next.delta, -max_angle), max_angle);
-    return next;
+    return Step(next, controller_within);
 }

@@ -245,6 +245,13 @@ pub struct ManeuverCommon {
     /// RK4 time step [s].
     #[arg(long, default_value_t = 0.05)]
     pub dt: f64,
+    /// Run length [s]; default: 40 ship lengths at the approach speed for a turning circle,
+    /// 60 for a zig-zag.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Propeller rate [rps]; default: the self-propulsion rate at the approach speed.
+    #[arg(long)]
+    pub rps: Option<f64>,
     /// Write the time series (CSV) and the result (JSON) into this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use crate::app::cli::{DeFlags, ScenarioArgs, TuneArgs};
+use crate::app::cli::{DeFlags, ManeuverCommon, ScenarioArgs, TuneArgs};
 use crate::de::{DeSettings, Init, Strategy};
 use crate::experiment::spec::ExperimentSpec;
 use crate::model::control::Gains;
@@ -249,4 +249,61 @@ pub fn default_run_dir(command: &str, scenario: &str, seed: u64) -> PathBuf {
         dir = base.join(format!("{stem}-{n}"));
     }
     dir
+}
+
+/// An error of a manoeuvre names the flag or ship field that set the value, not the option's
+/// name inside the library (`turning.speed_kn` is `--speed-kn` when given, the ship's
+/// `trial_speed_kn` otherwise), in field names and in advice alike.
+pub fn maneuver_name_as_written(e: Error, trial: &str, common: &ManeuverCommon) -> Error {
+    let given_or = |flag: &str, given: bool, ship_field: &str| {
+        if given {
+            flag.to_string()
+        } else {
+            format!("ship.{ship_field}")
+        }
+    };
+    let names = [
+        (
+            "speed_kn",
+            given_or("--speed-kn", common.speed_kn.is_some(), "trial_speed_kn"),
+        ),
+        (
+            "rudder_rate_degs",
+            given_or(
+                "--rudder-rate",
+                common.rudder_rate.is_some(),
+                "trial_rudder_rate_degs",
+            ),
+        ),
+        ("dt_s", "--dt".to_string()),
+        ("run_length_s", "--duration".to_string()),
+        ("propeller_rps", "--rps".to_string()),
+        (
+            "rudder_deg",
+            if trial == "turning" {
+                "--rudder"
+            } else {
+                "--angle"
+            }
+            .to_string(),
+        ),
+    ];
+    let rename = |text: String| {
+        names.iter().fold(text, |text, (option, written)| {
+            text.replace(&format!("{trial}.{option}"), written)
+        })
+    };
+    match e {
+        Error::Field {
+            field,
+            value,
+            allowed,
+        } => Error::Field {
+            field: rename(field),
+            value,
+            allowed,
+        },
+        Error::Invalid(message) => Error::Invalid(rename(message)),
+        other => other,
+    }
 }

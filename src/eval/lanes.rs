@@ -118,9 +118,10 @@ impl<V: Lanes> LaneRun<V> {
             let stepped = rk4_step(p, leg, gains, &self.state, self.step);
             // A lane that ran away keeps the state it ran away with (the scalar run stops
             // there), so it stays finite while its neighbours go on.
-            self.state = select_state(alive, &stepped, &self.state);
+            self.state = select_state(alive, &stepped.state, &self.state);
             self.step += 1;
-            let e = sample_cost(&p.cost, leg, &self.state, self.step, &mut self.cost);
+            let within = stepped.controller_within;
+            let e = sample_cost(&p.cost, leg, &self.state, within, self.step, &mut self.cost);
             if !single_leg {
                 for (lane, active) in self.legs.iter_mut().take(V::LANES).enumerate() {
                     *active = next_leg(path.legs, *active, e.along.lane(lane));

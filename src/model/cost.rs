@@ -11,8 +11,10 @@
 //! y_e [m], φ_e [rad], r [rad/s], so λ1 [1/m²], λ2 [1/rad²], λ4 [s²/rad²], λ3 and λ5 [-].
 //!
 //! Feasibility: a run *runs away* (and stops at once) when at a step end |y_e| > D_runaway,
-//! u < 0.1 U0, u > 2 U0, |v| > U0, |r| > r_max or 1 − κ y_e < 0.05, each written so a NaN also
-//! trips it on the CPU; the sample that ran away is not accumulated. A run is infeasible when it
+//! u < 0.1 U0, u > 2 U0, |v| > U0, |r| > r_max or 1 − κ y_e < 0.05, or when the controller at
+//! the step's start state has a surface σ1..σ4 or a rudder-rate command δ̇_c beyond
+//! [`CONTROLLER_LIMIT`], each written so a NaN also trips it on the CPU; the sample that ran
+//! away is not accumulated. A run is infeasible when it
 //! runs away or when |y_e| > D at any sample with t ≥ t_D. The violation for Deb's rules is
 //! (1/N) Σ_k max(0, |y_e,k| − D_k) with D_k = D_runaway before t_D and D after, plus D_runaway for
 //! every step a runaway run did not run. Divergence is found by magnitude: no NaN reaches a
@@ -21,6 +23,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::numerics::real::{Lanes, Mask, Real, Scalar};
+
+/// The controller's runaway bound: |σ1|..|σ4| and |δ̇_c| at most this, each in its SI unit
+/// (docs/model.md §6). A working controller's values are of order 1 (δ̇_c of order the gear's
+/// rate, 0.04 rad/s); a million means the surfaces have left any steering purpose, and it is
+/// far below where `f32` products overflow, so every backend finds it by magnitude at the
+/// same step.
+pub const CONTROLLER_LIMIT: f64 = 1e6;
 
 /// Largest chattering window [steps] (the GPU keeps the window in a fixed-size array).
 pub const MAX_CHATTER_WINDOW: usize = 128;
@@ -63,6 +72,8 @@ pub struct CostConsts<T> {
     pub max_yaw_rate: T,
     /// Runaway bound on 1 − κ y_e (near a circle's centre).
     pub min_path_scale: T,
+    /// Runaway bound on |σ1|..|σ4| and |δ̇_c| ([`CONTROLLER_LIMIT`]).
+    pub controller_limit: T,
     /// Settling threshold on |y_e| [m].
     pub settle_threshold: T,
     /// N, the number of steps.
@@ -92,6 +103,7 @@ impl<T: Real> CostConsts<T> {
             max_sway: f(self.max_sway),
             max_yaw_rate: f(self.max_yaw_rate),
             min_path_scale: f(self.min_path_scale),
+            controller_limit: f(self.controller_limit),
             settle_threshold: f(self.settle_threshold),
             steps: self.steps,
             dt: self.dt,
@@ -205,7 +217,7 @@ impl<T: Real> Default for KahanSum<T> {
 
 /// One sample of the cost: the state at a step end.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CostSample<T> {
+pub struct CostSample<T: Real> {
     /// y_e [m].
     pub y_e: T,
     /// φ_e [rad].
@@ -220,6 +232,9 @@ pub struct CostSample<T> {
     pub r: T,
     /// κ of the active leg [1/m].
     pub curvature: T,
+    /// The controller at the step's start state stayed within [`CostConsts::controller_limit`]
+    /// ([`CostAccumulator::controller_within`]).
+    pub controller_within: T::Mask,
 }
 
 /// Running state of the cost over one run. Everything is a lane value (no branches), so the
@@ -333,8 +348,23 @@ impl<T: Real> CostAccumulator<T> {
             .and(s.u.le(c.surge_limits[1]))
             .and(s.v.abs().le(c.max_sway))
             .and(s.r.abs().le(c.max_yaw_rate))
-            .and((T::one() - s.curvature * s.y_e).ge(c.min_path_scale));
+            .and((T::one() - s.curvature * s.y_e).ge(c.min_path_scale))
+            .and(s.controller_within);
         within.not()
+    }
+
+    /// True for lanes whose controller output — surfaces `sigma` and rudder-rate command
+    /// `rate_cmd` — is within the controller limit (a NaN is not).
+    #[inline(always)]
+    pub fn controller_within(c: &CostConsts<T>, sigma: &[T; 4], rate_cmd: T) -> T::Mask {
+        let limit = c.controller_limit;
+        sigma[0]
+            .abs()
+            .le(limit)
+            .and(sigma[1].abs().le(limit))
+            .and(sigma[2].abs().le(limit))
+            .and(sigma[3].abs().le(limit))
+            .and(rate_cmd.abs().le(limit))
     }
 
     /// Accumulates sample `k` (1-based step index). Lanes that run away here, or did before,
@@ -609,6 +639,7 @@ mod tests {
             max_sway: 10.0,
             max_yaw_rate: 0.05,
             min_path_scale: 0.05,
+            controller_limit: CONTROLLER_LIMIT,
             settle_threshold: 50.0,
             steps,
             dt: 0.5,
@@ -624,6 +655,7 @@ mod tests {
             v: 0.0,
             r: 0.0,
             curvature: 0.0,
+            controller_within: true,
         }
     }
 

@@ -84,6 +84,17 @@ pub struct Frequency {
     pub unit: FrequencyUnit,
 }
 
+impl std::fmt::Display for Frequency {
+    /// As written, with the angular value when it was given in hertz (`1 Hz (6.2832 rad/s)`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let value = crate::numerics::error::short_form(self.value.to_string());
+        match self.unit {
+            FrequencyUnit::RadPerSecond => write!(f, "{value} rad/s"),
+            FrequencyUnit::Hertz => write!(f, "{value} Hz ({:.4} rad/s)", self.rad_per_s()),
+        }
+    }
+}
+
 impl Frequency {
     /// Angular frequency [rad/s].
     pub fn rad_per_s(&self) -> f64 {
@@ -202,11 +213,8 @@ impl Disturbances {
         if !(omega.is_finite() && (0.1..=5.0).contains(&omega)) {
             return Err(Error::field(
                 format!("{prefix}waves.frequency"),
-                format!(
-                    "{:?} {}",
-                    self.waves.frequency.unit, self.waves.frequency.value
-                ),
-                "an angular frequency in [0.1, 5] rad/s",
+                self.waves.frequency,
+                "an angular frequency in [0.1, 5] rad/s (0.0159 to 0.796 Hz)",
             ));
         }
         Ok(())

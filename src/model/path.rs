@@ -32,9 +32,15 @@ pub enum TurnDirection {
     Counterclockwise,
 }
 
-/// A path as users write it (positions in metres, north then east).
+/// A path as users write it (positions in metres, north then east). Read through
+/// [`PathTable`], so an error names the field inside `[path]` rather than the table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+#[serde(
+    tag = "kind",
+    rename_all = "lowercase",
+    deny_unknown_fields,
+    try_from = "PathTable"
+)]
 pub enum PathSpec {
     /// A full circle.
     Circle {
@@ -57,6 +63,86 @@ pub enum PathSpec {
         /// At least two waypoints; consecutive waypoints must differ.
         waypoints_m: Vec<[f64; 2]>,
     },
+}
+
+/// The `[path]` table as written: every field of every kind optional, so what is missing, of
+/// another kind or misspelt is reported by its own name. A tagged enum read directly reports
+/// any of these at the table.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PathTable {
+    kind: Option<String>,
+    #[serde(default, deserialize_with = "crate::numerics::exact::optional_array")]
+    center_m: Option<[f64; 2]>,
+    radius_m: Option<f64>,
+    direction: Option<String>,
+    #[serde(default, deserialize_with = "crate::numerics::exact::optional_array")]
+    point_m: Option<[f64; 2]>,
+    heading_deg: Option<f64>,
+    #[serde(default, deserialize_with = "crate::numerics::exact::optional_rows")]
+    waypoints_m: Option<Vec<[f64; 2]>>,
+}
+
+impl TryFrom<PathTable> for PathSpec {
+    type Error = String;
+
+    fn try_from(t: PathTable) -> std::result::Result<Self, String> {
+        const KINDS: &str = "circle, line or polyline";
+        let kind = t
+            .kind
+            .ok_or_else(|| format!("path.kind is missing: {KINDS}"))?;
+        let needs = match kind.as_str() {
+            "circle" => "center_m, radius_m and direction",
+            "line" => "point_m and heading_deg",
+            "polyline" => "waypoints_m",
+            _ => return Err(format!("path.kind = {kind:?} is not a path: {KINDS}")),
+        };
+        let present = [
+            ("center_m", t.center_m.is_some()),
+            ("radius_m", t.radius_m.is_some()),
+            ("direction", t.direction.is_some()),
+            ("point_m", t.point_m.is_some()),
+            ("heading_deg", t.heading_deg.is_some()),
+            ("waypoints_m", t.waypoints_m.is_some()),
+        ];
+        for (field, given) in present {
+            let belongs = needs.split([',', ' ']).any(|w| w == field);
+            if given && !belongs {
+                return Err(format!(
+                    "path.{field} is not a field of a {kind} path (kind = {kind:?} takes {needs})"
+                ));
+            }
+            if !given && belongs {
+                return Err(format!(
+                    "path.{field} is missing: a {kind} path needs {needs}"
+                ));
+            }
+        }
+        Ok(match kind.as_str() {
+            "circle" => PathSpec::Circle {
+                center_m: t.center_m.unwrap_or_default(),
+                radius_m: t.radius_m.unwrap_or_default(),
+                direction: match t.direction.as_deref() {
+                    Some("clockwise") => TurnDirection::Clockwise,
+                    Some("counterclockwise") => TurnDirection::Counterclockwise,
+                    other => {
+                        return Err(format!(
+                            "path.direction = {:?} is not a direction: clockwise or \
+                             counterclockwise",
+                            other.unwrap_or_default()
+                        ))
+                    }
+                },
+            },
+            "line" => PathSpec::Line {
+                point_m: t.point_m.unwrap_or_default(),
+                heading_deg: t.heading_deg.unwrap_or_default(),
+            },
+            _ => PathSpec::Polyline {
+                waypoints_m: t.waypoints_m.unwrap_or_default(),
+            },
+        })
+    }
 }
 
 impl PathSpec {

@@ -82,7 +82,27 @@ pub enum Error {
     Backend(Box<dyn std::error::Error + Send + Sync>),
 }
 
+/// A number as a message shows it: Rust writes every digit of an `f64` (`1e308` is 309
+/// characters, `1e-300` 302), so long numbers are given in exponent form; anything else is
+/// left as it is.
+pub fn short_form(text: String) -> String {
+    const LONGEST_PLAIN: usize = 16;
+    match text.parse::<f64>() {
+        Ok(v) if text.len() > LONGEST_PLAIN && v.is_finite() => format!("{v:e}"),
+        _ => text,
+    }
+}
+
 impl Error {
+    /// The error with advice on what to do added to a message the caller cannot word itself
+    /// (how to give a value depends on the command); other errors are returned unchanged.
+    pub fn advise(self, advice: &str) -> Self {
+        match self {
+            Error::Invalid(message) => Error::Invalid(format!("{message}: {advice}")),
+            other => other,
+        }
+    }
+
     /// A value outside its allowed range.
     pub fn field(
         field: impl Into<String>,
@@ -91,7 +111,7 @@ impl Error {
     ) -> Self {
         Error::Field {
             field: field.into(),
-            value: value.to_string(),
+            value: short_form(value.to_string()),
             allowed: allowed.into(),
         }
     }

@@ -119,8 +119,11 @@ impl RunSummary {
                 "yes".into()
             } else if c.runaway {
                 format!(
-                    "no (ran away after {} steps; violation {:.3} m)",
-                    c.steps_run, c.violation
+                    "no (ran away in step {}: a state or controller bound was broken after {} \
+                     steps run; violation {:.3} m)",
+                    c.steps_run + 1,
+                    c.steps_run,
+                    c.violation
                 )
             } else {
                 format!("no (|y_e| > D after t_D; violation {:.3} m)", c.violation)

@@ -3,7 +3,7 @@
 //! stretches between changes of the sea (docs/model.md §1, §5, §6, §8).
 
 use crate::model::control::SteeringConsts;
-use crate::model::cost::{ChatterPenalty, CostConsts};
+use crate::model::cost::{ChatterPenalty, CostConsts, CONTROLLER_LIMIT};
 use crate::model::env::{Disturbances, EnvConsts};
 use crate::model::ship::MmgConsts;
 use crate::numerics::error::Result;
@@ -51,6 +51,7 @@ impl<T: Real> SimParams<T> {
                 max_sway: f(u0),
                 max_yaw_rate: f(cost.runaway_yaw_rate_degs.to_radians()),
                 min_path_scale: f(0.05),
+                controller_limit: f(CONTROLLER_LIMIT),
                 settle_threshold: f(cost.settle_threshold_m),
                 steps,
                 dt,

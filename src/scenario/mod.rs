@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::control::Gains;
+use crate::model::control::{Gains, MAX_GAIN};
 use crate::model::cost::{ChatterPenalty, MAX_CHATTER_WINDOW};
 use crate::model::env::{Current, Disturbances, Waves, Wind};
 use crate::model::path::PathSpec;
@@ -477,12 +477,21 @@ impl Scenario {
         let u0 = spec.initial.speed_kn * KNOT;
         let (propeller_rps, self_propelled) = match spec.propeller.rps {
             Some(n) => {
-                if !(n.is_finite() && n > 0.0 && n <= 50.0) {
-                    return Err(Error::field("propeller.rps", n, "(0, 50] rps"));
+                // Below 0.1 rps the advance ratio u (1 − w_P) / (n D_P) of any ship in range
+                // grows past where the thrust polynomial means anything (and overflows as n → 0).
+                if !(n.is_finite() && (0.1..=50.0).contains(&n)) {
+                    return Err(Error::field("propeller.rps", n, "[0.1, 50] rps"));
                 }
                 (n, false)
             }
-            None => (ship::self_propulsion_rps(&ship, u0)?, true),
+            None => {
+                let rate = ship::self_propulsion_rps(&ship, u0).map_err(|e| {
+                    e.advise(
+                        "give the rate as propeller.rps in the scenario file ([propeller] rps = N)",
+                    )
+                })?;
+                (rate, true)
+            }
         };
         Ok(Scenario {
             spec,
@@ -514,6 +523,9 @@ fn steps_of(sim: &SimulationSpec) -> usize {
     count(sim.duration_s / sim.dt_s)
 }
 
+/// The allowed run length `simulation.duration_s` [s] (and of every flag that sets it).
+pub const DURATION_RANGE_S: (f64, f64) = (10.0, 1e5);
+
 fn in_range(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
@@ -527,7 +539,14 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
     // The fields others are checked against come first, so a bad one is named itself.
     let sim = &s.simulation;
     in_range("simulation.dt_s", sim.dt_s, 0.001, 1.0, "s")?;
-    in_range("simulation.duration_s", sim.duration_s, 10.0, 1e5, "s")?;
+    let (shortest, longest) = DURATION_RANGE_S;
+    in_range(
+        "simulation.duration_s",
+        sim.duration_s,
+        shortest,
+        longest,
+        "s",
+    )?;
     in_range(
         "steering.max_angle_deg",
         s.steering.max_angle_deg,
@@ -637,14 +656,14 @@ pub fn validate_spec(s: &ScenarioSpec) -> Result<()> {
     Ok(())
 }
 
-/// Checks a gain vector: every gain finite and > 0, and k3 ≤ k4 (docs/model.md §4).
+/// Checks a gain vector: every gain in (0, [`MAX_GAIN`]], and k3 ≤ k4 (docs/model.md §4).
 pub fn validate_gains(field: &str, k: &Gains) -> Result<()> {
     for (i, &g) in k.iter().enumerate() {
-        if !(g.is_finite() && g > 0.0) {
+        if !(g.is_finite() && g > 0.0 && g <= MAX_GAIN) {
             return Err(Error::field(
                 format!("{field}[{i}] (k{i})"),
                 g,
-                "a finite number > 0",
+                format!("(0, {MAX_GAIN:e}] (the controller's gain ceiling)"),
             ));
         }
     }
@@ -669,11 +688,14 @@ pub fn validate_bounds(lower: &[f64; 6], upper: &[f64; 6]) -> Result<()> {
                 "a finite number > 0",
             ));
         }
-        if !(upper[i].is_finite() && upper[i] > lower[i]) {
+        if !(upper[i].is_finite() && upper[i] > lower[i] && upper[i] <= MAX_GAIN) {
             return Err(Error::field(
                 format!("controller.upper[{i}] (k{i})"),
                 upper[i],
-                format!("a finite number > controller.lower[{i}] = {}", lower[i]),
+                format!(
+                    "(controller.lower[{i}] = {}, {MAX_GAIN:e}] (the controller's gain ceiling)",
+                    lower[i]
+                ),
             ));
         }
     }

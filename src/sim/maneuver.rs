@@ -99,6 +99,9 @@ pub struct TurningOptions {
     /// Run length [s]; `None` means 40 L/U0. The run also stops once |ψ| > 1080°.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run_length_s: Option<f64>,
+    /// Propeller rate [rps], in [0.1, 50]; `None` means the self-propulsion rate at u0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub propeller_rps: Option<f64>,
 }
 
 impl TurningOptions {
@@ -110,6 +113,7 @@ impl TurningOptions {
             rudder_rate_degs: ship.trial_rudder_rate_degs,
             dt_s: DEFAULT_DT_S,
             run_length_s: None,
+            propeller_rps: None,
         }
     }
 
@@ -139,6 +143,9 @@ pub struct ZigzagOptions {
     /// Run length [s]; `None` means 60 L/U0. The run also stops after the fifth reversal.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run_length_s: Option<f64>,
+    /// Propeller rate [rps], in [0.1, 50]; `None` means the self-propulsion rate at u0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub propeller_rps: Option<f64>,
 }
 
 impl ZigzagOptions {
@@ -152,6 +159,7 @@ impl ZigzagOptions {
             rudder_rate_degs: ship.trial_rudder_rate_degs,
             dt_s: DEFAULT_DT_S,
             run_length_s: None,
+            propeller_rps: None,
         }
     }
 }
@@ -444,15 +452,23 @@ struct Setup {
     end_s: f64,
 }
 
-fn setup(
-    ship: &ShipParams,
-    prefix: &str,
+/// What both manoeuvres set the same way (their options' common fields).
+struct Common {
     speed_kn: f64,
-    rate_degs: f64,
+    rudder_rate_degs: f64,
     dt: f64,
     run_length_s: Option<f64>,
-    default_lengths: f64,
-) -> Result<Setup> {
+    propeller_rps: Option<f64>,
+}
+
+fn setup(ship: &ShipParams, prefix: &str, common: Common, default_lengths: f64) -> Result<Setup> {
+    let Common {
+        speed_kn,
+        rudder_rate_degs: rate_degs,
+        dt,
+        run_length_s,
+        propeller_rps,
+    } = common;
     ship.validate()?;
     check_range(&format!("{prefix}.speed_kn"), speed_kn, 1.0, 40.0, "kn")?;
     check_range(
@@ -485,7 +501,14 @@ fn setup(
              {prefix}.run_length_s"
         )));
     }
-    let n_rps = self_propulsion_rps(ship, u0)?;
+    let n_rps = match propeller_rps {
+        Some(n) => {
+            check_range(&format!("{prefix}.propeller_rps"), n, 0.1, 50.0, "rps")?;
+            n
+        }
+        None => self_propulsion_rps(ship, u0)
+            .map_err(|e| e.advise(&format!("give the rate ({prefix}.propeller_rps)")))?,
+    };
     Ok(Setup {
         u0,
         n_rps,
@@ -589,15 +612,14 @@ pub fn turning(ship: &ShipParams, opts: &TurningOptions) -> Result<TurningResult
 /// Runs a turning circle in precision `T` and returns its measures and every step end.
 pub fn turning_run<T: Scalar>(ship: &ShipParams, opts: &TurningOptions) -> Result<TurningRun> {
     check_rudder("turning.rudder_deg", opts.rudder_deg)?;
-    let s = setup(
-        ship,
-        "turning",
-        opts.speed_kn,
-        opts.rudder_rate_degs,
-        opts.dt_s,
-        opts.run_length_s,
-        TURNING_RUN_LENGTHS,
-    )?;
+    let common = Common {
+        speed_kn: opts.speed_kn,
+        rudder_rate_degs: opts.rudder_rate_degs,
+        dt: opts.dt_s,
+        run_length_s: opts.run_length_s,
+        propeller_rps: opts.propeller_rps,
+    };
+    let s = setup(ship, "turning", common, TURNING_RUN_LENGTHS)?;
     let mut run = Runner::<T>::new(ship, &s, opts.rudder_deg.to_radians());
     let mut samples = vec![run.sample()];
     let max_heading = TURNING_MAX_HEADING_DEG.to_radians();
@@ -728,15 +750,14 @@ pub fn zigzag(ship: &ShipParams, opts: &ZigzagOptions) -> Result<ZigzagResult> {
 pub fn zigzag_run<T: Scalar>(ship: &ShipParams, opts: &ZigzagOptions) -> Result<ZigzagRun> {
     check_rudder("zigzag.rudder_deg", opts.rudder_deg)?;
     check_range("zigzag.heading_deg", opts.heading_deg, 1.0, 45.0, "deg")?;
-    let s = setup(
-        ship,
-        "zigzag",
-        opts.speed_kn,
-        opts.rudder_rate_degs,
-        opts.dt_s,
-        opts.run_length_s,
-        ZIGZAG_RUN_LENGTHS,
-    )?;
+    let common = Common {
+        speed_kn: opts.speed_kn,
+        rudder_rate_degs: opts.rudder_rate_degs,
+        dt: opts.dt_s,
+        run_length_s: opts.run_length_s,
+        propeller_rps: opts.propeller_rps,
+    };
+    let s = setup(ship, "zigzag", common, ZIGZAG_RUN_LENGTHS)?;
     let first = if opts.rudder_deg > 0.0 { 1.0 } else { -1.0 };
     let amplitude = opts.rudder_deg.abs().to_radians();
     let threshold = opts.heading_deg.to_radians();

@@ -232,6 +232,17 @@ pub fn closed_loop_rhs<T: Real>(
     }
 }
 
+/// One RK4 step's outcome: the stepped state, and whether the controller at the step's start
+/// state (its first stage, the values a recorded run shows for t_k) stayed within the
+/// controller limit; the cost sample of the step end checks it with the state bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step<T: Real> {
+    /// The state at t_{k+1}, rudder clamped.
+    pub state: State<T>,
+    /// |σ1|..|σ4| and |δ̇_c| at t_k within [`CostConsts::controller_limit`].
+    pub controller_within: T::Mask,
+}
+
 /// One classical RK4 step from step index `k` (time t_k = k·dt), then the rudder clamp.
 #[inline(always)]
 pub fn rk4_step<T: Real>(
@@ -240,11 +251,17 @@ pub fn rk4_step<T: Real>(
     gains: &GainVector<T>,
     s: &State<T>,
     k: usize,
-) -> State<T> {
+) -> Step<T> {
     let dt = p.dt;
     let half = dt * T::from_f64(0.5);
     let t0 = T::from_f64(k as f64) * dt;
-    let k1 = closed_loop_rhs(p, leg, gains, s, t0).rate;
+    let first = closed_loop_rhs(p, leg, gains, s, t0);
+    let controller_within = CostAccumulator::controller_within(
+        &p.cost,
+        &first.control.sigma,
+        first.control.rudder_rate_cmd,
+    );
+    let k1 = first.rate;
     let k2 = closed_loop_rhs(p, leg, gains, &s.add_scaled(&k1, half), t0 + half).rate;
     let k3 = closed_loop_rhs(p, leg, gains, &s.add_scaled(&k2, half), t0 + half).rate;
     let k4 = closed_loop_rhs(p, leg, gains, &s.add_scaled(&k3, dt), t0 + dt).rate;
@@ -252,7 +269,10 @@ pub fn rk4_step<T: Real>(
     next.delta = next
         .delta
         .clamp_to(-p.steering.max_angle, p.steering.max_angle);
-    next
+    Step {
+        state: next,
+        controller_within,
+    }
 }
 
 /// Samples the cost at the end of step `k` (1-based) from the stepped state `s` on `leg`, and
@@ -263,6 +283,7 @@ pub fn sample_cost<T: Real>(
     c: &CostConsts<T>,
     leg: &Leg<T>,
     s: &State<T>,
+    controller_within: T::Mask,
     k: usize,
     cost: &mut CostAccumulator<T>,
 ) -> PathErrors<T> {
@@ -279,6 +300,7 @@ pub fn sample_cost<T: Real>(
             v: s.v,
             r: s.r,
             curvature: e.curvature,
+            controller_within,
         },
     );
     e
@@ -415,9 +437,11 @@ impl<T: Scalar> Run<T> {
         let end = self.step.saturating_add(max_steps).min(p.steps);
         while self.step < end && self.cost.alive {
             let leg = &p.legs[self.leg];
-            self.state = rk4_step(p, leg, gains, &self.state, self.step);
+            let stepped = rk4_step(p, leg, gains, &self.state, self.step);
+            self.state = stepped.state;
             self.step += 1;
-            let e = sample_cost(&p.cost, leg, &self.state, self.step, &mut self.cost);
+            let within = stepped.controller_within;
+            let e = sample_cost(&p.cost, leg, &self.state, within, self.step, &mut self.cost);
             if S::RECORDS && self.cost.alive {
                 self.emit(p, gains, sink);
             }

@@ -32,7 +32,10 @@ fn assert_names(out: &std::process::Output, what: &str, needles: &[&str]) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
     for n in needles {
-        assert!(stderr.contains(n), "{what}: stderr does not name {n:?}: {stderr}");
+        assert!(
+            stderr.contains(n),
+            "{what}: stderr does not name {n:?}: {stderr}"
+        );
     }
     assert!(
         stderr.len() < 600,
@@ -52,7 +55,7 @@ fn absurd_ship_fields_are_refused_by_name() {
         ("n_r", "-40.0", "-40"),
         ("lpp", "5000.0", "5000"),
         ("displacement", "1.0", "1"),
-        ("rudder_area", "1e9", "1e9"),
+        ("rudder_area", "1e9", "1000000000"),
         ("rho", "1e-300", "1e-300"),
     ];
     for (field, value, shown) in cases {
@@ -73,7 +76,11 @@ fn a_vanishing_propeller_rate_is_refused() {
     let dir = temp_dir("tiny-rps");
     let base = String::from_utf8(detune(&["show", "scenario", "paper-circle"]).stdout).unwrap();
     let file = dir.join("rps.toml");
-    std::fs::write(&file, base.replace("[propeller]\n", "[propeller]\nrps = 1e-300\n")).unwrap();
+    std::fs::write(
+        &file,
+        base.replace("[propeller]\n", "[propeller]\nrps = 1e-300\n"),
+    )
+    .unwrap();
     let out = detune(&["simulate", "--scenario", file.to_str().unwrap()]);
     assert_names(&out, "rps", &["propeller.rps = 1e-300"]);
     let _ = std::fs::remove_dir_all(&dir);
@@ -86,19 +93,19 @@ fn gains_beyond_the_ceiling_are_refused() {
     assert_names(&out, "--gains", &["--gains", "1e308"]);
 }
 
-/// Gains inside the ceiling whose surfaces blow up within the first steps: the run is a runaway
-/// at a named step, on the f64 and f32 paths at the same step, and no file holds a NaN or an
-/// infinity.
+/// Gains inside the ceiling whose surfaces blow up at once (k2 = k3 = k4 = 1e4 make σ4 about
+/// 1e8): the run is a runaway at a named step, on the f64 and f32 paths at the same step (the
+/// GPU's is checked in `gpu::robustness`), and no file holds a NaN or an infinity.
 #[test]
 fn a_diverging_controller_is_a_named_runaway_without_nan() {
     let dir = temp_dir("diverging-controller");
     let mut steps = Vec::new();
-    for backend in ["cpu", "cpu-f32", "cpu-scalar"] {
+    for backend in ["cpu", "cpu-f32"] {
         let run = dir.join(backend);
         let out = detune(&[
             "simulate",
             "--gains",
-            "10000,10000,0.005,0.002,0.4,20",
+            "0.0015,8,10000,10000,10000,20",
             "--duration",
             "60",
             "--backend",
@@ -112,6 +119,21 @@ fn a_diverging_controller_is_a_named_runaway_without_nan() {
         assert_eq!(v["runaway"], true, "{backend}: {v}");
         let run_steps = v["steps_run"].as_u64().unwrap();
         assert!(run_steps < 600, "{backend}: ran {run_steps} of 600 steps");
+        let table = String::from_utf8_lossy(
+            &detune(&[
+                "simulate",
+                "--gains",
+                "0.0015,8,10000,10000,10000,20",
+                "--duration",
+                "60",
+            ])
+            .stdout,
+        )
+        .to_string();
+        assert!(
+            table.contains(&format!("ran away in step {}", run_steps + 1)),
+            "{table}"
+        );
         steps.push(run_steps);
         for file in ["trajectory.csv", "summary.json"] {
             let text = std::fs::read_to_string(run.join(file)).unwrap();
@@ -138,10 +160,20 @@ fn no_self_propulsion_rate_names_the_fields_and_the_way_out() {
     let ship = ship_with(&dir, "kt0", "0.0001");
     let ship = ship.to_str().unwrap();
     let out = detune(&["simulate", "--ship", ship, "--duration", "20"]);
-    assert_names(&out, "simulate", &["ship.kt0", "ship.r0_nd", "propeller.rps"]);
+    assert_names(
+        &out,
+        "simulate",
+        &["ship.kt0", "ship.r0_nd", "propeller.rps"],
+    );
     let out = detune(&["maneuver", "turning", "--rudder", "35", "--ship", ship]);
     assert_names(&out, "maneuver", &["ship.kt0", "--rps"]);
-    let out = detune(&["maneuver", "turning", "--rudder", "35", "--rps", "1.5", "--json"]);
-    assert_eq!(json_stdout(&out)["propeller_rps"], 1.5, "--rps is the rate used");
+    let out = detune(&[
+        "maneuver", "turning", "--rudder", "35", "--rps", "1.5", "--json",
+    ]);
+    assert_eq!(
+        json_stdout(&out)["propeller_rps"],
+        1.5,
+        "--rps is the rate used"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -103,7 +103,7 @@ fn bad_flags_name_the_flag_and_range() {
     assert_usage_error(&["simulate", "--gains", "0.001,8,x,0.002,0.4,20"], &["k2"]);
     assert_usage_error(
         &["simulate", "--gains", "0.001,8,-1,0.002,0.4,20"],
-        &["k2", "> 0"],
+        &["k2", "(0, 1e4]"],
     );
     assert_usage_error(
         &["simulate", "--ship", "titanic"],
@@ -365,33 +365,29 @@ fn a_short_run_moves_t_d_with_a_note() {
 }
 
 /// One validation for every backend: gains or DE bounds beyond what f32 holds are refused up
-/// front on the f32 backends with exit 2 naming the value and the f32 range, instead of
-/// turning into infinities mid-run.
+/// front with exit 2 naming the value and its range, instead of turning into infinities
+/// mid-run on the f32 backends. They are beyond the controller's gain ceiling too, so the one
+/// range that refuses them is the same on every backend.
 #[test]
 fn f32_backends_refuse_values_beyond_f32() {
     let huge = "0.0015,8,0.005,0.002,0.4,1e39";
-    let out = detune(&[
-        "simulate",
-        "--backend",
-        "cpu-f32",
-        "--gains",
-        huge,
-        "--duration",
-        "20",
-    ]);
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{e}");
-    assert!(e.contains("--gains") && e.contains("f32"), "{e}");
-    let f64_run = detune(&[
-        "simulate",
-        "--backend",
-        "cpu",
-        "--gains",
-        huge,
-        "--duration",
-        "20",
-    ]);
-    assert_eq!(f64_run.status.code(), Some(0), "the f64 reference holds it");
+    for backend in ["cpu-f32", "cpu"] {
+        let out = detune(&[
+            "simulate",
+            "--backend",
+            backend,
+            "--gains",
+            huge,
+            "--duration",
+            "20",
+        ]);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{backend}: {e}");
+        assert!(
+            e.contains("--gains[5]") && e.contains("1e4"),
+            "{backend}: {e}"
+        );
+    }
 
     let dir = temp_dir("f32-bounds");
     let base = String::from_utf8(detune(&["show", "scenario", "paper-circle"]).stdout).unwrap();
@@ -424,7 +420,7 @@ fn f32_backends_refuse_values_beyond_f32() {
     let e = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{e}");
     assert!(
-        e.contains("controller.upper[5]") && e.contains("f32"),
+        e.contains("controller.upper[5]") && e.contains("1e4"),
         "{e}"
     );
     assert!(!dir.join("run").exists(), "nothing written");

@@ -75,7 +75,7 @@ fn analytic_derivatives_match_finite_differences() {
     let mut checked = 0;
     let mut worst = [0.0_f64; 7];
     for k in 0..p.steps {
-        s = rk4_step(&p, &p.legs[0], &gains, &s, k);
+        s = rk4_step(&p, &p.legs[0], &gains, &s, k).state;
         if k % 150 != 75 {
             continue;
         }

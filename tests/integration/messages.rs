@@ -8,7 +8,10 @@ fn assert_first_line(out: &std::process::Output, what: &str, needles: &[&str]) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
     for n in needles {
-        assert!(stderr.contains(n), "{what}: stderr does not name {n:?}: {stderr}");
+        assert!(
+            stderr.contains(n),
+            "{what}: stderr does not name {n:?}: {stderr}"
+        );
     }
     assert!(stderr.len() < 600, "{what}: a long message: {stderr}");
 }
@@ -22,8 +25,8 @@ fn edited(dir: &std::path::Path, name: &str, builtin: &str, from: &str, to: &str
     file.to_str().unwrap().to_string()
 }
 
-/// Inside `[path]`, a bad direction, a missing radius, a field of another kind of path and a
-/// malformed waypoint are named by their field.
+/// Inside `[path]`, a bad direction, a missing radius, a field of another kind of path and an
+/// unknown kind are named by their field; a malformed waypoint is shown on its own line.
 #[test]
 fn path_errors_name_the_field() {
     let dir = temp_dir("path-fields");
@@ -47,7 +50,10 @@ fn path_errors_name_the_field() {
         (
             "waypoint",
             "kind = \"polyline\"\nwaypoints_m = [[0.0, 0.0], [3000.0]]\n".into(),
-            &["path.waypoints_m"],
+            &[
+                "waypoints_m = [[0.0, 0.0], [3000.0]]",
+                "element 1 needs exactly 2",
+            ],
         ),
         (
             "kind",
@@ -78,7 +84,10 @@ fn a_wave_frequency_is_shown_in_its_unit() {
     let out = detune(&["simulate", "--scenario", &file]);
     assert_first_line(&out, "Hz", &["waves.frequency = 1 Hz", "6.283"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!stderr.contains("Hertz") && !stderr.contains("RadPerSecond"), "{stderr}");
+    assert!(
+        !stderr.contains("Hertz") && !stderr.contains("RadPerSecond"),
+        "{stderr}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -86,7 +95,14 @@ fn a_wave_frequency_is_shown_in_its_unit() {
 /// `trial_speed_kn` otherwise; advice names only flags that exist.
 #[test]
 fn maneuver_settings_are_named_as_given() {
-    let out = detune(&["maneuver", "turning", "--rudder", "35", "--speed-kn", "1e308"]);
+    let out = detune(&[
+        "maneuver",
+        "turning",
+        "--rudder",
+        "35",
+        "--speed-kn",
+        "1e308",
+    ]);
     assert_first_line(&out, "--speed-kn", &["--speed-kn = 1e308"]);
     let out = detune(&["maneuver", "zigzag", "--angle", "10", "--rudder-rate", "0"]);
     assert_first_line(&out, "--rudder-rate", &["--rudder-rate = 0"]);
@@ -95,10 +111,30 @@ fn maneuver_settings_are_named_as_given() {
     let dir = temp_dir("maneuver-names");
     let text = String::from_utf8(detune(&["show", "ship", "kvlcc2"]).stdout).unwrap();
     let ship = dir.join("slow.toml");
-    std::fs::write(&ship, text.replace("trial_speed_kn = 15.5", "trial_speed_kn = 1e308")).unwrap();
-    let out = detune(&["maneuver", "turning", "--rudder", "35", "--ship", ship.to_str().unwrap()]);
+    std::fs::write(
+        &ship,
+        text.replace("trial_speed_kn = 15.5", "trial_speed_kn = 1e308"),
+    )
+    .unwrap();
+    let out = detune(&[
+        "maneuver",
+        "turning",
+        "--rudder",
+        "35",
+        "--ship",
+        ship.to_str().unwrap(),
+    ]);
     assert_first_line(&out, "trial speed", &["ship.trial_speed_kn = 1e308"]);
-    let out = detune(&["maneuver", "turning", "--rudder", "35", "--dt", "0.001", "--speed-kn", "1"]);
+    let out = detune(&[
+        "maneuver",
+        "turning",
+        "--rudder",
+        "35",
+        "--dt",
+        "0.001",
+        "--speed-kn",
+        "1",
+    ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
@@ -113,7 +149,11 @@ fn maneuver_settings_are_named_as_given() {
 fn bench_flags_are_checked_before_measuring() {
     let started = std::time::Instant::now();
     let out = detune(&["bench", "--duration", "9"]);
-    assert_first_line(&out, "bench --duration", &["--duration = 9", "[10, 100000]"]);
+    assert_first_line(
+        &out,
+        "bench --duration",
+        &["--duration = 9", "[10, 100000]"],
+    );
     assert!(
         started.elapsed() < std::time::Duration::from_secs(3),
         "the check came after {:?} of work",

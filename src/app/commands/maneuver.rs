@@ -4,6 +4,7 @@ use std::path::Path;
 
 use super::{ensure_dir, print_stdout};
 use crate::app::cli::{ManeuverCommand, ManeuverCommon};
+use crate::app::config::maneuver_name_as_written;
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::report::csv::{maneuver_rows, write_table, MANEUVER_HEADER};
@@ -11,14 +12,33 @@ use crate::sim::maneuver::{
     turning_run, zigzag_run, ManeuverSeries, TurningOptions, ZigzagOptions,
 };
 
-fn apply_common(common: &ManeuverCommon, speed: &mut f64, rate: &mut f64, dt: &mut f64) {
+/// The settings both manoeuvres take from the command line, over the ship's trial values.
+struct CommonSettings<'a> {
+    speed_kn: &'a mut f64,
+    rudder_rate_degs: &'a mut f64,
+    dt_s: &'a mut f64,
+    run_length_s: &'a mut Option<f64>,
+    propeller_rps: &'a mut Option<f64>,
+}
+
+fn apply_common(common: &ManeuverCommon, to: CommonSettings<'_>) {
     if let Some(v) = common.speed_kn {
-        *speed = v;
+        *to.speed_kn = v;
     }
     if let Some(v) = common.rudder_rate {
-        *rate = v;
+        *to.rudder_rate_degs = v;
     }
-    *dt = common.dt;
+    *to.dt_s = common.dt;
+    *to.run_length_s = common.duration;
+    *to.propeller_rps = common.rps;
+}
+
+fn rate_source(common: &ManeuverCommon) -> &'static str {
+    if common.rps.is_some() {
+        "given"
+    } else {
+        "self-propulsion"
+    }
 }
 
 /// Runs `detune maneuver turning|zigzag`.
@@ -29,24 +49,41 @@ pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
             let mut opts = TurningOptions::for_ship(&ship).with_rudder(a.rudder);
             apply_common(
                 &a.common,
-                &mut opts.speed_kn,
-                &mut opts.rudder_rate_degs,
-                &mut opts.dt_s,
+                CommonSettings {
+                    speed_kn: &mut opts.speed_kn,
+                    rudder_rate_degs: &mut opts.rudder_rate_degs,
+                    dt_s: &mut opts.dt_s,
+                    run_length_s: &mut opts.run_length_s,
+                    propeller_rps: &mut opts.propeller_rps,
+                },
             );
-            let run = turning_run::<f64>(&ship, &opts)?;
+            let run = turning_run::<f64>(&ship, &opts)
+                .map_err(|e| maneuver_name_as_written(e, "turning", &a.common))?;
             let r = &run.result;
             let l = ship.lpp;
             let table = format!(
-                "{} turning circle, rudder {:+} deg at {} deg/s, {} kn, {:.4} rps (self-propulsion), dt {} s\n\
+                "{} turning circle, rudder {:+} deg at {} deg/s, {} kn, {:.4} rps ({}), dt {} s\n\
                  advance            {:9.1} m  ({:.3} L)\n\
                  transfer           {:9.1} m  ({:.3} L)\n\
                  tactical diameter  {:9.1} m  ({:.3} L)\n\
                  steady diameter    {:9.1} m  ({:.3} L)\n\
                  speed loss         {:9.1} %\n",
-                ship.name, opts.rudder_deg, opts.rudder_rate_degs, opts.speed_kn, r.propeller_rps, opts.dt_s,
-                r.advance_m, r.advance_m / l, r.transfer_m, r.transfer_m / l,
-                r.tactical_diameter_m, r.tactical_diameter_m / l,
-                r.steady_diameter_m, r.steady_diameter_m / l, r.speed_loss_pct
+                ship.name,
+                opts.rudder_deg,
+                opts.rudder_rate_degs,
+                opts.speed_kn,
+                r.propeller_rps,
+                rate_source(&a.common),
+                opts.dt_s,
+                r.advance_m,
+                r.advance_m / l,
+                r.transfer_m,
+                r.transfer_m / l,
+                r.tactical_diameter_m,
+                r.tactical_diameter_m / l,
+                r.steady_diameter_m,
+                r.steady_diameter_m / l,
+                r.speed_loss_pct
             );
             let json =
                 serde_json::to_string_pretty(r).map_err(|e| Error::Runtime(e.to_string()))?;
@@ -57,22 +94,40 @@ pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
             let mut opts = ZigzagOptions::for_ship(&ship, a.angle);
             apply_common(
                 &a.common,
-                &mut opts.speed_kn,
-                &mut opts.rudder_rate_degs,
-                &mut opts.dt_s,
+                CommonSettings {
+                    speed_kn: &mut opts.speed_kn,
+                    rudder_rate_degs: &mut opts.rudder_rate_degs,
+                    dt_s: &mut opts.dt_s,
+                    run_length_s: &mut opts.run_length_s,
+                    propeller_rps: &mut opts.propeller_rps,
+                },
             );
-            let run = zigzag_run::<f64>(&ship, &opts)?;
+            let run = zigzag_run::<f64>(&ship, &opts)
+                .map_err(|e| maneuver_name_as_written(e, "zigzag", &a.common))?;
             let r = &run.result;
             let table = format!(
-                "{} {}/{} zig-zag ({} first) at {} deg/s, {} kn, {:.4} rps (self-propulsion), dt {} s\n\
+                "{} {}/{} zig-zag ({} first) at {} deg/s, {} kn, {:.4} rps ({}), dt {} s\n\
                  first overshoot    {:8.2} deg\n\
                  second overshoot   {:8.2} deg\n\
                  first reversal     {:8.1} s\n\
                  second reversal    {:8.1} s\n",
-                ship.name, opts.rudder_deg.abs(), opts.heading_deg,
-                if opts.rudder_deg > 0.0 { "starboard" } else { "port" },
-                opts.rudder_rate_degs, opts.speed_kn, r.propeller_rps, opts.dt_s,
-                r.first_overshoot_deg, r.second_overshoot_deg, r.first_reversal_s, r.second_reversal_s
+                ship.name,
+                opts.rudder_deg.abs(),
+                opts.heading_deg,
+                if opts.rudder_deg > 0.0 {
+                    "starboard"
+                } else {
+                    "port"
+                },
+                opts.rudder_rate_degs,
+                opts.speed_kn,
+                r.propeller_rps,
+                rate_source(&a.common),
+                opts.dt_s,
+                r.first_overshoot_deg,
+                r.second_overshoot_deg,
+                r.first_reversal_s,
+                r.second_reversal_s
             );
             let json =
                 serde_json::to_string_pretty(r).map_err(|e| Error::Runtime(e.to_string()))?;

@@ -99,7 +99,8 @@ pub struct BenchConfig {
 
 impl BenchConfig {
     /// Checks the raw flags: `backend` one of [`Backend::NAMES`], `pops` a comma list of
-    /// populations in [1, [`MAX_BENCH_POP`]], `duration` in [1, 1e5] s, `threads` in [1, 1024],
+    /// populations in [1, [`MAX_BENCH_POP`]], `duration` in the scenario's range
+    /// ([`crate::scenario::DURATION_RANGE_S`]), `threads` in [1, 1024],
     /// `reps` in [1, 100].
     pub fn new(
         backend: &str,
@@ -117,8 +118,9 @@ impl BenchConfig {
             )
         })?;
         if let Some(d) = duration_s {
-            if !(d.is_finite() && (1.0..=1e5).contains(&d)) {
-                return Err(Error::field("--duration", d, "[1, 100000] s"));
+            let (lo, hi) = crate::scenario::DURATION_RANGE_S;
+            if !(d.is_finite() && (lo..=hi).contains(&d)) {
+                return Err(Error::field("--duration", d, format!("[{lo}, {hi}] s")));
             }
         }
         if let Some(t) = threads {

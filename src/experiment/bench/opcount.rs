@@ -245,7 +245,7 @@ pub fn count_instance_step(scenario: &Scenario) -> Result<OpCounts> {
         let mut cost = CostAccumulator::new(&p.cost, p.initial.delta, true);
         TALLY.with(|t| *t.borrow_mut() = OpCounts::default());
         let s = rk4_step(&p, leg, &gains, &p.initial, k - 1);
-        sample_cost(&p.cost, leg, &s, k, &mut cost);
+        sample_cost(&p.cost, leg, &s.state, s.controller_within, k, &mut cost);
         TALLY.with(|t| *t.borrow())
     };
     let early_steps = (2 * n) / 3;

@@ -24,6 +24,13 @@ use crate::numerics::real::{Mask, Real};
 /// gains must keep ordered.
 pub const ORDERED_GAINS: (usize, usize) = (3, 4);
 
+/// The largest gain any run accepts, each in its own unit (docs/model.md §4). The control law
+/// multiplies up to five gains with the path errors' rates, so with every gain at most 1e4 and
+/// the state inside its runaway bounds each product stays below ~1e22 — far from `f32`'s
+/// overflow at 3.4e38 — and divergence is found by magnitude (the controller limit of the
+/// cost), never as an infinity or NaN. The default DE box's largest gain is 200 (k5).
+pub const MAX_GAIN: f64 = 1e4;
+
 /// Names of the six gains, in genome order.
 pub const GAIN_NAMES: [&str; 6] = ["k0", "k1", "k2", "k3", "k4", "k5"];
 

@@ -4,4 +4,5 @@ pub mod ismc;
 
 pub use ismc::{
     ismc_rudder_rate, steering_gear, GainVector, Gains, IsmcOutput, SteeringConsts, GAIN_NAMES,
+    MAX_GAIN,
 };

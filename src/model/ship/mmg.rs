@@ -376,9 +376,11 @@ pub fn self_propulsion_rps(ship: &ShipParams, u0: f64) -> crate::numerics::error
     let (mut lo, mut hi) = (1e-3, 100.0);
     if !(surge_force(lo) < 0.0 && surge_force(hi) > 0.0) {
         return Err(crate::numerics::error::Error::Invalid(format!(
-            "no self-propulsion propeller rate in [{lo}, {hi}] rps for {} at {u0} m/s: \
-             give the rate explicitly (propeller.rps)",
-            ship.name
+            "no self-propulsion propeller rate in [{lo}, {hi}] rps for {} at {:.2} kn: the \
+             thrust (ship.kt0, ship.kt1, ship.kt2, ship.prop_diameter, ship.t_p, ship.w_p0) \
+             cannot balance the resistance (ship.r0_nd, with ship.rho, ship.lpp, ship.draft)",
+            ship.name,
+            u0 / crate::numerics::units::KNOT,
         )));
     }
     for _ in 0..200 {

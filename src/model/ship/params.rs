@@ -138,62 +138,14 @@ impl ShipParams {
         self.rho * self.displacement
     }
 
-    /// Checks that every field is finite and physically meaningful.
-    pub fn validate(&self) -> Result<()> {
-        let positive = [
-            ("rho", self.rho),
-            ("lpp", self.lpp),
-            ("breadth", self.breadth),
-            ("draft", self.draft),
-            ("displacement", self.displacement),
-            ("gyradius_nd", self.gyradius_nd),
-            ("prop_diameter", self.prop_diameter),
-            ("rudder_span", self.rudder_span),
-            ("rudder_area", self.rudder_area),
-            ("f_alpha", self.f_alpha),
-            ("epsilon_r", self.epsilon_r),
-            ("trial_speed_kn", self.trial_speed_kn),
-            ("trial_rudder_rate_degs", self.trial_rudder_rate_degs),
-        ];
-        for (field, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(Error::field(
-                    format!("ship.{field}"),
-                    value,
-                    "a finite number > 0",
-                ));
-            }
-        }
-        let nonneg = [
+    /// The nondimensional coefficients under the 10× rule of [`ShipParams::validate`], each
+    /// with its field name (x_G enters as x_G / L_pp).
+    fn coefficients(&self) -> [(&'static str, f64); 35] {
+        [
+            ("x_g", self.x_g / self.lpp),
             ("mx_nd", self.mx_nd),
             ("my_nd", self.my_nd),
             ("jz_nd", self.jz_nd),
-            ("wind_area_front", self.wind_area_front),
-            ("wind_area_lateral", self.wind_area_lateral),
-            ("c1", self.c1),
-            ("c2_plus", self.c2_plus),
-            ("c2_minus", self.c2_minus),
-            ("kappa_r", self.kappa_r),
-            ("gamma_r_plus", self.gamma_r_plus),
-            ("gamma_r_minus", self.gamma_r_minus),
-        ];
-        for (field, value) in nonneg {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(Error::field(
-                    format!("ship.{field}"),
-                    value,
-                    "a finite number >= 0",
-                ));
-            }
-        }
-        let fractions = [("t_p", self.t_p), ("w_p0", self.w_p0), ("t_r", self.t_r)];
-        for (field, value) in fractions {
-            if !(value.is_finite() && (0.0..1.0).contains(&value)) {
-                return Err(Error::field(format!("ship.{field}"), value, "[0, 1)"));
-            }
-        }
-        let finite = [
-            ("x_g", self.x_g),
             ("r0_nd", self.r0_nd),
             ("x_vv", self.x_vv),
             ("x_vr", self.x_vr),
@@ -211,38 +163,161 @@ impl ShipParams {
             ("n_vvr", self.n_vvr),
             ("n_vrr", self.n_vrr),
             ("n_rrr", self.n_rrr),
-            ("x_p_nd", self.x_p_nd),
             ("kt0", self.kt0),
             ("kt1", self.kt1),
             ("kt2", self.kt2),
+            ("c1", self.c1),
+            ("c2_plus", self.c2_plus),
+            ("c2_minus", self.c2_minus),
             ("a_h", self.a_h),
             ("x_h_nd", self.x_h_nd),
-            ("x_r_nd", self.x_r_nd),
+            ("gamma_r_plus", self.gamma_r_plus),
+            ("gamma_r_minus", self.gamma_r_minus),
             ("l_r_nd", self.l_r_nd),
-        ];
-        for (field, value) in finite {
-            if !value.is_finite() {
-                return Err(Error::field(
+            ("epsilon_r", self.epsilon_r),
+            ("kappa_r", self.kappa_r),
+            ("f_alpha", self.f_alpha),
+        ]
+    }
+
+    /// Checks every field against its range (the rules and their sources are in
+    /// docs/ship-file.md §Ranges):
+    /// - particulars: ρ in [950, 1100] kg/m³, L_pp in [1, 500] m, B, d, D_P, H_R, A_R, A_F and
+    ///   A_L as fractions of the lengths they scale with, ∇ by its block coefficient;
+    /// - every nondimensional coefficient within 10× the largest magnitude of the same
+    ///   coefficient among the reference hulls (KVLCC2 and KCS, the presets' published sets),
+    ///   and at least ±0.1, with the sign rules the model needs (added masses, C_1, C_2, γ_R, κ
+    ///   ≥ 0; K_T's constant term, ε, f_α > 0; t_P, w_P0, t_R in [0, 1); the propeller and rudder
+    ///   aft of midship);
+    /// - the trial speed and rudder rate in the ranges of the scenario's own speed and rate.
+    ///
+    /// Within these ranges the model's forces stay finite and far from overflow for any state
+    /// inside the runaway bounds, so a run diverges by magnitude, never into NaN.
+    pub fn validate(&self) -> Result<()> {
+        let within = |field: &str, value: f64, lo: f64, hi: f64, rule: &str| -> Result<()> {
+            if value.is_finite() && value >= lo && value <= hi {
+                Ok(())
+            } else {
+                Err(Error::field(
                     format!("ship.{field}"),
                     value,
-                    "a finite number",
-                ));
+                    format!("[{}, {}] {rule}", round4(lo), round4(hi)),
+                ))
+            }
+        };
+        // The lengths others are scaled by come first, so a bad one is named itself.
+        within("rho", self.rho, 950.0, 1100.0, "kg/m3")?;
+        within("lpp", self.lpp, 1.0, 500.0, "m")?;
+        let (l, b) = (self.lpp, self.breadth);
+        within("breadth", b, 0.05 * l, 0.5 * l, "m (0.05 to 0.5 lpp)")?;
+        within(
+            "draft",
+            self.draft,
+            0.005 * l,
+            0.2 * l,
+            "m (0.005 to 0.2 lpp)",
+        )?;
+        let d = self.draft;
+        let block = l * b * d;
+        within(
+            "displacement",
+            self.displacement,
+            0.3 * block,
+            block,
+            "m3 (a block coefficient displacement / (lpp breadth draft) of 0.3 to 1)",
+        )?;
+        within("gyradius_nd", self.gyradius_nd, 0.1, 0.5, "(k_zz / lpp)")?;
+        within(
+            "prop_diameter",
+            self.prop_diameter,
+            0.05 * d,
+            1.5 * d,
+            "m (0.05 to 1.5 draft)",
+        )?;
+        within(
+            "rudder_span",
+            self.rudder_span,
+            0.05 * d,
+            1.5 * d,
+            "m (0.05 to 1.5 draft)",
+        )?;
+        within(
+            "rudder_area",
+            self.rudder_area,
+            0.001 * l * d,
+            0.1 * l * d,
+            "m2 (0.001 to 0.1 lpp draft)",
+        )?;
+        within(
+            "wind_area_front",
+            self.wind_area_front,
+            0.0,
+            0.5 * b * l,
+            "m2 (up to breadth lpp / 2)",
+        )?;
+        within(
+            "wind_area_lateral",
+            self.wind_area_lateral,
+            0.0,
+            0.5 * l * l,
+            "m2 (up to lpp^2 / 2)",
+        )?;
+        for (field, value) in [("t_p", self.t_p), ("w_p0", self.w_p0), ("t_r", self.t_r)] {
+            if !(value.is_finite() && (0.0..1.0).contains(&value)) {
+                return Err(Error::field(format!("ship.{field}"), value, "[0, 1)"));
             }
         }
-        if self.x_g.abs() > 0.5 * self.lpp {
-            return Err(Error::field(
-                "ship.x_g",
-                self.x_g,
-                format!("within ±L_pp/2 = ±{}", 0.5 * self.lpp),
-            ));
+        within("x_p_nd", self.x_p_nd, -1.0, 0.0, "(aft of midship, in lpp)")?;
+        within("x_r_nd", self.x_r_nd, -1.0, 0.0, "(aft of midship, in lpp)")?;
+
+        let references = [super::presets::kvlcc2(), super::presets::container5446()];
+        let reference_sets = references.map(|r| r.coefficients());
+        let must_be_positive = ["kt0", "epsilon_r", "f_alpha"];
+        let must_be_nonnegative = [
+            "mx_nd",
+            "my_nd",
+            "jz_nd",
+            "c1",
+            "c2_plus",
+            "c2_minus",
+            "gamma_r_plus",
+            "gamma_r_minus",
+            "kappa_r",
+        ];
+        for (i, (field, value)) in self.coefficients().into_iter().enumerate() {
+            let largest = reference_sets
+                .iter()
+                .map(|set| set[i].1.abs())
+                .fold(0.0, f64::max);
+            let bound = (10.0 * largest).max(0.1);
+            let lo = if must_be_positive.contains(&field) || must_be_nonnegative.contains(&field) {
+                0.0
+            } else {
+                -bound
+            };
+            let rule = "(10x the largest magnitude of the reference hulls KVLCC2 and KCS)";
+            if field == "x_g" {
+                within(field, self.x_g, -bound * l, bound * l, &format!("m {rule}"))?;
+                continue;
+            }
+            within(field, value, lo, bound, rule)?;
+            if must_be_positive.contains(&field) && value <= 0.0 {
+                return Err(Error::field(format!("ship.{field}"), value, "a number > 0"));
+            }
         }
-        if self.kt0 <= 0.0 {
-            return Err(Error::field(
-                "ship.kt0",
-                self.kt0,
-                "> 0 (the propeller must give thrust at J = 0)",
-            ));
-        }
+        within("trial_speed_kn", self.trial_speed_kn, 1.0, 40.0, "kn")?;
+        within(
+            "trial_rudder_rate_degs",
+            self.trial_rudder_rate_degs,
+            0.1,
+            20.0,
+            "deg/s",
+        )?;
         Ok(())
     }
+}
+
+/// A bound as a message shows it: four significant digits.
+fn round4(x: f64) -> f64 {
+    format!("{x:.3e}").parse().unwrap_or(x)
 }

@@ -68,6 +68,53 @@ fn divergent_lanes_are_infeasible_and_finite() {
     );
 }
 
+/// A controller whose surfaces pass the controller limit (σ4 about 1e8 with k2 = k3 = k4 =
+/// 1e4, from the first step) runs away at the same step on
+/// the GPU as on the CPU f32 and f64 paths: the bound is by magnitude, identical in WGSL. A
+/// large k5 alone, and the baseline, stay within it on every path.
+#[test]
+fn the_controller_limit_trips_at_the_cpu_step() {
+    let Some(mut gpu) = shared_gpu("the_controller_limit_trips_at_the_cpu_step") else {
+        return;
+    };
+    let sc = scenario();
+    #[rustfmt::skip]
+    let genomes: Vec<f64> = [
+        [0.0015, 8.0, 1e4, 1e4, 1e4, 20.0],
+        [0.0015, 8.0, 0.005, 0.002, 0.4, 1e4],
+        [0.0015, 8.0, 0.005, 0.002, 0.4, 20.0],
+    ]
+    .concat();
+    let f32_rows = cpu_eval::<f32>(&sc, &genomes);
+    let f64_rows = cpu_eval::<f64>(&sc, &genomes);
+    let mut out = vec![CostSummary::default(); f32_rows.len()];
+    gpu.evaluate(&genomes, &mut out).expect("gpu evaluation");
+    for (i, ((g, c), r)) in out.iter().zip(&f32_rows).zip(&f64_rows).enumerate() {
+        note(&format!(
+            "controller limit row {i}: gpu runaway {} steps {} | cpu f32 {} {} | cpu f64 {} {}",
+            g.runaway, g.steps_run, c.runaway, c.steps_run, r.runaway, r.steps_run
+        ));
+        assert_eq!(
+            (g.runaway, g.steps_run),
+            (c.runaway, c.steps_run),
+            "row {i}: gpu vs cpu f32"
+        );
+        assert_eq!(
+            (c.runaway, c.steps_run),
+            (r.runaway, r.steps_run),
+            "row {i}: f32 vs f64"
+        );
+    }
+    assert!(
+        out[0].runaway && out[0].steps_run == 0,
+        "row 0 trips in its first step"
+    );
+    assert!(
+        !out[2].runaway,
+        "the baseline gains stay within every bound"
+    );
+}
+
 /// Bad input and impossible requests are `Err`s, never panics: malformed and non-finite genes,
 /// a result slice of the wrong length, an unknown scenario index, an invalid WGSL module, a
 /// trace larger than the device binds. An empty batch is fine.

@@ -300,12 +300,20 @@ gpu_struct! {
         pub max_yaw_rate: f32,
         /// Runaway when 1 − κ y_e < this.
         pub min_path_scale: f32,
+        /// Runaway when |σ1|..|σ4| or |δ̇_c| > this.
+        pub controller_limit: f32,
         /// Settling threshold on |y_e| [m].
         pub settle_threshold: f32,
         /// N, the samples of the cost (a horizon's length for a restarted one).
         pub steps: u32,
         /// ⌊2N/3⌋: the last third is the samples k with k − origin step > this.
         pub last_third_after: u32,
+        /// Padding to 16 bytes.
+        pub pad0: f32,
+        /// Padding.
+        pub pad1: f32,
+        /// Padding.
+        pub pad2: f32,
     }
 }
 
@@ -546,12 +554,12 @@ const _: () = {
     assert!(size_of::<MmgParams>() == 48 * 4);
     assert!(size_of::<EnvParams>() == 24 * 4);
     assert!(size_of::<SteeringParams>() == 16);
-    assert!(size_of::<CostParams>() == 20 * 4);
+    assert!(size_of::<CostParams>() == 24 * 4);
     assert!(size_of::<StartState>() == 16 * 4 + MAX_CHATTER_WINDOW * 4);
     assert!(offset_of!(StartState, window) == 16 * 4);
     assert!(offset_of!(Params, env) == size_of::<MmgParams>());
-    assert!(offset_of!(Params, dt) == 48 * 4 + 24 * 4 + 16 + 20 * 4 + size_of::<StartState>());
-    assert!(size_of::<Params>() == 48 * 4 + 24 * 4 + 16 + 20 * 4 + size_of::<StartState>() + 32);
+    assert!(offset_of!(Params, dt) == 48 * 4 + 24 * 4 + 16 + 24 * 4 + size_of::<StartState>());
+    assert!(size_of::<Params>() == 48 * 4 + 24 * 4 + 16 + 24 * 4 + size_of::<StartState>() + 32);
     assert!(size_of::<Leg>() == 48);
     assert!(size_of::<Genome>() == 32);
     assert!(size_of::<LaneResult>() == 80);

@@ -224,9 +224,13 @@ pub fn pack_params_from(
         max_sway: c.max_sway,
         max_yaw_rate: c.max_yaw_rate,
         min_path_scale: c.min_path_scale,
+        controller_limit: c.controller_limit,
         settle_threshold: c.settle_threshold,
         steps: to_u32("the number of steps", c.steps)?,
         last_third_after: to_u32("the last third's start", (2 * c.steps) / 3)?,
+        pad0: 0.0,
+        pad1: 0.0,
+        pad2: 0.0,
     };
     if start.leg >= p.legs.len() {
         return Err(GpuError::Input(format!(
