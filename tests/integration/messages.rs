@@ -160,3 +160,16 @@ fn bench_flags_are_checked_before_measuring() {
         started.elapsed()
     );
 }
+
+/// `simulate` runs no optimiser but checks the file's `[de]` table as `tune` would, naming the
+/// file's field.
+#[test]
+fn simulate_checks_the_files_de_table() {
+    let dir = temp_dir("simulate-de");
+    let base = String::from_utf8(detune(&["show", "scenario", "paper-circle"]).stdout).unwrap();
+    let file = dir.join("de.toml");
+    std::fs::write(&file, format!("{base}\n[de]\npop = 2\n")).unwrap();
+    let out = detune(&["simulate", "--scenario", file.to_str().unwrap()]);
+    assert_first_line(&out, "[de] pop", &["de.pop = 2"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
