@@ -34,13 +34,26 @@ pub struct FileTables {
     pub ensemble: Option<EnsembleSpec>,
 }
 
+/// The scenario of a command that runs no optimiser (`simulate`), with the file's `[de]` table
+/// checked all the same: a file that `tune` would refuse is refused here too, by its fields
+/// (`de.pop`), before any work. (`[ensemble]` is checked when the file is read.)
+pub fn scenario_with_checked_tables(args: &ScenarioArgs) -> Result<Scenario> {
+    let (sc, tables) = experiment_or(args, DEFAULT_SCENARIO)?;
+    if let Some(de) = &tables.de {
+        de.validate()
+            .map_err(|e| name_as_written(e, &DeFlags::default()))?;
+    }
+    Ok(sc)
+}
+
 /// As [`scenario_or`], with the file's `[de]` and `[ensemble]` tables.
 pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, FileTables)> {
     let (file, base) = ExperimentSpec::load(args.scenario.as_deref().unwrap_or(default))?;
     let mut spec = file.scenario;
     if let Some(d) = args.duration {
-        if !(d.is_finite() && (10.0..=1e5).contains(&d)) {
-            return Err(Error::field("--duration", d, "[10, 100000] s"));
+        let (lo, hi) = crate::scenario::DURATION_RANGE_S;
+        if !(d.is_finite() && (lo..=hi).contains(&d)) {
+            return Err(Error::field("--duration", d, format!("[{lo}, {hi}] s")));
         }
         spec.simulation.duration_s = d;
     }

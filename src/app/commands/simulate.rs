@@ -3,7 +3,7 @@
 
 use super::print_stdout;
 use crate::app::cli::SimulateArgs;
-use crate::app::config::{parse_gains, scenario_from_args};
+use crate::app::config::{parse_gains, scenario_with_checked_tables};
 use crate::app::run_folder::RunFolder;
 use crate::numerics::error::Result;
 use crate::numerics::fs::write_atomic;
@@ -13,7 +13,7 @@ use crate::sim::Trajectory;
 
 /// Runs `detune simulate`.
 pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
-    let sc = scenario_from_args(&args.scenario)?;
+    let sc = scenario_with_checked_tables(&args.scenario)?;
     let gains = match &args.gains {
         Some(text) => parse_gains(text)?,
         None => sc.spec.controller.baseline_gains,
