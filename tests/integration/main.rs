@@ -15,6 +15,7 @@ mod ensemble;
 mod gpu;
 mod lanes;
 mod messages;
+mod mutation;
 mod physics;
 mod plots;
 mod run_folder;
