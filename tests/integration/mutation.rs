@@ -175,16 +175,16 @@ fn mutate(doc: &mut Value, path: &[Seg], m: Mutation) -> String {
     };
     let target = at_mut(doc, path);
     let integer = matches!(target, Value::Integer(_));
-    let number = |x: f64| {
-        if integer && x.fract() == 0.0 && x.abs() < 1e15 {
-            Value::Integer(x as i64)
+    let number = |x: i32| {
+        if integer {
+            Value::Integer(i64::from(x))
         } else {
-            Value::Float(x)
+            Value::Float(f64::from(x))
         }
     };
     match m {
-        Mutation::Zero => *target = number(0.0),
-        Mutation::MinusOne => *target = number(-1.0),
+        Mutation::Zero => *target = number(0),
+        Mutation::MinusOne => *target = number(-1),
         Mutation::Huge => *target = Value::Float(1e308),
         Mutation::MinusHuge => *target = Value::Float(-1e308),
         Mutation::Nan => *target = Value::Float(f64::NAN),
