@@ -181,7 +181,7 @@ fn layout<V: Lanes>(c: &mut Criterion, name: &str, pop: usize) {
     group.sample_size(10);
     group.throughput(Throughput::Elements((pop * sc.steps()) as u64));
     group.bench_function(BenchmarkId::new(name, pop), |b| {
-        b.iter(|| pool.install(|| evaluate_chunks(&p, &path, black_box(&g), &mut out)))
+        b.iter(|| pool.install(|| evaluate_chunks(&p, &path, black_box(&g), &mut out).unwrap()))
     });
     group.finish();
 }

@@ -1,6 +1,8 @@
 //! Graceful interrupts. SIGINT, SIGTERM and SIGHUP during a tune are noted, and the run stops at
 //! the next generation boundary with its checkpoint intact (the progress observer asks DE to
-//! stop); a second SIGINT exits at once, as a user pressing Ctrl-C twice expects.
+//! stop); a CPU batch still running a few seconds after the signal is abandoned instead
+//! (`numerics::cancel`), keeping the checkpoint before it; a second SIGINT exits at once, as a
+//! user pressing Ctrl-C twice expects.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
@@ -39,6 +41,7 @@ pub fn install() -> Result<()> {
     for (sig, _) in HANDLED {
         let value = usize::try_from(sig).unwrap_or(0);
         signal_hook::flag::register_usize(sig, Arc::clone(&flags.last), value).map_err(fail)?;
+        signal_hook::flag::register(sig, crate::numerics::cancel::flag()).map_err(fail)?;
     }
     let _ = FLAGS.set(flags);
     Ok(())
@@ -51,6 +54,34 @@ pub fn received() -> Option<(&'static str, u8)> {
         .iter()
         .find(|(sig, _)| usize::try_from(*sig).ok() == Some(last))
         .map(|(sig, name)| (*name, u8::try_from(128 + sig).unwrap_or(1)))
+}
+
+/// The error of a run whose batch in flight a signal abandoned ([`Error::Cancelled`]): the
+/// signal's exit code, the generation of the checkpoint kept in `dir` (none when the first
+/// generation was abandoned) and how to continue. Other errors pass unchanged.
+pub fn abandoned(e: Error, command: &str, dir: &std::path::Path) -> Error {
+    if !matches!(e, Error::Cancelled) {
+        return e;
+    }
+    let (name, code) = received().unwrap_or(("a stop request", 130));
+    let checkpoint = std::fs::read_to_string(dir.join(crate::experiment::tune::CHECKPOINT))
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        .and_then(|v| v["generation"].as_u64());
+    let message = match checkpoint {
+        Some(generation) => format!(
+            "interrupted ({name}) at generation {generation}: the generation in flight was \
+             abandoned and the checkpoint of generation {generation} is kept: continue with \
+             `detune {command} --resume {}`",
+            dir.display()
+        ),
+        None => format!(
+            "interrupted ({name}) during the first generation, before any checkpoint: nothing \
+             to resume in {}; start the run again",
+            dir.display()
+        ),
+    };
+    Error::Interrupted { code, message }
 }
 
 /// After a DE run: when a signal stopped it (`stop` is a requested stop), the error that ends

@@ -73,22 +73,22 @@ impl<T: CpuPrecision> CpuModel<T> {
 
     fn evaluate(&self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
         if !self.lockstep {
-            genomes
+            return genomes
                 .par_chunks_exact(GENES)
                 .zip(out.par_iter_mut())
-                .for_each(|(genome, slot)| {
+                .try_for_each(|(genome, slot)| {
+                    crate::numerics::cancel::check()?;
                     let gains = std::array::from_fn(|i| T::from_f64(genome[i]));
                     *slot = self.voyage.simulate(&gains, &mut NoSink);
+                    Ok(())
                 });
-            return Ok(());
         }
         let Some(path) = LanePath::new(&self.params.legs) else {
             return Err(Error::Runtime(
                 "lockstep lanes cannot follow this path".into(),
             ));
         };
-        evaluate_voyage_chunks(&self.lane_voyage, &path, genomes, out);
-        Ok(())
+        evaluate_voyage_chunks(&self.lane_voyage, &path, genomes, out)
     }
 
     fn describe(&self, threads: usize) -> String {

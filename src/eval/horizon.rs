@@ -116,7 +116,7 @@ impl<T: CpuPrecision> Evaluator for HorizonEvaluator<T> {
             let path = LanePath::new(&p.legs)
                 .ok_or_else(|| Error::Runtime("lockstep lanes cannot follow this path".into()))?;
             self.pool
-                .install(|| evaluate_chunks_from(start, lanes, &path, genomes, out));
+                .install(|| evaluate_chunks_from(start, lanes, &path, genomes, out))?;
             return Ok(());
         }
         self.pool.install(|| {

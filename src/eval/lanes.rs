@@ -22,6 +22,7 @@ use crate::eval::GENES;
 use crate::model::control::GainVector;
 use crate::model::cost::{CostAccumulator, CostSummary};
 use crate::model::path::{next_leg, Leg};
+use crate::numerics::error::Result;
 use crate::numerics::real::{Lanes, Mask, Real, Scalar};
 use crate::sim::voyage::Voyage;
 use crate::sim::{rk4_step, sample_cost, Run, SimParams, State};
@@ -139,15 +140,20 @@ impl<V: Lanes> LaneRun<V> {
     }
 }
 
+/// Steps a chunk runs between two looks at a stop request ([`crate::numerics::cancel`]): about
+/// a millisecond of work, so a batch is abandoned promptly and the look costs nothing.
+const STEPS_BETWEEN_STOP_CHECKS: usize = 1024;
+
 /// Scores `genomes` (rows × 6, row-major) into `out` in chunks of `V::LANES` consecutive rows,
 /// on the current rayon pool. Chunks depend only on row indices; the last one is padded by
-/// repeating the batch's last row and the padding lanes are dropped.
+/// repeating the batch's last row and the padding lanes are dropped. Fails with
+/// [`crate::Error::Cancelled`] (and `out` is not to be used) when a stop request abandons it.
 pub fn evaluate_chunks<V: Lanes>(
     p: &SimParams<V>,
     path: &LanePath<'_, V::Elem>,
     genomes: &[f64],
     out: &mut [CostSummary],
-) {
+) -> Result<()> {
     evaluate_segments(
         &LaneRun::start(p),
         p,
@@ -155,7 +161,7 @@ pub fn evaluate_chunks<V: Lanes>(
         path,
         genomes,
         out,
-    );
+    )
 }
 
 /// [`evaluate_chunks`] with every candidate continuing `start` (a snapshot splatted into the
@@ -166,8 +172,8 @@ pub fn evaluate_chunks_from<V: Lanes>(
     path: &LanePath<'_, V::Elem>,
     genomes: &[f64],
     out: &mut [CostSummary],
-) {
-    evaluate_segments(start, p, |_| (p, usize::MAX), path, genomes, out);
+) -> Result<()> {
+    evaluate_segments(start, p, |_| (p, usize::MAX), path, genomes, out)
 }
 
 /// [`evaluate_chunks`] over a voyage whose sea changes: every chunk switches to the next
@@ -178,7 +184,7 @@ pub fn evaluate_voyage_chunks<V: Lanes>(
     path: &LanePath<'_, V::Elem>,
     genomes: &[f64],
     out: &mut [CostSummary],
-) {
+) -> Result<()> {
     let first = voyage.first();
     evaluate_segments(
         &LaneRun::start(first),
@@ -187,7 +193,7 @@ pub fn evaluate_voyage_chunks<V: Lanes>(
         path,
         genomes,
         out,
-    );
+    )
 }
 
 /// The chunk loop: every chunk starts at `start`; `at(step)` gives the parameters in force from
@@ -200,10 +206,10 @@ fn evaluate_segments<'p, V: Lanes>(
     path: &LanePath<'_, V::Elem>,
     genomes: &[f64],
     out: &mut [CostSummary],
-) {
+) -> Result<()> {
     let rows = out.len().min(genomes.len() / GENES);
     if rows == 0 {
-        return;
+        return Ok(());
     }
     let row = |i: usize| -> [f64; GENES] {
         std::array::from_fn(|g| genomes[GENES * i.min(rows - 1) + g])
@@ -213,7 +219,7 @@ fn evaluate_segments<'p, V: Lanes>(
     out[..rows]
         .par_chunks_mut(V::LANES)
         .enumerate()
-        .for_each(|(chunk, slots)| {
+        .try_for_each(|(chunk, slots)| {
             let gains = lane_gains::<V>(|l| row(chunk * V::LANES + l));
             let mut run = start.clone();
             loop {
@@ -221,12 +227,15 @@ fn evaluate_segments<'p, V: Lanes>(
                 if !run.going(p) {
                     break;
                 }
-                run.advance(p, path, &gains, end.saturating_sub(run.step));
+                crate::numerics::cancel::check()?;
+                let block = end.saturating_sub(run.step).min(STEPS_BETWEEN_STOP_CHECKS);
+                run.advance(p, path, &gains, block);
             }
             for (l, slot) in slots.iter_mut().enumerate() {
                 *slot = run.cost.lane_totals(l).summary(steps, runaway, dt);
             }
-        });
+            Ok(())
+        })
 }
 
 /// Per-lane gains: lane `l` of gene `g` is `rows[l][g]`, converted to the lane precision.

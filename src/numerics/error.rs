@@ -75,6 +75,10 @@ pub enum Error {
         /// What was interrupted and how to continue.
         message: String,
     },
+    /// Work in flight given up because a stop was requested (`numerics::cancel`); the command
+    /// layer turns it into [`Error::Interrupted`] with the signal's exit code.
+    #[error("abandoned on request (an interrupt)")]
+    Cancelled,
     /// A failure inside an evaluation backend (for the GPU: no adapter, validation, device
     /// lost, read-back). Boxed, so this type names no backend and a build without one has
     /// nothing to leave out.

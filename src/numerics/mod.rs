@@ -2,6 +2,7 @@
 //! in f64, f32 and SIMD lanes, unit conversions and counts, and the error vocabulary every
 //! layer above reports bad input with.
 
+pub mod cancel;
 pub mod error;
 pub mod exact;
 pub mod fs;

@@ -302,7 +302,7 @@ fn a_lane_result_does_not_depend_on_its_neighbours() {
     let scalar = SimParams::<f64>::new(&sc).unwrap();
     let path = LanePath::new(&scalar.legs).unwrap();
     let mut plain = vec![CostSummary::default(); rows.len()];
-    evaluate_chunks(&single, &path, &genomes, &mut plain);
+    evaluate_chunks(&single, &path, &genomes, &mut plain).expect("no stop requested");
     assert_eq!(plain, batch64);
 }
 

@@ -604,6 +604,71 @@ fn signals_stop_a_tune_at_a_checkpoint() {
     }
 }
 
+/// A signal during a generation that would run far longer than the grace period abandons the
+/// batch in flight: the run ends within seconds with the signal's exit code, the line says the
+/// generation was abandoned, and the checkpoint before it is kept and resumes.
+#[test]
+fn a_signal_abandons_a_long_generation() {
+    let dir = temp_dir("abandon");
+    let run = dir.join("run");
+    // A robust generation of 8 candidates x 160 seas x 15 000 steps on one thread: about 15 s
+    // on the CI's 2-core machines, far past the grace period.
+    let child = Command::new(crate::common::detune_bin())
+        .args([
+            "tune",
+            "--ensemble",
+            "160",
+            "--pop",
+            "8",
+            "--generations",
+            "3",
+        ])
+        .args(["--backend", "cpu", "--threads", "1", "--no-plots", "--out"])
+        .arg(&run)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while !run.join("checkpoint.json").exists() && started.elapsed() < Duration::from_secs(300) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let first_generation = started.elapsed();
+    let signalled = Instant::now();
+    let sent = Command::new("kill")
+        .args(["-INT".to_string(), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    let stopped_after = signalled.elapsed();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{e}");
+    assert!(
+        e.contains("abandoned") && e.contains("generation 0") && e.contains("--resume"),
+        "{e}"
+    );
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        saved["generation"], 0,
+        "the checkpoint before the abandoned batch"
+    );
+    let grace = detune::numerics::cancel::GRACE;
+    crate::common::note(&format!(
+        "abandon: generation 0 took {first_generation:?}; the interrupted run stopped \
+         {stopped_after:?} after SIGINT (grace {grace:?})"
+    ));
+    if first_generation > grace * 4 {
+        assert!(
+            stopped_after < grace + Duration::from_secs(3) && stopped_after < first_generation / 2,
+            "stopped {stopped_after:?} after the signal; a generation takes {first_generation:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A checkpoint edited after detune wrote it (one gene, the generator's position, the
 /// evaluation count) is refused with exit 2; an unedited one resumes.
 #[test]

@@ -15,7 +15,7 @@ use crate::numerics::error::{Error, Result};
 
 /// Runs the command line.
 pub fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+    let result = match cli.command {
         Command::Simulate(args) => simulate::simulate_command(&args),
         Command::Show(args) => show::show_command(&args),
         Command::Maneuver(m) => maneuver::maneuver_command(&m),
@@ -23,7 +23,19 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Compare(args) => tune::tune_command(&args, true),
         Command::Adapt(args) => adapt::adapt_command(&args),
         Command::Bench(args) => bench::bench_command(&args),
-    }
+    };
+    // Work a signal abandoned where no command said more (a robust tune's out-of-sample
+    // scoring, after its own files are written) still ends with the signal's exit code.
+    result.map_err(|e| match e {
+        crate::Error::Cancelled => {
+            let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
+            crate::Error::Interrupted {
+                code,
+                message: format!("interrupted ({name}): the work in flight was abandoned"),
+            }
+        }
+        other => other,
+    })
 }
 
 /// Creates `dir` (and parents).

@@ -101,7 +101,8 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         evaluator.as_mut(),
         &mut progress,
         Some(&dir.join(CHECKPOINT)),
-    )?;
+    )
+    .map_err(|e| crate::app::signals::abandoned(e, command, &dir))?;
     drop(progress);
     check_interrupted(tuned.result.stop, tuned.result.generations, command, &dir)?;
     let runs = reference_runs(sc, &tuned.result.best_genome)?;

@@ -23,7 +23,6 @@ mod layout;
 mod robustness;
 mod throughput;
 
-use std::io::Write;
 use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 
 use detune::eval::gpu::{GpuDevice, GpuError, GpuEvaluator};
@@ -37,10 +36,7 @@ use rand_chacha::ChaCha8Rng;
 /// tracking after it, short enough for lavapipe.
 const TEST_DURATION_S: f64 = 600.0;
 
-/// Writes past the test harness's capture, so skips and measured spreads show in every log.
-pub(crate) fn note(line: &str) {
-    let _ = writeln!(std::io::stderr(), "{line}");
-}
+pub(crate) use crate::common::note;
 
 fn scenario() -> Scenario {
     let mut spec = ScenarioSpec::builtin("paper-circle").expect("built-in scenario");
