@@ -143,6 +143,9 @@ pub struct AdaptResult {
     pub summary: CostSummary,
     /// The backend that scored the horizons ([`Evaluator::describe`]).
     pub backend: String,
+    /// Where a stop request ended the voyage early ([`crate::numerics::cancel`]): the time
+    /// reached [s]. The re-tunes, trajectory and summary then cover the voyage up to there.
+    pub interrupted_at_s: Option<f64>,
 }
 
 /// The optimiser's copy of the ship and sea: the plant's, or perturbed by up to ±`mismatch`.
@@ -250,7 +253,13 @@ pub fn adapt_on(
     let mut trajectory = Trajectory::default();
     let mut retunes = Vec::new();
     let mut warm: Option<Vec<Vec<f64>>> = None;
+    let mut interrupted_at_s = None;
     while run.going(p0) {
+        // A stop request ends the voyage at a re-tune boundary, with what it has so far.
+        if crate::numerics::cancel::requested() {
+            interrupted_at_s = Some(run.step as f64 * dt);
+            break;
+        }
         let started = Instant::now();
         let sea = &schedule
             .iter()
@@ -274,7 +283,13 @@ pub fn adapt_on(
         let mut opt = Optimizer::new(de, bounds.clone(), Some(baseline.as_genome()))?;
         let result = {
             let mut counted = Counted::new(&mut *horizon);
-            opt.run(&mut counted, &mut NoObserver, None)?
+            match opt.run(&mut counted, &mut NoObserver, None) {
+                Err(crate::numerics::error::Error::Cancelled) => {
+                    interrupted_at_s = Some(run.step as f64 * dt);
+                    break;
+                }
+                other => other?,
+            }
         };
         let gains = Gains(std::array::from_fn(|i| result.best_genome[i]));
         let best_index = opt
@@ -309,6 +324,7 @@ pub fn adapt_on(
         trajectory,
         summary,
         backend: horizon.describe(),
+        interrupted_at_s,
     })
 }
 

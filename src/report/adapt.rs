@@ -29,6 +29,10 @@ pub struct AdaptSummary<'a> {
     retunes: &'a [RetuneRecord],
     mean_real_time_factor: f64,
     min_real_time_factor: f64,
+    /// Set when a signal ended the voyage early: the time reached [s]; the adaptive run's
+    /// figures then cover the voyage up to there only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    interrupted_at_s: Option<f64>,
 }
 
 /// Writes the data files of `c` into `dir` (`summary.json`, `gains.csv`, the three
@@ -52,6 +56,7 @@ pub fn write_adapt_files(
         retunes: &result.retunes,
         mean_real_time_factor: mean_rtf(&rtf),
         min_real_time_factor: rtf.iter().copied().fold(f64::INFINITY, f64::min),
+        interrupted_at_s: result.interrupted_at_s,
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
     write_atomic(&dir.join("summary.json"), json.as_bytes())?;

@@ -286,3 +286,81 @@ fn simd_horizons_agree_with_scalar_horizons() {
         }
     }
 }
+
+/// An interrupted `adapt` writes what it has — the re-tunes so far in `gains.csv` and
+/// `summary.json` (which says where it stopped), the voyage up to there in `trajectory.csv` —
+/// says so on stderr, and exits with the signal's code.
+#[test]
+fn an_interrupted_adapt_writes_the_voyage_so_far() {
+    use std::io::{BufRead, BufReader};
+    let dir = crate::common::temp_dir("adapt-interrupted");
+    let run = dir.join("run");
+    let baseline = detune::scenario::ControllerSpec::default()
+        .baseline_gains
+        .map(|g| format!("{g:e}"))
+        .join(",");
+    let mut child = std::process::Command::new(crate::common::detune_bin())
+        .args(["adapt", "--scenario", "paper-circle", "--duration", "1500"])
+        .args(["--retune-every", "25", "--horizon", "100", "--pop", "8"])
+        .args(["--generations", "3", "--threads", "1", "--backend", "cpu"])
+        .args(["--offline-gains", &baseline, "--no-plots", "--out"])
+        .arg(&run)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    let mut seen = Vec::new();
+    while seen
+        .iter()
+        .filter(|l: &&String| l.contains("horizon J"))
+        .count()
+        < 2
+    {
+        match lines.next() {
+            Some(Ok(line)) => seen.push(line),
+            _ => panic!("adapt ended before two re-tunes: {seen:?}"),
+        }
+    }
+    let sent = std::process::Command::new("kill")
+        .args(["-INT".to_string(), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let rest: Vec<String> = lines.map_while(std::result::Result::ok).collect();
+    let status = child.wait().unwrap();
+    let stderr = rest.join("\n");
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("interrupted") && stderr.contains("voyage so far"),
+        "{stderr}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let at = summary["interrupted_at_s"]
+        .as_f64()
+        .expect("interrupted_at_s");
+    let retunes = summary["retunes"].as_array().unwrap().len();
+    assert!(
+        retunes >= 2 && at < 1500.0,
+        "{retunes} re-tunes, stopped at {at} s"
+    );
+    let gains = std::fs::read_to_string(run.join("gains.csv")).unwrap();
+    assert_eq!(
+        gains.lines().count(),
+        retunes + 1,
+        "a header and a row per re-tune"
+    );
+    let trajectory = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
+    let last_t: f64 = trajectory
+        .lines()
+        .last()
+        .and_then(|l| l.split(',').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap();
+    assert!(
+        (last_t - at).abs() < 1e-6,
+        "the voyage ends where it stopped: {last_t} vs {at}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -67,6 +67,7 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         .unwrap_or_else(|| default_run_dir("adapt", &sc.spec.name, settings.de.seed));
     let folder = RunFolder::create(&dir, args.force, false)?;
     let dir = folder.path();
+    crate::app::signals::install()?;
     let comparison = compare_adaptive(&sc, &settings, &mut *horizon, offline, &offline_de, |r| {
         eprintln!(
             "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
@@ -89,6 +90,19 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
     let json = write_adapt_files(dir, &sc, &settings, &comparison)?;
     if !args.no_plots {
         write_adapt_figures(dir, &sc, &comparison)?;
+    }
+    if let Some(t) = comparison.adaptive.interrupted_at_s {
+        let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
+        return Err(crate::Error::Interrupted {
+            code,
+            message: format!(
+                "interrupted ({name}) at t = {t} s of the voyage: {} re-tunes, the voyage so far \
+                 and the fixed controllers' whole voyages are written to {} (summary.json says \
+                 interrupted_at_s; the adaptive J covers only the part sailed)",
+                comparison.adaptive.retunes.len(),
+                dir.display()
+            ),
+        });
     }
     if args.json {
         return print_stdout(&(json + "\n"));
