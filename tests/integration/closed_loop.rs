@@ -67,7 +67,8 @@ fn f32_and_f64_models_agree_over_1500_s() {
         (a.j - b.j).abs() / a.j
     );
     assert_eq!(a.feasible, b.feasible);
-    assert_close!(b.j, a.j, 1e-3, 0.0);
+    // A few times the measured 4.3e-7.
+    assert_close!(b.j, a.j, 2e-6, 0.0);
     assert_close!(
         b.rms_ye_last_third_m.unwrap(),
         a.rms_ye_last_third_m.unwrap(),

@@ -124,7 +124,7 @@ fn analytic_derivatives_match_finite_differences() {
             let rel = (numeric - exact).abs() / scale;
             worst[i] = worst[i].max(rel);
             assert!(
-                rel < 1e-4 || (numeric - exact).abs() < 1e-10,
+                rel < 5e-7 || (numeric - exact).abs() < 1e-10,
                 "{name} at t = {t:.1} s: finite difference {numeric:.9e}, analytic {exact:.9e} (relative {rel:.2e})"
             );
         }

@@ -305,7 +305,8 @@ fn kvlcc2_turning_time_series_case_a() {
 }
 
 /// Zig-zag 10/10 and 20/20, starboard and port first: the same switching rule (reverse at the
-/// step end where side·ψ ≥ ψ_A) at the same dt gives the reference's overshoots within 1e-3°
+/// step end where side·ψ ≥ ψ_A) at the same dt gives the reference's overshoots within 1e-9°
+/// (they differ by 8e-11° at most)
 /// and the same reversal and peak step ends. KVLCC2 is course-unstable, so its second
 /// overshoots are large (14° at 10/10 to starboard first).
 #[test]
@@ -329,8 +330,8 @@ fn kvlcc2_zigzag_against_reference() {
             got.reversals_s
         );
         let pairs = [
-            (got.first_overshoot_deg, "first_overshoot_deg", 1e-3),
-            (got.second_overshoot_deg, "second_overshoot_deg", 1e-3),
+            (got.first_overshoot_deg, "first_overshoot_deg", 1e-9),
+            (got.second_overshoot_deg, "second_overshoot_deg", 1e-9),
             (
                 got.first_reversal_s,
                 "t_first_execute_to_psi_threshold_s",
@@ -343,6 +344,11 @@ fn kvlcc2_zigzag_against_reference() {
             (got.first_check_yaw_s, "time_to_check_yaw_1_s", 1e-6),
             (got.second_check_yaw_s, "time_to_check_yaw_2_s", 1e-6),
         ];
+        let largest = pairs
+            .iter()
+            .map(|(g, k, _)| (g - want(k)).abs())
+            .fold(0.0, f64::max);
+        eprintln!("zig-zag {case}: largest |difference| from the reference {largest:.2e}");
         for (g, k, tol) in pairs {
             assert_close!(g, want(k), 0.0, tol, "zig-zag {case} {k}");
         }
@@ -363,8 +369,8 @@ fn kvlcc2_zigzag_against_reference() {
 /// Froude similarity: `container5446` is KCS geometrically scaled by s = 267/230 with every
 /// nondimensional coefficient unchanged, so at the Froude-equivalent speed U·√s with the rudder
 /// rate scaled by 1/√s (the same rudder travel per ship length) it must sail the KCS turning
-/// circles in ship lengths (the validation notes in tests/data/README.md (§5), `results_kcs_turning.json`), to the printed
-/// three decimals, with the propeller at the KCS rate times 1/√s. The KCS runs are at Fn 0.26
+/// circles in ship lengths (the validation notes in tests/data/README.md (§5), `results_kcs_turning.json`), to 1e-5
+/// (a few times the measured 2.2e-6), with the propeller at the KCS rate times 1/√s. The KCS runs are at Fn 0.26
 /// (12.348 m/s = 24.003 kn, "24 kn" in the tables).
 #[test]
 fn container5446_is_kcs_by_froude_similarity() {
@@ -394,7 +400,19 @@ fn container5446_is_kcs_by_froude_similarity() {
                 got.speed_loss_pct,
                 want("speed_loss_pct")
             );
-            let half_unit = 5e-4;
+            let largest = [
+                (got.advance_l, "advance_L"),
+                (got.transfer_l, "transfer_L"),
+                (got.tactical_diameter_l, "tactical_L"),
+                (got.steady_diameter_l, "steady_diam_L"),
+                (got.speed_loss_pct, "speed_loss_pct"),
+            ]
+            .iter()
+            .map(|(g, k)| (g - want(k)).abs())
+            .fold(0.0, f64::max);
+            eprintln!("{key}: largest |difference| from KCS {largest:.2e}");
+            // A few times the measured 2.2e-6: the two differ only by rounding in the scaling.
+            let half_unit = 1e-5;
             assert_close!(
                 got.advance_l,
                 want("advance_L"),
