@@ -455,3 +455,142 @@ fn empty_and_nan_data_give_an_error_or_a_plot_never_a_panic() {
         other => panic!("expected an I/O error, got {other:?}"),
     }
 }
+
+/// The polylines of one colour in an SVG (`#RRGGBB`), each as its points in pixels.
+fn series_polylines(svg: &str, colour: &str) -> Vec<Vec<(f64, f64)>> {
+    svg.split("<polyline")
+        .skip(1)
+        .filter(|p| p.contains(&format!("stroke=\"{colour}\"")))
+        .filter_map(|p| {
+            let points = p.split("points=\"").nth(1)?.split('"').next()?;
+            Some(
+                points
+                    .split_whitespace()
+                    .filter_map(|xy| {
+                        let (x, y) = xy.split_once(',')?;
+                        Some((x.parse().ok()?, y.parse().ok()?))
+                    })
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+fn x_extent(lines: &[Vec<(f64, f64)>]) -> (f64, f64) {
+    lines
+        .iter()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.0), hi.max(p.0))
+        })
+}
+
+/// The figures the commands write carry their data: `simulate`'s trajectory, errors and rudder
+/// figures hold the run as one solid curve of exactly one point per recorded step; `tune`'s
+/// hold the baseline the same way and the tuned run as a dashed curve over the same time span,
+/// its convergence figure one point per generation and its gains figure six such curves.
+/// (Colours: the palette's first two, Okabe–Ito blue and vermilion.)
+#[test]
+fn command_figures_carry_their_data_series() {
+    const FIRST: &str = "#0072B2";
+    const SECOND: &str = "#D55E00";
+    let dir = crate::common::temp_dir("command-figures");
+    let sim = dir.join("simulate");
+    let out = crate::common::detune(&[
+        "simulate",
+        "--duration",
+        "60",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    crate::common::assert_exit(&out, 0);
+    let rows = std::fs::read_to_string(sim.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert_eq!(rows, 601);
+    for (figure, curves) in [("trajectory", 1), ("errors", 2), ("rudder", 1)] {
+        let svg = std::fs::read_to_string(sim.join(format!("{figure}.svg"))).unwrap();
+        let full: Vec<_> = series_polylines(&svg, FIRST)
+            .into_iter()
+            .filter(|l| l.len() == rows)
+            .collect();
+        assert_eq!(
+            full.len(),
+            curves,
+            "simulate {figure}.svg: curves of {rows} points"
+        );
+    }
+
+    let run = dir.join("tune");
+    let generations = 3;
+    let out = crate::common::detune(&[
+        "tune",
+        "--duration",
+        "30",
+        "--pop",
+        "6",
+        "--generations",
+        "3",
+        "--backend",
+        "cpu",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    crate::common::assert_exit(&out, 0);
+    let rows = std::fs::read_to_string(run.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    for (figure, curves) in [("errors", 2), ("rudder", 1)] {
+        let svg = std::fs::read_to_string(run.join(format!("{figure}.svg"))).unwrap();
+        let baseline: Vec<_> = series_polylines(&svg, FIRST)
+            .into_iter()
+            .filter(|l| l.len() == rows)
+            .collect();
+        assert_eq!(
+            baseline.len(),
+            curves,
+            "tune {figure}.svg: baseline curves of {rows} points"
+        );
+        let tuned = series_polylines(&svg, SECOND);
+        let (lo, hi) = x_extent(&baseline);
+        let (tlo, thi) = x_extent(&tuned);
+        assert!(
+            (tlo - lo).abs() <= 12.0 && (thi - hi).abs() <= 12.0,
+            "tune {figure}.svg: the tuned curve spans x {tlo}..{thi}, the baseline {lo}..{hi}"
+        );
+    }
+    let svg = std::fs::read_to_string(run.join("trajectory.svg")).unwrap();
+    assert_eq!(
+        series_polylines(&svg, FIRST)
+            .iter()
+            .filter(|l| l.len() == rows)
+            .count(),
+        1,
+        "tune trajectory.svg: the baseline's {rows} points"
+    );
+    assert!(
+        !series_polylines(&svg, SECOND).is_empty(),
+        "tune trajectory.svg: the tuned run"
+    );
+    let fitness = std::fs::read_to_string(run.join("fitness.svg")).unwrap();
+    assert!(
+        series_polylines(&fitness, FIRST)
+            .iter()
+            .any(|l| l.len() == generations + 1),
+        "fitness.svg: one point per generation (0..={generations})"
+    );
+    let gains = std::fs::read_to_string(run.join("gains.svg")).unwrap();
+    assert_eq!(
+        series_polylines(&gains, FIRST)
+            .iter()
+            .filter(|l| l.len() == generations + 1)
+            .count(),
+        6,
+        "gains.svg: k0..k5, one point per generation"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

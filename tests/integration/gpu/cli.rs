@@ -110,3 +110,46 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
     assert_eq!(all.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("DETUNE_GPU_WORKGROUP_SIZE"), "{stderr}");
 }
+
+/// `--backend auto` picks the GPU only when a real adapter exists: with only a CPU-emulated
+/// adapter (lavapipe) or none at all (a Vulkan-only box asked for Metal) it runs the CPU f64
+/// reference — the same J as `--backend cpu` — and says why on stderr; on a machine with a
+/// real GPU it names the GPU.
+#[test]
+fn auto_falls_back_to_the_cpu_without_a_real_gpu() {
+    let run = |backend: &str, env: Option<(&str, &str)>| {
+        let mut cmd = std::process::Command::new(crate::common::detune_bin());
+        cmd.args([
+            "simulate",
+            "--backend",
+            backend,
+            "--duration",
+            "60",
+            "--json",
+        ]);
+        if let Some((k, v)) = env {
+            cmd.env(k, v);
+        }
+        cmd.output().unwrap()
+    };
+    let reference = crate::common::json_stdout(&run("cpu", None));
+    let real = detune::eval::gpu::probe().is_some_and(|a| !a.is_software());
+    let cases: [(Option<(&str, &str)>, bool); 2] =
+        [(None, real), (Some(("WGPU_BACKEND", "metal")), false)];
+    for (env, expect_gpu) in cases {
+        let out = run("auto", env);
+        let v = crate::common::json_stdout(&out);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let backend = v["backend"].as_str().unwrap();
+        if expect_gpu {
+            assert!(backend.starts_with("gpu"), "{env:?}: {backend}");
+            continue;
+        }
+        assert!(backend.starts_with("cpu-f64"), "{env:?}: {backend}");
+        assert!(
+            stderr.contains("using the CPU backend (f64)"),
+            "{env:?}: {stderr}"
+        );
+        assert_eq!(v["J"], reference["J"], "{env:?}: the CPU reference's J");
+    }
+}
