@@ -5,7 +5,8 @@
 //! a NaN or an infinity in a file.
 //!
 //! `cargo test` runs `DEFAULT_CASES` cases (well under a minute); `scripts/mutation.sh N` runs
-//! N and writes the statistics that docs/reliability.md reports.
+//! N and writes the statistics that docs/reliability.md reports (`DETUNE_MUTATION_SURVEY=1`
+//! counts violations instead of stopping at the first, to survey another binary).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -258,6 +259,7 @@ struct Stats {
     mutations: BTreeMap<String, u64>,
     refused_naming_the_field: u64,
     fields_refused: BTreeMap<String, u64>,
+    violations: BTreeMap<String, u64>,
 }
 
 fn finite_outputs(dir: &Path) -> Result<(), String> {
@@ -277,6 +279,9 @@ fn single_field_mutations_exit_0_or_name_the_field() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(DEFAULT_CASES);
+    // A survey (`DETUNE_MUTATION_SURVEY=1`, e.g. of an older binary through `DETUNE_BIN`)
+    // counts violations instead of failing on the first.
+    let survey = std::env::var("DETUNE_MUTATION_SURVEY").is_ok_and(|v| v == "1");
     let docs = documents();
     let all_paths: Vec<Vec<Vec<Seg>>> = docs
         .iter()
@@ -327,15 +332,24 @@ fn single_field_mutations_exit_0_or_name_the_field() {
                 *s.fields_refused.entry(name.clone()).or_default() += 1;
             }
         }
-        match code {
-            0 => finite_outputs(&out_dir).map_err(|e| TestCaseError::fail(format!("{what}: {e}"))),
+        let verdict = match code {
+            0 => finite_outputs(&out_dir).map_err(|e| ("NaN or inf in a file", e)),
             2 if names(&name, &stderr) => Ok(()),
-            2 => Err(TestCaseError::fail(format!(
-                "{what}: exit 2 without naming {name:?}: {stderr}"
-            ))),
-            _ => Err(TestCaseError::fail(format!(
-                "{what}: exit {code}: {stderr}"
-            ))),
+            2 => Err(("exit 2 not naming the field", format!("{name:?} not in: {stderr}"))),
+            1 => Err(("exit 1", stderr.to_string())),
+            101 => Err(("panic (101)", stderr.to_string())),
+            _ => Err(("other exit", format!("exit {code}: {stderr}"))),
+        };
+        match verdict {
+            Ok(()) => Ok(()),
+            Err((kind, detail)) => {
+                *stats.lock().unwrap().violations.entry(kind.to_string()).or_default() += 1;
+                if survey {
+                    Ok(())
+                } else {
+                    Err(TestCaseError::fail(format!("{what}: {kind}: {detail}")))
+                }
+            }
         }
     });
     let s = stats.into_inner().unwrap();
@@ -346,6 +360,7 @@ fn single_field_mutations_exit_0_or_name_the_field() {
             "mutations": s.mutations,
             "refused_naming_the_field": s.refused_naming_the_field,
             "fields_refused": s.fields_refused,
+            "violations": s.violations,
         });
         std::fs::write(&path, serde_json::to_string_pretty(&report).unwrap()).unwrap();
     }
