@@ -335,7 +335,10 @@ fn single_field_mutations_exit_0_or_name_the_field() {
         let verdict = match code {
             0 => finite_outputs(&out_dir).map_err(|e| ("NaN or inf in a file", e)),
             2 if names(&name, &stderr) => Ok(()),
-            2 => Err(("exit 2 not naming the field", format!("{name:?} not in: {stderr}"))),
+            2 => Err((
+                "exit 2 not naming the field",
+                format!("{name:?} not in: {stderr}"),
+            )),
             1 => Err(("exit 1", stderr.to_string())),
             101 => Err(("panic (101)", stderr.to_string())),
             _ => Err(("other exit", format!("exit {code}: {stderr}"))),
@@ -343,7 +346,12 @@ fn single_field_mutations_exit_0_or_name_the_field() {
         match verdict {
             Ok(()) => Ok(()),
             Err((kind, detail)) => {
-                *stats.lock().unwrap().violations.entry(kind.to_string()).or_default() += 1;
+                *stats
+                    .lock()
+                    .unwrap()
+                    .violations
+                    .entry(kind.to_string())
+                    .or_default() += 1;
                 if survey {
                     Ok(())
                 } else {

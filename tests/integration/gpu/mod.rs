@@ -20,6 +20,7 @@ mod cli;
 mod dispatch;
 mod horizon;
 mod layout;
+mod portability;
 mod robustness;
 mod throughput;
 

@@ -75,13 +75,20 @@ impl GpuDevice {
     /// Opens the preferred adapter (high performance unless `WGPU_POWER_PREF` says otherwise)
     /// and a device with the adapter's own limits.
     pub fn request() -> Result<GpuDevice, GpuError> {
+        Self::request_with_limits(None)
+    }
+
+    /// As [`GpuDevice::request`] with the device's limits given (`None`: the adapter's own,
+    /// the most it offers). Limits beyond the adapter's are an error naming the limit and both
+    /// values; smaller ones (`wgpu::Limits::downlevel_defaults()`) make the batch split sooner.
+    pub fn request_with_limits(limits: Option<wgpu::Limits>) -> Result<GpuDevice, GpuError> {
         let adapter = pollster::block_on(instance().request_adapter(&adapter_options()))
             .map_err(|e| GpuError::NoAdapter(format!("{e}; {}", backend_env())))?;
         let info = adapter.get_info();
         let summary = AdapterSummary::of(&info);
         let desc = wgpu::DeviceDescriptor {
             label: Some("detune"),
-            required_limits: adapter.limits(),
+            required_limits: limits.unwrap_or_else(|| adapter.limits()),
             ..Default::default()
         };
         let (device, queue) = pollster::block_on(adapter.request_device(&desc)).map_err(|e| {

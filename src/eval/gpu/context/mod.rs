@@ -84,6 +84,27 @@ fn check_scenarios(gpu: &GpuDevice, params: &[Params], legs: &[Leg]) -> Result<(
     Ok(())
 }
 
+/// The most lanes one dispatch can run on a device with `limits` at `workgroup` invocations per
+/// workgroup: whole workgroups, at most `max_compute_workgroups_per_dimension` of them, and no
+/// more lanes than the genome and result buffers hold within the storage binding and buffer
+/// size limits.
+pub fn lanes_within(limits: &wgpu::Limits, workgroup: u32) -> usize {
+    let group = u64::from(workgroup.max(1));
+    let by_groups = u64::from(limits.max_compute_workgroups_per_dimension) * group;
+    let bytes = limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size);
+    let by_binding = bytes / lane_bytes();
+    // Whole workgroups, so the buffers (sized in whole workgroups) stay within the binding.
+    let lanes = (by_groups.min(by_binding) / group * group).max(group);
+    usize::try_from(lanes).unwrap_or(usize::MAX)
+}
+
+/// The larger of a lane's genome and result records [bytes]: what a lane needs of a binding.
+pub fn lane_bytes() -> u64 {
+    std::mem::size_of::<LaneResult>().max(std::mem::size_of::<Genome>()) as u64
+}
+
 /// The kernel, its constant inputs and its reusable per-lane buffers on one device.
 #[derive(Debug)]
 pub struct GpuContext {
@@ -244,18 +265,7 @@ impl GpuContext {
     /// storage binding and buffer size of the genome and result buffers, and by
     /// [`GpuContext::set_dispatch_limit`].
     pub fn lanes_per_dispatch(&self) -> usize {
-        let limits = self.gpu.device().limits();
-        let by_groups = u64::from(limits.max_compute_workgroups_per_dimension)
-            * u64::from(self.workgroup_size());
-        let bytes = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
-        let per_lane = std::mem::size_of::<LaneResult>().max(std::mem::size_of::<Genome>()) as u64;
-        let by_binding = bytes / per_lane;
-        // Whole workgroups, so the buffers (sized in whole workgroups) stay within the binding.
-        let group = u64::from(self.workgroup_size());
-        let lanes = (by_groups.min(by_binding) / group * group).max(group);
-        let device_limit = usize::try_from(lanes).unwrap_or(usize::MAX);
+        let device_limit = lanes_within(&self.gpu.device().limits(), self.workgroup_size());
         self.dispatch_limit
             .map_or(device_limit, |cap| cap.min(device_limit))
     }
