@@ -320,3 +320,39 @@ pub fn maneuver_name_as_written(e: Error, trial: &str, common: &ManeuverCommon) 
         other => other,
     }
 }
+
+/// The settings both manoeuvres take from the command line, over the ship's trial values.
+pub struct CommonSettings<'a> {
+    /// Approach speed [kn].
+    pub speed_kn: &'a mut f64,
+    /// Rudder rate [deg/s].
+    pub rudder_rate_degs: &'a mut f64,
+    /// RK4 step [s].
+    pub dt_s: &'a mut f64,
+    /// Run length [s].
+    pub run_length_s: &'a mut Option<f64>,
+    /// Propeller rate [rps].
+    pub propeller_rps: &'a mut Option<f64>,
+}
+
+/// Lays the manoeuvre flags over the ship's trial settings.
+pub fn apply_common(common: &ManeuverCommon, to: CommonSettings<'_>) {
+    if let Some(v) = common.speed_kn {
+        *to.speed_kn = v;
+    }
+    if let Some(v) = common.rudder_rate {
+        *to.rudder_rate_degs = v;
+    }
+    *to.dt_s = common.dt;
+    *to.run_length_s = common.duration;
+    *to.propeller_rps = common.rps;
+}
+
+/// How the propeller rate was set, for the printed table.
+pub fn rate_source(common: &ManeuverCommon) -> &'static str {
+    if common.rps.is_some() {
+        "given"
+    } else {
+        "self-propulsion"
+    }
+}

@@ -3,43 +3,14 @@
 use std::path::Path;
 
 use super::{ensure_dir, print_stdout};
-use crate::app::cli::{ManeuverCommand, ManeuverCommon};
-use crate::app::config::maneuver_name_as_written;
+use crate::app::cli::ManeuverCommand;
+use crate::app::config::{apply_common, maneuver_name_as_written, rate_source, CommonSettings};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::report::csv::{maneuver_rows, write_table, MANEUVER_HEADER};
 use crate::sim::maneuver::{
     turning_run, zigzag_run, ManeuverSeries, TurningOptions, ZigzagOptions,
 };
-
-/// The settings both manoeuvres take from the command line, over the ship's trial values.
-struct CommonSettings<'a> {
-    speed_kn: &'a mut f64,
-    rudder_rate_degs: &'a mut f64,
-    dt_s: &'a mut f64,
-    run_length_s: &'a mut Option<f64>,
-    propeller_rps: &'a mut Option<f64>,
-}
-
-fn apply_common(common: &ManeuverCommon, to: CommonSettings<'_>) {
-    if let Some(v) = common.speed_kn {
-        *to.speed_kn = v;
-    }
-    if let Some(v) = common.rudder_rate {
-        *to.rudder_rate_degs = v;
-    }
-    *to.dt_s = common.dt;
-    *to.run_length_s = common.duration;
-    *to.propeller_rps = common.rps;
-}
-
-fn rate_source(common: &ManeuverCommon) -> &'static str {
-    if common.rps.is_some() {
-        "given"
-    } else {
-        "self-propulsion"
-    }
-}
 
 /// Runs `detune maneuver turning|zigzag`.
 pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
