@@ -178,3 +178,36 @@ fn bad_input_is_an_error_not_a_panic() {
         .expect("evaluation after errors");
     assert!(out[0].feasible);
 }
+
+/// A device lost mid-run (here destroyed, as a driver reset would take it) makes the next batch
+/// an error that says the device was lost and what usually causes it — never a hang or a
+/// panic — and the evaluator keeps refusing rather than returning stale results.
+#[test]
+fn a_lost_device_is_an_error_not_a_hang() {
+    use detune::eval::gpu::{GpuDevice, GpuEvaluator};
+    let Some(_held) = shared_gpu("a_lost_device_is_an_error_not_a_hang") else {
+        return;
+    };
+    let genomes = super::random_gains(0x5eed_1057, 8);
+    let mut gpu = GpuEvaluator::with_device(GpuDevice::request().expect("a device"), &scenario())
+        .expect("evaluator");
+    let mut out = vec![CostSummary::default(); 8];
+    gpu.evaluate(&genomes, &mut out).expect("before the loss");
+    gpu.context_mut().device().device().destroy();
+    let (send, receive) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut out = vec![CostSummary::default(); 8];
+        let first = gpu.evaluate(&genomes, &mut out).map_err(|e| e.to_string());
+        let second = gpu.evaluate(&genomes, &mut out).map_err(|e| e.to_string());
+        let _ = send.send((first, second));
+    });
+    let (first, second) = receive
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("evaluating on a lost device hung");
+    for (which, result) in [("first", first), ("second", second)] {
+        let text = result.expect_err("a lost device gave results");
+        note(&format!("lost device, {which} batch after: {text}"));
+        assert!(text.contains("lost"), "{which}: {text}");
+        assert!(text.contains("watchdog"), "{which}: no likely cause named: {text}");
+    }
+}
