@@ -36,7 +36,14 @@ pub enum GpuError {
     #[error("out of GPU memory while {0}")]
     OutOfMemory(String),
     /// The device was lost (driver reset, removal, or destruction).
-    #[error("the GPU device was lost: {0}")]
+    #[error(
+        "the GPU device was lost ({0}). The usual cause is a driver reset after a dispatch ran \
+         past the driver's watchdog (about 2 s on desktop Windows and on GPUs that drive a \
+         display; a whole run of every lane is one dispatch); otherwise the GPU was removed or \
+         its driver failed. No result of this batch is used. Give the GPU less per dispatch (a \
+         smaller population, ensemble or --duration), run on a GPU without a display, or use \
+         --backend cpu"
+    )]
     DeviceLost(String),
     /// Mapping a read-back buffer failed.
     #[error("cannot read GPU results back: {0}")]

@@ -208,6 +208,9 @@ fn a_lost_device_is_an_error_not_a_hang() {
         let text = result.expect_err("a lost device gave results");
         note(&format!("lost device, {which} batch after: {text}"));
         assert!(text.contains("lost"), "{which}: {text}");
-        assert!(text.contains("watchdog"), "{which}: no likely cause named: {text}");
+        assert!(
+            text.contains("watchdog"),
+            "{which}: no likely cause named: {text}"
+        );
     }
 }

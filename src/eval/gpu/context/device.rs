@@ -114,7 +114,13 @@ impl GpuDevice {
         let sink = Arc::clone(&health);
         device.set_device_lost_callback(move |reason, message| {
             let mut slot = sink.lost.lock().unwrap_or_else(PoisonError::into_inner);
-            slot.get_or_insert_with(|| format!("{reason:?}: {message}"));
+            slot.get_or_insert_with(|| {
+                if message.is_empty() {
+                    format!("{reason:?}")
+                } else {
+                    format!("{reason:?}: {message}")
+                }
+            });
         });
         GpuDevice {
             summary,
