@@ -234,6 +234,20 @@ fn a_device_with_downlevel_limits_gives_the_same_results() {
         gpu.evaluate_totals(&genomes).expect("downlevel, split"),
         want
     );
+    // The storage-params variant binds five storage buffers, one more than the downlevel set
+    // allows: refused with the limit named, not a crash (such devices get uniform params, up to
+    // 64 scenarios).
+    let downlevel = GpuDevice::request_with_limits(Some(wgpu::Limits::downlevel_defaults()))
+        .expect("a downlevel device");
+    let err = detune::eval::gpu::kernel::Kernel::with_options(
+        downlevel.device(),
+        &shader_source(ParamsMemory::Storage),
+        64,
+        ParamsMemory::Storage,
+    )
+    .expect_err("five storage buffers on a four-buffer device");
+    note(&format!("downlevel device, storage params: {err}"));
+    assert!(err.to_string().contains("limit is 4"), "{err}");
     let beyond = wgpu::Limits {
         max_compute_workgroups_per_dimension: u32::MAX,
         ..wgpu::Limits::default()
