@@ -57,4 +57,8 @@ impl Evaluator for EnsembleEvaluator {
         }
         Ok(())
     }
+
+    fn device_seconds(&self) -> Option<f64> {
+        self.members.device_seconds()
+    }
 }

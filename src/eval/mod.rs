@@ -37,6 +37,12 @@ pub trait Evaluator {
     /// Scores `genomes.len() / genes()` rows into `out` (same length). Implementations may
     /// assume the batch was checked by [`Counted`].
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()>;
+
+    /// The device's own time in this evaluator so far [s] (the GPU kernel's, from timestamp
+    /// queries), where it measures one; `None` otherwise (the CPU, or no timestamps).
+    fn device_seconds(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Evaluates one batch of genomes in each of several scenarios (the members of an ensemble) at
@@ -53,6 +59,11 @@ pub trait MemberEvaluator {
     /// Scores every row of `genomes` (row-major, [`GENES`] each, already checked) in every
     /// member: `[member][row]`.
     fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>>;
+
+    /// As [`Evaluator::device_seconds`].
+    fn device_seconds(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Wraps an evaluator: checks every batch once and counts evaluations.
@@ -78,6 +89,11 @@ impl<'a> Counted<'a> {
     /// The wrapped backend's description.
     pub fn describe(&self) -> String {
         self.inner.describe()
+    }
+
+    /// The wrapped backend's device time so far ([`Evaluator::device_seconds`]).
+    pub fn device_seconds(&self) -> Option<f64> {
+        self.inner.device_seconds()
     }
 
     /// Checks shape and finiteness, then evaluates; returns one summary per row.

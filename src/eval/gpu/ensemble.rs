@@ -89,6 +89,10 @@ impl MemberEvaluator for GpuEnsemble {
         self.params.len()
     }
 
+    fn device_seconds(&self) -> Option<f64> {
+        self.context.kernel_seconds()
+    }
+
     fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>> {
         let rows = genomes.len() / GENES;
         let lanes = self.lanes(genomes)?;

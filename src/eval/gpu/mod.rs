@@ -224,4 +224,8 @@ impl Evaluator for GpuEvaluator {
         }
         Ok(())
     }
+
+    fn device_seconds(&self) -> Option<f64> {
+        self.context.kernel_seconds()
+    }
 }

@@ -101,7 +101,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         let sc = scenario(duration)?;
         let genomes = random_batch(&sc, SCALAR_REFERENCE_POP, SEED);
         let mut eval = Backend::CpuScalar.batch(&sc, threads)?;
-        let samples = time_generations(eval.as_mut(), &genomes, Some(3))?;
+        let samples = time_generations(eval.as_mut(), &genomes, Some(3))?.wall;
         let (median, _, _) = stats(&samples);
         let r = ScalarReference {
             pop: SCALAR_REFERENCE_POP,
@@ -261,6 +261,7 @@ fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
         workgroup_size: g.context_mut().workgroup_size(),
         params_memory: g.context_mut().params_memory().name(),
         fused_fma,
+        timestamps: g.context_mut().kernel_seconds().is_some(),
     })
 }
 

@@ -46,6 +46,14 @@ pub struct BenchRow {
     pub speedup_vs_scalar: Option<f64>,
     /// Instance-steps/s over the same backend's one-thread row at this population.
     pub speedup_vs_1_thread: Option<f64>,
+    /// Median time of the kernel alone per generation [s], from GPU timestamp queries (absent
+    /// on the CPU and on adapters without timestamps).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kernel_generation_s: Option<f64>,
+    /// NP × members × N / `kernel_generation_s`: the kernel's own rate, without uploads,
+    /// read-back and host work.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kernel_instance_steps_per_s: Option<f64>,
 }
 
 /// The FMA peak of this CPU [GFLOP/s] (an FMA counts 2 flops).
@@ -110,6 +118,9 @@ pub struct GpuInfo {
     /// Whether the device rounds WGSL `fma` once, as the CPU paths do
     /// ([`crate::eval::gpu::GpuDevice::fuses_fma`]; llvmpipe does not).
     pub fused_fma: bool,
+    /// Whether the device has timestamp queries, so the `gpu` rows time the kernel alone
+    /// (`kernel_generation_s`).
+    pub timestamps: bool,
 }
 
 /// The scalar reference measurement.
@@ -151,11 +162,12 @@ impl BenchReport {
         );
         if let Some(g) = &self.gpu {
             s += &format!(
-                "gpu: {}, workgroup size {}, params in {}, fma {}\n",
+                "gpu: {}, workgroup size {}, params in {}, fma {}, kernel timestamps {}\n",
                 g.adapter,
                 g.workgroup_size,
                 g.params_memory,
-                if g.fused_fma { "fused" } else { "not fused" }
+                if g.fused_fma { "fused" } else { "not fused" },
+                if g.timestamps { "yes" } else { "no" }
             );
         }
         s += &format!("scenario: {}\n", self.scenario);
@@ -165,7 +177,7 @@ impl BenchReport {
         }
         s += "\n";
         s += &format!(
-            "{:<11} {:>6} {:>5} {:>3} {:>6} {:>11} {:>9} {:>7} {:>8} {:>7} {:>7} {:>7} {:>7} {:>8}\n",
+            "{:<11} {:>6} {:>5} {:>3} {:>6} {:>11} {:>9} {:>7} {:>8} {:>7} {:>7} {:>7} {:>7} {:>8} {:>11}\n",
             "backend",
             "NP",
             "seas",
@@ -179,7 +191,8 @@ impl BenchReport {
             "ceil %",
             "x scal",
             "x 1thr",
-            "RSS MiB"
+            "RSS MiB",
+            "kernel is/s"
         );
         for r in &self.rows {
             let opt = |x: Option<f64>, w: usize| match x {
@@ -187,7 +200,7 @@ impl BenchReport {
                 None => format!("{:>w$}", "-"),
             };
             s += &format!(
-                "{:<11} {:>6} {:>5} {:>3} {:>6} {:>11.3e} {:>9.4} {:>6.1}% {:>8.3} {:>7.2} {:>6.1}% {} {} {}\n",
+                "{:<11} {:>6} {:>5} {:>3} {:>6} {:>11.3e} {:>9.4} {:>6.1}% {:>8.3} {:>7.2} {:>6.1}% {} {} {} {}\n",
                 r.backend,
                 r.pop,
                 r.members,
@@ -202,6 +215,8 @@ impl BenchReport {
                 opt(r.speedup_vs_scalar, 7),
                 opt(r.speedup_vs_1_thread, 7),
                 opt(r.peak_rss_mib, 8),
+                r.kernel_instance_steps_per_s
+                    .map_or(format!("{:>11}", "-"), |k| format!("{k:>11.3e}")),
             );
         }
         s += "\n";

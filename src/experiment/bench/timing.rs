@@ -58,24 +58,36 @@ pub(super) fn scenario(duration_s: f64) -> Result<Scenario> {
     Scenario::resolve(spec, None, None)
 }
 
-/// Times `reps` generations of `eval` on `genomes` after one warm-up; returns the samples [s].
+/// The timed generations of one row [s]: wall time, and the device's own time where the
+/// evaluator measures one (the GPU kernel by timestamps).
+pub(super) struct Samples {
+    pub(super) wall: Vec<f64>,
+    pub(super) device: Option<Vec<f64>>,
+}
+
+/// Times `reps` generations of `eval` on `genomes` after one warm-up.
 pub(super) fn time_generations(
     eval: &mut dyn Evaluator,
     genomes: &[f64],
     reps: Option<usize>,
-) -> Result<Vec<f64>> {
+) -> Result<Samples> {
     let mut counted = Counted::new(eval);
     let t = Instant::now();
     black_box(counted.evaluate(genomes)?);
     let warm = t.elapsed().as_secs_f64();
     let reps = reps.unwrap_or(if warm > 2.0 { 3 } else { 5 });
-    let mut samples = Vec::with_capacity(reps);
+    let mut wall = Vec::with_capacity(reps);
+    let mut device = counted.device_seconds().map(|_| Vec::with_capacity(reps));
     for _ in 0..reps {
+        let before = counted.device_seconds();
         let t = Instant::now();
         black_box(counted.evaluate(genomes)?);
-        samples.push(t.elapsed().as_secs_f64());
+        wall.push(t.elapsed().as_secs_f64());
+        if let (Some(samples), Some(b), Some(a)) = (&mut device, before, counted.device_seconds()) {
+            samples.push(a - b);
+        }
     }
-    Ok(samples)
+    Ok(Samples { wall, device })
 }
 
 /// Scores every genome J = 0, feasible, at once: every trial replaces its parent, the most
@@ -151,9 +163,12 @@ impl Measure {
         de_overhead_us: f64,
     ) -> Result<BenchRow> {
         let pop = genomes.len() / GENES;
-        let samples = time_generations(eval, genomes, self.reps)?;
+        let timed = time_generations(eval, genomes, self.reps)?;
+        let samples = timed.wall;
         let (median, min, max) = stats(&samples);
-        let rate = (pop * members * steps) as f64 / median;
+        let instance_steps = (pop * members * steps) as f64;
+        let rate = instance_steps / median;
+        let kernel_s = timed.device.filter(|d| !d.is_empty()).map(|d| stats(&d).0);
         let precision = usize::from(backend.is_f32());
         let peak = self.peaks[precision][usize::from(threads == 1)];
         let gflops = rate * self.flops_per_step[precision] / 1e9;
@@ -179,6 +194,8 @@ impl Measure {
                 .flatten()
                 .map(|r| rate / r.instance_steps_per_s),
             speedup_vs_1_thread: None,
+            kernel_generation_s: kernel_s,
+            kernel_instance_steps_per_s: kernel_s.map(|k| instance_steps / k.max(1e-12)),
         })
     }
 }

@@ -28,7 +28,8 @@ fn adapt_cli_runs_its_horizons_on_the_gpu() {
 }
 
 /// `detune bench --backend gpu` names the adapter and the workgroup size it measured with, has
-/// a GPU row per population and a robust-tuning row; `DETUNE_GPU_WORKGROUP_SIZE` picks the size,
+/// a GPU row per population and a robust-tuning row, with the kernel's own time where the
+/// adapter has timestamp queries; `DETUNE_GPU_WORKGROUP_SIZE` picks the size,
 /// and a size that is not a power of two is an error naming the variable.
 #[test]
 fn gpu_bench_reports_its_adapter_and_workgroup_size() {
@@ -77,6 +78,17 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
         assert!(rows
             .iter()
             .any(|r| r["backend"] == "gpu" && r["members"] == 2 && r["pop"] == 4));
+        // With timestamps the kernel's own time is there, and within the wall time.
+        if v["gpu"]["timestamps"] == true {
+            for r in rows.iter().filter(|r| r["backend"] == "gpu") {
+                let kernel = r["kernel_generation_s"].as_f64().expect("kernel time");
+                let wall = r["generation_max_s"].as_f64().unwrap();
+                assert!(
+                    kernel > 0.0 && kernel <= wall * 1.01,
+                    "kernel {kernel} s, wall {wall} s"
+                );
+            }
+        }
     }
     let out = bench(Some("48"));
     let stderr = String::from_utf8_lossy(&out.stderr);

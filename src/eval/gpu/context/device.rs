@@ -89,6 +89,8 @@ impl GpuDevice {
         let desc = wgpu::DeviceDescriptor {
             label: Some("detune"),
             required_limits: limits.unwrap_or_else(|| adapter.limits()),
+            // Timestamps time the kernel alone where the adapter has them (`bench`).
+            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
             ..Default::default()
         };
         let (device, queue) = pollster::block_on(adapter.request_device(&desc)).map_err(|e| {

@@ -119,6 +119,56 @@ pub struct GpuContext {
     lanes: Option<LaneBuffers>,
     dispatch_limit: Option<usize>,
     dispatches: u64,
+    timer: Option<KernelTimer>,
+}
+
+/// Timestamps around every compute pass, where the device has them: the kernel's own time,
+/// without uploads, read-back and host work.
+#[derive(Debug)]
+struct KernelTimer {
+    queries: wgpu::QuerySet,
+    resolved: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    /// Nanoseconds per timestamp tick.
+    period_ns: f64,
+    /// The kernel's time so far [s].
+    seconds: f64,
+}
+
+impl KernelTimer {
+    const BYTES: u64 = 2 * std::mem::size_of::<u64>() as u64;
+
+    fn new(gpu: &GpuDevice) -> Result<Option<KernelTimer>, GpuError> {
+        if !gpu
+            .device()
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
+        {
+            return Ok(None);
+        }
+        let queries = gpu.device().create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("detune kernel time"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2,
+        });
+        let resolved = gpu.buffer(
+            "kernel timestamps",
+            Self::BYTES,
+            wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+        )?;
+        let readback = gpu.buffer(
+            "kernel timestamps read-back",
+            Self::BYTES,
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        )?;
+        Ok(Some(KernelTimer {
+            queries,
+            resolved,
+            readback,
+            period_ns: f64::from(gpu.queue().get_timestamp_period()),
+            seconds: 0.0,
+        }))
+    }
 }
 
 impl GpuContext {
@@ -199,6 +249,7 @@ impl GpuContext {
             .write_buffer(&params_buf, 0, bytemuck::cast_slice(params));
         gpu.queue()
             .write_buffer(&legs_buf, 0, bytemuck::cast_slice(legs));
+        let timer = KernelTimer::new(&gpu)?;
         Ok(GpuContext {
             gpu,
             kernel,
@@ -210,6 +261,7 @@ impl GpuContext {
             lanes: None,
             dispatch_limit: None,
             dispatches: 0,
+            timer,
         })
     }
 
@@ -248,6 +300,12 @@ impl GpuContext {
     /// Where the kernel reads the params.
     pub fn params_memory(&self) -> ParamsMemory {
         self.kernel.params_memory
+    }
+
+    /// The kernel's own time so far [s], from timestamps around every compute pass; `None`
+    /// where the device has no timestamp queries.
+    pub fn kernel_seconds(&self) -> Option<f64> {
+        self.timer.as_ref().map(|t| t.seconds)
     }
 
     /// Kernel dispatches submitted so far (a batch is one, unless it had to be split).
@@ -420,15 +478,33 @@ impl GpuContext {
                             label: Some("detune evaluate"),
                         });
                 {
+                    let timestamp_writes =
+                        self.timer
+                            .as_ref()
+                            .map(|t| wgpu::ComputePassTimestampWrites {
+                                query_set: &t.queries,
+                                beginning_of_pass_write_index: Some(0),
+                                end_of_pass_write_index: Some(1),
+                            });
                     let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                         label: Some("detune evaluate"),
-                        timestamp_writes: None,
+                        timestamp_writes,
                     });
                     pass.set_pipeline(&self.kernel.pipeline);
                     pass.set_bind_group(0, bind_group, &[]);
                     pass.dispatch_workgroups(groups, 1, 1);
                 }
                 encoder.copy_buffer_to_buffer(&lanes.results, 0, &lanes.readback, 0, result_bytes);
+                if let Some(t) = &self.timer {
+                    encoder.resolve_query_set(&t.queries, 0..2, &t.resolved, 0);
+                    encoder.copy_buffer_to_buffer(
+                        &t.resolved,
+                        0,
+                        &t.readback,
+                        0,
+                        KernelTimer::BYTES,
+                    );
+                }
                 queue.submit([encoder.finish()]);
             })?;
             self.dispatches += 1;
@@ -436,6 +512,13 @@ impl GpuContext {
                 self.gpu
                     .read_back::<LaneResult>(&lanes.readback, result_bytes)?,
             );
+            if let Some(t) = &self.timer {
+                let ticks = self.gpu.read_back::<u64>(&t.readback, KernelTimer::BYTES)?;
+                let elapsed = ticks[1].saturating_sub(ticks[0]) as f64 * t.period_ns * 1e-9;
+                if let Some(t) = self.timer.as_mut() {
+                    t.seconds += elapsed;
+                }
+            }
         }
 
         // A lane that neither ran away nor reached its scenario's last step (the end of the run
