@@ -43,38 +43,52 @@ fn run_emit(sc: u32, lane: u32, gains: Gains, leg: Leg, s: State, step: u32, row
 // warp runs as long as its slowest live lane either way), and a warp whose lanes are all dead
 // leaves at once instead of spinning through the remaining steps. A dead lane's state is never
 // integrated again, so it cannot grow into inf or NaN.
-fn simulate(lane: u32, g: Genome) -> LaneResult {
+fn simulate(lane: u32, slot: u32, g: Genome) -> LaneResult {
     // The params block in force; a voyage whose sea changes moves to its next block between
     // steps (the CPU's `Voyage::advance`). Every block of a voyage holds the same ship, cost,
     // path and step count, so only the sea differs.
     var sc = g.scenario;
     let gains = Gains(g.k0, g.k1, g.k2, g.k3, g.k4, g.k5);
     opaque_one = params[sc].opaque_one;
-    // Read member by member, so the 512-byte window is copied once into the accumulator instead
-    // of a copy of the whole record living through the loop.
-    var state = State(
-        params[sc].start.x,
-        params[sc].start.y,
-        params[sc].start.psi,
-        params[sc].start.u,
-        params[sc].start.v,
-        params[sc].start.r,
-        params[sc].start.delta,
-        params[sc].start.integ,
-    );
     let first = params[sc].start.step;
-    var leg_index = params[sc].start.leg;
-    var step = first;
-    var cost = cost_accumulator_restart_at(params[sc].start);
     let base = sc * MAX_LEGS;
     // Uniform across the dispatch and false unless a test asks for a trace: one compare per step.
     let recording = lane < info.record_lanes;
-    if (recording) {
-        run_emit(sc, lane, gains, legs[base + leg_index], state, step, 0u, cost.chatter_now);
+    var state: State;
+    var leg_index: u32;
+    var step: u32;
+    var cost: CostAccumulator;
+    if (info.resume != 0u) {
+        // A run split in time: continue exactly where the previous dispatch stored the lane.
+        let saved = lane_state_load(slot);
+        state = saved.state;
+        leg_index = saved.leg;
+        step = saved.step;
+        sc = saved.sc;
+        cost = cost_accumulator_of(saved);
+    } else {
+        // Read member by member, so the 512-byte window is copied once into the accumulator
+        // instead of a copy of the whole record living through the loop.
+        state = State(
+            params[sc].start.x,
+            params[sc].start.y,
+            params[sc].start.psi,
+            params[sc].start.u,
+            params[sc].start.v,
+            params[sc].start.r,
+            params[sc].start.delta,
+            params[sc].start.integ,
+        );
+        leg_index = params[sc].start.leg;
+        step = first;
+        cost = cost_accumulator_restart_at(params[sc].start);
+        if (recording) {
+            run_emit(sc, lane, gains, legs[base + leg_index], state, step, 0u, cost.chatter_now);
+        }
     }
-    let steps = params[sc].steps;
+    let steps = params[g.scenario].steps;
     loop {
-        if (step >= steps || !cost.alive) {
+        if (step >= steps || !cost.alive || step - first >= info.steps_end) {
             break;
         }
         // Uniform across a voyage's lanes: the change step is the same for all of them.
@@ -110,6 +124,9 @@ fn simulate(lane: u32, g: Genome) -> LaneResult {
         }
         leg_index = next_leg(leg, leg_index, params[sc].leg_count, e.along);
     }
+    if (info.store != 0u) {
+        lane_state_store(slot, lane_state_of(state, step, leg_index, sc, cost));
+    }
     return cost_accumulator_totals(cost);
 }
 
@@ -121,5 +138,5 @@ fn evaluate(@builtin(global_invocation_id) id: vec3<u32>) {
     if (lane >= info.lane_count) {
         return;
     }
-    results[lane] = simulate(info.lane_offset + lane, genomes[lane]);
+    results[lane] = simulate(info.lane_offset + lane, lane, genomes[lane]);
 }

@@ -8,9 +8,11 @@
 // `Params`, packed per scenario from the CPU's f32 `SimParams` and the run its lanes start from.
 //
 // The shader files are concatenated by src/eval/gpu/kernel.rs in this order: layout, real, mmg, env,
-// path, ismc, cost, sim, evaluate. Each file is the twin of the Rust module with the same stem
-// and each function the twin of the Rust function with the same name; a Rust method
-// `Type::method` becomes `type_method`.
+// path, ismc, cost, sim, lane_state (with lane_state_bound or lane_state_unbound), evaluate. Each
+// file but lane_state* is the twin of the Rust module with the same stem and each function the
+// twin of the Rust function with the same name; a Rust method `Type::method` becomes
+// `type_method`. The lane_state files hold what only the GPU needs: a run's state between the
+// dispatches of a run split in time.
 
 const MAX_LEGS: u32 = 64u;
 const MAX_CHATTER_WINDOW: u32 = 128u;
@@ -240,6 +242,10 @@ struct DispatchInfo {
     lane_count: u32,
     record_lanes: u32,
     record_steps: u32,
+    steps_end: u32,
+    resume: u32,
+    store: u32,
+    pad0: u32,
 }
 
 struct TraceRecord {

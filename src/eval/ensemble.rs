@@ -58,7 +58,7 @@ impl Evaluator for EnsembleEvaluator {
         Ok(())
     }
 
-    fn device_seconds(&self) -> Option<f64> {
-        self.members.device_seconds()
+    fn device_counters(&self) -> Option<super::DeviceCounters> {
+        self.members.device_counters()
     }
 }

@@ -38,11 +38,21 @@ pub trait Evaluator {
     /// assume the batch was checked by [`Counted`].
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()>;
 
-    /// The device's own time in this evaluator so far [s] (the GPU kernel's, from timestamp
-    /// queries), where it measures one; `None` otherwise (the CPU, or no timestamps).
-    fn device_seconds(&self) -> Option<f64> {
+    /// What the device behind this evaluator did so far (a GPU's dispatches and kernel time);
+    /// `None` for the CPU.
+    fn device_counters(&self) -> Option<DeviceCounters> {
         None
     }
+}
+
+/// A device-side evaluator's running counts, for `bench`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DeviceCounters {
+    /// Kernel dispatches so far (more than one per batch when a batch is split by the device's
+    /// limits or in time).
+    pub dispatches: u64,
+    /// The kernel's own time so far [s], from timestamp queries; `None` without them.
+    pub kernel_seconds: Option<f64>,
 }
 
 /// Evaluates one batch of genomes in each of several scenarios (the members of an ensemble) at
@@ -60,8 +70,8 @@ pub trait MemberEvaluator {
     /// member: `[member][row]`.
     fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>>;
 
-    /// As [`Evaluator::device_seconds`].
-    fn device_seconds(&self) -> Option<f64> {
+    /// As [`Evaluator::device_counters`].
+    fn device_counters(&self) -> Option<DeviceCounters> {
         None
     }
 }
@@ -91,9 +101,9 @@ impl<'a> Counted<'a> {
         self.inner.describe()
     }
 
-    /// The wrapped backend's device time so far ([`Evaluator::device_seconds`]).
-    pub fn device_seconds(&self) -> Option<f64> {
-        self.inner.device_seconds()
+    /// The wrapped backend's device counts so far ([`Evaluator::device_counters`]).
+    pub fn device_counters(&self) -> Option<DeviceCounters> {
+        self.inner.device_counters()
     }
 
     /// Checks shape and finiteness, then evaluates; returns one summary per row.

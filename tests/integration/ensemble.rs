@@ -156,12 +156,12 @@ fn gpu_ensemble_is_one_dispatch_and_matches_its_members() {
     let rows = genomes.len() / 6;
 
     let mut ens = GpuEnsemble::with_device(gpu.clone(), &members).unwrap();
-    let before = ens.context_mut().dispatches();
+    let before = ens.context_mut().submissions();
     let got = ens.evaluate_members(&genomes).unwrap();
     assert_eq!(
-        ens.context_mut().dispatches(),
+        ens.context_mut().submissions(),
         before + 1,
-        "one dispatch per batch"
+        "one submission per batch (one dispatch, or its dispatches in time)"
     );
     assert_eq!(got.len(), members.len());
 

@@ -89,8 +89,11 @@ impl MemberEvaluator for GpuEnsemble {
         self.params.len()
     }
 
-    fn device_seconds(&self) -> Option<f64> {
-        self.context.kernel_seconds()
+    fn device_counters(&self) -> Option<crate::eval::DeviceCounters> {
+        Some(crate::eval::DeviceCounters {
+            dispatches: self.context.dispatches(),
+            kernel_seconds: self.context.kernel_seconds(),
+        })
     }
 
     fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>> {

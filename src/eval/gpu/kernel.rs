@@ -11,7 +11,8 @@ use super::GpuError;
 pub const ENTRY_POINT: &str = "evaluate";
 
 /// The shader files in concatenation order, with their names (for error messages and tests).
-pub const SHADER_FILES: [(&str, &str); 9] = [
+/// The lane-state binding (or its stand-in) follows `lane_state.wgsl` ([`shader_files`]).
+pub const SHADER_FILES: [(&str, &str); 10] = [
     ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
     ("real.wgsl", include_str!("../../../shaders/real.wgsl")),
     ("mmg.wgsl", include_str!("../../../shaders/mmg.wgsl")),
@@ -20,6 +21,10 @@ pub const SHADER_FILES: [(&str, &str); 9] = [
     ("ismc.wgsl", include_str!("../../../shaders/ismc.wgsl")),
     ("cost.wgsl", include_str!("../../../shaders/cost.wgsl")),
     ("sim.wgsl", include_str!("../../../shaders/sim.wgsl")),
+    (
+        "lane_state.wgsl",
+        include_str!("../../../shaders/lane_state.wgsl"),
+    ),
     (
         "evaluate.wgsl",
         include_str!("../../../shaders/evaluate.wgsl"),
@@ -106,22 +111,55 @@ impl ParamsMemory {
     }
 }
 
-/// The kernel's files in order, with the declaration of `params` after `layout.wgsl`.
-pub fn shader_files(memory: ParamsMemory) -> Vec<(&'static str, String)> {
-    let mut files = Vec::with_capacity(SHADER_FILES.len() + 1);
+/// The lane-state binding of a kernel that splits runs in time.
+const LANE_STATE_BOUND: &str = include_str!("../../../shaders/lane_state_bound.wgsl");
+/// Its stand-in in a kernel that runs every run whole.
+const LANE_STATE_UNBOUND: &str = include_str!("../../../shaders/lane_state_unbound.wgsl");
+
+/// Bytes of one `LaneState` row (the layout test checks it against naga).
+pub const LANE_STATE_BYTES: u64 = 688;
+
+/// Storage buffers the kernel binds: legs, genomes, results, trace, the lane states when it
+/// splits runs in time, and the params when they live in storage.
+pub fn storage_buffers(memory: ParamsMemory, split: bool) -> u32 {
+    4 + u32::from(split) + u32::from(memory == ParamsMemory::Storage)
+}
+
+/// The kernel's files in order, with the declaration of `params` after `layout.wgsl` and the
+/// lane-state binding (`split`) or its stand-in after `lane_state.wgsl`.
+pub fn shader_files_with(memory: ParamsMemory, split: bool) -> Vec<(&'static str, String)> {
+    let mut files = Vec::with_capacity(SHADER_FILES.len() + 2);
     for (name, text) in SHADER_FILES {
         files.push((name, text.to_string()));
         if name == "layout.wgsl" {
             files.push(("params binding", memory.declaration()));
         }
+        if name == "lane_state.wgsl" {
+            let (label, text) = if split {
+                ("lane_state_bound.wgsl", LANE_STATE_BOUND)
+            } else {
+                ("lane_state_unbound.wgsl", LANE_STATE_UNBOUND)
+            };
+            files.push((label, text.to_string()));
+        }
     }
     files
 }
 
-/// The whole kernel as one WGSL module.
+/// [`shader_files_with`] of the kernel that splits runs in time.
+pub fn shader_files(memory: ParamsMemory) -> Vec<(&'static str, String)> {
+    shader_files_with(memory, true)
+}
+
+/// The whole kernel as one WGSL module, able to split runs in time.
 pub fn shader_source(memory: ParamsMemory) -> String {
+    shader_source_with(memory, true)
+}
+
+/// The whole kernel as one WGSL module; `split`: with the lane-state binding.
+pub fn shader_source_with(memory: ParamsMemory, split: bool) -> String {
     let mut src = String::new();
-    for (name, text) in shader_files(memory) {
+    for (name, text) in shader_files_with(memory, split) {
         src.push_str("// ---- ");
         src.push_str(name);
         src.push_str(" ----\n");
@@ -145,6 +183,8 @@ pub mod binding {
     pub const INFO: u32 = 4;
     /// `array<TraceRecord>`, read-write storage.
     pub const TRACE: u32 = 5;
+    /// `array<LaneState>`, read-write storage (a kernel that splits runs in time).
+    pub const LANE_STATES: u32 = 6;
 }
 
 /// The compiled kernel: its bind group layout and compute pipeline.
@@ -159,6 +199,8 @@ pub struct Kernel {
     pub workgroup_size: u32,
     /// Where `params` lives.
     pub params_memory: ParamsMemory,
+    /// Whether it binds the lane states and so can split a run over several dispatches.
+    pub splits: bool,
 }
 
 /// Environment variable that overrides the workgroup size (a power of two within the device's
@@ -227,7 +269,9 @@ impl Kernel {
     }
 
     /// As [`Kernel::new`], with `workgroup_size` invocations per workgroup and `params` in
-    /// `memory` (which `wgsl` must declare: [`shader_source`] of the same `memory`).
+    /// `memory` (which `wgsl` must declare: [`shader_source`] of the same `memory`). The kernel
+    /// splits runs in time when `wgsl` declares the lane-state binding
+    /// ([`shader_source_with`]).
     pub fn with_options(
         device: &wgpu::Device,
         wgsl: &str,
@@ -236,8 +280,9 @@ impl Kernel {
     ) -> Result<Kernel, GpuError> {
         // The shader translators can still panic on input that passed validation (naga 30's
         // SPIR-V writer does on some pointer arguments); that is a pipeline error too.
+        let splits = wgsl.contains("var<storage, read_write> lane_states");
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            Self::build(device, wgsl, workgroup_size, memory)
+            Self::build(device, wgsl, workgroup_size, memory, splits)
         }))
         .unwrap_or_else(|panic| {
             let why = panic
@@ -256,6 +301,7 @@ impl Kernel {
         wgsl: &str,
         workgroup_size: u32,
         memory: ParamsMemory,
+        splits: bool,
     ) -> Result<Kernel, GpuError> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -279,7 +325,8 @@ impl Kernel {
                 storage_entry(binding::RESULTS, false),
                 uniform_entry(binding::INFO),
                 storage_entry(binding::TRACE, false),
-            ],
+                storage_entry(binding::LANE_STATES, false),
+            ][..if splits { 7 } else { 6 }],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("detune evaluate"),
@@ -305,6 +352,7 @@ impl Kernel {
             pipeline,
             workgroup_size,
             params_memory: memory,
+            splits,
         })
     }
 }

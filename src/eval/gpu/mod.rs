@@ -225,7 +225,10 @@ impl Evaluator for GpuEvaluator {
         Ok(())
     }
 
-    fn device_seconds(&self) -> Option<f64> {
-        self.context.kernel_seconds()
+    fn device_counters(&self) -> Option<crate::eval::DeviceCounters> {
+        Some(crate::eval::DeviceCounters {
+            dispatches: self.context.dispatches(),
+            kernel_seconds: self.context.kernel_seconds(),
+        })
     }
 }

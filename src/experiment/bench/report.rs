@@ -54,6 +54,10 @@ pub struct BenchRow {
     /// read-back and host work.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kernel_instance_steps_per_s: Option<f64>,
+    /// Kernel dispatches per generation on a GPU (one, unless the batch is split by the
+    /// device's limits or in time, `DETUNE_GPU_STEPS_PER_DISPATCH`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dispatches_per_generation: Option<f64>,
 }
 
 /// The FMA peak of this CPU [GFLOP/s] (an FMA counts 2 flops).

@@ -58,11 +58,12 @@ pub(super) fn scenario(duration_s: f64) -> Result<Scenario> {
     Scenario::resolve(spec, None, None)
 }
 
-/// The timed generations of one row [s]: wall time, and the device's own time where the
-/// evaluator measures one (the GPU kernel by timestamps).
+/// The timed generations of one row [s]: wall time, the device's own time where the evaluator
+/// measures one (the GPU kernel by timestamps), and the dispatches per generation of a device.
 pub(super) struct Samples {
     pub(super) wall: Vec<f64>,
     pub(super) device: Option<Vec<f64>>,
+    pub(super) dispatches_per_generation: Option<f64>,
 }
 
 /// Times `reps` generations of `eval` on `genomes` after one warm-up.
@@ -77,17 +78,27 @@ pub(super) fn time_generations(
     let warm = t.elapsed().as_secs_f64();
     let reps = reps.unwrap_or(if warm > 2.0 { 3 } else { 5 });
     let mut wall = Vec::with_capacity(reps);
-    let mut device = counted.device_seconds().map(|_| Vec::with_capacity(reps));
+    let kernel = |c: &Counted<'_>| c.device_counters().and_then(|d| d.kernel_seconds);
+    let mut device = kernel(&counted).map(|_| Vec::with_capacity(reps));
+    let first = counted.device_counters();
     for _ in 0..reps {
-        let before = counted.device_seconds();
+        let before = kernel(&counted);
         let t = Instant::now();
         black_box(counted.evaluate(genomes)?);
         wall.push(t.elapsed().as_secs_f64());
-        if let (Some(samples), Some(b), Some(a)) = (&mut device, before, counted.device_seconds()) {
+        if let (Some(samples), Some(b), Some(a)) = (&mut device, before, kernel(&counted)) {
             samples.push(a - b);
         }
     }
-    Ok(Samples { wall, device })
+    let dispatches_per_generation = match (first, counted.device_counters()) {
+        (Some(a), Some(b)) => Some((b.dispatches - a.dispatches) as f64 / reps.max(1) as f64),
+        _ => None,
+    };
+    Ok(Samples {
+        wall,
+        device,
+        dispatches_per_generation,
+    })
 }
 
 /// Scores every genome J = 0, feasible, at once: every trial replaces its parent, the most
@@ -195,6 +206,7 @@ impl Measure {
                 .map(|r| rate / r.instance_steps_per_s),
             speedup_vs_1_thread: None,
             kernel_generation_s: kernel_s,
+            dispatches_per_generation: timed.dispatches_per_generation,
             kernel_instance_steps_per_s: kernel_s.map(|k| instance_steps / k.max(1e-12)),
         })
     }

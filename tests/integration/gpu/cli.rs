@@ -78,6 +78,12 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
         assert!(rows
             .iter()
             .any(|r| r["backend"] == "gpu" && r["members"] == 2 && r["pop"] == 4));
+        for r in rows.iter().filter(|r| r["backend"] == "gpu") {
+            assert_eq!(
+                r["dispatches_per_generation"], 1.0,
+                "one dispatch per batch: {r}"
+            );
+        }
         // With timestamps the kernel's own time is there, and within the wall time.
         if v["gpu"]["timestamps"] == true {
             for r in rows.iter().filter(|r| r["backend"] == "gpu") {
@@ -89,6 +95,32 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
                 );
             }
         }
+    }
+    // Runs of 100 steps split into dispatches of at most 30 steps: four per generation.
+    let split = std::process::Command::new(crate::common::detune_bin())
+        .args([
+            "bench",
+            "--backend",
+            "gpu",
+            "--pop",
+            "8",
+            "--duration",
+            "10",
+            "--reps",
+            "1",
+        ])
+        .args(["--ensemble", "none", "--json"])
+        .env("DETUNE_GPU_STEPS_PER_DISPATCH", "30")
+        .output()
+        .expect("run detune");
+    let v = crate::common::json_stdout(&split);
+    for r in v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["backend"] == "gpu")
+    {
+        assert_eq!(r["dispatches_per_generation"], 4.0, "{r}");
     }
     let out = bench(Some("48"));
     let stderr = String::from_utf8_lossy(&out.stderr);

@@ -63,6 +63,34 @@ fn split_dispatches_match_one_dispatch() {
     assert!(gpu.context_mut().lanes_per_dispatch() >= 40);
 }
 
+/// A run split in time over several dispatches (997 steps each, which does not divide the 6 000
+/// steps of the test scenario) gives the results and the recorded trajectory of one dispatch
+/// bit for bit, and more than one dispatch ran.
+#[test]
+fn runs_split_in_time_match_one_dispatch() {
+    let Some(mut gpu) = shared_gpu("runs_split_in_time_match_one_dispatch") else {
+        return;
+    };
+    assert!(
+        gpu.context_mut().splits_runs(),
+        "lavapipe binds the lane states"
+    );
+    let genomes = random_gains(0x5eed_0997, 70);
+    let whole = gpu.evaluate_totals(&genomes).expect("one dispatch");
+    let (_, whole_trace) = gpu.evaluate_traced(&genomes, 3, 2500).expect("traced");
+    gpu.context_mut().set_steps_per_dispatch(Some(997));
+    let before = gpu.context_mut().dispatches();
+    let split = gpu.evaluate_totals(&genomes);
+    let ran = gpu.context_mut().dispatches() - before;
+    let split_trace = gpu.evaluate_traced(&genomes, 3, 2500);
+    gpu.context_mut().set_steps_per_dispatch(None);
+    assert!(ran > 1, "{ran} dispatch(es) ran");
+    assert_eq!(ran, 7, "6000 steps in dispatches of 997");
+    assert_eq!(split.expect("split in time"), whole);
+    let (_, split_trace) = split_trace.expect("split traced");
+    assert_eq!(split_trace, whole_trace);
+}
+
 /// The workgroup size (pipeline-overridable, `DETUNE_GPU_WORKGROUP_SIZE`) changes no result:
 /// 70 lanes (no multiple of any size, so the last group is partial) give the same totals bit for
 /// bit with 16, 32 and 128 invocations per workgroup as with the default.

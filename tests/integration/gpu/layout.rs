@@ -208,6 +208,7 @@ fn layout_matches_wgsl() {
         (kernel::binding::RESULTS, "results", "LaneResult"),
         (kernel::binding::INFO, "info", "DispatchInfo"),
         (kernel::binding::TRACE, "trace", "TraceRecord"),
+        (kernel::binding::LANE_STATES, "lane_states", "LaneState"),
     ];
     for (binding, var, element) in expect_binding {
         let (_, g) = module
@@ -228,4 +229,24 @@ fn layout_matches_wgsl() {
             "element type of {var}"
         );
     }
+    // The host sizes the lane-state rows it never reads: the size must be the shader's.
+    let (_, lane_state) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some("LaneState"))
+        .expect("WGSL has no struct LaneState");
+    assert_eq!(
+        u64::from(lane_state.inner.size(ctx)),
+        kernel::LANE_STATE_BYTES,
+        "LaneState size"
+    );
+    // A kernel that runs every run whole declares no lane-state binding and still validates.
+    let whole = naga_module(&kernel::shader_source_with(
+        ParamsMemory::Uniform(64),
+        false,
+    ));
+    assert!(whole
+        .global_variables
+        .iter()
+        .all(|(_, g)| g.name.as_deref() != Some("lane_states")));
 }

@@ -1,6 +1,6 @@
 //! The kernel on every wgpu backend: naga's SPIR-V (Vulkan), MSL (Metal) and HLSL (DX12) back
-//! ends translate the assembled kernel — every params-memory variant, every workgroup size the
-//! override takes — without an error, and `spirv-val` (Debian `spirv-tools`) accepts the SPIR-V
+//! ends translate the assembled kernel — every params-memory variant, with and without the
+//! lane-state binding of runs split in time, every workgroup size the override takes — without an error, and `spirv-val` (Debian `spirv-tools`) accepts the SPIR-V
 //! where it is installed. Needs no adapter.
 //!
 //! What this does not prove (docs/gpu.md §Portability): that Apple's Metal compiler and
@@ -10,7 +10,8 @@
 use std::process::Command;
 
 use detune::eval::gpu::kernel::{
-    shader_source, ParamsMemory, ENTRY_POINT, FMA_PROBE_SOURCE, MAX_UNIFORM_PARAMS,
+    shader_source, shader_source_with, ParamsMemory, ENTRY_POINT, FMA_PROBE_SOURCE,
+    MAX_UNIFORM_PARAMS,
 };
 use naga::back::{hlsl, msl, spv};
 use naga::valid::{Capabilities, ModuleInfo, ValidationFlags, Validator};
@@ -118,15 +119,26 @@ fn validated(words: &[u32], what: &str) -> usize {
 fn the_kernel_translates_for_every_wgpu_backend() {
     let mut validated = 0;
     let mut translated = 0;
-    for memory in [
+    let variants = [
         ParamsMemory::Storage,
         ParamsMemory::Uniform(MAX_UNIFORM_PARAMS),
         ParamsMemory::Uniform(1),
-    ] {
-        let src = shader_source(memory);
+    ]
+    .into_iter()
+    .flat_map(|memory| [(memory, true), (memory, false)]);
+    for (memory, split) in variants {
+        let src = shader_source_with(memory, split);
         let (module, info) = parse(&src, memory.name());
         for size in WORKGROUP_SIZES {
-            let what = format!("{} params, workgroup {size}", memory.name());
+            let what = format!(
+                "{} params, {}, workgroup {size}",
+                memory.name(),
+                if split {
+                    "runs split in time"
+                } else {
+                    "runs whole"
+                }
+            );
             let mut constants = naga::back::PipelineConstants::default();
             constants.insert("WORKGROUP_SIZE".to_string(), f64::from(size));
             let (resolved, resolved_info) = naga::back::pipeline_constants::process_overrides(

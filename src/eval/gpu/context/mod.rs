@@ -5,12 +5,17 @@
 //! handler and a device-lost callback record what happened, and every operation checks them.
 //! [`GpuContext`] owns the kernel and the buffers, which live across DE generations: the
 //! scenario parameters and legs go up once, and per generation only the genomes go up and the
-//! results come down, plus a 16-byte uniform per dispatch.
+//! results come down, plus a 32-byte uniform per dispatch.
 //!
 //! A batch larger than one dispatch can hold (the workgroup-count limit, or the storage binding
-//! size of the genome and result buffers) is split into consecutive dispatches of at most
-//! [`GpuContext::lanes_per_dispatch`] lanes; every lane computes the same thing whichever
-//! dispatch it lands in, so a split batch gives bit-identical results.
+//! size of the genome, result and lane-state buffers) is split into consecutive chunks of at
+//! most [`GpuContext::lanes_per_dispatch`] lanes; every lane computes the same thing whichever
+//! chunk it lands in, so a split batch gives bit-identical results. A chunk whose runs are
+//! longer than a dispatch may take ([`INSTANCE_STEPS_PER_DISPATCH`], [`STEPS_PER_DISPATCH_ENV`])
+//! is also split in time, inside the chunk's one submission: each dispatch advances every lane
+//! by at most that many steps and stores its whole state (`shaders/lane_state.wgsl`), the next
+//! continues it, bit for bit the run of one dispatch. The per-dispatch records are copied into
+//! the uniform between the passes, so no host round trip separates them.
 //!
 //! The device (`device`: choosing and opening an adapter, the error handlers, the fma probe,
 //! buffer creation and read-back) has a file of its own: every call into wgpu goes through it,
@@ -33,7 +38,33 @@ struct LaneBuffers {
     genomes: wgpu::Buffer,
     results: wgpu::Buffer,
     readback: wgpu::Buffer,
+    /// One `LaneState` row per lane, made the first time a run is split in time.
+    states: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
+}
+
+/// Environment variable that sets the most steps one dispatch advances a lane (a positive
+/// integer), so a desktop GPU's watchdog never sees a long dispatch; default from
+/// [`INSTANCE_STEPS_PER_DISPATCH`].
+pub const STEPS_PER_DISPATCH_ENV: &str = "DETUNE_GPU_STEPS_PER_DISPATCH";
+
+/// Instance-steps one dispatch may run by default: 0.2 s at 1e9 instance-steps/s, about a
+/// quarter of the op-count ceiling of a mid-range desktop GPU (docs/gpu.md §Runs split in
+/// time), so no dispatch nears the 2 s watchdog of desktop drivers. An H100 at its target
+/// 1e10/s runs it in 20 ms.
+pub const INSTANCE_STEPS_PER_DISPATCH: u64 = 200_000_000;
+
+fn parse_steps_per_dispatch(text: Option<&str>) -> Result<Option<usize>, GpuError> {
+    match text.map(str::trim) {
+        None => Ok(None),
+        Some(t) => match t.parse::<usize>() {
+            Ok(n) if (1..=u32::MAX as usize).contains(&n) => Ok(Some(n)),
+            _ => Err(GpuError::Setting(format!(
+                "{STEPS_PER_DISPATCH_ENV} = {t:?}: a whole number of steps from 1 to {}",
+                u32::MAX
+            ))),
+        },
+    }
 }
 
 /// What [`GpuContext::run`] records besides the results.
@@ -100,9 +131,11 @@ pub fn lanes_within(limits: &wgpu::Limits, workgroup: u32) -> usize {
     usize::try_from(lanes).unwrap_or(usize::MAX)
 }
 
-/// The larger of a lane's genome and result records [bytes]: what a lane needs of a binding.
+/// The largest of a lane's genome, result and lane-state records [bytes]: what a lane needs of
+/// a binding.
 pub fn lane_bytes() -> u64 {
-    std::mem::size_of::<LaneResult>().max(std::mem::size_of::<Genome>()) as u64
+    (std::mem::size_of::<LaneResult>().max(std::mem::size_of::<Genome>()) as u64)
+        .max(super::kernel::LANE_STATE_BYTES)
 }
 
 /// The kernel, its constant inputs and its reusable per-lane buffers on one device.
@@ -119,7 +152,16 @@ pub struct GpuContext {
     lanes: Option<LaneBuffers>,
     dispatch_limit: Option<usize>,
     dispatches: u64,
+    submissions: u64,
     timer: Option<KernelTimer>,
+    /// The most steps a dispatch advances a lane: set ([`GpuContext::set_steps_per_dispatch`],
+    /// [`STEPS_PER_DISPATCH_ENV`]) or `None` for [`INSTANCE_STEPS_PER_DISPATCH`] / lanes.
+    steps_per_dispatch: Option<usize>,
+    /// A one-row stand-in for the lane states while no run is split.
+    states_placeholder: wgpu::Buffer,
+    /// The `DispatchInfo` of every dispatch of a chunk, copied into `info` before each one, so
+    /// a run split in time is still one submission.
+    slices: Option<(usize, wgpu::Buffer)>,
 }
 
 /// Timestamps around every compute pass, where the device has them: the kernel's own time,
@@ -219,12 +261,18 @@ impl GpuContext {
                 )));
             }
         }
+        // A run splits in time where the device binds one more storage buffer for the lane
+        // states; the downlevel limits' four do not (runs there are one dispatch each).
+        let splits = gpu.device().limits().max_storage_buffers_per_shader_stage
+            >= super::kernel::storage_buffers(memory, true);
         let kernel = Kernel::with_options(
             gpu.device(),
-            &super::kernel::shader_source(memory),
+            &super::kernel::shader_source_with(memory, splits),
             workgroup_size,
             memory,
         )?;
+        let steps_per_dispatch =
+            parse_steps_per_dispatch(std::env::var(STEPS_PER_DISPATCH_ENV).ok().as_deref())?;
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         // A uniform binding covers the whole declared array, used blocks or not.
         let params_buf = match memory {
@@ -245,6 +293,11 @@ impl GpuContext {
         )?;
         let trace_placeholder =
             gpu.buffer("trace placeholder", byte_len::<TraceRecord>(1), storage)?;
+        let states_placeholder = gpu.buffer(
+            "lane states placeholder",
+            super::kernel::LANE_STATE_BYTES,
+            wgpu::BufferUsages::STORAGE,
+        )?;
         gpu.queue()
             .write_buffer(&params_buf, 0, bytemuck::cast_slice(params));
         gpu.queue()
@@ -261,7 +314,11 @@ impl GpuContext {
             lanes: None,
             dispatch_limit: None,
             dispatches: 0,
+            submissions: 0,
             timer,
+            steps_per_dispatch,
+            states_placeholder,
+            slices: None,
         })
     }
 
@@ -308,9 +365,36 @@ impl GpuContext {
         self.timer.as_ref().map(|t| t.seconds)
     }
 
-    /// Kernel dispatches submitted so far (a batch is one, unless it had to be split).
+    /// Kernel dispatches submitted so far (a batch is one, unless it had to be split by the
+    /// device's limits or in time).
     pub fn dispatches(&self) -> u64 {
         self.dispatches
+    }
+
+    /// Queue submissions so far: one per chunk of lanes, whatever its dispatches in time.
+    pub fn submissions(&self) -> u64 {
+        self.submissions
+    }
+
+    /// Sets the most steps one dispatch advances a lane (`None`: the default from
+    /// [`INSTANCE_STEPS_PER_DISPATCH`], or [`STEPS_PER_DISPATCH_ENV`]); results do not depend
+    /// on it, bit for bit.
+    pub fn set_steps_per_dispatch(&mut self, steps: Option<usize>) {
+        self.steps_per_dispatch = steps.map(|n| n.max(1));
+    }
+
+    /// Whether this kernel can split a run over several dispatches (the device binds the lane
+    /// states).
+    pub fn splits_runs(&self) -> bool {
+        self.kernel.splits
+    }
+
+    /// The steps one dispatch advances a lane of a chunk of `lanes` lanes.
+    fn steps_per_dispatch_for(&self, lanes: usize) -> usize {
+        self.steps_per_dispatch.unwrap_or_else(|| {
+            let per_lane = INSTANCE_STEPS_PER_DISPATCH / (lanes.max(1) as u64);
+            usize::try_from(per_lane.max(1)).unwrap_or(usize::MAX)
+        })
     }
 
     /// Caps the lanes of one dispatch below the device's own limit (`None`: no cap). Exists so
@@ -333,6 +417,7 @@ impl GpuContext {
         genomes: &wgpu::Buffer,
         results: &wgpu::Buffer,
         trace: &wgpu::Buffer,
+        states: Option<&wgpu::Buffer>,
     ) -> Result<wgpu::BindGroup, GpuError> {
         fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
             wgpu::BindGroupEntry {
@@ -353,7 +438,11 @@ impl GpuContext {
                         entry(binding::RESULTS, results),
                         entry(binding::INFO, &self.info),
                         entry(binding::TRACE, trace),
-                    ],
+                        entry(
+                            binding::LANE_STATES,
+                            states.unwrap_or(&self.states_placeholder),
+                        ),
+                    ][..if self.kernel.splits { 7 } else { 6 }],
                 })
         })
     }
@@ -379,15 +468,63 @@ impl GpuContext {
             byte_len::<LaneResult>(capacity),
             wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         )?;
-        let bind_group = self.bind_group(&genomes, &results, &self.trace_placeholder)?;
+        let bind_group = self.bind_group(&genomes, &results, &self.trace_placeholder, None)?;
         self.lanes = Some(LaneBuffers {
             capacity,
             genomes,
             results,
             readback,
+            states: None,
             bind_group,
         });
         Ok(())
+    }
+
+    /// Makes the lane-state rows of the lane buffers (the first time a run is split in time)
+    /// and binds them.
+    fn ensure_lane_states(&mut self) -> Result<(), GpuError> {
+        let Some(lanes) = self.lanes.as_ref() else {
+            return Err(GpuError::Input("lane buffers missing".to_string()));
+        };
+        if lanes.states.is_some() {
+            return Ok(());
+        }
+        let bytes = super::kernel::LANE_STATE_BYTES * lanes.capacity as u64;
+        let states = self
+            .gpu
+            .buffer("lane states", bytes, wgpu::BufferUsages::STORAGE)?;
+        let bind_group = self.bind_group(
+            &lanes.genomes,
+            &lanes.results,
+            &self.trace_placeholder,
+            Some(&states),
+        )?;
+        if let Some(lanes) = self.lanes.as_mut() {
+            lanes.states = Some(states);
+            lanes.bind_group = bind_group;
+        }
+        Ok(())
+    }
+
+    /// The `DispatchInfo` records of one chunk's dispatches, in a buffer the encoder copies
+    /// from (grown as needed).
+    fn slice_buffer(&mut self, infos: &[DispatchInfo]) -> Result<&wgpu::Buffer, GpuError> {
+        if self.slices.as_ref().is_none_or(|(n, _)| *n < infos.len()) {
+            let n = infos.len().next_power_of_two();
+            let buffer = self.gpu.buffer(
+                "dispatch slices",
+                byte_len::<DispatchInfo>(n),
+                wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            )?;
+            self.slices = Some((n, buffer));
+        }
+        let Some((_, buffer)) = self.slices.as_ref() else {
+            return Err(GpuError::Input("dispatch slices missing".to_string()));
+        };
+        self.gpu
+            .queue()
+            .write_buffer(buffer, 0, bytemuck::cast_slice(infos));
+        Ok(buffer)
     }
 
     /// Runs every genome of `genomes` (one lane each) and returns one result per genome, in
@@ -416,6 +553,22 @@ impl GpuContext {
         };
         let chunk = self.lanes_per_dispatch().min(genomes.len());
         self.ensure_lanes(chunk)?;
+        // A run longer than a dispatch may take is split in time: every dispatch advances the
+        // chunk's lanes by at most `per_dispatch` steps, in one submission per chunk.
+        let longest = genomes
+            .iter()
+            .map(|g| self.scenario_steps[g.scenario as usize] as usize)
+            .max()
+            .unwrap_or(0);
+        let per_dispatch = self.steps_per_dispatch_for(chunk);
+        let slices = if self.kernel.splits {
+            longest.div_ceil(per_dispatch).max(1)
+        } else {
+            1
+        };
+        if slices > 1 {
+            self.ensure_lane_states()?;
+        }
 
         let (record_lanes, record_steps, trace) = match record {
             None | Some(RecordRequest { lanes: 0, .. }) => (0, 0, None),
@@ -441,7 +594,12 @@ impl GpuContext {
                 let lanes_buf = self.lanes.as_ref().ok_or_else(|| {
                     GpuError::Input("lane buffers missing after allocation".to_string())
                 })?;
-                let group = self.bind_group(&lanes_buf.genomes, &lanes_buf.results, &buffer)?;
+                let group = self.bind_group(
+                    &lanes_buf.genomes,
+                    &lanes_buf.results,
+                    &buffer,
+                    lanes_buf.states.as_ref(),
+                )?;
                 (
                     to_u32("recorded lanes", lanes)?,
                     to_u32("recorded steps", r.steps)?,
@@ -452,40 +610,71 @@ impl GpuContext {
 
         let mut results = Vec::with_capacity(genomes.len());
         for (index, part) in genomes.chunks(chunk).enumerate() {
+            let infos = (0..slices)
+                .map(|slice| {
+                    let last = slice + 1 == slices;
+                    Ok(DispatchInfo {
+                        lane_offset: to_u32("lane offset", index * chunk)?,
+                        lane_count: to_u32("lanes", part.len())?,
+                        record_lanes,
+                        record_steps,
+                        steps_end: if last {
+                            u32::MAX
+                        } else {
+                            to_u32("steps per dispatch", (slice + 1) * per_dispatch)?
+                        },
+                        resume: u32::from(slice > 0),
+                        store: u32::from(!last),
+                        pad0: 0,
+                    })
+                })
+                .collect::<Result<Vec<_>, GpuError>>()?;
+            if slices > 1 {
+                self.slice_buffer(&infos)?;
+            }
             let lanes = self.lanes.as_ref().ok_or_else(|| {
                 GpuError::Input("lane buffers missing after allocation".to_string())
             })?;
-            let info = DispatchInfo {
-                lane_offset: to_u32("lane offset", index * chunk)?,
-                lane_count: to_u32("lanes", part.len())?,
-                record_lanes,
-                record_steps,
-            };
+            let slice_records = self.slices.as_ref().map(|(_, b)| b);
             let groups = to_u32(
                 "workgroups",
                 part.len().div_ceil(self.workgroup_size() as usize),
             )?;
             let result_bytes = byte_len::<LaneResult>(part.len());
             let bind_group = trace.as_ref().map_or(&lanes.bind_group, |t| &t.3);
+            let info_bytes = byte_len::<DispatchInfo>(1);
             self.gpu.scoped("dispatching the kernel", || {
                 let queue = self.gpu.queue();
                 queue.write_buffer(&lanes.genomes, 0, bytemuck::cast_slice(part));
-                queue.write_buffer(&self.info, 0, bytemuck::bytes_of(&info));
+                queue.write_buffer(&self.info, 0, bytemuck::bytes_of(&infos[0]));
                 let mut encoder =
                     self.gpu
                         .device()
                         .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                             label: Some("detune evaluate"),
                         });
-                {
-                    let timestamp_writes =
-                        self.timer
-                            .as_ref()
-                            .map(|t| wgpu::ComputePassTimestampWrites {
-                                query_set: &t.queries,
-                                beginning_of_pass_write_index: Some(0),
-                                end_of_pass_write_index: Some(1),
-                            });
+                for slice in 0..slices {
+                    if slice > 0 {
+                        if let Some(records) = slice_records {
+                            let from = info_bytes * slice as u64;
+                            encoder.copy_buffer_to_buffer(records, from, &self.info, 0, info_bytes);
+                        }
+                    }
+                    // The timer spans the chunk's passes: the first one's start to the last
+                    // one's end.
+                    let (begin, end) = (
+                        (slice == 0).then_some(0),
+                        (slice + 1 == slices).then_some(1),
+                    );
+                    let timestamp_writes = self
+                        .timer
+                        .as_ref()
+                        .filter(|_| begin.is_some() || end.is_some())
+                        .map(|t| wgpu::ComputePassTimestampWrites {
+                            query_set: &t.queries,
+                            beginning_of_pass_write_index: begin,
+                            end_of_pass_write_index: end,
+                        });
                     let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                         label: Some("detune evaluate"),
                         timestamp_writes,
@@ -507,7 +696,8 @@ impl GpuContext {
                 }
                 queue.submit([encoder.finish()]);
             })?;
-            self.dispatches += 1;
+            self.dispatches += slices as u64;
+            self.submissions += 1;
             results.extend(
                 self.gpu
                     .read_back::<LaneResult>(&lanes.readback, result_bytes)?,

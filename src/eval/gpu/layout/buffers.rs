@@ -508,6 +508,15 @@ gpu_struct! {
         pub record_lanes: u32,
         /// Steps recorded per lane (records k = 0..=record_steps).
         pub record_steps: u32,
+        /// Lanes stop once they have run this many steps from their start (a run split in time
+        /// over several dispatches; `u32::MAX`: run to the end).
+        pub steps_end: u32,
+        /// 1: continue the lane state a previous dispatch stored; 0: start from the params.
+        pub resume: u32,
+        /// 1: store the lane state for the next dispatch.
+        pub store: u32,
+        /// Padding to 16 bytes.
+        pub pad0: u32,
     }
 }
 
@@ -563,7 +572,7 @@ const _: () = {
     assert!(size_of::<Leg>() == 48);
     assert!(size_of::<Genome>() == 32);
     assert!(size_of::<LaneResult>() == 80);
-    assert!(size_of::<DispatchInfo>() == 16);
+    assert!(size_of::<DispatchInfo>() == 32);
     assert!(size_of::<TraceRecord>() == 64);
 };
 
