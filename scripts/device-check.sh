@@ -10,7 +10,7 @@
 # on lavapipe.
 #
 # Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 170 +
-# 7 × 30 + 80 s = 590 s) keep the worst case under 10 minutes, and one slow stage cannot eat the
+# 8 × 27 + 80 s = 596 s) keep the worst case under 10 minutes, and one slow stage cannot eat the
 # rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -52,9 +52,9 @@ timeout 170 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATIO
 log "gpu sweep rc=$?"
 
 # One GPU row at the sweep size under a kernel setting (VAR=VALUE; no result depends on either
-# setting below), labelled and appended to workgroups.txt; 30 s at most.
+# setting below), labelled and appended to workgroups.txt; 27 s at most.
 gpu_row() {
-  env "$2" timeout 30 "$bin/detune" bench --backend gpu \
+  env "$2" timeout 27 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
     --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
 }
@@ -71,6 +71,12 @@ log "params memory"
 for memory in uniform storage; do
   gpu_row "params $memory" DETUNE_GPU_PARAMS=$memory
 done
+
+# 3c. The cost of runs split in time: the same lanes in dispatches of 500 steps (six per
+# 3000-step run) against the "workgroup 64" row above (one dispatch per run: the default keeps
+# 65 536 lanes x 3000 steps whole); the results are the same bit for bit (tests).
+log "split in time"
+gpu_row "steps per dispatch 500" DETUNE_GPU_STEPS_PER_DISPATCH=500
 
 # 4. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
 log "cpu rows"
