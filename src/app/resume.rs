@@ -129,14 +129,7 @@ pub fn check_backend(state: &TuneState, describe: &str) -> Result<()> {
 }
 
 fn load_ship_copy(dir: &Path) -> Result<ShipParams> {
-    let path = dir.join(SHIP_COPY);
-    let text = crate::numerics::fs::read_input(&path)?;
-    let ship: ShipParams = toml::from_str(&text).map_err(|e| Error::Parse {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    ship.validate()?;
-    Ok(ship)
+    crate::scenario::read_ship_file(&dir.join(SHIP_COPY))
 }
 
 /// Scenario flags given with `--resume` must describe the folder's scenario.

@@ -9,7 +9,7 @@ mod compile;
 pub mod ensemble;
 mod ship_file;
 
-pub use ship_file::load_ship;
+pub use ship_file::{load_ship, read_ship_file};
 
 use std::path::{Path, PathBuf};
 

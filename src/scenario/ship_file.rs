@@ -23,9 +23,14 @@ pub fn load_ship(name_or_path: &str, base_dir: Option<&Path>) -> Result<ShipPara
         Some(dir) if Path::new(name_or_path).is_relative() => dir.join(name_or_path),
         _ => Path::new(name_or_path).to_path_buf(),
     };
-    let text = crate::numerics::fs::read_input(&path)?;
+    read_ship_file(&path)
+}
+
+/// Reads and checks the ship TOML file at `path` (a user's file, or a run folder's copy).
+pub fn read_ship_file(path: &Path) -> Result<ShipParams> {
+    let text = crate::numerics::fs::read_input(path)?;
     let ship: ShipParams = toml::from_str(&text).map_err(|e| Error::Parse {
-        path: path.clone(),
+        path: path.to_path_buf(),
         message: e.to_string(),
     })?;
     ship.validate()?;

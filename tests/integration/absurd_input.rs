@@ -3,7 +3,7 @@
 //! rate that makes the advance ratio infinite, gains beyond the controller's ceiling, a
 //! controller whose surfaces blow up, and a ship with no self-propulsion rate.
 
-use crate::common::{detune, json_stdout, temp_dir};
+use crate::common::{assert_refused_naming, detune, json_stdout, temp_dir};
 
 /// A kvlcc2 ship file with one `field = value` line replaced.
 fn ship_with(dir: &std::path::Path, field: &str, value: &str) -> std::path::PathBuf {
@@ -28,21 +28,6 @@ fn ship_with(dir: &std::path::Path, field: &str, value: &str) -> std::path::Path
     path
 }
 
-fn assert_names(out: &std::process::Output, what: &str, needles: &[&str]) {
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
-    for n in needles {
-        assert!(
-            stderr.contains(n),
-            "{what}: stderr does not name {n:?}: {stderr}"
-        );
-    }
-    assert!(
-        stderr.len() < 600,
-        "{what}: a long message (numbers in full?): {stderr}"
-    );
-}
-
 /// Every ship field has a range: a hull derivative 10× beyond the reference hulls, a length
 /// beyond 500 m, a displacement inconsistent with the hull's box, a rudder area beyond the hull
 /// are exit 2 naming the field, for closed-loop runs and for the manoeuvres alike. Huge
@@ -63,9 +48,9 @@ fn absurd_ship_fields_are_refused_by_name() {
         let ship = ship.to_str().unwrap();
         let named = format!("ship.{field} = {shown}");
         let out = detune(&["simulate", "--ship", ship, "--duration", "20"]);
-        assert_names(&out, &format!("simulate {field}"), &[&named]);
+        assert_refused_naming(&out, &format!("simulate {field}"), &[&named]);
         let out = detune(&["maneuver", "turning", "--rudder", "35", "--ship", ship]);
-        assert_names(&out, &format!("maneuver {field}"), &[&named]);
+        assert_refused_naming(&out, &format!("maneuver {field}"), &[&named]);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -82,7 +67,7 @@ fn a_vanishing_propeller_rate_is_refused() {
     )
     .unwrap();
     let out = detune(&["simulate", "--scenario", file.to_str().unwrap()]);
-    assert_names(&out, "rps", &["propeller.rps = 1e-300"]);
+    assert_refused_naming(&out, "rps", &["propeller.rps = 1e-300"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -90,7 +75,7 @@ fn a_vanishing_propeller_rate_is_refused() {
 #[test]
 fn gains_beyond_the_ceiling_are_refused() {
     let out = detune(&["simulate", "--gains", "1e308,8,0.005,0.002,0.4,20"]);
-    assert_names(&out, "--gains", &["--gains", "1e308"]);
+    assert_refused_naming(&out, "--gains", &["--gains", "1e308"]);
 }
 
 /// Gains inside the ceiling whose surfaces blow up at once (k2 = k3 = k4 = 1e4 make σ4 about
@@ -160,13 +145,13 @@ fn no_self_propulsion_rate_names_the_fields_and_the_way_out() {
     let ship = ship_with(&dir, "kt0", "0.0001");
     let ship = ship.to_str().unwrap();
     let out = detune(&["simulate", "--ship", ship, "--duration", "20"]);
-    assert_names(
+    assert_refused_naming(
         &out,
         "simulate",
         &["ship.kt0", "ship.r0_nd", "propeller.rps"],
     );
     let out = detune(&["maneuver", "turning", "--rudder", "35", "--ship", ship]);
-    assert_names(&out, "maneuver", &["ship.kt0", "--rps"]);
+    assert_refused_naming(&out, "maneuver", &["ship.kt0", "--rps"]);
     let out = detune(&[
         "maneuver", "turning", "--rudder", "35", "--rps", "1.5", "--json",
     ]);

@@ -196,3 +196,18 @@ pub(crate) fn note(line: &str) {
     use std::io::Write;
     let _ = writeln!(std::io::stderr(), "{line}");
 }
+
+/// Asserts exit 2 with every `needle` in stderr, a message of sane length (no number written
+/// out in full) and no panic; `what` labels the case.
+pub(crate) fn assert_refused_naming(out: &std::process::Output, what: &str, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
+    for n in needles {
+        assert!(
+            stderr.contains(n),
+            "{what}: stderr does not name {n:?}: {stderr}"
+        );
+    }
+    assert!(stderr.len() < 600, "{what}: a long message: {stderr}");
+    assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+}

@@ -2,19 +2,7 @@
 //! by their own name, a wave frequency in hertz with its conversion, the manoeuvres' speed by
 //! the flag or ship field that set it, `bench --duration` by its flag before any work.
 
-use crate::common::{detune, temp_dir};
-
-fn assert_first_line(out: &std::process::Output, what: &str, needles: &[&str]) {
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
-    for n in needles {
-        assert!(
-            stderr.contains(n),
-            "{what}: stderr does not name {n:?}: {stderr}"
-        );
-    }
-    assert!(stderr.len() < 600, "{what}: a long message: {stderr}");
-}
+use crate::common::{assert_refused_naming, detune, temp_dir};
 
 /// A scenario file from a built-in, with `from` replaced by `to` (which must occur).
 fn edited(dir: &std::path::Path, name: &str, builtin: &str, from: &str, to: &str) -> String {
@@ -64,7 +52,7 @@ fn path_errors_name_the_field() {
     for (name, path, needles) in cases {
         let file = edited(&dir, name, "paper-circle", circle, &path);
         let out = detune(&["simulate", "--scenario", &file]);
-        assert_first_line(&out, name, needles);
+        assert_refused_naming(&out, name, needles);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -82,7 +70,7 @@ fn a_wave_frequency_is_shown_in_its_unit() {
         "value = 1.0\nunit = \"Hz\"",
     );
     let out = detune(&["simulate", "--scenario", &file]);
-    assert_first_line(&out, "Hz", &["waves.frequency = 1 Hz", "6.283"]);
+    assert_refused_naming(&out, "Hz", &["waves.frequency = 1 Hz", "6.283"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         !stderr.contains("Hertz") && !stderr.contains("RadPerSecond"),
@@ -103,11 +91,11 @@ fn maneuver_settings_are_named_as_given() {
         "--speed-kn",
         "1e308",
     ]);
-    assert_first_line(&out, "--speed-kn", &["--speed-kn = 1e308"]);
+    assert_refused_naming(&out, "--speed-kn", &["--speed-kn = 1e308"]);
     let out = detune(&["maneuver", "zigzag", "--angle", "10", "--rudder-rate", "0"]);
-    assert_first_line(&out, "--rudder-rate", &["--rudder-rate = 0"]);
+    assert_refused_naming(&out, "--rudder-rate", &["--rudder-rate = 0"]);
     let out = detune(&["maneuver", "turning", "--rudder", "35", "--dt", "5"]);
-    assert_first_line(&out, "--dt", &["--dt = 5"]);
+    assert_refused_naming(&out, "--dt", &["--dt = 5"]);
     let dir = temp_dir("maneuver-names");
     let text = String::from_utf8(detune(&["show", "ship", "kvlcc2"]).stdout).unwrap();
     let ship = dir.join("slow.toml");
@@ -124,7 +112,7 @@ fn maneuver_settings_are_named_as_given() {
         "--ship",
         ship.to_str().unwrap(),
     ]);
-    assert_first_line(&out, "trial speed", &["ship.trial_speed_kn = 1e308"]);
+    assert_refused_naming(&out, "trial speed", &["ship.trial_speed_kn = 1e308"]);
     let out = detune(&[
         "maneuver",
         "turning",
@@ -149,7 +137,7 @@ fn maneuver_settings_are_named_as_given() {
 fn bench_flags_are_checked_before_measuring() {
     let started = std::time::Instant::now();
     let out = detune(&["bench", "--duration", "9"]);
-    assert_first_line(
+    assert_refused_naming(
         &out,
         "bench --duration",
         &["--duration = 9", "[10, 100000]"],
@@ -170,6 +158,6 @@ fn simulate_checks_the_files_de_table() {
     let file = dir.join("de.toml");
     std::fs::write(&file, format!("{base}\n[de]\npop = 2\n")).unwrap();
     let out = detune(&["simulate", "--scenario", file.to_str().unwrap()]);
-    assert_first_line(&out, "[de] pop", &["de.pop = 2"]);
+    assert_refused_naming(&out, "[de] pop", &["de.pop = 2"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
