@@ -139,3 +139,43 @@ fn a_locked_folder_is_refused_naming_the_holder() {
     drop(lock);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `maneuver --out` follows the same rules: a folder with someone else's file is refused
+/// naming `--out` and left as it was; a second run into its own folder needs `--force`.
+/// Negative values of its numeric flags reach the range check instead of the flag parser.
+#[test]
+fn maneuver_folders_are_never_clobbered() {
+    let dir = temp_dir("maneuver-folder");
+    let foreign = dir.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    let zigzag = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "maneuver",
+            "zigzag",
+            "--angle",
+            "10",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        detune(&args)
+    };
+    let out = zigzag(&foreign, &[]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--out"), "{}", stderr(&out));
+    assert!(
+        !foreign.join("maneuver.json").exists(),
+        "nothing written into a foreign folder"
+    );
+    let own = dir.join("own");
+    crate::common::assert_exit(&zigzag(&own, &[]), 0);
+    let again = zigzag(&own, &[]);
+    assert_eq!(again.status.code(), Some(2), "{}", stderr(&again));
+    assert!(stderr(&again).contains("--force"), "{}", stderr(&again));
+    crate::common::assert_exit(&zigzag(&own, &["--force"]), 0);
+    let out = detune(&["maneuver", "turning", "--rudder", "35", "--duration", "-5"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--duration = -5"), "{}", stderr(&out));
+    let _ = std::fs::remove_dir_all(&dir);
+}
