@@ -237,24 +237,29 @@ pub struct ManeuverCommon {
     #[arg(long, default_value = "container5446")]
     pub ship: String,
     /// Approach speed [kn]; default: the ship's trial speed (kvlcc2 15.5, container5446 20).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub speed_kn: Option<f64>,
     /// Rudder rate [deg/s]; default: the ship's (kvlcc2 1.76, container5446 2.32).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rudder_rate: Option<f64>,
     /// RK4 time step [s].
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
     pub dt: f64,
     /// Run length [s]; default: 40 ship lengths at the approach speed for a turning circle,
     /// 60 for a zig-zag.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Propeller rate [rps]; default: the self-propulsion rate at the approach speed.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rps: Option<f64>,
-    /// Write the time series (CSV) and the result (JSON) into this folder.
+    /// Write the time series (CSV) and the result (JSON) into this folder (new or empty, or
+    /// one detune wrote with --force).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace the run folder --out names if detune wrote it (only detune's files are
+    /// deleted).
+    #[arg(long)]
+    pub force: bool,
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,

@@ -23,6 +23,7 @@ pub const LOCK: &str = ".detune-lock";
 /// The data files detune writes into a run folder (the figures come on top, as PNG and SVG).
 const DATA_FILES: &[&str] = &[
     "config.toml",
+    crate::app::resume::SHIP_COPY,
     "checkpoint.json",
     "summary.json",
     "history.csv",
@@ -31,6 +32,8 @@ const DATA_FILES: &[&str] = &[
     "offline_trajectory.csv",
     "gains.csv",
     "robust.json",
+    "maneuver.json",
+    "maneuver.csv",
 ];
 
 /// A run folder held by this process: created or checked, marked, and locked until dropped.

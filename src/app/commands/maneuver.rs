@@ -2,9 +2,10 @@
 
 use std::path::Path;
 
-use super::{ensure_dir, print_stdout};
+use super::print_stdout;
 use crate::app::cli::ManeuverCommand;
 use crate::app::config::{apply_common, maneuver_name_as_written, rate_source, CommonSettings};
+use crate::app::run_folder::RunFolder;
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::report::csv::{maneuver_rows, write_table, MANEUVER_HEADER};
@@ -106,9 +107,9 @@ pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
         }
     };
     if let Some(dir) = &common.out {
-        ensure_dir(dir)?;
-        write_atomic(&dir.join("maneuver.json"), json.as_bytes())?;
-        write_series(&series, &dir.join("maneuver.csv"))?;
+        let folder = RunFolder::create(dir, common.force, false)?;
+        write_atomic(&folder.path().join("maneuver.json"), json.as_bytes())?;
+        write_series(&series, &folder.path().join("maneuver.csv"))?;
     }
     if common.json {
         print_stdout(&(json + "\n"))

@@ -38,11 +38,6 @@ pub fn run(cli: Cli) -> Result<()> {
     })
 }
 
-/// Creates `dir` (and parents).
-pub fn ensure_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
-}
-
 /// Prints to stdout; a closed pipe is not an error worth reporting.
 pub fn print_stdout(text: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();
