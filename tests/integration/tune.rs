@@ -606,7 +606,8 @@ fn signals_stop_a_tune_at_a_checkpoint() {
 
 /// A signal during a generation that would run far longer than the grace period abandons the
 /// batch in flight: the run ends within seconds with the signal's exit code, the line says the
-/// generation was abandoned, and the checkpoint before it is kept and resumes.
+/// generation was abandoned, and the checkpoint before it is kept (a kept checkpoint resumes:
+/// `signals_stop_a_tune_at_a_checkpoint`).
 #[test]
 fn a_signal_abandons_a_long_generation() {
     let dir = temp_dir("abandon");
