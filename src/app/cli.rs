@@ -206,6 +206,14 @@ pub struct TuneArgs {
     /// Do not write figures.
     #[arg(long)]
     pub no_plots: bool,
+    /// The ensemble of seas of a robust tune.
+    #[command(flatten)]
+    pub sea: EnsembleFlags,
+}
+
+/// The flags of a robust tune, laid over the file's `[ensemble]` table.
+#[derive(Debug, Clone, Default, Args)]
+pub struct EnsembleFlags {
     /// Robust tuning: score every candidate over N seas drawn from the scenario's `[ensemble]`
     /// distributions (defaults around the paper's sea); reports out-of-sample results.
     #[arg(long)]

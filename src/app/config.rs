@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use crate::app::cli::{DeFlags, ManeuverCommon, ScenarioArgs, TuneArgs};
+use crate::app::cli::{DeFlags, EnsembleFlags, ManeuverCommon, ScenarioArgs, TuneArgs};
 use crate::de::{DeSettings, Init, Strategy};
 use crate::experiment::spec::ExperimentSpec;
 use crate::model::control::Gains;
@@ -196,7 +196,10 @@ fn name_as_written(e: Error, args: &DeFlags) -> Error {
 
 /// The ensemble of a tune: the scenario's `[ensemble]` table with the flags on top; `None`
 /// without members.
-pub fn ensemble_spec(file: Option<EnsembleSpec>, args: &TuneArgs) -> Result<Option<EnsembleSpec>> {
+pub fn ensemble_spec(
+    file: Option<EnsembleSpec>,
+    args: &EnsembleFlags,
+) -> Result<Option<EnsembleSpec>> {
     let has_members = args.ensemble.is_some() || file.as_ref().is_some_and(|e| e.members > 0);
     let alone = [
         ("--ensemble-seed", args.ensemble_seed.is_some()),

@@ -96,7 +96,7 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
         );
     }
     let saved_ensemble = file.ensemble.filter(|e| e.members > 0);
-    let ensemble = ensemble_spec(saved_ensemble.clone(), args)?;
+    let ensemble = ensemble_spec(saved_ensemble.clone(), &args.sea)?;
     if ensemble != saved_ensemble {
         let members = |e: &Option<EnsembleSpec>| e.as_ref().map_or(0, |e| e.members);
         return Err(Error::Invalid(format!(

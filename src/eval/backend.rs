@@ -112,12 +112,24 @@ impl Backend {
         ensemble: Option<&EnsembleSpec>,
         threads: usize,
     ) -> Result<Box<dyn Evaluator>> {
-        let Some(e) = ensemble else {
-            return self.batch(sc, threads);
-        };
-        let members = e.draw(sc, e.members, e.seed)?;
+        match ensemble {
+            Some(e) => Ok(Box::new(self.ensemble(sc, e, threads)?)),
+            None => self.batch(sc, threads),
+        }
+    }
+
+    /// The members of `ensemble` drawn around `sc`, scored as one batch and aggregated: the
+    /// evaluator of a robust tune, as its own type for callers that read the members' results
+    /// beside the aggregate ([`EnsembleEvaluator::evaluate_with_members`]).
+    pub fn ensemble(
+        self,
+        sc: &Scenario,
+        ensemble: &EnsembleSpec,
+        threads: usize,
+    ) -> Result<EnsembleEvaluator> {
+        let members = ensemble.draw(sc, ensemble.members, ensemble.seed)?;
         let backend = self.members(&members, threads)?;
-        Ok(Box::new(EnsembleEvaluator::new(backend, e.aggregate)?))
+        EnsembleEvaluator::new(backend, ensemble.aggregate)
     }
 
     /// The evaluator of receding horizons (docs/model.md §8): until its first

@@ -38,6 +38,22 @@ impl EnsembleEvaluator {
         }
         Ok(results)
     }
+
+    /// Each row's aggregate beside every member's results (`[member][row]`), from one batch.
+    pub fn evaluate_with_members(
+        &mut self,
+        genomes: &[f64],
+    ) -> Result<(Vec<CostSummary>, Vec<Vec<CostSummary>>)> {
+        let per_member = self.member_results(genomes)?;
+        let rows = genomes.len() / GENES;
+        let aggregate = (0..rows)
+            .map(|row| {
+                let members: Vec<CostSummary> = per_member.iter().map(|m| m[row]).collect();
+                self.aggregate.combine(&members)
+            })
+            .collect();
+        Ok((aggregate, per_member))
+    }
 }
 
 impl Evaluator for EnsembleEvaluator {
@@ -50,11 +66,8 @@ impl Evaluator for EnsembleEvaluator {
     }
 
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
-        let per_member = self.member_results(genomes)?;
-        for (row, slot) in out.iter_mut().enumerate() {
-            let members: Vec<CostSummary> = per_member.iter().map(|m| m[row]).collect();
-            *slot = self.aggregate.combine(&members);
-        }
+        let (aggregate, _) = self.evaluate_with_members(genomes)?;
+        out.copy_from_slice(&aggregate);
         Ok(())
     }
 

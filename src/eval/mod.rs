@@ -24,8 +24,9 @@ pub use horizon::HorizonEvaluator;
 /// Number of genes of an ISMC genome (k0..k5).
 pub const GENES: usize = 6;
 
-/// Evaluates a batch of candidate genomes.
-pub trait Evaluator {
+/// Evaluates a batch of candidate genomes. `Send`, so a front end can run a batch on a
+/// thread of its own while its caller stays responsive (the Python face polls for Ctrl-C).
+pub trait Evaluator: Send {
     /// Backend and device, for reports (e.g. `cpu-f64 (2 threads)`).
     fn describe(&self) -> String;
 
@@ -59,7 +60,7 @@ pub struct DeviceCounters {
 /// once, so a backend can schedule population × members as one batch: the CPU as one parallel
 /// loop ([`CpuEnsemble`]), the GPU as one dispatch. The optimiser never sees it: an
 /// [`EnsembleEvaluator`] combines its results into an [`Evaluator`].
-pub trait MemberEvaluator {
+pub trait MemberEvaluator: Send {
     /// Backend and device, for reports.
     fn describe(&self) -> String;
 
@@ -108,35 +109,46 @@ impl<'a> Counted<'a> {
 
     /// Checks shape and finiteness, then evaluates; returns one summary per row.
     pub fn evaluate(&mut self, genomes: &[f64]) -> Result<Vec<CostSummary>> {
-        let genes = self.inner.genes();
-        if genes == 0 || !genomes.len().is_multiple_of(genes) {
-            return Err(Error::Invalid(format!(
-                "a batch of {} numbers is not a whole number of {genes}-gene genomes",
-                genomes.len()
-            )));
-        }
-        if let Some(i) = genomes.iter().position(|g| !g.is_finite()) {
-            return Err(Error::Invalid(format!(
-                "genome {} gene {} is {}: genes must be finite",
-                i / genes,
-                i % genes,
-                genomes[i]
-            )));
-        }
-        let rows = genomes.len() / genes;
+        let rows = check_batch(self.inner.genes(), genomes)?;
         let mut out = vec![CostSummary::default(); rows];
         self.inner.evaluate(genomes, &mut out)?;
-        if let Some(bad) = out
-            .iter()
-            .position(|r| !(r.j.is_finite() && r.violation.is_finite()))
-        {
-            return Err(Error::Runtime(format!(
-                "backend {} returned a non-finite cost for genome {bad}",
-                self.inner.describe()
-            )));
-        }
+        check_results(&self.inner.describe(), &out)?;
         self.evaluations += rows as u64;
         Ok(out)
+    }
+}
+
+/// The rows of a flat batch of `genes`-gene genomes, refused when the batch is not a whole
+/// number of genomes or holds a non-finite gene: the one input check of every evaluation
+/// ([`Counted`], and the front ends that read member results beside the aggregate).
+pub fn check_batch(genes: usize, genomes: &[f64]) -> Result<usize> {
+    if genes == 0 || !genomes.len().is_multiple_of(genes) {
+        return Err(Error::Invalid(format!(
+            "a batch of {} numbers is not a whole number of {genes}-gene genomes",
+            genomes.len()
+        )));
+    }
+    if let Some(i) = genomes.iter().position(|g| !g.is_finite()) {
+        return Err(Error::Invalid(format!(
+            "genome {} gene {} is {}: genes must be finite",
+            i / genes,
+            i % genes,
+            genomes[i]
+        )));
+    }
+    Ok(genomes.len() / genes)
+}
+
+/// Refuses results with a non-finite J or violation: a backend fault, never a candidate's.
+pub fn check_results(describe: &str, results: &[CostSummary]) -> Result<()> {
+    match results
+        .iter()
+        .position(|r| !(r.j.is_finite() && r.violation.is_finite()))
+    {
+        Some(bad) => Err(Error::Runtime(format!(
+            "backend {describe} returned a non-finite cost for genome {bad}"
+        ))),
+        None => Ok(()),
     }
 }
 

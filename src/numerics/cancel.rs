@@ -8,7 +8,7 @@
 //! saved before it (the last checkpoint) is what a resume continues.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, LazyLock, OnceLock};
+use std::sync::{Arc, LazyLock, Mutex};
 use std::time::{Duration, Instant};
 
 use super::error::{Error, Result};
@@ -17,7 +17,7 @@ use super::error::{Error, Result};
 pub const GRACE: Duration = Duration::from_secs(2);
 
 static REQUESTED: LazyLock<Arc<AtomicBool>> = LazyLock::new(|| Arc::new(AtomicBool::new(false)));
-static NOTICED: OnceLock<Instant> = OnceLock::new();
+static NOTICED: Mutex<Option<Instant>> = Mutex::new(None);
 
 /// The flag a signal handler sets (shared, so `signal-hook` can hold it).
 pub fn flag() -> Arc<AtomicBool> {
@@ -40,7 +40,25 @@ pub fn abandon_now() -> bool {
     if !requested() {
         return false;
     }
-    NOTICED.get_or_init(Instant::now).elapsed() >= GRACE
+    let mut noticed = NOTICED.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    noticed.get_or_insert_with(Instant::now).elapsed() >= GRACE
+}
+
+/// Asks long work to stop and work in flight to give up at once, without [`GRACE`]: for a
+/// caller that waits on the work itself (an interactive session's Ctrl-C), not a process that
+/// is about to exit and wants its generation finished.
+pub fn abandon() {
+    let mut noticed = NOTICED.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    *noticed = Some(Instant::now().checked_sub(GRACE).unwrap_or_else(Instant::now));
+    request();
+}
+
+/// Withdraws the request, so later work runs: for a process that lives on after an interrupt
+/// (a Python session); the command line never calls it.
+pub fn clear() {
+    let mut noticed = NOTICED.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    REQUESTED.store(false, Ordering::SeqCst);
+    *noticed = None;
 }
 
 /// `Err(Error::Cancelled)` when work in flight should give up.

@@ -10,7 +10,7 @@ use crate::experiment::adapt::RetuneRecord;
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::sim::maneuver::ManeuverSeries;
-use crate::sim::Trajectory;
+use crate::sim::{Trajectory, TrajectoryRow};
 
 /// Columns of `trajectory.csv`: time, position, heading, velocities, rudder, path errors,
 /// sliding surfaces, chattering and the gains in force.
@@ -109,32 +109,77 @@ pub fn write_table<const N: usize>(
     write_atomic(path, &table(header, rows)?)
 }
 
+/// How `trajectory.csv` writes each column of [`TRAJECTORY_HEADER`]: digits after the point,
+/// in exponent form or not.
+const TRAJECTORY_FORMAT: [(usize, bool); 21] = [
+    (2, false),
+    (3, false),
+    (3, false),
+    (5, false),
+    (6, false),
+    (6, false),
+    (6, false),
+    (5, false),
+    (4, false),
+    (5, false),
+    (6, true),
+    (6, true),
+    (6, true),
+    (6, true),
+    (5, false),
+    (6, true),
+    (6, true),
+    (6, true),
+    (6, true),
+    (6, true),
+    (6, true),
+];
+
+/// One sample's values in the order and units of [`TRAJECTORY_HEADER`], at full precision.
+pub fn trajectory_values(r: &TrajectoryRow) -> [f64; 21] {
+    [
+        r.t,
+        r.x,
+        r.y,
+        r.psi_deg,
+        r.u,
+        r.v,
+        r.r_degs,
+        r.delta_deg,
+        r.y_e,
+        r.phi_e_deg,
+        r.sigma[0],
+        r.sigma[1],
+        r.sigma[2],
+        r.sigma[3],
+        r.chatter_deg,
+        r.gains[0],
+        r.gains[1],
+        r.gains[2],
+        r.gains[3],
+        r.gains[4],
+        r.gains[5],
+    ]
+}
+
+/// A closed-loop time series as named columns (the columns of `trajectory.csv`, at full
+/// precision): what a front end hands to its own arrays.
+pub fn trajectory_columns(t: &Trajectory) -> Vec<(&'static str, Vec<f64>)> {
+    TRAJECTORY_HEADER
+        .iter()
+        .enumerate()
+        .map(|(c, &name)| (name, t.rows.iter().map(|r| trajectory_values(r)[c]).collect()))
+        .collect()
+}
+
 /// The rows of a closed-loop time series.
 pub fn trajectory_rows(t: &Trajectory) -> impl Iterator<Item = [String; 21]> + '_ {
     t.rows.iter().map(|r| {
-        [
-            format!("{:.2}", r.t),
-            format!("{:.3}", r.x),
-            format!("{:.3}", r.y),
-            format!("{:.5}", r.psi_deg),
-            format!("{:.6}", r.u),
-            format!("{:.6}", r.v),
-            format!("{:.6}", r.r_degs),
-            format!("{:.5}", r.delta_deg),
-            format!("{:.4}", r.y_e),
-            format!("{:.5}", r.phi_e_deg),
-            format!("{:.6e}", r.sigma[0]),
-            format!("{:.6e}", r.sigma[1]),
-            format!("{:.6e}", r.sigma[2]),
-            format!("{:.6e}", r.sigma[3]),
-            format!("{:.5}", r.chatter_deg),
-            format!("{:.6e}", r.gains[0]),
-            format!("{:.6e}", r.gains[1]),
-            format!("{:.6e}", r.gains[2]),
-            format!("{:.6e}", r.gains[3]),
-            format!("{:.6e}", r.gains[4]),
-            format!("{:.6e}", r.gains[5]),
-        ]
+        let values = trajectory_values(r);
+        std::array::from_fn(|c| match TRAJECTORY_FORMAT[c] {
+            (digits, true) => format!("{:.digits$e}", values[c]),
+            (digits, false) => format!("{:.digits$}", values[c]),
+        })
     })
 }
 

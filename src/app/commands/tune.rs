@@ -20,7 +20,7 @@ use crate::report::tune::{robust_json, robust_table, write_tune_files, TuneSumma
 
 /// Runs `detune tune` (or `compare`, which prints the side-by-side table).
 pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
-    if let Some(n) = args.out_of_sample {
+    if let Some(n) = args.sea.out_of_sample {
         if !(1..=4096).contains(&n) {
             return Err(Error::field("--out-of-sample", n, "1 to 4096 members"));
         }
@@ -33,7 +33,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         None => {
             let (sc, file) = experiment_or(&args.scenario, DEFAULT_SCENARIO)?;
             let settings = de_settings(file.de, args)?;
-            let ensemble = ensemble_spec(file.ensemble, args)?;
+            let ensemble = ensemble_spec(file.ensemble, &args.sea)?;
             (sc, settings, ensemble, None)
         }
     };
@@ -126,7 +126,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
     let Some(e) = &inputs.ensemble else {
         return Ok(());
     };
-    let members = args.out_of_sample.unwrap_or_else(|| default_members(e));
+    let members = args.sea.out_of_sample.unwrap_or_else(|| default_members(e));
     let comparison = compare_out_of_sample(
         sc,
         e,

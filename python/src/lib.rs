@@ -1,0 +1,23 @@
+//! The native module `detune._detune` behind the Python package `detune`: thin bindings over
+//! detune's scenario, evaluator and experiment layers (the package's `__init__.py` adds the
+//! result type and the optimiser adapters).
+
+mod blocking;
+mod errors;
+mod evaluator;
+mod gains;
+mod scenario;
+mod tune;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _detune(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_class::<evaluator::PyEvaluator>()?;
+    m.add_function(wrap_pyfunction!(tune::tune_raw, m)?)?;
+    m.add("GENES", detune::eval::GENES)?;
+    m.add("BACKENDS", detune::eval::Backend::ALL.map(|b| b.name()).to_vec())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,193 @@
+//! `detune.tune`: detune's own DE over a scenario (or an ensemble of seas), with the command
+//! line's options, a per-generation callback that can stop the run, and the reference re-runs
+//! of the best and the baseline gains.
+
+use detune::app::cli::{DeFlags, EnsembleFlags};
+use detune::app::config::{overlay_de, threads};
+use detune::de::{GenerationStats, Observer};
+use detune::experiment::tune::{reference_runs, start, tune, TuneInputs};
+use detune::model::cost::CostSummary;
+use detune::numerics::cancel;
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::blocking::{run_with_progress, Reporter};
+use crate::errors::to_py;
+use crate::evaluator::{backend_argument, ensemble_argument, result_arrays};
+use crate::scenario::PyScenario;
+
+/// Hands every generation to the caller and stops when it asks (or on an interrupt).
+struct Forward {
+    reporter: Reporter,
+    stop: bool,
+}
+
+impl Observer for Forward {
+    fn generation(&mut self, stats: &GenerationStats) {
+        self.stop |= self.reporter.generation(stats);
+    }
+
+    fn stop_requested(&mut self) -> bool {
+        self.stop || cancel::requested()
+    }
+}
+
+/// A generation's statistics as the callback sees them.
+fn stats_dict<'py>(py: Python<'py>, s: &GenerationStats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("generation", s.generation)?;
+    d.set_item("best_J", s.best_j)?;
+    d.set_item("best_gains", PyArray1::from_slice(py, &s.best_genome))?;
+    d.set_item("best_feasible", s.best_feasible)?;
+    d.set_item("best_violation", s.best_violation)?;
+    d.set_item("mean_feasible_J", s.mean_feasible_j.unwrap_or(f64::NAN))?;
+    d.set_item("feasible", s.feasible)?;
+    d.set_item("population", s.population)?;
+    d.set_item("evaluations", s.evaluations)?;
+    Ok(d)
+}
+
+/// A single run's result arrays reduced to scalars (one row).
+fn summary_dict<'py>(py: Python<'py>, c: &CostSummary) -> PyResult<Bound<'py, PyDict>> {
+    let arrays = result_arrays(py, std::slice::from_ref(c))?;
+    let out = PyDict::new(py);
+    for (k, v) in arrays.iter() {
+        out.set_item(k, v.get_item(0)?.call_method0("item")?)?;
+    }
+    Ok(out)
+}
+
+/// The history as one array per statistic over generations 0..=G.
+fn history_dict<'py>(py: Python<'py>, history: &[GenerationStats]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let column = |f: &dyn Fn(&GenerationStats) -> f64| -> Vec<f64> { history.iter().map(f).collect() };
+    d.set_item(
+        "generation",
+        PyArray1::from_vec(py, history.iter().map(|s| s.generation as i64).collect()),
+    )?;
+    d.set_item("best_J", PyArray1::from_vec(py, column(&|s| s.best_j)))?;
+    d.set_item(
+        "mean_feasible_J",
+        PyArray1::from_vec(py, column(&|s| s.mean_feasible_j.unwrap_or(f64::NAN))),
+    )?;
+    d.set_item(
+        "feasible",
+        PyArray1::from_vec(py, history.iter().map(|s| s.feasible as i64).collect()),
+    )?;
+    d.set_item(
+        "best_feasible",
+        PyArray1::from_vec(py, history.iter().map(|s| s.best_feasible).collect()),
+    )?;
+    d.set_item(
+        "evaluations",
+        PyArray1::from_vec(py, history.iter().map(|s| s.evaluations as i64).collect()),
+    )?;
+    let genes: Vec<f64> = history.iter().flat_map(|s| s.best_genome.iter().copied()).collect();
+    d.set_item(
+        "best_gains",
+        PyArray1::from_vec(py, genes).reshape([history.len(), detune::eval::GENES])?,
+    )?;
+    d.set_item(
+        "evaluate_s",
+        PyArray1::from_vec(py, column(&|s| s.timing.evaluate_s)),
+    )?;
+    Ok(d)
+}
+
+/// Runs detune's DE on `scenario`; returns a dict that `detune.tune` wraps as a `TuneResult`.
+#[pyfunction]
+#[pyo3(signature = (scenario, *, pop = None, generations = None, f = None, cr = None, strategy = None, seed = None, init = None, baseline = true, stagnation = None, stagnation_tol = None, target_j = None, ensemble = None, ensemble_seed = None, ensemble_statistic = None, backend = "auto", threads = None, callback = None))]
+#[allow(clippy::too_many_arguments, reason = "the keyword arguments of the CLI's tune flags")]
+pub(crate) fn tune_raw<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    pop: Option<usize>,
+    generations: Option<usize>,
+    f: Option<f64>,
+    cr: Option<f64>,
+    strategy: Option<String>,
+    seed: Option<u64>,
+    init: Option<String>,
+    baseline: bool,
+    stagnation: Option<usize>,
+    stagnation_tol: Option<f64>,
+    target_j: Option<f64>,
+    ensemble: Option<&Bound<'py, PyAny>>,
+    ensemble_seed: Option<u64>,
+    ensemble_statistic: Option<String>,
+    backend: &str,
+    threads: Option<usize>,
+    callback: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let flags = DeFlags {
+        pop,
+        generations,
+        f,
+        cr,
+        strategy,
+        seed,
+        init,
+        no_baseline: !baseline,
+        stagnation,
+        stagnation_tol,
+        target_j,
+    };
+    let de = overlay_de(scenario.de.clone().unwrap_or_default(), &flags).map_err(to_py)?;
+    let sea = EnsembleFlags {
+        ensemble: None,
+        ensemble_seed,
+        ensemble_statistic,
+        out_of_sample: None,
+    };
+    let ensemble = ensemble_argument(scenario, ensemble, sea)?;
+    if let Some(cb) = &callback {
+        if !cb.is_callable() {
+            return Err(crate::errors::value_error("callback", "is not callable"));
+        }
+    }
+    let sc = &scenario.scenario;
+    detune::experiment::ismc_bounds(&sc.spec.controller).map_err(to_py)?;
+    let inputs = TuneInputs {
+        scenario: sc.clone(),
+        de,
+        ensemble,
+        backend: backend_argument(backend)?,
+        threads: self::threads(threads).map_err(to_py)?,
+    };
+    let inputs = &inputs;
+    let (tuned, reference) = run_with_progress(
+        py,
+        move |reporter| {
+            let mut evaluator = inputs.evaluator()?;
+            let optimizer = start(inputs, &evaluator.describe(), None)?;
+            let mut observer = Forward {
+                reporter,
+                stop: false,
+            };
+            let tuned = tune(inputs, optimizer, evaluator.as_mut(), &mut observer, None)?;
+            let reference = reference_runs(&inputs.scenario, &tuned.result.best_genome)?;
+            Ok((tuned, reference))
+        },
+        |py, stats| match &callback {
+            Some(cb) => cb.call1((stats_dict(py, stats)?,))?.is_truthy(),
+            None => Ok(false),
+        },
+    )?;
+    let r = &tuned.result;
+    let out = PyDict::new(py);
+    out.set_item("best_gains", PyArray1::from_slice(py, &r.best_genome))?;
+    out.set_item("J", reference.best.j)?;
+    out.set_item("feasible", reference.best.feasible)?;
+    out.set_item("best", summary_dict(py, &reference.best)?)?;
+    out.set_item("baseline_gains", PyArray1::from_slice(py, reference.baseline_gains.as_genome()))?;
+    out.set_item("baseline", summary_dict(py, &reference.baseline)?)?;
+    out.set_item("tuned_J", r.best.j)?;
+    out.set_item("history", history_dict(py, &r.history)?)?;
+    out.set_item("stop", r.stop.to_string())?;
+    out.set_item("generations", r.generations)?;
+    out.set_item("evaluations", r.evaluations)?;
+    out.set_item("backend", tuned.backend.clone())?;
+    out.set_item("wall_s", tuned.wall_s)?;
+    Ok(out)
+}
