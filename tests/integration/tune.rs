@@ -134,7 +134,9 @@ fn bad_tune_flags_are_usage_errors_and_write_nothing() {
         (&["--init", "grid"], &["grid"]),
         (&["--threads", "0"], &["--threads"]),
         (&["--rudder-weight", "-1"], &["--rudder-weight"]),
-        (&["--stagnation-tol", "-1"], &["stagnation"]),
+        (&["--stagnation-tol", "-1"], &["--stagnation-tol = -1"]),
+        (&["--stagnation", "0"], &["--stagnation = 0"]),
+        (&["--target-j", "nan"], &["--target-j = NaN"]),
     ];
     for (i, (extra, needles)) in cases.iter().enumerate() {
         let out_dir = dir.join(format!("case{i}"));
