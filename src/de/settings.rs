@@ -250,21 +250,21 @@ impl DeSettings {
         }
         if self.stagnation_generations == Some(0) {
             return Err(Error::field(
-                "de.stagnation_generations",
+                "--stagnation",
                 0,
                 "at least 1 (or leave it out to never stop on stagnation)",
             ));
         }
         if !(self.stagnation_tol.is_finite() && self.stagnation_tol >= 0.0) {
             return Err(Error::field(
-                "de.stagnation_tol",
+                "--stagnation-tol",
                 self.stagnation_tol,
                 "a finite relative tolerance >= 0",
             ));
         }
         if let Some(t) = self.target_j {
             if !t.is_finite() {
-                return Err(Error::field("de.target_j", t, "a finite J"));
+                return Err(Error::field("--target-j", t, "a finite J"));
             }
         }
         Ok(())

@@ -634,21 +634,21 @@ fn de_bad_settings_name_the_field() {
                 stagnation_generations: Some(0),
                 ..DeSettings::default()
             },
-            "de.stagnation_generations",
+            "--stagnation",
         ),
         (
             DeSettings {
                 stagnation_tol: -1.0,
                 ..DeSettings::default()
             },
-            "de.stagnation_tol",
+            "--stagnation-tol",
         ),
         (
             DeSettings {
                 target_j: Some(f64::INFINITY),
                 ..DeSettings::default()
             },
-            "de.target_j",
+            "--target-j",
         ),
     ];
     for (s, want) in cases {
