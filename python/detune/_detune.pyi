@@ -5,17 +5,19 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import final
 
 GENES: int
 BACKENDS: List[str]
 __version__: str
 
+@final
 class Scenario:
     """A validated scenario: ship, sea, path, controller and cost."""
 
     def __new__(
         cls,
-        name_or_path: Union[str, PathLike[str]] = "paper-circle",
+        name_or_path: Optional[Union[str, PathLike[str]]] = None,
         ship: Optional[Union[str, PathLike[str]]] = None,
         duration: Optional[float] = None,
         dt: Optional[float] = None,
@@ -42,6 +44,7 @@ class Scenario:
     def to_toml(self) -> str: ...
     def simulate(self, gains: Optional[npt.ArrayLike] = None) -> Dict[str, Any]: ...
 
+@final
 class Evaluator:
     """A batch evaluator over a scenario or an ensemble of seas, kept across calls."""
 

@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use detune::app::cli::ScenarioArgs;
-use detune::app::config::experiment_or;
+use detune::app::cli::{DeFlags, ScenarioArgs};
+use detune::app::config::{experiment_or, overlay_de, DEFAULT_SCENARIO};
 use detune::de::DeSettings;
 use detune::experiment::spec::ExperimentSpec;
 use detune::model::control::Gains;
@@ -35,24 +35,28 @@ pub(crate) struct PyScenario {
 #[pymethods]
 impl PyScenario {
     #[new]
-    #[pyo3(signature = (name_or_path = "paper-circle".into(), ship = None, duration = None, dt = None, rudder_weight = None))]
+    #[pyo3(signature = (name_or_path = None, ship = None, duration = None, dt = None, rudder_weight = None))]
     fn new(
-        name_or_path: PathBuf,
+        name_or_path: Option<PathBuf>,
         ship: Option<PathBuf>,
         duration: Option<f64>,
         dt: Option<f64>,
         rudder_weight: Option<f64>,
     ) -> PyResult<Self> {
         let args = ScenarioArgs {
-            scenario: Some(name_or_path.to_string_lossy().into_owned()),
+            scenario: Some(
+                name_or_path
+                    .map_or(DEFAULT_SCENARIO.into(), |p| p.to_string_lossy().into_owned()),
+            ),
             ship: ship.map(|s| s.to_string_lossy().into_owned()),
             duration,
             dt,
             rudder_weight,
         };
-        let (scenario, tables) = experiment_or(&args, "paper-circle").map_err(to_py)?;
+        let (scenario, tables) = experiment_or(&args, DEFAULT_SCENARIO).map_err(to_py)?;
         if let Some(de) = &tables.de {
-            de.validate().map_err(to_py)?;
+            // The file's table with no flags on top: checked, and named as the file's fields.
+            overlay_de(de.clone(), &DeFlags::default()).map_err(to_py)?;
         }
         Ok(PyScenario {
             scenario,

@@ -1,0 +1,134 @@
+"""The GIL is released while detune works, and Ctrl-C reaches the caller as
+KeyboardInterrupt within a block of steps (then the next call runs normally)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import numpy as np
+
+import detune
+
+from conftest import random_gains
+
+
+class InsideEvaluate:
+    """Runs `evaluate` on a thread and lets the calling thread act while it is inside.
+
+    With a switch interval far longer than the batch, the calling thread gets the GIL only when
+    the worker gives it up itself; `inside` is set just before `evaluate` and cleared just after
+    it, both with the GIL held, so seeing it set proves that evaluate released the GIL (a held
+    GIL gives no sighting however long the batch runs). Nothing here is timed.
+    """
+
+    def __init__(self, ev: detune.Evaluator, gains: np.ndarray) -> None:
+        self.ev, self.gains = ev, gains
+        self.inside = False
+
+    def work(self) -> None:
+        self.inside = True
+        self.ev.evaluate(self.gains)
+        self.inside = False
+
+    def run(self, while_inside) -> int:
+        sightings = 0
+        old = sys.getswitchinterval()
+        sys.setswitchinterval(1000.0)
+        try:
+            worker = threading.Thread(target=self.work)
+            worker.start()
+            while worker.is_alive():
+                if self.inside:
+                    sightings += 1
+                    while_inside()
+                time.sleep(0.0005)
+            worker.join()
+        finally:
+            sys.setswitchinterval(old)
+        return sightings
+
+
+def test_another_thread_runs_python_while_one_is_inside_evaluate(short):
+    ev = detune.Evaluator(short, backend="cpu", threads=1)
+    seen = InsideEvaluate(ev, random_gains(short, 64, seed=4)).run(lambda: None)
+    assert seen > 0
+
+
+def test_one_evaluator_in_two_threads_refuses_the_second(short):
+    ev = detune.Evaluator(short, backend="cpu", threads=1)
+    gains = random_gains(short, 64, seed=4)
+    refusals: list = []
+
+    def second_call() -> None:
+        if refusals:
+            return
+        try:
+            ev.evaluate(gains[:1])
+            refusals.append("accepted")
+        except RuntimeError as e:
+            refusals.append(str(e))
+
+    assert InsideEvaluate(ev, gains).run(second_call) > 0
+    assert "busy in another thread" in refusals[0], refusals
+    assert ev.evaluations == 64
+
+
+INTERRUPTED = textwrap.dedent(
+    """
+    import sys, time
+    import numpy as np
+    import detune
+    sc = detune.Scenario("paper-circle", duration=3000)
+    ev = detune.Evaluator(sc, backend="cpu", threads=1)
+    gains = np.tile(sc.baseline_gains, ({rows}, 1))
+    print("ready", flush=True)
+    started = time.monotonic()
+    try:
+        {call}
+        print("finished", flush=True)
+    except KeyboardInterrupt:
+        print("interrupted after %.2f s" % (time.monotonic() - started), flush=True)
+    r = ev.evaluate(gains[:2])
+    print("afterwards J", r["J"][0], flush=True)
+    """
+)
+
+
+def interrupt(call: str, rows: int) -> str:
+    script = INTERRUPTED.format(call=call, rows=rows)
+    child = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert child.stdout is not None
+    assert child.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=60)
+    assert child.returncode == 0, err
+    return out
+
+
+def test_ctrl_c_interrupts_evaluate():
+    # 4 096 runs of 30 000 steps on one thread: minutes unless interrupted.
+    out = interrupt("ev.evaluate(gains)", rows=4096)
+    assert "interrupted after" in out, out
+    assert "finished" not in out
+    seconds = float(out.split("interrupted after ")[1].split()[0])
+    assert seconds < 10, out
+    assert "afterwards J" in out
+
+
+def test_ctrl_c_interrupts_tune():
+    out = interrupt(
+        "detune.tune(sc, pop=512, generations=50, backend='cpu', threads=1)", rows=1
+    )
+    assert "interrupted after" in out, out
+    assert "afterwards J" in out
+    print(out)

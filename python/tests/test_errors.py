@@ -1,0 +1,161 @@
+"""Bad input raises ValueError naming the Python argument or the file field and the allowed
+range: the command line's checks, reached through the Python API."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import detune
+
+from conftest import SHORT_S
+
+
+@pytest.mark.parametrize(
+    "kwargs, named",
+    [
+        ({"duration": -1.0}, r"^duration = -1 is out of range: allowed \[10, 100000\] s"),
+        ({"duration": float("nan")}, r"^duration = NaN"),
+        ({"dt": 0.0}, r"^dt = 0 is out of range"),
+        ({"dt": 2.0}, r"^dt = 2 is out of range: allowed \[0.001, 1\] s"),
+        ({"rudder_weight": -1.0}, r"^rudder_weight = -1 is out of range"),
+        ({"ship": "no-such-ship"}, r"ship"),
+        ({"name_or_path": "no-such-scenario"}, r"no-such-scenario"),
+        ({"name_or_path": "/no/such/file.toml"}, r"/no/such/file.toml"),
+    ],
+)
+def test_scenario_arguments(kwargs, named):
+    with pytest.raises(ValueError, match=named):
+        detune.Scenario(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "line, replacement, named",
+    [
+        ("speed_ms = 15.0", "speed_ms = -5.0", r"wind\.speed_ms"),
+        ("coefficients = [0.9, 0.95, 0.2]", "coefficients = [0.9, 0.95, 0.2, 0.1]",
+         r"(?s)coefficients = .*needs exactly 3 numbers, found 4"),
+        ("baseline_gains = [0.0015, 8.0, 0.005, 0.002, 0.4, 20.0]",
+         "baseline_gains = [0.0015, 8.0, 0.005, 0.002, 0.4, nan]", r"controller\.baseline_gains"),
+        ("radius_m = 2000.0", "radius_m = 1e308", r"path\.radius_m"),
+        ("duration_s = 1500.0", "duration_s = 1e308", r"simulation\.duration_s"),
+        ('ship = "container5446"', 'ship = "no-such-ship.toml"', r"no-such-ship\.toml"),
+        ('name = "paper-circle"', 'name = "x"\n[nonsense]\nx = 1', r"nonsense"),
+    ],
+)
+def test_scenario_file_fields(tmp_path, line, replacement, named):
+    text = detune.Scenario("paper-circle").to_toml()
+    assert line in text, line
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(line, replacement, 1))
+    with pytest.raises(ValueError, match=named):
+        detune.Scenario(path)
+
+
+@pytest.mark.parametrize(
+    "table, named",
+    [
+        ("[de]\npop = 1\n", r"de\.pop"),
+        ("[de]\nstagnation_tol = -1.0\n", r"de\.stagnation_tol"),
+        ("[ensemble]\nmembers = 2\nwind_speed_ms = [30.0, 10.0]\n", r"ensemble\.wind_speed_ms"),
+    ],
+)
+def test_experiment_tables(tmp_path, table, named):
+    path = tmp_path / "bad.toml"
+    path.write_text(detune.Scenario("paper-circle").to_toml() + "\n" + table)
+    with pytest.raises(ValueError, match=named):
+        detune.Scenario(path)
+
+
+def test_a_scenario_round_trips_through_its_toml(tmp_path, short):
+    path = tmp_path / "short.toml"
+    path.write_text(short.to_toml())
+    again = detune.Scenario(path)
+    assert again.to_toml() == short.to_toml()
+    assert again.duration == short.duration == SHORT_S
+
+
+@pytest.mark.parametrize(
+    "kwargs, named",
+    [
+        ({"backend": "tpu"}, r"unknown backend `tpu`: expected one of auto, cpu"),
+        ({"threads": 0}, r"^threads = 0 is out of range: allowed 1 to 1024"),
+        ({"threads": 5000}, r"^threads = 5000"),
+        ({"ensemble": 0}, r"^ensemble = 0 is out of range: allowed 1 to 4096 members"),
+        ({"ensemble": 5000}, r"^ensemble = 5000"),
+        ({"ensemble": -3}, r"^ensemble: -3 is not 1 to 4096"),
+        ({"ensemble": True}, r"^ensemble: .* not a bool"),
+        ({"ensemble": "many"}, r"^ensemble: expected a member count"),
+        ({"ensemble": {"members": 2, "colour": 1}}, r"^ensemble: .*colour"),
+        ({"ensemble": {"members": 2, "wave_height_m": [1.0]}}, r"^ensemble: .*2 numbers"),
+        ({"ensemble": {"members": 0}}, r"^ensemble: the table's members = 0"),
+        ({"ensemble": {"members": 2, "current_speed_ms": [-1.0, 2.0]}},
+         r"ensemble\.current_speed_ms"),
+    ],
+)
+def test_evaluator_arguments(short, kwargs, named):
+    with pytest.raises(ValueError, match=named):
+        detune.Evaluator(short, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "gains, named",
+    [
+        ([[1.0, 2.0, 3.0]], r"^gains: shape \(1, 3\) is not \(N, 6\)"),
+        (np.zeros((2, 3, 6)), r"^gains: shape \(2, 3, 6\)"),
+        ("fast", r"^gains: expected an array of numbers"),
+        ([[0.0015, 8.0, 0.005, 0.002, 0.4, float("nan")]], r"^gains\[0\]\[5\] \(k5\) = NaN"),
+        ([[1e308, 8.0, 0.005, 0.002, 0.4, 20.0]], r"^gains\[0\]\[0\] \(k0\) = 1e308 is out of range"),
+        ([[0.0015, 8.0, 0.005, 0.002, 0.4, 20.0]] * 2 + [[0.0015, -8.0, 0.005, 0.002, 0.4, 20.0]],
+         r"^gains\[2\]\[1\] \(k1\) = -8"),
+        ([[0.0015, 8.0, 0.005, 0.9, 0.4, 20.0]], r"^gains\[0\]\[3\] \(k3\) = 0.9 .*<= k4"),
+    ],
+)
+def test_gains(cpu, gains, named):
+    with pytest.raises(ValueError, match=named):
+        cpu.evaluate(gains)
+
+
+def test_gains_an_f32_backend_cannot_hold(short):
+    ev = detune.Evaluator(short, backend="cpu-f32")
+    with pytest.raises(ValueError, match=r"^gains\[0\]\[0\] = 1e-40 .*f32"):
+        ev.evaluate([[1e-40, 8.0, 0.005, 0.002, 0.4, 20.0]])
+
+
+def test_simulate_gains(short):
+    with pytest.raises(ValueError, match=r"^gains: shape \(2, 6\) is not \(6,\)"):
+        short.simulate(np.tile(short.baseline_gains, (2, 1)))
+    with pytest.raises(ValueError, match=r"^gains\[4\] \(k4\) = 1e\+300|^gains\[4\] \(k4\) = 1e300"):
+        short.simulate([0.0015, 8.0, 0.005, 0.002, 1e300, 20.0])
+
+
+@pytest.mark.parametrize(
+    "kwargs, named",
+    [
+        ({"pop": 1}, r"^pop = 1 is out of range"),
+        ({"generations": 0}, r"^generations = 0 is out of range"),
+        ({"f": 5.0}, r"^f = 5 is out of range"),
+        ({"cr": -0.5}, r"^cr = -0.5 is out of range"),
+        ({"strategy": "best9"}, r"unknown strategy `best9`"),
+        ({"init": "grid"}, r"`grid`"),
+        ({"stagnation_tol": -1.0}, r"^stagnation_tol = -1 is out of range"),
+        ({"stagnation": 0}, r"^stagnation = 0 is out of range"),
+        ({"target_j": float("inf")}, r"^target_j = inf is out of range"),
+        ({"ensemble_seed": 3}, r"ensemble_seed applies to a robust tune: give ensemble"),
+        ({"ensemble": 2, "ensemble_statistic": "median"}, r"ensemble_statistic `median`"),
+        ({"backend": "quantum"}, r"unknown backend `quantum`"),
+        ({"callback": 42}, r"^callback: is not callable"),
+    ],
+)
+def test_tune_arguments(short, kwargs, named):
+    with pytest.raises(ValueError, match=named):
+        detune.tune(short, **kwargs)
+
+
+def test_no_nan_reaches_a_result_from_a_runaway(short, cpu):
+    # Gains at the controller's ceiling drive the rudder to its limits and the run away:
+    # an infeasible candidate with finite numbers, never a NaN J or an exception.
+    r = cpu.evaluate([[1e4, 1e4, 1e4, 1e4, 1e4, 1e4], list(short.baseline_gains)])
+    assert not r["feasible"][0]
+    assert np.isfinite(r["J"]).all() and np.isfinite(r["violation"]).all()
+    assert r["violation"][0] > 0

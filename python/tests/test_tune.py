@@ -1,0 +1,67 @@
+"""`detune.tune` is detune's tune: the command line's result for the same options, a callback
+that sees every generation and can stop the run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import detune
+
+from conftest import SHORT_S, cli_json
+
+
+def test_the_same_result_as_the_command_line(tmp_path, short):
+    flags = ["--pop", "10", "--generations", "3", "--seed", "5", "--backend", "cpu"]
+    cli = cli_json(
+        "tune", "--duration", str(SHORT_S), *flags, "--json", "--no-plots",
+        "--out", str(tmp_path / "run"),
+    )
+    r = detune.tune(short, pop=10, generations=3, seed=5, backend="cpu")
+    assert isinstance(r, detune.TuneResult)
+    assert r.best_gains.tolist() == cli["gains"]
+    assert r.J == cli["J"]
+    assert r.tuned_J == cli["backend_J"]
+    assert r.best["rms_ye_last_third_m"] == cli["rms_ye_last_third_m"]
+    assert r.evaluations == cli["evaluations"]
+    assert r.generations == cli["generations"]
+    assert len(r.history["best_J"]) == 4
+    assert r.history["best_gains"].shape == (4, 6)
+    assert r.baseline["J"] == cli["baseline"]["J"]
+    assert np.all(np.diff(r.history["best_J"]) <= 0)
+
+
+def test_the_callback_sees_every_generation_and_can_stop(short):
+    seen = []
+
+    def callback(stats):
+        seen.append(stats["generation"])
+        assert stats["best_gains"].shape == (6,)
+        return stats["generation"] >= 2
+
+    r = detune.tune(short, pop=8, generations=10, backend="cpu", callback=callback)
+    assert seen == [0, 1, 2]
+    assert r.generations == 2
+    assert r.stop == "stopped on request"
+
+
+def test_an_exception_in_the_callback_stops_the_run_and_is_raised(short):
+    def callback(stats):
+        if stats["generation"] == 1:
+            raise ZeroDivisionError("from the callback")
+
+    with pytest.raises(ZeroDivisionError, match="from the callback"):
+        detune.tune(short, pop=8, generations=10, backend="cpu", callback=callback)
+
+
+def test_a_robust_tune(short):
+    r = detune.tune(short, pop=8, generations=1, backend="cpu", ensemble=2)
+    assert r.backend.startswith("ensemble of 2")
+    assert r.evaluations == 16
+
+
+def test_the_paper_start_without_the_baseline(short):
+    with_baseline = detune.tune(short, pop=8, generations=0 + 1, backend="cpu")
+    without = detune.tune(short, pop=8, generations=1, backend="cpu", baseline=False)
+    assert with_baseline.history["best_J"][0] <= with_baseline.baseline["J"]
+    assert without.history["best_J"][0] != with_baseline.history["best_J"][0]
