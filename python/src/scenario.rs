@@ -12,8 +12,7 @@ use detune::report::csv::trajectory_columns;
 use detune::report::summary::RunSummary;
 use detune::scenario::ensemble::EnsembleSpec;
 use detune::scenario::Scenario;
-use detune::sim::voyage::Voyage;
-use detune::sim::Trajectory;
+use detune::experiment::tune::reference_run;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -149,9 +148,7 @@ impl PyScenario {
         };
         let sc = &self.scenario;
         let (summary, trajectory) = run_released(py, || {
-            let voyage = Voyage::<f64>::new(sc)?;
-            let mut trajectory = Trajectory::default();
-            let cost = voyage.simulate(&gains, &mut trajectory);
+            let (cost, trajectory) = reference_run(sc, &gains)?;
             let summary = RunSummary::new(sc, gains, cost, "cpu-f64").to_json()?;
             Ok((summary, trajectory))
         })?;

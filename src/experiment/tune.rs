@@ -161,15 +161,21 @@ pub struct ReferenceRuns {
     pub baseline_trajectory: Trajectory,
 }
 
+/// One recorded run of `gains` over the whole of `sc` on the f64 reference: what `simulate`
+/// reports and every tune report rests on.
+pub fn reference_run(sc: &Scenario, gains: &Gains) -> Result<(CostSummary, Trajectory)> {
+    let voyage = Voyage::<f64>::new(sc)?;
+    let mut trajectory = Trajectory::default();
+    let cost = voyage.simulate(gains, &mut trajectory);
+    Ok((cost, trajectory))
+}
+
 /// Re-runs `best_genome` and the baseline gains of `sc` on the f64 reference.
 pub fn reference_runs(sc: &Scenario, best_genome: &[f64]) -> Result<ReferenceRuns> {
     let best_gains = gains_of(best_genome)?;
     let baseline_gains = sc.spec.controller.baseline_gains;
-    let voyage = Voyage::<f64>::new(sc)?;
-    let mut best_trajectory = Trajectory::default();
-    let best = voyage.simulate(&best_gains, &mut best_trajectory);
-    let mut baseline_trajectory = Trajectory::default();
-    let baseline = voyage.simulate(&baseline_gains, &mut baseline_trajectory);
+    let (best, best_trajectory) = reference_run(sc, &best_gains)?;
+    let (baseline, baseline_trajectory) = reference_run(sc, &baseline_gains)?;
     Ok(ReferenceRuns {
         best_gains,
         best,

@@ -257,6 +257,75 @@ fn command_files_are_thin() {
     );
 }
 
+/// What the Python face may not reach: the physics and the loop that integrates it, and the
+/// backends' own types (a face chooses a backend through the registry, `eval::Backend`).
+const BELOW_A_FACE: &[&str] = &[
+    "detune::sim",
+    "detune::model::ship",
+    "detune::model::env",
+    "detune::model::path",
+    "detune::model::control::ismc",
+    "detune::eval::cpu",
+    "detune::eval::lanes",
+    "detune::eval::gpu",
+];
+
+/// Every `detune::…` path in `code`, `{…}` groups expanded one level.
+fn detune_paths(code: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for (at, _) in code.match_indices("detune::") {
+        if code[..at]
+            .chars()
+            .next_back()
+            .is_some_and(|c| c.is_alphanumeric() || c == '_')
+        {
+            continue;
+        }
+        let tail = &code[at..];
+        let path: String = tail
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == ':')
+            .collect();
+        let rest = &tail[path.len()..];
+        match rest.strip_prefix('{') {
+            Some(group) if path.ends_with("::") => {
+                let end = group.find('}').unwrap_or(group.len());
+                for item in group[..end].split(',') {
+                    found.push(format!("{path}{}", item.trim()));
+                }
+            }
+            _ => found.push(path),
+        }
+    }
+    found
+}
+
+/// The Python face calls the layers the command line calls (scenario, evaluators through the
+/// registry, experiment, report, app's checks); it never runs the model or a backend itself,
+/// so it cannot drift from what `detune` computes.
+#[test]
+fn the_python_face_calls_the_experiment_and_evaluator_layers() {
+    let mut files = Vec::new();
+    rust_files(&repo_root().join("python/src"), &mut files);
+    assert!(!files.is_empty(), "python/src has no Rust files");
+    let mut bad = Vec::new();
+    for f in &files {
+        let code = strip_comments(&std::fs::read_to_string(f).expect("read"));
+        for path in detune_paths(&code) {
+            if let Some(below) = BELOW_A_FACE.iter().find(|b| path.starts_with(*b)) {
+                bad.push(format!("{}: {path} (below a face: {below})", f.display()));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "the Python face reaches below its layer:\n{}", bad.join("\n"));
+    let planted = "use detune::sim::voyage::Voyage;\nuse detune::{eval::Backend, sim::Run};";
+    let planted_paths = detune_paths(planted);
+    assert!(
+        planted_paths.iter().filter(|p| BELOW_A_FACE.iter().any(|b| p.starts_with(b))).count() == 2,
+        "the check misses planted uses: {planted_paths:?}"
+    );
+}
+
 /// The repository explains itself: no source, shader, test, bench, example, script or doc
 /// cites a file a reader of it does not have (the project's former contract or its shared
 /// reference folder). They cite `docs/model.md` instead.
@@ -265,7 +334,7 @@ fn nothing_cites_files_outside_the_repository() {
     let root = repo_root();
     let mut files = Vec::new();
     for dir in [
-        "src", "shaders", "tests", "benches", "examples", "scripts", "docs", ".ci",
+        "src", "shaders", "tests", "benches", "examples", "scripts", "docs", ".ci", "python",
     ] {
         collect(&root.join(dir), &mut files);
     }
@@ -313,7 +382,7 @@ fn nothing_cites_files_outside_the_repository() {
 fn cited_source_files_exist() {
     let root = repo_root();
     let mut files = Vec::new();
-    for dir in ["src", "shaders", "tests", "benches", "docs", "assets"] {
+    for dir in ["src", "shaders", "tests", "benches", "docs", "assets", "python"] {
         collect(&root.join(dir), &mut files);
     }
     files.push(root.join("README.md"));
@@ -328,10 +397,13 @@ fn cited_source_files_exist() {
             let end = tail
                 .find(|c: char| !(c.is_alphanumeric() || "_/.-".contains(c)))
                 .unwrap_or(tail.len());
-            let cited = tail[..end].trim_end_matches('.');
-            let starts_word =
-                at == 0 || !rest[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_');
-            if starts_word && cited.ends_with(".rs") && !root.join(cited).exists() {
+            // A path may lead up to `src/` (`python/src/lib.rs`): take it whole.
+            let lead = rest[..at]
+                .rfind(|c: char| !(c.is_alphanumeric() || "_/.-".contains(c)))
+                .map_or(0, |i| i + 1);
+            let cited = format!("{}{}", &rest[lead..at], tail[..end].trim_end_matches('.'));
+            let starts_word = lead == at || rest[lead..at].ends_with('/');
+            if starts_word && cited.ends_with(".rs") && !root.join(&cited).exists() {
                 missing.push(format!("{}: {cited}", f.display()));
             }
             rest = &tail[end.max(4)..];
@@ -350,6 +422,10 @@ fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
     };
     for e in entries {
         let p = e.expect("dir entry").path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with('.') || name == "__pycache__" || name == "target" {
+            continue; // a virtual environment, caches, build output
+        }
         if p.is_dir() {
             collect(&p, out);
         } else {

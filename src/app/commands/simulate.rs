@@ -9,7 +9,6 @@ use crate::numerics::error::Result;
 use crate::numerics::fs::write_atomic;
 use crate::report::csv::write_trajectory;
 use crate::report::summary::RunSummary;
-use crate::sim::Trajectory;
 
 /// Runs `detune simulate`.
 pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
@@ -18,9 +17,7 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         Some(text) => parse_gains(text)?,
         None => sc.spec.controller.baseline_gains,
     };
-    let voyage = crate::sim::voyage::Voyage::<f64>::new(&sc)?;
-    let mut trajectory = Trajectory::default();
-    let reference = voyage.simulate(&gains, &mut trajectory);
+    let (reference, trajectory) = crate::experiment::tune::reference_run(&sc, &gains)?;
     let (cost, backend) = match args.backend {
         crate::app::cli::BackendChoice::Cpu => (reference, "cpu-f64".to_string()),
         choice => {
