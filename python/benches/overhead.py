@@ -6,12 +6,13 @@
    against the same DE scoring each candidate with a `detune simulate --json` process (what
    a Python user without the package does): time per generation.
 
-    python benches/overhead.py --detune-bin target/release/detune --pop 1024 --reps 5
+    python python/benches/overhead.py --detune-bin target/release/detune --pop 1024 --reps 7
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -44,26 +45,22 @@ def random_gains(sc: detune.Scenario, n: int, seed: int) -> np.ndarray:
     return g
 
 
-def python_evaluate(sc: detune.Scenario, backend: str, pop: int, reps: int) -> float:
-    ev = detune.Evaluator(sc, backend=backend)
-    gains = random_gains(sc, pop, seed=1)
-    ev.evaluate(gains)  # warm-up, as bench's
-    times = []
-    for _ in range(reps):
-        started = time.perf_counter()
-        ev.evaluate(gains)
-        times.append(time.perf_counter() - started)
-    return statistics.median(times)
+def python_evaluate(ev: detune.Evaluator, gains: np.ndarray) -> tuple:
+    """One timed call: (wall time of `evaluate`, the backend's own time inside it)."""
+    started = time.perf_counter()
+    ev.evaluate(gains)
+    return time.perf_counter() - started, ev.last_batch_s
 
 
-def cli_bench(binary: str, backend: str, pop: int, duration: float, reps: int) -> float:
+def cli_bench(binary: str, backend: str, pop: int, duration: float) -> float:
+    """One generation timed by `detune bench` (after its own warm-up), in a fresh process."""
     done = subprocess.run(
         [binary, "bench", "--backend", backend, "--pop", str(pop), "--duration", str(duration),
-         "--reps", str(reps), "--ensemble", "none", "--json"],
+         "--reps", "1", "--threads", str(os.cpu_count()), "--ensemble", "none", "--json"],
         capture_output=True, text=True, check=True,
     )
     report = json.loads(done.stdout)
-    rows = [r for r in report["rows"] if r["pop"] == pop and r.get("threads") != 1]
+    rows = [r for r in report["rows"] if r["pop"] == pop and r["threads"] == os.cpu_count()]
     return rows[0]["generation_s"]
 
 
@@ -92,12 +89,26 @@ def main() -> None:
     print(f"machine: {cpu_model()}, {os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}")
     print(f"scenario: {sc}")
 
-    py = python_evaluate(sc, a.backend, a.pop, a.reps)
-    cli = cli_bench(a.detune_bin, a.backend, a.pop, a.duration, a.reps)
-    print(f"\n1. one generation of NP {a.pop} on {a.backend} (median of {a.reps}):")
-    print(f"   detune bench            {cli:.4f} s")
-    print(f"   Python Evaluator        {py:.4f} s")
-    print(f"   Python overhead         {100 * (py / cli - 1):+.2f} %")
+    # Rounds alternate the two so that the machine's drift (a noisy shared host) falls on
+    # both alike; the in-process overhead compares each call with its own backend time.
+    ev = detune.Evaluator(sc, backend=a.backend)
+    gains = random_gains(sc, a.pop, seed=1)
+    ev.evaluate(gains)  # warm-up, as bench's
+    py, inner, cli = [], [], []
+    for _ in range(a.reps):
+        wall, batch = python_evaluate(ev, gains)
+        py.append(wall)
+        inner.append(batch)
+        cli.append(cli_bench(a.detune_bin, a.backend, a.pop, a.duration))
+    overhead = [w / b - 1 for w, b in zip(py, inner)]
+    med = statistics.median
+    print(f"\n1. one generation of NP {a.pop} on {ev.backend}, {a.reps} alternating rounds "
+          f"(median, min):")
+    print(f"   detune bench                {med(cli):.4f} s  {min(cli):.4f} s")
+    print(f"   Python Evaluator.evaluate   {med(py):.4f} s  {min(py):.4f} s")
+    print(f"   ratio Python / bench        {med(py) / med(cli):.4f}    {min(py) / min(cli):.4f}")
+    print(f"   in-process overhead of evaluate over its backend time: median "
+          f"{100 * med(overhead):.3f} %, largest {100 * max(overhead):.3f} %")
 
     members = 6 * a.scipy_popsize
     f = ScipyObjective(sc, backend=a.backend)
@@ -106,9 +117,8 @@ def main() -> None:
                            popsize=a.scipy_popsize, maxiter=a.scipy_generations, seed=0,
                            polish=False, tol=0.0)
     adapter = (time.perf_counter() - started) / f.calls
-    processes = 0
     started = time.perf_counter()
-    result = differential_evolution(lambda x: simulate_process(a.detune_bin, a.duration, x),
+    result = differential_evolution(functools.partial(simulate_process, a.detune_bin, a.duration),
                                     f.bounds, updating="deferred", popsize=a.scipy_popsize,
                                     maxiter=a.scipy_generations, seed=0, polish=False, tol=0.0,
                                     workers=os.cpu_count() or 1)

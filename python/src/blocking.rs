@@ -38,7 +38,11 @@ impl Reporter {
 
 /// Runs `work` without the GIL; `on_generation` is called, with the GIL, for every
 /// generation `work` reports, and its `true` (or its exception) stops the run.
-pub(crate) fn run_with_progress<T, W, P>(py: Python<'_>, work: W, mut on_generation: P) -> PyResult<T>
+pub(crate) fn run_with_progress<T, W, P>(
+    py: Python<'_>,
+    work: W,
+    mut on_generation: P,
+) -> PyResult<T>
 where
     T: Send,
     W: FnOnce(Reporter) -> Result<T> + Send,

@@ -3,6 +3,7 @@
 
 use std::str::FromStr;
 use std::sync::{Mutex, TryLockError};
+use std::time::Instant;
 
 use detune::app::config::{ensemble_spec, threads};
 use detune::eval::backend::check_values;
@@ -34,6 +35,7 @@ pub(crate) struct PyEvaluator {
     backend: String,
     members: usize,
     evaluations: Mutex<u64>,
+    last_batch_s: Mutex<f64>,
 }
 
 /// The ensemble named by the `ensemble` argument: a member count over the scenario file's
@@ -122,6 +124,7 @@ impl PyEvaluator {
             backend,
             members,
             evaluations: Mutex::new(0),
+            last_batch_s: Mutex::new(0.0),
         })
     }
 
@@ -141,6 +144,13 @@ impl PyEvaluator {
     #[getter]
     fn evaluations(&self) -> u64 {
         *self.evaluations.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Seconds the backend spent on the last batch (inside detune, without the conversions to
+    /// and from numpy): what `evaluate`'s own overhead is measured against.
+    #[getter]
+    fn last_batch_s(&self) -> f64 {
+        *self.last_batch_s.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     /// Scores every row of `gains` (shape `(N, 6)`, or `(6,)` for one row).
@@ -163,16 +173,21 @@ impl PyEvaluator {
             }
         };
         let inner = &mut *inner;
-        let (results, members) = run_released(py, move || match inner {
-            Inner::Plain(e) => Ok((Counted::new(e.as_mut()).evaluate(&genomes)?, None)),
-            Inner::Ensemble(e) => {
-                check_batch(detune::eval::GENES, &genomes)?;
-                let (aggregate, members) = e.evaluate_with_members(&genomes)?;
-                check_results(&e.describe(), &aggregate)?;
-                Ok((aggregate, Some(members)))
-            }
+        let (results, members, seconds) = run_released(py, move || {
+            let started = Instant::now();
+            let (results, members) = match inner {
+                Inner::Plain(e) => (Counted::new(e.as_mut()).evaluate(&genomes)?, None),
+                Inner::Ensemble(e) => {
+                    check_batch(detune::eval::GENES, &genomes)?;
+                    let (aggregate, members) = e.evaluate_with_members(&genomes)?;
+                    check_results(&e.describe(), &aggregate)?;
+                    (aggregate, Some(members))
+                }
+            };
+            Ok((results, members, started.elapsed().as_secs_f64()))
         })?;
         *self.evaluations.lock().unwrap_or_else(|p| p.into_inner()) += rows as u64;
+        *self.last_batch_s.lock().unwrap_or_else(|p| p.into_inner()) = seconds;
         let out = result_arrays(py, &results)?;
         if let Some(members) = members {
             let j: Vec<Vec<f64>> = members
@@ -190,7 +205,10 @@ impl PyEvaluator {
     }
 
     fn __repr__(&self) -> String {
-        format!("Evaluator(backend={:?}, members={})", self.backend, self.members)
+        format!(
+            "Evaluator(backend={:?}, members={})",
+            self.backend, self.members
+        )
     }
 }
 
@@ -237,7 +255,10 @@ pub(crate) fn result_arrays<'py>(
             }
         }
     }
-    let settled: Vec<bool> = results.iter().map(|c| c.settling_time_s.is_some()).collect();
+    let settled: Vec<bool> = results
+        .iter()
+        .map(|c| c.settling_time_s.is_some())
+        .collect();
     out.set_item("settled", PyArray1::from_vec(py, settled))?;
     Ok(out)
 }

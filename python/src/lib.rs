@@ -17,7 +17,10 @@ fn _detune(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<evaluator::PyEvaluator>()?;
     m.add_function(wrap_pyfunction!(tune::tune_raw, m)?)?;
     m.add("GENES", detune::eval::GENES)?;
-    m.add("BACKENDS", detune::eval::Backend::ALL.map(|b| b.name()).to_vec())?;
+    m.add(
+        "BACKENDS",
+        detune::eval::Backend::ALL.map(|b| b.name()).to_vec(),
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

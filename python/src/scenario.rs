@@ -7,12 +7,12 @@ use detune::app::cli::{DeFlags, ScenarioArgs};
 use detune::app::config::{experiment_or, overlay_de, DEFAULT_SCENARIO};
 use detune::de::DeSettings;
 use detune::experiment::spec::ExperimentSpec;
+use detune::experiment::tune::reference_run;
 use detune::model::control::Gains;
 use detune::report::csv::trajectory_columns;
 use detune::report::summary::RunSummary;
 use detune::scenario::ensemble::EnsembleSpec;
 use detune::scenario::Scenario;
-use detune::experiment::tune::reference_run;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -43,10 +43,9 @@ impl PyScenario {
         rudder_weight: Option<f64>,
     ) -> PyResult<Self> {
         let args = ScenarioArgs {
-            scenario: Some(
-                name_or_path
-                    .map_or(DEFAULT_SCENARIO.into(), |p| p.to_string_lossy().into_owned()),
-            ),
+            scenario: Some(name_or_path.map_or(DEFAULT_SCENARIO.into(), |p| {
+                p.to_string_lossy().into_owned()
+            })),
             ship: ship.map(|s| s.to_string_lossy().into_owned()),
             duration,
             dt,

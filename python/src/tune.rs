@@ -61,7 +61,8 @@ fn summary_dict<'py>(py: Python<'py>, c: &CostSummary) -> PyResult<Bound<'py, Py
 /// The history as one array per statistic over generations 0..=G.
 fn history_dict<'py>(py: Python<'py>, history: &[GenerationStats]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let column = |f: &dyn Fn(&GenerationStats) -> f64| -> Vec<f64> { history.iter().map(f).collect() };
+    let column =
+        |f: &dyn Fn(&GenerationStats) -> f64| -> Vec<f64> { history.iter().map(f).collect() };
     d.set_item(
         "generation",
         PyArray1::from_vec(py, history.iter().map(|s| s.generation as i64).collect()),
@@ -83,7 +84,10 @@ fn history_dict<'py>(py: Python<'py>, history: &[GenerationStats]) -> PyResult<B
         "evaluations",
         PyArray1::from_vec(py, history.iter().map(|s| s.evaluations as i64).collect()),
     )?;
-    let genes: Vec<f64> = history.iter().flat_map(|s| s.best_genome.iter().copied()).collect();
+    let genes: Vec<f64> = history
+        .iter()
+        .flat_map(|s| s.best_genome.iter().copied())
+        .collect();
     d.set_item(
         "best_gains",
         PyArray1::from_vec(py, genes).reshape([history.len(), detune::eval::GENES])?,
@@ -98,7 +102,10 @@ fn history_dict<'py>(py: Python<'py>, history: &[GenerationStats]) -> PyResult<B
 /// Runs detune's DE on `scenario`; returns a dict that `detune.tune` wraps as a `TuneResult`.
 #[pyfunction]
 #[pyo3(signature = (scenario, *, pop = None, generations = None, f = None, cr = None, strategy = None, seed = None, init = None, baseline = true, stagnation = None, stagnation_tol = None, target_j = None, ensemble = None, ensemble_seed = None, ensemble_statistic = None, backend = "auto", threads = None, callback = None))]
-#[allow(clippy::too_many_arguments, reason = "the keyword arguments of the CLI's tune flags")]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the keyword arguments of the CLI's tune flags"
+)]
 pub(crate) fn tune_raw<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
@@ -180,7 +187,10 @@ pub(crate) fn tune_raw<'py>(
     out.set_item("J", reference.best.j)?;
     out.set_item("feasible", reference.best.feasible)?;
     out.set_item("best", summary_dict(py, &reference.best)?)?;
-    out.set_item("baseline_gains", PyArray1::from_slice(py, reference.baseline_gains.as_genome()))?;
+    out.set_item(
+        "baseline_gains",
+        PyArray1::from_slice(py, reference.baseline_gains.as_genome()),
+    )?;
     out.set_item("baseline", summary_dict(py, &reference.baseline)?)?;
     out.set_item("tuned_J", r.best.j)?;
     out.set_item("history", history_dict(py, &r.history)?)?;

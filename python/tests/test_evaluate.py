@@ -119,6 +119,7 @@ def test_evaluations_are_counted(short):
     ev.evaluate(random_gains(short, 5, seed=1))
     ev.evaluate(random_gains(short, 3, seed=2))
     assert ev.evaluations == 8
+    assert 0 < ev.last_batch_s < 60
 
 
 def test_simulate_returns_the_trajectory_columns(tmp_path, short):

@@ -40,7 +40,9 @@ pub fn abandon_now() -> bool {
     if !requested() {
         return false;
     }
-    let mut noticed = NOTICED.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let mut noticed = NOTICED
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     noticed.get_or_insert_with(Instant::now).elapsed() >= GRACE
 }
 
@@ -48,15 +50,23 @@ pub fn abandon_now() -> bool {
 /// caller that waits on the work itself (an interactive session's Ctrl-C), not a process that
 /// is about to exit and wants its generation finished.
 pub fn abandon() {
-    let mut noticed = NOTICED.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    *noticed = Some(Instant::now().checked_sub(GRACE).unwrap_or_else(Instant::now));
+    let mut noticed = NOTICED
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    *noticed = Some(
+        Instant::now()
+            .checked_sub(GRACE)
+            .unwrap_or_else(Instant::now),
+    );
     request();
 }
 
 /// Withdraws the request, so later work runs: for a process that lives on after an interrupt
 /// (a Python session); the command line never calls it.
 pub fn clear() {
-    let mut noticed = NOTICED.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let mut noticed = NOTICED
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     REQUESTED.store(false, Ordering::SeqCst);
     *noticed = None;
 }

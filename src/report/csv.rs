@@ -168,7 +168,12 @@ pub fn trajectory_columns(t: &Trajectory) -> Vec<(&'static str, Vec<f64>)> {
     TRAJECTORY_HEADER
         .iter()
         .enumerate()
-        .map(|(c, &name)| (name, t.rows.iter().map(|r| trajectory_values(r)[c]).collect()))
+        .map(|(c, &name)| {
+            (
+                name,
+                t.rows.iter().map(|r| trajectory_values(r)[c]).collect(),
+            )
+        })
         .collect()
 }
 

@@ -317,11 +317,19 @@ fn the_python_face_calls_the_experiment_and_evaluator_layers() {
             }
         }
     }
-    assert!(bad.is_empty(), "the Python face reaches below its layer:\n{}", bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "the Python face reaches below its layer:\n{}",
+        bad.join("\n")
+    );
     let planted = "use detune::sim::voyage::Voyage;\nuse detune::{eval::Backend, sim::Run};";
     let planted_paths = detune_paths(planted);
     assert!(
-        planted_paths.iter().filter(|p| BELOW_A_FACE.iter().any(|b| p.starts_with(b))).count() == 2,
+        planted_paths
+            .iter()
+            .filter(|p| BELOW_A_FACE.iter().any(|b| p.starts_with(b)))
+            .count()
+            == 2,
         "the check misses planted uses: {planted_paths:?}"
     );
 }
@@ -382,7 +390,9 @@ fn nothing_cites_files_outside_the_repository() {
 fn cited_source_files_exist() {
     let root = repo_root();
     let mut files = Vec::new();
-    for dir in ["src", "shaders", "tests", "benches", "docs", "assets", "python"] {
+    for dir in [
+        "src", "shaders", "tests", "benches", "docs", "assets", "python",
+    ] {
         collect(&root.join(dir), &mut files);
     }
     files.push(root.join("README.md"));
