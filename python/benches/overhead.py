@@ -38,13 +38,6 @@ def cpu_model() -> str:
     return platform.processor() or "unknown CPU"
 
 
-def random_gains(sc: detune.Scenario, n: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    g = sc.lower + rng.random((n, 6)) * (sc.upper - sc.lower)
-    g[:, 3], g[:, 4] = np.minimum(g[:, 3], g[:, 4]), np.maximum(g[:, 3], g[:, 4])
-    return g
-
-
 def python_evaluate(ev: detune.Evaluator, gains: np.ndarray) -> tuple:
     """One timed call: (wall time of `evaluate`, the backend's own time inside it)."""
     started = time.perf_counter()
@@ -92,7 +85,7 @@ def main() -> None:
     # Rounds alternate the two so that the machine's drift (a noisy shared host) falls on
     # both alike; the in-process overhead compares each call with its own backend time.
     ev = detune.Evaluator(sc, backend=a.backend)
-    gains = random_gains(sc, a.pop, seed=1)
+    gains = detune.bench_gains(sc, a.pop)  # the very batch `detune bench` times
     ev.evaluate(gains)  # warm-up, as bench's
     py, inner, cli = [], [], []
     for _ in range(a.reps):

@@ -18,7 +18,16 @@ from typing import Any, Callable, Dict, Mapping, Optional, Union
 
 import numpy as np
 
-from ._detune import BACKENDS, GENES, Evaluator, Scenario, __version__, tune_raw
+from ._detune import (
+    BACKENDS,
+    GENES,
+    Evaluator,
+    Scenario,
+    __version__,
+    bench_gains,
+    random_gains,
+    tune_raw,
+)
 
 __all__ = [
     "BACKENDS",
@@ -26,6 +35,8 @@ __all__ = [
     "Evaluator",
     "Scenario",
     "TuneResult",
+    "bench_gains",
+    "random_gains",
     "simulate",
     "tune",
     "__version__",

@@ -6,6 +6,7 @@ mod blocking;
 mod errors;
 mod evaluator;
 mod gains;
+mod sampling;
 mod scenario;
 mod tune;
 
@@ -16,6 +17,8 @@ fn _detune(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<evaluator::PyEvaluator>()?;
     m.add_function(wrap_pyfunction!(tune::tune_raw, m)?)?;
+    m.add_function(wrap_pyfunction!(sampling::random_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(sampling::bench_gains, m)?)?;
     m.add("GENES", detune::eval::GENES)?;
     m.add(
         "BACKENDS",

@@ -135,3 +135,14 @@ def test_simulate_returns_the_trajectory_columns(tmp_path, short):
     np.testing.assert_allclose(t["ye_m"], csv[:, header.index("ye_m")], atol=1e-4)
     summary = json.loads((out / "summary.json").read_text())
     assert run["summary"]["J"] == summary["J"]
+
+
+def test_random_gains_are_detunes_draws(short):
+    g = detune.random_gains(short, 50, seed=3)
+    assert g.shape == (50, 6)
+    assert np.all(g >= short.lower) and np.all(g <= short.upper)
+    assert np.all(g[:, 3] <= g[:, 4])
+    assert np.array_equal(g, detune.random_gains(short, 50, seed=3))
+    assert not np.array_equal(g, detune.random_gains(short, 50, seed=4))
+    bench = detune.bench_gains(short, 64)
+    assert np.array_equal(bench, detune.random_gains(short, 64, seed=2021 ^ 64))

@@ -36,6 +36,7 @@ pub use host::{commit, device, peak_rss_mib, utc_now};
 pub use opcount::{count_instance_step, CountedOps, OpCounts, FLOPS_PER_CALL};
 pub use report::{BenchReport, BenchRow, Ceiling, Device, GpuInfo, ScalarReference};
 pub use timing::de_overhead_us;
+pub use timing::{random_batch, row_batch};
 
 use crate::eval::Backend;
 #[cfg(not(feature = "gpu"))]
@@ -45,7 +46,7 @@ use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::Scenario;
 use config::{ENSEMBLE_SEED, SCALAR_REFERENCE_POP, SCALING_POP, SEED};
 use host::target_features;
-use timing::{random_batch, scenario, stats, time_generations, Measure};
+use timing::{scenario, stats, time_generations, Measure};
 
 /// Runs the bench; `log` receives one line per measurement as it finishes (progress).
 pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> {
@@ -139,7 +140,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
             .duration_s
             .unwrap_or_else(|| default_duration_s(pop, dt));
         let sc = scenario(duration)?;
-        let genomes = random_batch(&sc, pop, SEED ^ pop as u64);
+        let genomes = row_batch(&sc, pop);
         let de_us = de_overhead_us(&sc, pop)?;
         for &b in &backends {
             let mut thread_counts = vec![threads];
@@ -177,7 +178,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
             .unwrap_or_else(|| default_duration_s(pop * members, dt));
         let sc = scenario(duration)?;
         let seas = EnsembleSpec::default().draw(&sc, members, ENSEMBLE_SEED)?;
-        let genomes = random_batch(&sc, pop, SEED ^ pop as u64);
+        let genomes = row_batch(&sc, pop);
         let de_us = de_overhead_us(&sc, pop)?;
         for &b in &backends {
             let Some(eval) = ensemble_evaluator(b, &seas, threads) else {

@@ -35,7 +35,7 @@ pub(super) fn stats(samples: &[f64]) -> (f64, f64, f64) {
 
 /// Seeded random gains in the scenario's DE box (k3 ≤ k4 repaired by swapping), as DE's
 /// random initial population draws them.
-pub(super) fn random_batch(scenario: &Scenario, rows: usize, seed: u64) -> Vec<f64> {
+pub fn random_batch(scenario: &Scenario, rows: usize, seed: u64) -> Vec<f64> {
     let c = &scenario.spec.controller;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::with_capacity(rows * GENES);
@@ -48,6 +48,12 @@ pub(super) fn random_batch(scenario: &Scenario, rows: usize, seed: u64) -> Vec<f
         out.extend_from_slice(&k);
     }
     out
+}
+
+/// The candidates of a bench row of NP `pop`: [`random_batch`] seeded by the row, so a front
+/// end can time the very batch `detune bench` times.
+pub fn row_batch(scenario: &Scenario, pop: usize) -> Vec<f64> {
+    random_batch(scenario, pop, super::config::SEED ^ pop as u64)
 }
 
 /// The paper circle with `duration_s`.

@@ -1,0 +1,36 @@
+//! Gain vectors drawn as detune draws them: DE's random start, and the batch `detune bench`
+//! times (so a Python benchmark scores the very same candidates).
+
+use detune::experiment::bench::{random_batch, row_batch};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::prelude::*;
+
+use crate::scenario::PyScenario;
+
+fn rows<'py>(py: Python<'py>, genes: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = genes.len() / detune::eval::GENES;
+    PyArray1::from_vec(py, genes).reshape([n, detune::eval::GENES])
+}
+
+/// `n` gain vectors uniform in the scenario's search box, k3 <= k4 repaired by swapping, from
+/// detune's seeded generator (ChaCha8): DE's random initial population's distribution.
+#[pyfunction]
+#[pyo3(signature = (scenario, n, seed = 0))]
+pub(crate) fn random_gains<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    n: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    rows(py, random_batch(&scenario.scenario, n, seed))
+}
+
+/// The `(pop, 6)` batch `detune bench` times in its row of NP `pop`.
+#[pyfunction]
+pub(crate) fn bench_gains<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    pop: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    rows(py, row_batch(&scenario.scenario, pop))
+}
