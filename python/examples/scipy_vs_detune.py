@@ -29,15 +29,14 @@ def main() -> None:
     baseline = detune.Evaluator(sc, backend="cpu").evaluate(sc.baseline_gains)["J"][0]
     print(f"{sc}: baseline J {baseline:.4f}")
 
-    started = time.perf_counter()
     ours = detune.tune(
         sc, pop=a.pop, generations=a.generations, seed=a.seed, baseline=False,
         f=0.35, cr=0.85, backend=a.backend,
     )
-    ours_s = time.perf_counter() - started
+    # wall_s is the DE run alone (the reference re-runs of the result are not in it).
     print(
         f"detune.tune      J {ours.J:.4f}  {ours.evaluations} evaluations  "
-        f"{ours_s / (a.generations + 1):.3f} s per generation  ({ours.backend})"
+        f"{ours.wall_s / (ours.generations + 1):.3f} s per generation  ({ours.backend})"
     )
 
     f = ScipyObjective(sc, backend=a.backend)
