@@ -209,6 +209,11 @@ pub struct TuneArgs {
     /// The ensemble of seas of a robust tune.
     #[command(flatten)]
     pub sea: EnsembleFlags,
+    /// One tune over the ranks of an MPI job (`mpirun -n K detune tune --mpi ...`): rank 0
+    /// runs the optimiser and writes the run folder, every rank scores a block of each
+    /// generation on its own --backend and --threads (needs a build with `--features mpi`).
+    #[arg(long)]
+    pub mpi: bool,
 }
 
 /// The flags of a robust tune, laid over the file's `[ensemble]` table.

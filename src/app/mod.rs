@@ -3,9 +3,11 @@
 //! ([`commands`]) writes what comes back.
 
 pub mod cli;
+pub mod cluster;
 pub mod commands;
 pub mod config;
 pub mod progress;
 pub mod resume;
+pub mod robust;
 pub mod run_folder;
 pub mod signals;

@@ -32,6 +32,7 @@ const DATA_FILES: &[&str] = &[
     "offline_trajectory.csv",
     "gains.csv",
     "robust.json",
+    "cluster.json",
     "maneuver.json",
     "maneuver.csv",
 ];

@@ -6,6 +6,8 @@
 //! happen once, in [`Counted`], not in each backend.
 
 pub mod backend;
+#[cfg(feature = "mpi")]
+pub mod cluster;
 pub mod cpu;
 pub mod ensemble;
 #[cfg(feature = "gpu")]

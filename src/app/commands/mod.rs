@@ -19,6 +19,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Simulate(args) => simulate::simulate_command(&args),
         Command::Show(args) => show::show_command(&args),
         Command::Maneuver(m) => maneuver::maneuver_command(&m),
+        Command::Tune(args) if args.mpi => crate::app::cluster::tune(&args, false),
+        Command::Compare(args) if args.mpi => crate::app::cluster::tune(&args, true),
         Command::Tune(args) => tune::tune_command(&args, false),
         Command::Compare(args) => tune::tune_command(&args, true),
         Command::Adapt(args) => adapt::adapt_command(&args),

@@ -1,6 +1,8 @@
 //! `detune tune` and `detune compare`: flags to tune inputs, the run folder, the experiment,
 //! and its report (docs/model.md §7, §9).
 
+use std::path::Path;
+
 use super::print_stdout;
 use crate::app::cli::TuneArgs;
 use crate::app::config::{
@@ -10,16 +12,27 @@ use crate::app::progress::Progress;
 use crate::app::resume::{check_backend, keep_ship, resume_from};
 use crate::app::run_folder::RunFolder;
 use crate::app::signals::check_interrupted;
-use crate::experiment::robust::{compare_out_of_sample, default_members};
+use crate::eval::Evaluator;
 use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, CHECKPOINT};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::report::figures::write_tune_figures;
-use crate::report::tune::{robust_json, robust_table, write_tune_files, TuneSummary};
+use crate::report::tune::{write_tune_files, TuneSummary};
 
 /// Runs `detune tune` (or `compare`, which prints the side-by-side table).
 pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
+    tune_with(args, compare, &mut |_, _, evaluator| Ok(evaluator))
+}
+
+/// Turns a tune's own evaluator into the one its generations run on, once the inputs are
+/// checked and the run folder (the path) is locked: the cluster's leader wraps it
+/// (docs/cluster.md).
+pub type Distribute<'a> =
+    &'a mut dyn FnMut(&TuneInputs, &Path, Box<dyn Evaluator>) -> Result<Box<dyn Evaluator>>;
+
+/// [`tune_command`] with the evaluator passed through `distribute`.
+pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> Result<()> {
     if let Some(n) = args.sea.out_of_sample {
         if !(1..=4096).contains(&n) {
             return Err(Error::field("--out-of-sample", n, "1 to 4096 members"));
@@ -53,7 +66,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         backend: args.backend.into(),
         threads: threads(args.threads)?,
     };
-    let mut evaluator = inputs.evaluator()?;
+    let evaluator = inputs.evaluator()?;
     if let Some(state) = &resume {
         check_backend(state, &evaluator.describe())?;
     }
@@ -78,6 +91,7 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         de: Some(settings.clone()),
     };
     write_atomic(&dir.join("config.toml"), config.to_toml()?.as_bytes())?;
+    let mut evaluator = distribute(&inputs, &dir, evaluator)?;
     eprintln!(
         "{command}: {} on {}: NP {} x G {}, {} steps per run, backend {}; run folder {}",
         settings.strategy,
@@ -123,28 +137,5 @@ pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
         print_stdout(&summary.text(compare))?;
     }
 
-    let Some(e) = &inputs.ensemble else {
-        return Ok(());
-    };
-    let members = args.sea.out_of_sample.unwrap_or_else(|| default_members(e));
-    let comparison = compare_out_of_sample(
-        sc,
-        e,
-        settings,
-        &tuned.result.best_genome,
-        inputs.backend,
-        inputs.threads,
-        members,
-    )?;
-    write_atomic(
-        &dir.join("robust.json"),
-        robust_json(&comparison)?.as_bytes(),
-    )?;
-    let text = robust_table(&comparison);
-    if args.json {
-        eprint!("{text}");
-        Ok(())
-    } else {
-        print_stdout(&text)
-    }
+    crate::app::robust::out_of_sample_report(args, &inputs, &tuned.result.best_genome, &dir)
 }

@@ -1,0 +1,67 @@
+//! `tune --mpi` and `compare --mpi`: the command on every rank of an MPI job
+//! (docs/cluster.md). Rank 0 runs the command as in one process, with its evaluator handed to
+//! the cluster once the inputs are checked and the run folder is locked; every other rank
+//! serves its blocks of the generations and ends when rank 0 says the job is over.
+
+use crate::app::cli::TuneArgs;
+use crate::numerics::error::{Error, Result};
+
+/// Runs `tune --mpi` (or `compare --mpi`) on this rank.
+#[cfg(feature = "mpi")]
+pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
+    use std::path::PathBuf;
+    use std::sync::{Arc, Mutex};
+
+    use crate::app::commands::tune::tune_with;
+    use crate::eval::cluster::{serve, ClusterEvaluator, Job, Mpi, RankStats, LEADER};
+
+    let mpi = Mpi::init()?;
+    if mpi.rank() != LEADER {
+        return match serve(&mpi) {
+            Ok(Some(scored)) => {
+                eprintln!("rank {}: scored {scored} candidates", mpi.rank());
+                Ok(())
+            }
+            // The leader refused the inputs and said why; this rank has nothing to add.
+            Ok(None) => Ok(()),
+            Err(e) => Err(Error::Runtime(format!("rank {}: {e}", mpi.rank()))),
+        };
+    }
+    let mut cluster_run: Option<(Arc<Mutex<RankStats>>, PathBuf)> = None;
+    let result = tune_with(args, compare, &mut |inputs, dir, local| {
+        let job = Job::new(
+            &inputs.scenario,
+            inputs.ensemble.as_ref(),
+            inputs.backend,
+            inputs.threads,
+        )?;
+        let cluster = ClusterEvaluator::lead(&mpi, &job, local)?;
+        let stats = cluster.stats();
+        let backends = stats.lock().map(|s| s.backends.clone()).unwrap_or_default();
+        for (rank, backend) in backends.iter().enumerate() {
+            eprintln!("rank {rank}: {backend}");
+        }
+        cluster_run = Some((stats, dir.to_path_buf()));
+        Ok(Box::new(cluster))
+    });
+    mpi.release_workers();
+    // What each rank did goes beside the run's files even when the run failed part-way.
+    if let Some((stats, dir)) = cluster_run {
+        let stats = stats.lock().map(|s| s.clone()).unwrap_or_default();
+        eprintln!("rank 0: scored {} candidates", stats.evaluations[LEADER]);
+        let json = serde_json::to_string_pretty(&stats)
+            .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))?;
+        crate::numerics::fs::write_atomic(&dir.join("cluster.json"), (json + "\n").as_bytes())?;
+    }
+    result
+}
+
+/// Without the `mpi` feature, `--mpi` says how to get it.
+#[cfg(not(feature = "mpi"))]
+pub fn tune(_args: &TuneArgs, _compare: bool) -> Result<()> {
+    Err(Error::Invalid(
+        "--mpi: this detune was built without the `mpi` feature (rebuild with `cargo build \
+         --release --features mpi` against the site's MPI)"
+            .into(),
+    ))
+}

@@ -1,0 +1,46 @@
+//! The last step of a robust `tune` or `compare`: the tuned and the baseline gains scored on a
+//! fresh ensemble of seas the tune never saw, written as `robust.json` and printed.
+
+use std::path::Path;
+
+use crate::app::cli::TuneArgs;
+use crate::app::commands::print_stdout;
+use crate::experiment::robust::{compare_out_of_sample, default_members};
+use crate::experiment::tune::TuneInputs;
+use crate::numerics::error::Result;
+use crate::numerics::fs::write_atomic;
+use crate::report::tune::{robust_json, robust_table};
+
+/// Scores `best_genome` out of sample when the tune was robust (nothing otherwise), into the
+/// run folder `dir`.
+pub fn out_of_sample_report(
+    args: &TuneArgs,
+    inputs: &TuneInputs,
+    best_genome: &[f64],
+    dir: &Path,
+) -> Result<()> {
+    let Some(e) = &inputs.ensemble else {
+        return Ok(());
+    };
+    let members = args.sea.out_of_sample.unwrap_or_else(|| default_members(e));
+    let comparison = compare_out_of_sample(
+        &inputs.scenario,
+        e,
+        &inputs.de,
+        best_genome,
+        inputs.backend,
+        inputs.threads,
+        members,
+    )?;
+    write_atomic(
+        &dir.join("robust.json"),
+        robust_json(&comparison)?.as_bytes(),
+    )?;
+    let text = robust_table(&comparison);
+    if args.json {
+        eprint!("{text}");
+        Ok(())
+    } else {
+        print_stdout(&text)
+    }
+}

@@ -1,0 +1,547 @@
+//! The cluster backend (feature `mpi`): one batch evaluator over the ranks of an MPI job
+//! (docs/cluster.md).
+//!
+//! Rank 0 runs the optimiser and sees a [`ClusterEvaluator`], an [`Evaluator`] like any other.
+//! Every other rank runs [`serve`]: it receives the job (the validated scenario, ship,
+//! ensemble, backend and threads, as text), builds the same local evaluator rank 0 has, and
+//! then scores its contiguous block of every batch rank 0 broadcasts. The results come back
+//! to rank 0 in row order, bit for bit what the local evaluator returns, so a tune over K ranks
+//! equals the same tune in one process: a row's result depends on its own genes alone.
+//!
+//! Every exchange is a collective that every rank enters whatever happened to it: a rank whose
+//! evaluator failed still answers, with its error in place of results, so an error on any rank
+//! ends the job cleanly with that rank's message instead of leaving the others waiting. Only
+//! the thread that started MPI calls it (thread level Funneled); this module holds no
+//! communicator, it asks for the world communicator at each exchange.
+
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use mpi::datatype::PartitionMut;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::{Communicator, Root};
+use mpi::{Count, Threading};
+use serde::{Deserialize, Serialize};
+
+use super::{Backend, Evaluator, GENES};
+use crate::model::cost::{CostSummary, CostTerms};
+use crate::numerics::error::{Error, Result};
+use crate::scenario::ensemble::EnsembleSpec;
+use crate::scenario::{Scenario, ScenarioSpec};
+
+/// The rank that runs the optimiser, does every input check and writes the run folder.
+pub const LEADER: usize = 0;
+
+/// Bytes of a rank's report to the leader (its status, then a message): enough for a
+/// backend's name or an error message, which are cut at this length.
+const REPORT_BYTES: usize = 1024;
+
+/// f64 values that carry one [`CostSummary`] (see [`encode`]).
+const RECORD: usize = 25;
+
+/// What the leader broadcasts before each batch: stop, or score this many rows.
+const STOP: u64 = 0;
+const EVALUATE: u64 = 1;
+
+/// Where the leader stands with the workers; they wait on its next broadcast until it says
+/// there is no job or the job is over.
+const IDLE: u8 = 0;
+const LED: u8 = 1;
+const RELEASED: u8 = 2;
+static LEADER_STATE: AtomicU8 = AtomicU8::new(IDLE);
+
+/// An MPI job in progress: MPI stays initialised while this lives.
+pub struct Mpi {
+    _universe: mpi::environment::Universe,
+    rank: usize,
+    size: usize,
+}
+
+impl Mpi {
+    /// Initialises MPI with thread level Funneled (only this thread calls MPI; the local
+    /// evaluators' own threads never do).
+    pub fn init() -> Result<Mpi> {
+        let (universe, level) = mpi::initialize_with_threading(Threading::Funneled)
+            .ok_or_else(|| Error::Runtime("MPI was initialised already".into()))?;
+        if level < Threading::Funneled {
+            return Err(Error::Runtime(format!(
+                "this MPI offers thread level {level:?}; detune --mpi needs Funneled"
+            )));
+        }
+        let world = universe.world();
+        let rank = usize::try_from(world.rank()).unwrap_or(0);
+        let size = usize::try_from(world.size()).unwrap_or(1);
+        // A panic on one rank would leave the others waiting in a collective for ever.
+        let default_hook = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            default_hook(info);
+            SimpleCommunicator::world().abort(101);
+        }));
+        Ok(Mpi {
+            _universe: universe,
+            rank,
+            size,
+        })
+    }
+
+    /// This process's rank.
+    pub fn rank(&self) -> usize {
+        self.rank
+    }
+
+    /// Ranks in the job.
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// Ends the leader's part: tells workers still waiting for a job that there is none (the
+    /// leader failed before it could lead), or that the job is over. Called once on the
+    /// leader whatever the command returned.
+    pub fn release_workers(&self) {
+        if self.rank != LEADER {
+            return;
+        }
+        match LEADER_STATE.swap(RELEASED, Ordering::SeqCst) {
+            IDLE => broadcast_job(None),
+            LED => broadcast_header(STOP, 0),
+            _ => {}
+        }
+    }
+}
+
+/// What a worker needs to build the leader's evaluator: the validated inputs as text, so
+/// workers read no file and repeat no check.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Job {
+    /// The scenario's TOML ([`ScenarioSpec::to_toml`]).
+    pub scenario: String,
+    /// The ship's TOML (the resolved ship, not the name it was given by).
+    pub ship: String,
+    /// The ensemble of a robust tune.
+    pub ensemble: Option<EnsembleSpec>,
+    /// The backend each rank runs.
+    pub backend: Backend,
+    /// CPU threads per rank (0: all cores).
+    pub threads: usize,
+}
+
+impl Job {
+    /// The job of a tune of `sc` (over `ensemble`, when given) on `backend`.
+    pub fn new(
+        sc: &Scenario,
+        ensemble: Option<&EnsembleSpec>,
+        backend: Backend,
+        threads: usize,
+    ) -> Result<Job> {
+        let ship = toml::to_string(&sc.ship)
+            .map_err(|e| Error::Runtime(format!("cannot encode the ship: {e}")))?;
+        Ok(Job {
+            scenario: sc.spec.to_toml()?,
+            ship,
+            ensemble: ensemble.cloned(),
+            backend,
+            threads,
+        })
+    }
+
+    /// The local evaluator this job calls for.
+    pub fn evaluator(&self) -> Result<Box<dyn Evaluator>> {
+        let origin = std::path::Path::new("<the leader's scenario>");
+        let spec = ScenarioSpec::from_toml(&self.scenario, origin)?;
+        let ship = toml::from_str(&self.ship).map_err(|e| Error::Parse {
+            path: origin.to_path_buf(),
+            message: format!("the leader's ship: {e}"),
+        })?;
+        let sc = Scenario::resolve(spec, Some(ship), None)?;
+        self.backend.tune(&sc, self.ensemble.as_ref(), self.threads)
+    }
+}
+
+/// The leader's evaluator: each batch split into contiguous blocks, one per rank, its own
+/// block scored by `local`.
+pub struct ClusterEvaluator {
+    local: Box<dyn Evaluator>,
+    ranks: usize,
+    stats: Arc<Mutex<RankStats>>,
+}
+
+/// What each rank did, in rank order, as the leader keeps count.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct RankStats {
+    /// Each rank's backend as it describes itself.
+    pub backends: Vec<String>,
+    /// Candidates each rank scored.
+    pub evaluations: Vec<u64>,
+    /// Batches scored (one per generation of a tune).
+    pub batches: u64,
+    /// Wall time of the batches on the leader, exchanges included [s].
+    pub batch_s: f64,
+    /// Of that, the leader's own block [s]; the rest is the exchange and waiting for the
+    /// slowest rank.
+    pub leader_block_s: f64,
+}
+
+impl ClusterEvaluator {
+    /// Sends `job` to the workers, waits until each has built its evaluator, and returns the
+    /// leader's; any rank's failure to build one ends the job with its message. Call it after
+    /// every input check and the run folder's lock, so workers never start on a job the leader
+    /// then refuses.
+    pub fn lead(mpi: &Mpi, job: &Job, local: Box<dyn Evaluator>) -> Result<ClusterEvaluator> {
+        if mpi.rank != LEADER {
+            return Err(Error::Runtime(format!(
+                "rank {} cannot lead: rank {LEADER} runs the optimiser",
+                mpi.rank
+            )));
+        }
+        if LEADER_STATE.load(Ordering::SeqCst) != IDLE {
+            return Err(Error::Runtime("this MPI job was led already".into()));
+        }
+        let text = serde_json::to_string(job)
+            .map_err(|e| Error::Runtime(format!("cannot encode the job: {e}")))?;
+        broadcast_job(Some(text.as_bytes()));
+        LEADER_STATE.store(LED, Ordering::SeqCst);
+        let reports = gather_reports(&Ok(local.describe()));
+        let backends = first_failure(reports)?;
+        let stats = RankStats {
+            backends,
+            evaluations: vec![0; mpi.size],
+            ..RankStats::default()
+        };
+        Ok(ClusterEvaluator {
+            local,
+            ranks: mpi.size,
+            stats: Arc::new(Mutex::new(stats)),
+        })
+    }
+
+    /// The counts so far, shared: they go on updating while the evaluator runs.
+    pub fn stats(&self) -> Arc<Mutex<RankStats>> {
+        Arc::clone(&self.stats)
+    }
+}
+
+impl Evaluator for ClusterEvaluator {
+    fn describe(&self) -> String {
+        format!("{} on {} MPI ranks", self.local.describe(), self.ranks)
+    }
+
+    fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
+        let started = Instant::now();
+        let rows = out.len();
+        broadcast_header(EVALUATE, rows as u64);
+        let mut batch = genomes.to_vec();
+        if rows > 0 {
+            SimpleCommunicator::world()
+                .process_at_rank(LEADER as i32)
+                .broadcast_into(&mut batch[..]);
+        }
+        let blocks = blocks(rows, self.ranks);
+        let (start, end) = blocks[LEADER];
+        let block_started = Instant::now();
+        let mine = score_block(self.local.as_mut(), &batch[start * GENES..end * GENES]);
+        let block_s = block_started.elapsed().as_secs_f64();
+        let records = gather_records(&mine, &blocks);
+        let reports = gather_reports(&status(&mine));
+        // The leader's own error first, as it is (an interrupt stays `Cancelled`).
+        mine?;
+        let cancelled = Error::Cancelled.to_string();
+        if reports.iter().any(|r| r.as_ref().err() == Some(&cancelled)) {
+            return Err(Error::Cancelled);
+        }
+        first_failure(reports)?;
+        for (slot, record) in out.iter_mut().zip(records.chunks_exact(RECORD)) {
+            *slot = decode(record);
+        }
+        let mut stats = self.stats.lock().unwrap_or_else(|p| p.into_inner());
+        for (count, (start, end)) in stats.evaluations.iter_mut().zip(&blocks) {
+            *count += (end - start) as u64;
+        }
+        stats.batches += 1;
+        stats.batch_s += started.elapsed().as_secs_f64();
+        stats.leader_block_s += block_s;
+        Ok(())
+    }
+
+    fn device_counters(&self) -> Option<super::DeviceCounters> {
+        self.local.device_counters()
+    }
+}
+
+impl Drop for ClusterEvaluator {
+    fn drop(&mut self) {
+        if LEADER_STATE.swap(RELEASED, Ordering::SeqCst) == LED {
+            broadcast_header(STOP, 0);
+        }
+    }
+}
+
+/// A worker's life: receive the job, build its evaluator, score its block of every batch until
+/// the leader stops. Returns the candidates it scored, or `None` when the leader had no job for
+/// it (it failed its own checks and says why). A failure here has been reported to the leader
+/// already, which ends the job; the worker returns it to print it under its rank.
+pub fn serve(mpi: &Mpi) -> Result<Option<u64>> {
+    let Some(text) = receive_job() else {
+        return Ok(None);
+    };
+    let evaluator = serde_json::from_slice::<Job>(&text)
+        .map_err(|e| Error::Runtime(format!("cannot read the leader's job: {e}")))
+        .and_then(|job| job.evaluator());
+    let mut evaluator = match evaluator {
+        Ok(e) => {
+            gather_reports(&Ok(e.describe()));
+            e
+        }
+        Err(e) => {
+            gather_reports(&Err(e.to_string()));
+            return Err(e);
+        }
+    };
+    let mut scored = 0u64;
+    let mut failure: Option<Error> = None;
+    loop {
+        let (command, rows) = receive_header();
+        if command == STOP {
+            break;
+        }
+        let rows = rows as usize;
+        let mut batch = vec![0.0; rows * GENES];
+        if rows > 0 {
+            SimpleCommunicator::world()
+                .process_at_rank(LEADER as i32)
+                .broadcast_into(&mut batch[..]);
+        }
+        let blocks = blocks(rows, mpi.size);
+        let (start, end) = blocks[mpi.rank];
+        let mine = match &failure {
+            Some(e) => Err(Error::Runtime(e.to_string())),
+            None => score_block(evaluator.as_mut(), &batch[start * GENES..end * GENES]),
+        };
+        gather_records(&mine, &blocks);
+        gather_reports(&status(&mine));
+        match mine {
+            Ok(_) => scored += (end - start) as u64,
+            Err(e) => failure = failure.or(Some(e)),
+        }
+    }
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(Some(scored)),
+    }
+}
+
+/// The contiguous block `[start, end)` of each rank: equal blocks, the first `rows % ranks`
+/// one row longer.
+pub fn blocks(rows: usize, ranks: usize) -> Vec<(usize, usize)> {
+    let ranks = ranks.max(1);
+    let (base, extra) = (rows / ranks, rows % ranks);
+    let mut start = 0;
+    (0..ranks)
+        .map(|r| {
+            let len = base + usize::from(r < extra);
+            let block = (start, start + len);
+            start += len;
+            block
+        })
+        .collect()
+}
+
+fn score_block(evaluator: &mut dyn Evaluator, genomes: &[f64]) -> Result<Vec<CostSummary>> {
+    let mut counted = super::Counted::new(evaluator);
+    counted.evaluate(genomes)
+}
+
+fn broadcast_job(job: Option<&[u8]>) {
+    let world = SimpleCommunicator::world();
+    let root = world.process_at_rank(LEADER as i32);
+    let mut len = job.map_or(0u64, |j| j.len() as u64);
+    root.broadcast_into(&mut len);
+    if let Some(j) = job {
+        let mut bytes = j.to_vec();
+        root.broadcast_into(&mut bytes[..]);
+    }
+}
+
+fn receive_job() -> Option<Vec<u8>> {
+    let world = SimpleCommunicator::world();
+    let root = world.process_at_rank(LEADER as i32);
+    let mut len = 0u64;
+    root.broadcast_into(&mut len);
+    if len == 0 {
+        return None;
+    }
+    let mut bytes = vec![0u8; len as usize];
+    root.broadcast_into(&mut bytes[..]);
+    Some(bytes)
+}
+
+fn broadcast_header(command: u64, rows: u64) {
+    let mut header = [command, rows];
+    SimpleCommunicator::world()
+        .process_at_rank(LEADER as i32)
+        .broadcast_into(&mut header[..]);
+}
+
+fn receive_header() -> (u64, u64) {
+    let mut header = [STOP, 0];
+    SimpleCommunicator::world()
+        .process_at_rank(LEADER as i32)
+        .broadcast_into(&mut header[..]);
+    (header[0], header[1])
+}
+
+/// Gathers every rank's block of results to the leader in row order (a failed rank sends
+/// zeros, which its report then voids). Returns the whole batch on the leader, nothing
+/// elsewhere.
+fn gather_records(mine: &Result<Vec<CostSummary>>, blocks: &[(usize, usize)]) -> Vec<f64> {
+    let world = SimpleCommunicator::world();
+    let root = world.process_at_rank(LEADER as i32);
+    let rank = usize::try_from(world.rank()).unwrap_or(0);
+    let (start, end) = blocks[rank];
+    let send: Vec<f64> = match mine {
+        Ok(results) => results.iter().flat_map(encode).collect(),
+        Err(_) => vec![0.0; (end - start) * RECORD],
+    };
+    if rank != LEADER {
+        root.gather_varcount_into(&send[..]);
+        return Vec::new();
+    }
+    let counts: Vec<Count> = blocks
+        .iter()
+        .map(|(s, e)| ((e - s) * RECORD) as Count)
+        .collect();
+    let displs: Vec<Count> = blocks.iter().map(|(s, _)| (s * RECORD) as Count).collect();
+    let total = blocks.last().map_or(0, |(_, e)| *e) * RECORD;
+    let mut all = vec![0.0; total];
+    {
+        let mut partition = PartitionMut::new(&mut all[..], counts, &displs[..]);
+        root.gather_varcount_into_root(&send[..], &mut partition);
+    }
+    all
+}
+
+/// Gathers each rank's status and message (`Ok(text)` or its error) to the leader, in rank
+/// order; empty elsewhere.
+fn gather_reports(
+    mine: &std::result::Result<String, String>,
+) -> Vec<std::result::Result<String, String>> {
+    let world = SimpleCommunicator::world();
+    let root = world.process_at_rank(LEADER as i32);
+    let rank = usize::try_from(world.rank()).unwrap_or(0);
+    let mut report = [0u8; REPORT_BYTES];
+    let (status, text) = match mine {
+        Ok(t) => (0u8, t.clone()),
+        Err(e) => (1u8, e.clone()),
+    };
+    report[0] = status;
+    let mut cut = text.len().min(REPORT_BYTES - 1);
+    while !text.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    report[1..=cut].copy_from_slice(&text.as_bytes()[..cut]);
+    if rank != LEADER {
+        root.gather_into(&report[..]);
+        return Vec::new();
+    }
+    let size = usize::try_from(world.size()).unwrap_or(1);
+    let mut all = vec![0u8; REPORT_BYTES * size];
+    root.gather_into_root(&report[..], &mut all[..]);
+    all.chunks_exact(REPORT_BYTES)
+        .map(|r| {
+            let end = r[1..].iter().position(|&b| b == 0).map_or(r.len(), |i| i + 1);
+            let text = String::from_utf8_lossy(&r[1..end]).into_owned();
+            if r[0] == 0 {
+                Ok(text)
+            } else {
+                Err(text)
+            }
+        })
+        .collect()
+}
+
+/// A block's outcome as a report: nothing to say, or its error.
+fn status<T>(r: &Result<T>) -> std::result::Result<String, String> {
+    match r {
+        Ok(_) => Ok(String::new()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// The reports' texts, or the first failure as the error, naming its rank.
+fn first_failure(reports: Vec<std::result::Result<String, String>>) -> Result<Vec<String>> {
+    reports
+        .into_iter()
+        .enumerate()
+        .map(|(rank, r)| r.map_err(|message| Error::Runtime(format!("rank {rank}: {message}"))))
+        .collect()
+}
+
+/// A cost summary as [`RECORD`] f64 values, exactly (an absent metric as a 0 flag and 0).
+fn encode(c: &CostSummary) -> [f64; RECORD] {
+    let flag = |b: bool| if b { 1.0 } else { 0.0 };
+    let opt = |v: Option<f64>| (flag(v.is_some()), v.unwrap_or(0.0));
+    let t = &c.terms;
+    let o = [
+        opt(c.settling_time_s),
+        opt(c.rms_ye_after_settling_m),
+        opt(c.max_ye_after_settling_m),
+        opt(c.rms_ye_last_third_m),
+        opt(c.max_ye_last_third_m),
+        opt(c.mean_abs_phie_after_settling_deg),
+    ];
+    [
+        c.j,
+        t.track,
+        t.heading,
+        t.chatter,
+        t.yaw_rate,
+        t.rudder,
+        flag(c.feasible),
+        flag(c.runaway),
+        c.violation,
+        c.steps_run as f64,
+        c.max_rudder_deg,
+        c.reversals_per_min,
+        c.chatter_total_deg,
+        o[0].0,
+        o[0].1,
+        o[1].0,
+        o[1].1,
+        o[2].0,
+        o[2].1,
+        o[3].0,
+        o[3].1,
+        o[4].0,
+        o[4].1,
+        o[5].0,
+        o[5].1,
+    ]
+}
+
+/// The inverse of [`encode`].
+fn decode(r: &[f64]) -> CostSummary {
+    let opt = |flag: f64, v: f64| (flag == 1.0).then_some(v);
+    CostSummary {
+        j: r[0],
+        terms: CostTerms {
+            track: r[1],
+            heading: r[2],
+            chatter: r[3],
+            yaw_rate: r[4],
+            rudder: r[5],
+        },
+        feasible: r[6] == 1.0,
+        runaway: r[7] == 1.0,
+        violation: r[8],
+        steps_run: r[9] as usize,
+        max_rudder_deg: r[10],
+        reversals_per_min: r[11],
+        chatter_total_deg: r[12],
+        settling_time_s: opt(r[13], r[14]),
+        rms_ye_after_settling_m: opt(r[15], r[16]),
+        max_ye_after_settling_m: opt(r[17], r[18]),
+        rms_ye_last_third_m: opt(r[19], r[20]),
+        max_ye_last_third_m: opt(r[21], r[22]),
+        mean_abs_phie_after_settling_deg: opt(r[23], r[24]),
+    }
+}
