@@ -16,6 +16,10 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
     use crate::eval::cluster::{serve, ClusterEvaluator, Job, Mpi, RankStats, LEADER};
 
     let mpi = Mpi::init()?;
+    #[cfg(feature = "gpu")]
+    if args.backend != crate::app::cli::BackendChoice::Cpu {
+        crate::eval::cluster::assign_local_adapter(&mpi);
+    }
     if mpi.rank() != LEADER {
         return match serve(&mpi) {
             Ok(Some(scored)) => {

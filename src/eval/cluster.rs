@@ -56,6 +56,7 @@ pub struct Mpi {
     _universe: mpi::environment::Universe,
     rank: usize,
     size: usize,
+    local_rank: usize,
 }
 
 impl Mpi {
@@ -72,6 +73,8 @@ impl Mpi {
         let world = universe.world();
         let rank = usize::try_from(world.rank()).unwrap_or(0);
         let size = usize::try_from(world.size()).unwrap_or(1);
+        // The ranks that share this node's memory, in world order: one GPU each.
+        let local_rank = usize::try_from(world.split_shared(world.rank()).rank()).unwrap_or(0);
         // A panic on one rank would leave the others waiting in a collective for ever.
         let default_hook = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
@@ -82,6 +85,7 @@ impl Mpi {
             _universe: universe,
             rank,
             size,
+            local_rank,
         })
     }
 
@@ -93,6 +97,11 @@ impl Mpi {
     /// Ranks in the job.
     pub fn size(&self) -> usize {
         self.size
+    }
+
+    /// This process's rank among those on its node.
+    pub fn local_rank(&self) -> usize {
+        self.local_rank
     }
 
     /// Ends the leader's part: tells workers still waiting for a job that there is none (the
@@ -284,21 +293,20 @@ pub fn serve(mpi: &Mpi) -> Result<Option<u64>> {
     let Some(text) = receive_job() else {
         return Ok(None);
     };
-    let evaluator = serde_json::from_slice::<Job>(&text)
+    let built = serde_json::from_slice::<Job>(&text)
         .map_err(|e| Error::Runtime(format!("cannot read the leader's job: {e}")))
         .and_then(|job| job.evaluator());
-    let mut evaluator = match evaluator {
-        Ok(e) => {
-            gather_reports(&Ok(e.describe()));
-            e
-        }
-        Err(e) => {
-            gather_reports(&Err(e.to_string()));
-            return Err(e);
-        }
+    gather_reports(&match &built {
+        Ok(e) => Ok(e.describe()),
+        Err(e) => Err(e.to_string()),
+    });
+    // A rank that failed stays in the exchanges until the leader ends the job, answering
+    // with its error, so that no collective waits for it.
+    let (mut evaluator, mut failure) = match built {
+        Ok(e) => (Some(e), None),
+        Err(e) => (None, Some(e)),
     };
     let mut scored = 0u64;
-    let mut failure: Option<Error> = None;
     loop {
         let (command, rows) = receive_header();
         if command == STOP {
@@ -313,21 +321,43 @@ pub fn serve(mpi: &Mpi) -> Result<Option<u64>> {
         }
         let blocks = blocks(rows, mpi.size);
         let (start, end) = blocks[mpi.rank];
-        let mine = match &failure {
-            Some(e) => Err(Error::Runtime(e.to_string())),
-            None => score_block(evaluator.as_mut(), &batch[start * GENES..end * GENES]),
+        let mine = match (&mut evaluator, &failure) {
+            (Some(e), None) => score_block(e.as_mut(), &batch[start * GENES..end * GENES]),
+            (_, failed) => Err(Error::Runtime(
+                failed.as_ref().map_or("no evaluator".into(), |e| e.to_string()),
+            )),
         };
         gather_records(&mine, &blocks);
         gather_reports(&status(&mine));
         match mine {
             Ok(_) => scored += (end - start) as u64,
-            Err(e) => failure = failure.or(Some(e)),
+            Err(e) => {
+                failure.get_or_insert(e);
+                evaluator = None;
+            }
         }
     }
     match failure {
         Some(e) => Err(e),
         None => Ok(Some(scored)),
     }
+}
+
+/// Points this rank's GPU backend at the adapter of its node-local rank (modulo the node's
+/// adapters) unless `DETUNE_GPU_ADAPTER` names one; returns the index chosen.
+#[cfg(feature = "gpu")]
+pub fn assign_local_adapter(mpi: &Mpi) -> Option<usize> {
+    use super::gpu::{adapter_list, choose_adapter, ADAPTER_ENV};
+    if std::env::var_os(ADAPTER_ENV).is_some() {
+        return None;
+    }
+    let adapters = adapter_list().len();
+    if adapters == 0 {
+        return None;
+    }
+    let index = mpi.local_rank % adapters;
+    choose_adapter(Some(index));
+    Some(index)
 }
 
 /// The contiguous block `[start, end)` of each rank: equal blocks, the first `rows % ranks`

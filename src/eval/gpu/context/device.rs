@@ -65,15 +65,89 @@ fn backend_env() -> String {
     }
 }
 
+/// The environment variable that picks an adapter by its place in [`adapter_list`].
+pub const ADAPTER_ENV: &str = "DETUNE_GPU_ADAPTER";
+
+/// The adapter index a process chose for itself (a cluster rank takes its node-local rank)
+/// when [`ADAPTER_ENV`] does not name one.
+static CHOSEN_ADAPTER: Mutex<Option<usize>> = Mutex::new(None);
+
+/// Uses the adapter at `index` of [`adapter_list`] from now on, unless [`ADAPTER_ENV`] names
+/// one (`None`: the preferred adapter again).
+pub fn choose_adapter(index: Option<usize>) {
+    *CHOSEN_ADAPTER
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner) = index;
+}
+
+/// Every adapter of the instance in a stable order: by PCI bus id where the adapter reports
+/// one, then by name and backend, so the same node lists its GPUs the same way in every
+/// process (Vulkan ignores `CUDA_VISIBLE_DEVICES`).
+pub fn adapter_list() -> Vec<wgpu::Adapter> {
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    let mut adapters = pollster::block_on(instance().enumerate_adapters(backends));
+    adapters.sort_by_cached_key(|a| {
+        let info = a.get_info();
+        (
+            info.device_pci_bus_id.is_empty(),
+            info.device_pci_bus_id,
+            info.name,
+            format!("{:?}", info.backend),
+        )
+    });
+    adapters
+}
+
+/// The adapter to open: the one [`ADAPTER_ENV`] or [`choose_adapter`] picks from
+/// [`adapter_list`], else the preferred one (high performance unless `WGPU_POWER_PREF` says
+/// otherwise).
+fn select_adapter() -> Result<wgpu::Adapter, GpuError> {
+    let from_env = match std::env::var(ADAPTER_ENV) {
+        Ok(text) => Some(text.trim().parse::<usize>().map_err(|_| {
+            GpuError::NoAdapter(format!(
+                "{ADAPTER_ENV} = {text:?} is not an adapter index (0, 1, ...)"
+            ))
+        })?),
+        Err(_) => None,
+    };
+    let chosen = *CHOSEN_ADAPTER
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner);
+    let Some(index) = from_env.or(chosen) else {
+        return pollster::block_on(instance().request_adapter(&adapter_options()))
+            .map_err(|e| GpuError::NoAdapter(format!("{e}; {}", backend_env())));
+    };
+    let mut adapters = adapter_list();
+    let names: Vec<String> = adapters
+        .iter()
+        .enumerate()
+        .map(|(i, a)| format!("{i}: {}", AdapterSummary::of(&a.get_info())))
+        .collect();
+    if index >= adapters.len() {
+        let source = if from_env.is_some() {
+            ADAPTER_ENV.to_string()
+        } else {
+            "the node-local rank's adapter".to_string()
+        };
+        return Err(GpuError::NoAdapter(format!(
+            "{source} = {index} is out of range: allowed 0 to {} ({} adapters: {}; {})",
+            adapters.len().saturating_sub(1),
+            adapters.len(),
+            names.join("; "),
+            backend_env()
+        )));
+    }
+    Ok(adapters.swap_remove(index))
+}
+
 /// The adapter the backend would use, without opening a device; `None` if there is none.
 pub(in crate::eval::gpu) fn probe_adapter() -> Option<AdapterSummary> {
-    let adapter = pollster::block_on(instance().request_adapter(&adapter_options())).ok()?;
+    let adapter = select_adapter().ok()?;
     Some(AdapterSummary::of(&adapter.get_info()))
 }
 
 impl GpuDevice {
-    /// Opens the preferred adapter (high performance unless `WGPU_POWER_PREF` says otherwise)
-    /// and a device with the adapter's own limits.
+    /// Opens the adapter [`select_adapter`] picks and a device with the adapter's own limits.
     pub fn request() -> Result<GpuDevice, GpuError> {
         Self::request_with_limits(None)
     }
@@ -82,8 +156,7 @@ impl GpuDevice {
     /// the most it offers). Limits beyond the adapter's are an error naming the limit and both
     /// values; smaller ones (`wgpu::Limits::downlevel_defaults()`) make the batch split sooner.
     pub fn request_with_limits(limits: Option<wgpu::Limits>) -> Result<GpuDevice, GpuError> {
-        let adapter = pollster::block_on(instance().request_adapter(&adapter_options()))
-            .map_err(|e| GpuError::NoAdapter(format!("{e}; {}", backend_env())))?;
+        let adapter = select_adapter()?;
         let info = adapter.get_info();
         let summary = AdapterSummary::of(&info);
         let desc = wgpu::DeviceDescriptor {

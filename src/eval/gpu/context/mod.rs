@@ -25,7 +25,7 @@
 mod device;
 
 pub(super) use device::probe_adapter;
-pub use device::GpuDevice;
+pub use device::{adapter_list, choose_adapter, GpuDevice, ADAPTER_ENV};
 
 use super::kernel::{binding, Kernel, ParamsMemory};
 use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord};

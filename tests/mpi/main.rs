@@ -1,0 +1,254 @@
+//! `tune --mpi` on one machine (feature `mpi`; `.ci/run` installs Open MPI): the same tune over
+//! 1, 2 and 3 ranks equals the tune in one process, byte for byte less timings and backend
+//! names; a resume with another number of ranks continues it; a rank that fails ends the job
+//! with its message; bad input is refused by rank 0 alone.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+const DETUNE: &str = env!("CARGO_BIN_EXE_detune");
+
+/// Summary keys that differ between identical runs (timings, the run folder) or name the
+/// backend with its thread and rank counts.
+const VARYING: &[&str] = &[
+    "wall_time_s",
+    "evaluation_time_s",
+    "instance_steps_per_s",
+    "de_overhead_us_per_candidate",
+    "run_dir",
+    "tuning_backend",
+];
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("detune-mpi-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn mpirun(ranks: &[(usize, &[(&str, &str)])], args: &[String]) -> Output {
+    let mut cmd = Command::new("mpirun");
+    cmd.args(["--oversubscribe", "--bind-to", "none"]);
+    for (i, (n, env)) in ranks.iter().enumerate() {
+        if i > 0 {
+            cmd.arg(":");
+        }
+        cmd.args(["-n", &n.to_string()]);
+        if !env.is_empty() {
+            cmd.arg("env");
+            cmd.args(env.iter().map(|(k, v)| format!("{k}={v}")));
+        }
+        cmd.arg(DETUNE).args(args);
+    }
+    cmd.output().expect("mpirun (Open MPI) is installed: .ci/run installs openmpi-bin")
+}
+
+fn detune(args: &[String]) -> Output {
+    Command::new(DETUNE).args(args).output().expect("run detune")
+}
+
+fn small_tune(extra: &[&str], out: &Path) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "tune", "--backend", "cpu", "--threads", "1", "--duration", "200", "--pop", "10",
+        "--generations", "3", "--no-plots", "--out",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.push(out.to_str().unwrap().into());
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn with_mpi(args: &[String]) -> Vec<String> {
+    let mut a = args.to_vec();
+    a.insert(1, "--mpi".into());
+    a
+}
+
+fn ok(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "failed: {stderr}");
+    stderr
+}
+
+/// The summary without the keys that may differ.
+fn summary(dir: &Path) -> Value {
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for k in VARYING {
+        v.as_object_mut().unwrap().remove(*k);
+    }
+    v
+}
+
+/// The checkpoint without its wall times and the checksum over them.
+fn checkpoint(dir: &Path) -> Value {
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("checkpoint.json")).unwrap())
+            .unwrap();
+    let o = v.as_object_mut().unwrap();
+    o.remove("checksum");
+    for h in o["history"].as_array_mut().unwrap() {
+        h.as_object_mut().unwrap().remove("timing");
+    }
+    v
+}
+
+/// history.csv without its timing columns.
+fn history(dir: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !header[i].ends_with("_s"))
+        .collect();
+    std::iter::once(header.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+        .map(|h| keep.iter().map(|&i| h[i].clone()).collect())
+        .chain(text.lines().skip(1).map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&i| cells[i].to_string()).collect()
+        }))
+        .collect()
+}
+
+fn assert_same_run(one: &Path, many: &Path, what: &str) {
+    assert_eq!(summary(one), summary(many), "{what}: summary.json");
+    assert_eq!(checkpoint(one), checkpoint(many), "{what}: checkpoint.json");
+    assert_eq!(history(one), history(many), "{what}: history.csv");
+    assert_eq!(
+        std::fs::read(one.join("trajectory.csv")).unwrap(),
+        std::fs::read(many.join("trajectory.csv")).unwrap(),
+        "{what}: trajectory.csv"
+    );
+}
+
+/// `cluster.json`'s per-rank counts: each rank scored its share of every batch.
+fn rank_evaluations(dir: &Path) -> Vec<u64> {
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("cluster.json")).unwrap()).unwrap();
+    v["evaluations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_u64().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_tune_over_one_two_and_three_ranks_equals_one_process() {
+    let dir = temp_dir("plain");
+    let single = dir.join("single");
+    ok(&detune(&small_tune(&[], &single)));
+    for ranks in [1, 2, 3] {
+        let out = dir.join(format!("ranks{ranks}"));
+        let stderr = ok(&mpirun(&[(ranks, &[])], &with_mpi(&small_tune(&[], &out))));
+        assert_same_run(&single, &out, &format!("{ranks} ranks"));
+        // NP 10 over 4 batches (generation 0 and 3 generations): each rank's share of 10 rows.
+        let per_rank = rank_evaluations(&out);
+        let share: Vec<u64> = (0..ranks)
+            .map(|r| 4 * (10 / ranks + usize::from(r < 10 % ranks)) as u64)
+            .collect();
+        assert_eq!(per_rank, share, "{ranks} ranks");
+        assert_eq!(per_rank.iter().sum::<u64>(), 40);
+        for (rank, n) in per_rank.iter().enumerate() {
+            let line = format!("rank {rank}: scored {n} candidates");
+            assert!(stderr.contains(&line), "{ranks} ranks: no `{line}` in {stderr}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_robust_tune_over_two_ranks_equals_one_process() {
+    let dir = temp_dir("robust");
+    let extra = ["--ensemble", "3", "--out-of-sample", "4"];
+    let single = dir.join("single");
+    ok(&detune(&small_tune(&extra, &single)));
+    let many = dir.join("many");
+    ok(&mpirun(&[(2, &[])], &with_mpi(&small_tune(&extra, &many))));
+    assert_same_run(&single, &many, "robust");
+    assert_eq!(
+        std::fs::read(single.join("robust.json")).unwrap(),
+        std::fs::read(many.join("robust.json")).unwrap(),
+        "robust.json"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_run_of_two_ranks_resumes_on_three_as_one_process_runs_it() {
+    let dir = temp_dir("resume");
+    let whole = dir.join("whole");
+    let mut four = small_tune(&[], &whole);
+    let at = four.iter().position(|a| a == "--generations").unwrap();
+    four[at + 1] = "4".into();
+    ok(&detune(&four));
+    let split = dir.join("split");
+    let mut two = small_tune(&[], &split);
+    two[at + 1] = "2".into();
+    ok(&mpirun(&[(2, &[])], &with_mpi(&two)));
+    let resume: Vec<String> = [
+        "tune",
+        "--mpi",
+        "--resume",
+        split.to_str().unwrap(),
+        "--generations",
+        "4",
+        "--no-plots",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    ok(&mpirun(&[(3, &[])], &resume));
+    assert_eq!(checkpoint(&whole), checkpoint(&split), "checkpoint.json");
+    assert_eq!(history(&whole), history(&split), "history.csv");
+    let (mut a, mut b) = (summary(&whole), summary(&split));
+    // The resumed run's own wall time covers generations 3 and 4 only; the results are equal.
+    for v in [&mut a, &mut b] {
+        v.as_object_mut().unwrap().remove("de");
+    }
+    assert_eq!(a, b, "summary.json");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_rank_that_fails_ends_the_job_with_its_message() {
+    let dir = temp_dir("fail");
+    let out = dir.join("run");
+    let mut args = with_mpi(&small_tune(&[], &out));
+    let at = args.iter().position(|a| a == "cpu").unwrap();
+    args[at] = "gpu".into();
+    let started = Instant::now();
+    let run = mpirun(
+        &[(1, &[]), (1, &[("DETUNE_GPU_ADAPTER", "99")])],
+        &args,
+    );
+    let took = started.elapsed();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{stderr}");
+    assert!(took < Duration::from_secs(60), "took {took:?}");
+    assert!(
+        stderr.contains("rank 1: ") && stderr.contains("DETUNE_GPU_ADAPTER = 99 is out of range"),
+        "{stderr}"
+    );
+    assert!(!out.join("checkpoint.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_is_refused_by_rank_zero_before_any_exchange() {
+    let dir = temp_dir("bad");
+    let out = dir.join("run");
+    let mut args = with_mpi(&small_tune(&[], &out));
+    let at = args.iter().position(|a| a == "--pop").unwrap();
+    args[at + 1] = "1".into();
+    let run = mpirun(&[(3, &[])], &args);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.matches("--pop = 1 is out of range").count(), 1, "{stderr}");
+    assert!(!out.exists(), "the refused run left {}", out.display());
+    let _ = std::fs::remove_dir_all(&dir);
+}
