@@ -81,9 +81,12 @@ def test_one_evaluator_in_two_threads_refuses_the_second(short):
 
 INTERRUPTED = textwrap.dedent(
     """
-    import sys, time
+    import signal, sys, time
     import numpy as np
     import detune
+    # Python raises KeyboardInterrupt only where SIGINT was not ignored when it started; a
+    # background job (a CI runner's) starts with it ignored, an interactive session does not.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     sc = detune.Scenario("paper-circle", duration=3000)
     ev = detune.Evaluator(sc, backend="cpu", threads=1)
     gains = np.tile(sc.baseline_gains, ({rows}, 1))
