@@ -104,16 +104,19 @@ impl Mpi {
         self.local_rank
     }
 
-    /// Ends the leader's part: tells workers still waiting for a job that there is none (the
-    /// leader failed before it could lead), or that the job is over. Called once on the
-    /// leader whatever the command returned.
+    /// Ends the leader's part: tells the workers that the job in progress is over, if any,
+    /// and that no other job follows (also when the leader failed before it could lead).
+    /// Called once on the leader whatever the command returned.
     pub fn release_workers(&self) {
         if self.rank != LEADER {
             return;
         }
         match LEADER_STATE.swap(RELEASED, Ordering::SeqCst) {
             IDLE => broadcast_job(None),
-            LED => broadcast_header(STOP, 0),
+            LED => {
+                broadcast_header(STOP, 0);
+                broadcast_job(None);
+            }
             _ => {}
         }
     }
@@ -278,22 +281,45 @@ impl Evaluator for ClusterEvaluator {
 }
 
 impl Drop for ClusterEvaluator {
+    /// Ends this job; the workers then wait for the next one (or for
+    /// [`Mpi::release_workers`]).
     fn drop(&mut self) {
-        if LEADER_STATE.swap(RELEASED, Ordering::SeqCst) == LED {
+        if LEADER_STATE
+            .compare_exchange(LED, IDLE, Ordering::SeqCst, Ordering::SeqCst)
+            .is_ok()
+        {
             broadcast_header(STOP, 0);
         }
     }
 }
 
-/// A worker's life: receive the job, build its evaluator, score its block of every batch until
-/// the leader stops. Returns the candidates it scored, or `None` when the leader had no job for
-/// it (it failed its own checks and says why). A failure here has been reported to the leader
-/// already, which ends the job; the worker returns it to print it under its rank.
+/// A worker's life: for each job the leader sends, build its evaluator and score this rank's
+/// block of every batch until the leader stops it; end when the leader says no job follows.
+/// Returns the candidates it scored, or `None` when the leader had no job for it (it failed
+/// its own checks and says why). A failure here has been reported to the leader already, which
+/// ends the job; the worker returns it to print it under its rank.
 pub fn serve(mpi: &Mpi) -> Result<Option<u64>> {
-    let Some(text) = receive_job() else {
-        return Ok(None);
-    };
-    let built = serde_json::from_slice::<Job>(&text)
+    let mut scored: Option<u64> = None;
+    let mut failure = None;
+    // After a failed job it still waits for the leader's last word, so no broadcast is left
+    // without a receiver.
+    while let Some(text) = receive_job() {
+        match serve_job(mpi, &text) {
+            Ok(n) => scored = Some(scored.unwrap_or(0) + n),
+            Err(e) => {
+                failure.get_or_insert(e);
+            }
+        }
+    }
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(scored),
+    }
+}
+
+/// One job: build its evaluator, report, score blocks until the leader's stop.
+fn serve_job(mpi: &Mpi, text: &[u8]) -> Result<u64> {
+    let built = serde_json::from_slice::<Job>(text)
         .map_err(|e| Error::Runtime(format!("cannot read the leader's job: {e}")))
         .and_then(|job| job.evaluator());
     gather_reports(&match &built {
@@ -339,7 +365,7 @@ pub fn serve(mpi: &Mpi) -> Result<Option<u64>> {
     }
     match failure {
         Some(e) => Err(e),
-        None => Ok(Some(scored)),
+        None => Ok(scored),
     }
 }
 
