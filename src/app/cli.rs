@@ -378,4 +378,9 @@ pub struct BenchArgs {
     /// Print the report as JSON on stdout (progress still goes to stderr).
     #[arg(long)]
     pub json: bool,
+    /// Over the ranks of an MPI job (`mpirun -n K detune bench --mpi --backend cpu-f64
+    /// --threads T`): the cluster's generation time, its exchange apart from evaluation, and
+    /// one process with K x T threads on the same candidates (needs `--features mpi`).
+    #[arg(long)]
+    pub mpi: bool,
 }

@@ -3,7 +3,7 @@
 //! the cluster once the inputs are checked and the run folder is locked; every other rank
 //! serves its blocks of the generations and ends when rank 0 says the job is over.
 
-use crate::app::cli::TuneArgs;
+use crate::app::cli::{BenchArgs, TuneArgs};
 use crate::numerics::error::{Error, Result};
 
 /// Runs `tune --mpi` (or `compare --mpi`) on this rank.
@@ -60,12 +60,82 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
     result
 }
 
+/// Runs `bench --mpi` on this rank: the leader measures, the others serve.
+#[cfg(feature = "mpi")]
+pub fn bench(args: &BenchArgs) -> Result<()> {
+    use crate::eval::cluster::{serve, Mpi, LEADER};
+    use crate::experiment::bench::cluster::run_cluster;
+    use crate::experiment::bench::{BenchConfig, FULL_DURATION_S};
+
+    let mpi = Mpi::init()?;
+    if mpi.rank() != LEADER {
+        return serve(&mpi)
+            .map(drop)
+            .map_err(|e| Error::Runtime(format!("rank {}: {e}", mpi.rank())));
+    }
+    let measured = (|| {
+        let cfg = BenchConfig::new(&args.backend, &args.pop, args.duration, args.threads, args.reps)?;
+        let [backend] = cfg.backends[..] else {
+            return Err(Error::field(
+                "--backend",
+                &args.backend,
+                "one backend with --mpi (cpu-f64, cpu-f32, cpu-scalar or gpu)",
+            ));
+        };
+        let duration = cfg.duration_s.unwrap_or(FULL_DURATION_S);
+        let reps = cfg.reps.unwrap_or(5);
+        run_cluster(&mpi, backend, cfg.threads, &cfg.pops, duration, reps, &mut |line| {
+            eprintln!("{line}")
+        })
+    })();
+    mpi.release_workers();
+    let rows = measured?;
+    let report = serde_json::json!({
+        "date": crate::experiment::bench::utc_now(),
+        "commit": crate::experiment::bench::commit(),
+        "device": crate::experiment::bench::device(),
+        "rows": rows,
+    });
+    if args.json {
+        crate::app::commands::print_stdout(&format!("{report:#}\n"))
+    } else {
+        let mut text = String::from(
+            "   NP ranks x threads  generation s  exchange s  slowest block s  one process s  efficiency\n",
+        );
+        for r in &rows {
+            text.push_str(&format!(
+                "{:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>16.4} {:>14.4} {:>11.3}\n",
+                r.pop,
+                r.ranks,
+                r.threads_per_rank,
+                r.generation_s,
+                r.exchange_s,
+                r.slowest_block_s,
+                r.single_process_generation_s,
+                r.efficiency
+            ));
+        }
+        crate::app::commands::print_stdout(&text)
+    }
+}
+
 /// Without the `mpi` feature, `--mpi` says how to get it.
 #[cfg(not(feature = "mpi"))]
 pub fn tune(_args: &TuneArgs, _compare: bool) -> Result<()> {
-    Err(Error::Invalid(
+    Err(without_mpi())
+}
+
+/// Without the `mpi` feature, `--mpi` says how to get it.
+#[cfg(not(feature = "mpi"))]
+pub fn bench(_args: &BenchArgs) -> Result<()> {
+    Err(without_mpi())
+}
+
+#[cfg(not(feature = "mpi"))]
+fn without_mpi() -> Error {
+    Error::Invalid(
         "--mpi: this detune was built without the `mpi` feature (rebuild with `cargo build \
          --release --features mpi` against the site's MPI)"
             .into(),
-    ))
+    )
 }

@@ -189,9 +189,20 @@ pub struct RankStats {
     pub batches: u64,
     /// Wall time of the batches on the leader, exchanges included [s].
     pub batch_s: f64,
-    /// Of that, the leader's own block [s]; the rest is the exchange and waiting for the
-    /// slowest rank.
+    /// Of that, the leader's own block [s].
     pub leader_block_s: f64,
+    /// Of that, the slowest rank's block, batch by batch [s]: the rest of `batch_s` is the
+    /// broadcast, the gather and the leader's bookkeeping.
+    pub slowest_block_s: f64,
+}
+
+impl RankStats {
+    /// Bytes one batch of `rows` moves: the header and the genomes to every other rank, the
+    /// results and the reports back.
+    pub fn bytes_per_batch(rows: usize, ranks: usize) -> usize {
+        let others = ranks.saturating_sub(1);
+        others * (16 + rows * GENES * 8) + rows * RECORD * 8 + ranks * REPORT_BYTES
+    }
 }
 
 impl ClusterEvaluator {
@@ -261,7 +272,12 @@ impl Evaluator for ClusterEvaluator {
         if reports.iter().any(|r| r.as_ref().err() == Some(&cancelled)) {
             return Err(Error::Cancelled);
         }
-        first_failure(reports)?;
+        let block_times = first_failure(reports)?;
+        let slowest = block_times
+            .iter()
+            .skip(1)
+            .filter_map(|t| t.parse::<f64>().ok())
+            .fold(block_s, f64::max);
         for (slot, record) in out.iter_mut().zip(records.chunks_exact(RECORD)) {
             *slot = decode(record);
         }
@@ -272,6 +288,7 @@ impl Evaluator for ClusterEvaluator {
         stats.batches += 1;
         stats.batch_s += started.elapsed().as_secs_f64();
         stats.leader_block_s += block_s;
+        stats.slowest_block_s += slowest;
         Ok(())
     }
 
@@ -347,14 +364,16 @@ fn serve_job(mpi: &Mpi, text: &[u8]) -> Result<u64> {
         }
         let blocks = blocks(rows, mpi.size);
         let (start, end) = blocks[mpi.rank];
+        let block_started = Instant::now();
         let mine = match (&mut evaluator, &failure) {
             (Some(e), None) => score_block(e.as_mut(), &batch[start * GENES..end * GENES]),
             (_, failed) => Err(Error::Runtime(
                 failed.as_ref().map_or("no evaluator".into(), |e| e.to_string()),
             )),
         };
+        let block_s = block_started.elapsed().as_secs_f64();
         gather_records(&mine, &blocks);
-        gather_reports(&status(&mine));
+        gather_reports(&status(&mine).map(|_| block_s.to_string()));
         match mine {
             Ok(_) => scored += (end - start) as u64,
             Err(e) => {

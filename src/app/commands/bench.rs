@@ -8,6 +8,9 @@ use crate::numerics::error::Result;
 
 /// Runs `detune bench`.
 pub fn bench_command(args: &BenchArgs) -> Result<()> {
+    if args.mpi {
+        return crate::app::cluster::bench(args);
+    }
     let cfg = BenchConfig::new(
         &args.backend,
         &args.pop,

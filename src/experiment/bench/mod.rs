@@ -20,6 +20,8 @@
 //! [`Optimizer`]: crate::de::Optimizer
 
 mod ceiling;
+#[cfg(feature = "mpi")]
+pub mod cluster;
 mod config;
 mod host;
 mod opcount;

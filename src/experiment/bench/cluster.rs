@@ -1,0 +1,128 @@
+//! `detune bench --mpi`: the cluster evaluator's throughput against one process with as many
+//! threads, measured in the same run on the same candidates, and the exchange's own time per
+//! generation apart from evaluation (docs/cluster.md).
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::timing::{row_batch, scenario, stats};
+use crate::eval::cluster::{ClusterEvaluator, Job, Mpi, RankStats};
+use crate::eval::{Backend, Counted, Evaluator};
+use crate::numerics::error::Result;
+
+/// One population measured over the cluster and in one process.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClusterRow {
+    /// Population NP.
+    pub pop: usize,
+    /// MPI ranks.
+    pub ranks: usize,
+    /// CPU threads per rank.
+    pub threads_per_rank: usize,
+    /// Simulated duration per run [s].
+    pub duration_s: f64,
+    /// Each rank's backend.
+    pub rank_backends: Vec<String>,
+    /// Median generation over the ranks [s].
+    pub generation_s: f64,
+    /// Of that, the median exchange (broadcast, gather, waiting past the slowest block) [s].
+    pub exchange_s: f64,
+    /// Median slowest rank's block [s].
+    pub slowest_block_s: f64,
+    /// Instance-steps per second over all ranks (NP × steps / generation).
+    pub instance_steps_per_s: f64,
+    /// Bytes one generation moves between the ranks.
+    pub bytes_per_generation: usize,
+    /// The same batch in one process on ranks × threads threads (the leader alone) [s].
+    pub single_process_generation_s: f64,
+    /// Threads of that process.
+    pub single_process_threads: usize,
+    /// single_process_generation_s / generation_s: 1 when the ranks are as fast as the
+    /// threads of one process.
+    pub efficiency: f64,
+    /// Timed generations of each (after one warm-up).
+    pub reps: usize,
+}
+
+/// Measures each of `pops` on `backend` over the job's ranks (`threads` per rank; 0: all
+/// cores), `reps` generations after a warm-up, then the same batches in one process.
+pub fn run_cluster(
+    mpi: &Mpi,
+    backend: Backend,
+    threads: usize,
+    pops: &[usize],
+    duration_s: f64,
+    reps: usize,
+    log: &mut dyn FnMut(&str),
+) -> Result<Vec<ClusterRow>> {
+    let sc = scenario(duration_s)?;
+    let threads = if threads == 0 {
+        super::device().cores
+    } else {
+        threads
+    };
+    let mut rows = Vec::new();
+    for &pop in pops {
+        let genomes = row_batch(&sc, pop);
+        let job = Job::new(&sc, None, backend, threads)?;
+        let mut cluster = ClusterEvaluator::lead(mpi, &job, backend.batch(&sc, threads)?)?;
+        let shared = cluster.stats();
+        let snapshot = || shared.lock().map(|s| s.clone()).unwrap_or_default();
+        let (mut wall, mut exchange, mut slowest) = (Vec::new(), Vec::new(), Vec::new());
+        for rep in 0..=reps {
+            let before: RankStats = snapshot();
+            let started = Instant::now();
+            Counted::new(&mut cluster).evaluate(&genomes)?;
+            let took = started.elapsed().as_secs_f64();
+            let after = snapshot();
+            if rep > 0 {
+                let block = after.slowest_block_s - before.slowest_block_s;
+                wall.push(took);
+                slowest.push(block);
+                exchange.push((after.batch_s - before.batch_s) - block);
+            }
+        }
+        let rank_backends = snapshot().backends;
+        drop(cluster);
+        let single_threads = threads * mpi.size();
+        let mut single: Box<dyn Evaluator> = backend.batch(&sc, single_threads)?;
+        let mut alone = Vec::new();
+        for rep in 0..=reps {
+            let started = Instant::now();
+            Counted::new(single.as_mut()).evaluate(&genomes)?;
+            if rep > 0 {
+                alone.push(started.elapsed().as_secs_f64());
+            }
+        }
+        let median = |v: &[f64]| stats(v).0;
+        let generation_s = median(&wall);
+        let row = ClusterRow {
+            pop,
+            ranks: mpi.size(),
+            threads_per_rank: threads,
+            duration_s,
+            rank_backends,
+            generation_s,
+            exchange_s: median(&exchange),
+            slowest_block_s: median(&slowest),
+            instance_steps_per_s: (pop * sc.steps()) as f64 / generation_s,
+            bytes_per_generation: RankStats::bytes_per_batch(pop, mpi.size()),
+            single_process_generation_s: median(&alone),
+            single_process_threads: single_threads,
+            efficiency: median(&alone) / generation_s,
+            reps,
+        };
+        log(&format!(
+            "NP {pop}: {} ranks x {threads} threads {:.4} s (exchange {:.2e} s), one process x \
+             {single_threads} threads {:.4} s: efficiency {:.3}",
+            row.ranks,
+            row.generation_s,
+            row.exchange_s,
+            row.single_process_generation_s,
+            row.efficiency
+        ));
+        rows.push(row);
+    }
+    Ok(rows)
+}
