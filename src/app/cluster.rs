@@ -21,6 +21,10 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
         crate::eval::cluster::assign_local_adapter(&mpi);
     }
     if mpi.rank() != LEADER {
+        // mpirun and srun forward SIGINT and SIGTERM to every rank: a worker must outlive them
+        // until rank 0, which decides, ends the job (its batch in flight may give up first and
+        // say so in the next exchange).
+        crate::app::signals::install()?;
         return match serve(&mpi) {
             Ok(Some(scored)) => {
                 eprintln!("rank {}: scored {scored} candidates", mpi.rank());
@@ -69,6 +73,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
 
     let mpi = Mpi::init()?;
     if mpi.rank() != LEADER {
+        crate::app::signals::install()?;
         return serve(&mpi)
             .map(drop)
             .map_err(|e| Error::Runtime(format!("rank {}: {e}", mpi.rank())));

@@ -252,3 +252,45 @@ fn bad_input_is_refused_by_rank_zero_before_any_exchange() {
     assert!(!out.exists(), "the refused run left {}", out.display());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
+    let dir = temp_dir("signal");
+    let out = dir.join("run");
+    let mut args = with_mpi(&small_tune(&[], &out));
+    for (flag, value) in [("--duration", "1500"), ("--pop", "256"), ("--generations", "500")] {
+        let at = args.iter().position(|a| a == flag).unwrap();
+        args[at + 1] = value.into();
+    }
+    let mut cmd = Command::new("mpirun");
+    cmd.args(["--oversubscribe", "--bind-to", "none", "-n", "2", DETUNE])
+        .args(&args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    let child = cmd.spawn().expect("mpirun");
+    // Wait for the first checkpoint, then interrupt the whole job through mpirun.
+    let started = Instant::now();
+    while !out.join("checkpoint.json").exists() {
+        assert!(started.elapsed() < Duration::from_secs(120), "no checkpoint came");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let pid = child.id().to_string();
+    Command::new("kill").args(["-INT", &pid]).status().expect("kill");
+    let stopped = Instant::now();
+    let done = child.wait_with_output().expect("wait for mpirun");
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert!(stopped.elapsed() < Duration::from_secs(60), "{stderr}");
+    assert!(!done.status.success(), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert!(stderr.contains("--resume"), "{stderr}");
+    let saved: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
+            .unwrap();
+    let next = (saved["generation"].as_u64().unwrap() + 1).to_string();
+    let resume: Vec<String> = ["tune", "--resume", out.to_str().unwrap(), "--generations", &next]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    ok(&detune(&resume));
+    let _ = std::fs::remove_dir_all(&dir);
+}
