@@ -379,8 +379,8 @@ pub struct BenchArgs {
     #[arg(long)]
     pub json: bool,
     /// Over the ranks of an MPI job (`mpirun -n K detune bench --mpi --backend cpu-f64
-    /// --threads T`): the cluster's generation time, its exchange apart from evaluation, and
-    /// one process with K x T threads on the same candidates (needs `--features mpi`).
+    /// --threads T`): the cluster's generation time and its exchange apart from evaluation, on
+    /// the candidates `detune bench` times (needs `--features mpi`).
     #[arg(long)]
     pub mpi: bool,
 }

@@ -105,19 +105,19 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         crate::app::commands::print_stdout(&format!("{report:#}\n"))
     } else {
         let mut text = String::from(
-            "   NP ranks x threads  generation s  exchange s  slowest block s  one process s  efficiency\n",
+            "   NP ranks x threads  generation s  exchange s  slowest block s  inst-step/s  bytes/gen\n",
         );
         for r in &rows {
             text.push_str(&format!(
-                "{:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>16.4} {:>14.4} {:>11.3}\n",
+                "{:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>16.4} {:>12.3e} {:>10}\n",
                 r.pop,
                 r.ranks,
                 r.threads_per_rank,
                 r.generation_s,
                 r.exchange_s,
                 r.slowest_block_s,
-                r.single_process_generation_s,
-                r.efficiency
+                r.instance_steps_per_s,
+                r.bytes_per_generation
             ));
         }
         crate::app::commands::print_stdout(&text)

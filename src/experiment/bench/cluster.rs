@@ -1,6 +1,8 @@
-//! `detune bench --mpi`: the cluster evaluator's throughput against one process with as many
-//! threads, measured in the same run on the same candidates, and the exchange's own time per
-//! generation apart from evaluation (docs/cluster.md).
+//! `detune bench --mpi`: the cluster evaluator's generation time on the very candidates
+//! `detune bench` times, and the exchange's own time per generation apart from evaluation
+//! (docs/cluster.md). One process with as many threads is measured by `detune bench` itself,
+//! alternating with this (`scripts/mpi-efficiency.sh`): measured here, beside workers that
+//! wait in MPI, it would share its cores with their polling.
 
 use std::time::Instant;
 
@@ -8,7 +10,7 @@ use serde::Serialize;
 
 use super::timing::{row_batch, scenario, stats};
 use crate::eval::cluster::{ClusterEvaluator, Job, Mpi, RankStats};
-use crate::eval::{Backend, Counted, Evaluator};
+use crate::eval::{Backend, Counted};
 use crate::numerics::error::Result;
 
 /// One population measured over the cluster and in one process.
@@ -34,19 +36,12 @@ pub struct ClusterRow {
     pub instance_steps_per_s: f64,
     /// Bytes one generation moves between the ranks.
     pub bytes_per_generation: usize,
-    /// The same batch in one process on ranks × threads threads (the leader alone) [s].
-    pub single_process_generation_s: f64,
-    /// Threads of that process.
-    pub single_process_threads: usize,
-    /// single_process_generation_s / generation_s: 1 when the ranks are as fast as the
-    /// threads of one process.
-    pub efficiency: f64,
     /// Timed generations of each (after one warm-up).
     pub reps: usize,
 }
 
 /// Measures each of `pops` on `backend` over the job's ranks (`threads` per rank; 0: all
-/// cores), `reps` generations after a warm-up, then the same batches in one process.
+/// cores), `reps` generations after a warm-up.
 pub fn run_cluster(
     mpi: &Mpi,
     backend: Backend,
@@ -85,16 +80,6 @@ pub fn run_cluster(
         }
         let rank_backends = snapshot().backends;
         drop(cluster);
-        let single_threads = threads * mpi.size();
-        let mut single: Box<dyn Evaluator> = backend.batch(&sc, single_threads)?;
-        let mut alone = Vec::new();
-        for rep in 0..=reps {
-            let started = Instant::now();
-            Counted::new(single.as_mut()).evaluate(&genomes)?;
-            if rep > 0 {
-                alone.push(started.elapsed().as_secs_f64());
-            }
-        }
         let median = |v: &[f64]| stats(v).0;
         let generation_s = median(&wall);
         let row = ClusterRow {
@@ -108,19 +93,11 @@ pub fn run_cluster(
             slowest_block_s: median(&slowest),
             instance_steps_per_s: (pop * sc.steps()) as f64 / generation_s,
             bytes_per_generation: RankStats::bytes_per_batch(pop, mpi.size()),
-            single_process_generation_s: median(&alone),
-            single_process_threads: single_threads,
-            efficiency: median(&alone) / generation_s,
             reps,
         };
         log(&format!(
-            "NP {pop}: {} ranks x {threads} threads {:.4} s (exchange {:.2e} s), one process x \
-             {single_threads} threads {:.4} s: efficiency {:.3}",
-            row.ranks,
-            row.generation_s,
-            row.exchange_s,
-            row.single_process_generation_s,
-            row.efficiency
+            "NP {pop}: {} ranks x {threads} threads: {:.4} s per generation, exchange {:.2e} s",
+            row.ranks, row.generation_s, row.exchange_s
         ));
         rows.push(row);
     }
