@@ -274,14 +274,30 @@ fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
         assert!(started.elapsed() < Duration::from_secs(120), "no checkpoint came");
         std::thread::sleep(Duration::from_millis(100));
     }
-    let pid = child.id().to_string();
-    Command::new("kill").args(["-INT", &pid]).status().expect("kill");
+    // Slurm delivers SIGTERM to every task itself (`--signal=TERM@120`, `scancel`); mpirun,
+    // when it is signalled, tears the job down on its own terms. So signal the ranks.
+    let ranks = Command::new("pgrep")
+        .args(["-f", &format!("{DETUNE} tune --mpi .*{}", out.display())])
+        .output()
+        .expect("pgrep");
+    let pids: Vec<String> = String::from_utf8_lossy(&ranks.stdout)
+        .split_whitespace()
+        .filter(|pid| *pid != child.id().to_string())
+        .map(str::to_string)
+        .collect();
+    assert_eq!(pids.len(), 2, "the two ranks: {pids:?}");
+    Command::new("kill")
+        .arg("-TERM")
+        .args(&pids)
+        .status()
+        .expect("kill");
     let stopped = Instant::now();
     let done = child.wait_with_output().expect("wait for mpirun");
     let stderr = String::from_utf8_lossy(&done.stderr);
     assert!(stopped.elapsed() < Duration::from_secs(60), "{stderr}");
     assert!(!done.status.success(), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
+    assert!(stderr.contains("SIGTERM"), "{stderr}");
     assert!(stderr.contains("--resume"), "{stderr}");
     let saved: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
