@@ -79,7 +79,13 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             .map_err(|e| Error::Runtime(format!("rank {}: {e}", mpi.rank())));
     }
     let measured = (|| {
-        let cfg = BenchConfig::new(&args.backend, &args.pop, args.duration, args.threads, args.reps)?;
+        let cfg = BenchConfig::new(
+            &args.backend,
+            &args.pop,
+            args.duration,
+            args.threads,
+            args.reps,
+        )?;
         let [backend] = cfg.backends[..] else {
             return Err(Error::field(
                 "--backend",
@@ -89,9 +95,15 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         };
         let duration = cfg.duration_s.unwrap_or(FULL_DURATION_S);
         let reps = cfg.reps.unwrap_or(5);
-        run_cluster(&mpi, backend, cfg.threads, &cfg.pops, duration, reps, &mut |line| {
-            eprintln!("{line}")
-        })
+        run_cluster(
+            &mpi,
+            backend,
+            cfg.threads,
+            &cfg.pops,
+            duration,
+            reps,
+            &mut |line| eprintln!("{line}"),
+        )
     })();
     mpi.release_workers();
     let rows = measured?;

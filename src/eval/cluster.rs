@@ -33,6 +33,11 @@ use crate::scenario::{Scenario, ScenarioSpec};
 /// The rank that runs the optimiser, does every input check and writes the run folder.
 pub const LEADER: usize = 0;
 
+/// The leader as MPI names it.
+fn leader_of(world: &SimpleCommunicator) -> mpi::topology::Process<'_> {
+    world.process_at_rank(0)
+}
+
 /// Bytes of a rank's report to the leader (its status, then a message): enough for a
 /// backend's name or an error message, which are cut at this length.
 const REPORT_BYTES: usize = 1024;
@@ -252,12 +257,16 @@ impl Evaluator for ClusterEvaluator {
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
         let started = Instant::now();
         let rows = out.len();
+        if rows.saturating_mul(RECORD) > Count::MAX as usize {
+            return Err(Error::Invalid(format!(
+                "a batch of {rows} rows is more than one MPI gather holds ({} rows)",
+                Count::MAX as usize / RECORD
+            )));
+        }
         broadcast_header(EVALUATE, rows as u64);
         let mut batch = genomes.to_vec();
         if rows > 0 {
-            SimpleCommunicator::world()
-                .process_at_rank(LEADER as i32)
-                .broadcast_into(&mut batch[..]);
+            leader_of(&SimpleCommunicator::world()).broadcast_into(&mut batch[..]);
         }
         let blocks = blocks(rows, self.ranks);
         let (start, end) = blocks[LEADER];
@@ -355,12 +364,14 @@ fn serve_job(mpi: &Mpi, text: &[u8]) -> Result<u64> {
         if command == STOP {
             break;
         }
+        #[allow(
+            clippy::cast_possible_truncation,
+            reason = "the leader sent a usize of the same width"
+        )]
         let rows = rows as usize;
         let mut batch = vec![0.0; rows * GENES];
         if rows > 0 {
-            SimpleCommunicator::world()
-                .process_at_rank(LEADER as i32)
-                .broadcast_into(&mut batch[..]);
+            leader_of(&SimpleCommunicator::world()).broadcast_into(&mut batch[..]);
         }
         let blocks = blocks(rows, mpi.size);
         let (start, end) = blocks[mpi.rank];
@@ -368,7 +379,9 @@ fn serve_job(mpi: &Mpi, text: &[u8]) -> Result<u64> {
         let mine = match (&mut evaluator, &failure) {
             (Some(e), None) => score_block(e.as_mut(), &batch[start * GENES..end * GENES]),
             (_, failed) => Err(Error::Runtime(
-                failed.as_ref().map_or("no evaluator".into(), |e| e.to_string()),
+                failed
+                    .as_ref()
+                    .map_or("no evaluator".into(), |e| e.to_string()),
             )),
         };
         let block_s = block_started.elapsed().as_secs_f64();
@@ -428,7 +441,7 @@ fn score_block(evaluator: &mut dyn Evaluator, genomes: &[f64]) -> Result<Vec<Cos
 
 fn broadcast_job(job: Option<&[u8]>) {
     let world = SimpleCommunicator::world();
-    let root = world.process_at_rank(LEADER as i32);
+    let root = leader_of(&world);
     let mut len = job.map_or(0u64, |j| j.len() as u64);
     root.broadcast_into(&mut len);
     if let Some(j) = job {
@@ -439,12 +452,16 @@ fn broadcast_job(job: Option<&[u8]>) {
 
 fn receive_job() -> Option<Vec<u8>> {
     let world = SimpleCommunicator::world();
-    let root = world.process_at_rank(LEADER as i32);
+    let root = leader_of(&world);
     let mut len = 0u64;
     root.broadcast_into(&mut len);
     if len == 0 {
         return None;
     }
+    #[allow(
+        clippy::cast_possible_truncation,
+        reason = "the leader sent the length of a buffer it holds"
+    )]
     let mut bytes = vec![0u8; len as usize];
     root.broadcast_into(&mut bytes[..]);
     Some(bytes)
@@ -452,16 +469,12 @@ fn receive_job() -> Option<Vec<u8>> {
 
 fn broadcast_header(command: u64, rows: u64) {
     let mut header = [command, rows];
-    SimpleCommunicator::world()
-        .process_at_rank(LEADER as i32)
-        .broadcast_into(&mut header[..]);
+    leader_of(&SimpleCommunicator::world()).broadcast_into(&mut header[..]);
 }
 
 fn receive_header() -> (u64, u64) {
     let mut header = [STOP, 0];
-    SimpleCommunicator::world()
-        .process_at_rank(LEADER as i32)
-        .broadcast_into(&mut header[..]);
+    leader_of(&SimpleCommunicator::world()).broadcast_into(&mut header[..]);
     (header[0], header[1])
 }
 
@@ -470,7 +483,7 @@ fn receive_header() -> (u64, u64) {
 /// elsewhere.
 fn gather_records(mine: &Result<Vec<CostSummary>>, blocks: &[(usize, usize)]) -> Vec<f64> {
     let world = SimpleCommunicator::world();
-    let root = world.process_at_rank(LEADER as i32);
+    let root = leader_of(&world);
     let rank = usize::try_from(world.rank()).unwrap_or(0);
     let (start, end) = blocks[rank];
     let send: Vec<f64> = match mine {
@@ -481,11 +494,10 @@ fn gather_records(mine: &Result<Vec<CostSummary>>, blocks: &[(usize, usize)]) ->
         root.gather_varcount_into(&send[..]);
         return Vec::new();
     }
-    let counts: Vec<Count> = blocks
-        .iter()
-        .map(|(s, e)| ((e - s) * RECORD) as Count)
-        .collect();
-    let displs: Vec<Count> = blocks.iter().map(|(s, _)| (s * RECORD) as Count).collect();
+    // The leader refused batches whose counts MPI cannot hold (`ClusterEvaluator::evaluate`).
+    let count = |n: usize| Count::try_from(n * RECORD).unwrap_or(Count::MAX);
+    let counts: Vec<Count> = blocks.iter().map(|(s, e)| count(e - s)).collect();
+    let displs: Vec<Count> = blocks.iter().map(|(s, _)| count(*s)).collect();
     let total = blocks.last().map_or(0, |(_, e)| *e) * RECORD;
     let mut all = vec![0.0; total];
     {
@@ -501,7 +513,7 @@ fn gather_reports(
     mine: &std::result::Result<String, String>,
 ) -> Vec<std::result::Result<String, String>> {
     let world = SimpleCommunicator::world();
-    let root = world.process_at_rank(LEADER as i32);
+    let root = leader_of(&world);
     let rank = usize::try_from(world.rank()).unwrap_or(0);
     let mut report = [0u8; REPORT_BYTES];
     let (status, text) = match mine {
@@ -523,7 +535,10 @@ fn gather_reports(
     root.gather_into_root(&report[..], &mut all[..]);
     all.chunks_exact(REPORT_BYTES)
         .map(|r| {
-            let end = r[1..].iter().position(|&b| b == 0).map_or(r.len(), |i| i + 1);
+            let end = r[1..]
+                .iter()
+                .position(|&b| b == 0)
+                .map_or(r.len(), |i| i + 1);
             let text = String::from_utf8_lossy(&r[1..end]).into_owned();
             if r[0] == 0 {
                 Ok(text)
@@ -608,6 +623,10 @@ fn decode(r: &[f64]) -> CostSummary {
         feasible: r[6] == 1.0,
         runaway: r[7] == 1.0,
         violation: r[8],
+        #[allow(
+            clippy::cast_possible_truncation,
+            reason = "a step count, encoded exactly as an f64"
+        )]
         steps_run: r[9] as usize,
         max_rudder_deg: r[10],
         reversals_per_min: r[11],

@@ -545,3 +545,22 @@ fn compare_and_maneuvers_run_from_the_command_line() {
     assert!(zig.join("maneuver.csv").is_file() && zig.join("maneuver.json").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The default build has no MPI: `--mpi` is refused before any work and says how to get it.
+#[test]
+#[cfg(not(feature = "mpi"))]
+fn mpi_without_the_feature_says_how_to_build_it() {
+    let dir = temp_dir("no-mpi");
+    let out = dir.join("run");
+    let out = out.to_str().unwrap();
+    assert_usage_error(
+        &["tune", "--mpi", "--duration", "100", "--out", out],
+        &["--mpi", "--features mpi"],
+    );
+    assert_usage_error(
+        &["bench", "--mpi", "--pop", "64"],
+        &["--mpi", "--features mpi"],
+    );
+    assert!(!dir.join("run").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

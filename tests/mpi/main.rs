@@ -42,17 +42,32 @@ fn mpirun(ranks: &[(usize, &[(&str, &str)])], args: &[String]) -> Output {
         }
         cmd.arg(DETUNE).args(args);
     }
-    cmd.output().expect("mpirun (Open MPI) is installed: .ci/run installs openmpi-bin")
+    cmd.output()
+        .expect("mpirun (Open MPI) is installed: .ci/run installs openmpi-bin")
 }
 
 fn detune(args: &[String]) -> Output {
-    Command::new(DETUNE).args(args).output().expect("run detune")
+    Command::new(DETUNE)
+        .args(args)
+        .output()
+        .expect("run detune")
 }
 
 fn small_tune(extra: &[&str], out: &Path) -> Vec<String> {
     let mut args: Vec<String> = [
-        "tune", "--backend", "cpu", "--threads", "1", "--duration", "200", "--pop", "10",
-        "--generations", "3", "--no-plots", "--out",
+        "tune",
+        "--backend",
+        "cpu",
+        "--threads",
+        "1",
+        "--duration",
+        "200",
+        "--pop",
+        "10",
+        "--generations",
+        "3",
+        "--no-plots",
+        "--out",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -155,7 +170,10 @@ fn a_tune_over_one_two_and_three_ranks_equals_one_process() {
         assert_eq!(per_rank.iter().sum::<u64>(), 40);
         for (rank, n) in per_rank.iter().enumerate() {
             let line = format!("rank {rank}: scored {n} candidates");
-            assert!(stderr.contains(&line), "{ranks} ranks: no `{line}` in {stderr}");
+            assert!(
+                stderr.contains(&line),
+                "{ranks} ranks: no `{line}` in {stderr}"
+            );
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -222,10 +240,7 @@ fn a_rank_that_fails_ends_the_job_with_its_message() {
     let at = args.iter().position(|a| a == "cpu").unwrap();
     args[at] = "gpu".into();
     let started = Instant::now();
-    let run = mpirun(
-        &[(1, &[]), (1, &[("DETUNE_GPU_ADAPTER", "99")])],
-        &args,
-    );
+    let run = mpirun(&[(1, &[]), (1, &[("DETUNE_GPU_ADAPTER", "99")])], &args);
     let took = started.elapsed();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success(), "{stderr}");
@@ -248,7 +263,11 @@ fn bad_input_is_refused_by_rank_zero_before_any_exchange() {
     let run = mpirun(&[(3, &[])], &args);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(2), "{stderr}");
-    assert_eq!(stderr.matches("--pop = 1 is out of range").count(), 1, "{stderr}");
+    assert_eq!(
+        stderr.matches("--pop = 1 is out of range").count(),
+        1,
+        "{stderr}"
+    );
     assert!(!out.exists(), "the refused run left {}", out.display());
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -258,7 +277,11 @@ fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
     let dir = temp_dir("signal");
     let out = dir.join("run");
     let mut args = with_mpi(&small_tune(&[], &out));
-    for (flag, value) in [("--duration", "1500"), ("--pop", "256"), ("--generations", "500")] {
+    for (flag, value) in [
+        ("--duration", "1500"),
+        ("--pop", "256"),
+        ("--generations", "500"),
+    ] {
         let at = args.iter().position(|a| a == flag).unwrap();
         args[at + 1] = value.into();
     }
@@ -271,7 +294,10 @@ fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
     // Wait for the first checkpoint, then interrupt the whole job through mpirun.
     let started = Instant::now();
     while !out.join("checkpoint.json").exists() {
-        assert!(started.elapsed() < Duration::from_secs(120), "no checkpoint came");
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "no checkpoint came"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
     // Slurm delivers SIGTERM to every task itself (`--signal=TERM@120`, `scancel`); mpirun,
@@ -303,10 +329,16 @@ fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
         serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap())
             .unwrap();
     let next = (saved["generation"].as_u64().unwrap() + 1).to_string();
-    let resume: Vec<String> = ["tune", "--resume", out.to_str().unwrap(), "--generations", &next]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let resume: Vec<String> = [
+        "tune",
+        "--resume",
+        out.to_str().unwrap(),
+        "--generations",
+        &next,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     ok(&detune(&resume));
     let _ = std::fs::remove_dir_all(&dir);
 }

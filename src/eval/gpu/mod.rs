@@ -19,7 +19,9 @@ pub mod horizon;
 pub mod kernel;
 pub mod layout;
 
-pub use context::{adapter_list, choose_adapter, GpuContext, GpuDevice, RecordRequest, ADAPTER_ENV};
+pub use context::{
+    adapter_list, choose_adapter, GpuContext, GpuDevice, RecordRequest, ADAPTER_ENV,
+};
 pub use ensemble::GpuEnsemble;
 pub use error::GpuError;
 pub use horizon::GpuHorizonEvaluator;
