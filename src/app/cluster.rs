@@ -49,6 +49,12 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
         for (rank, backend) in backends.iter().enumerate() {
             eprintln!("rank {rank}: {backend}");
         }
+        if backends.iter().any(|b| *b != backends[0]) {
+            eprintln!(
+                "note: the ranks run different backends, adapters or thread counts; f32 results \
+                 may then differ in the last bits between runs with other placements"
+            );
+        }
         cluster_run = Some((stats, dir.to_path_buf()));
         Ok(Box::new(cluster))
     });
@@ -117,11 +123,11 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         crate::app::commands::print_stdout(&format!("{report:#}\n"))
     } else {
         let mut text = String::from(
-            "   NP ranks x threads  generation s  exchange s  slowest block s  inst-step/s  bytes/gen\n",
+            "   NP ranks x threads  generation s  exchange s  slowest block s  inst-step/s  bytes/gen  per rank inst-step/s\n",
         );
         for r in &rows {
             text.push_str(&format!(
-                "{:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>16.4} {:>12.3e} {:>10}\n",
+                "{:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>16.4} {:>12.3e} {:>10}  {}\n",
                 r.pop,
                 r.ranks,
                 r.threads_per_rank,
@@ -129,7 +135,12 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
                 r.exchange_s,
                 r.slowest_block_s,
                 r.instance_steps_per_s,
-                r.bytes_per_generation
+                r.bytes_per_generation,
+                r.rank_instance_steps_per_s
+                    .iter()
+                    .map(|v| format!("{v:.3e}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
             ));
         }
         crate::app::commands::print_stdout(&text)

@@ -199,6 +199,8 @@ pub struct RankStats {
     /// Of that, the slowest rank's block, batch by batch [s]: the rest of `batch_s` is the
     /// broadcast, the gather and the leader's bookkeeping.
     pub slowest_block_s: f64,
+    /// Each rank's own block time summed over the batches [s] (rank order).
+    pub rank_block_s: Vec<f64>,
 }
 
 impl RankStats {
@@ -234,6 +236,7 @@ impl ClusterEvaluator {
         let stats = RankStats {
             backends,
             evaluations: vec![0; mpi.size],
+            rank_block_s: vec![0.0; mpi.size],
             ..RankStats::default()
         };
         Ok(ClusterEvaluator {
@@ -281,12 +284,16 @@ impl Evaluator for ClusterEvaluator {
         if reports.iter().any(|r| r.as_ref().err() == Some(&cancelled)) {
             return Err(Error::Cancelled);
         }
-        let block_times = first_failure(reports)?;
-        let slowest = block_times
-            .iter()
-            .skip(1)
-            .filter_map(|t| t.parse::<f64>().ok())
-            .fold(block_s, f64::max);
+        let reported = first_failure(reports)?;
+        let block_times: Vec<f64> = std::iter::once(block_s)
+            .chain(
+                reported
+                    .iter()
+                    .skip(1)
+                    .map(|t| t.parse::<f64>().unwrap_or(0.0)),
+            )
+            .collect();
+        let slowest = block_times.iter().copied().fold(0.0, f64::max);
         for (slot, record) in out.iter_mut().zip(records.chunks_exact(RECORD)) {
             *slot = decode(record);
         }
@@ -298,6 +305,9 @@ impl Evaluator for ClusterEvaluator {
         stats.batch_s += started.elapsed().as_secs_f64();
         stats.leader_block_s += block_s;
         stats.slowest_block_s += slowest;
+        for (total, t) in stats.rank_block_s.iter_mut().zip(&block_times) {
+            *total += t;
+        }
         Ok(())
     }
 

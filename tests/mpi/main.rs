@@ -342,3 +342,44 @@ fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
     ok(&detune(&resume));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bench_over_two_ranks_reports_the_exchange_and_each_ranks_rate() {
+    let args: Vec<String> = [
+        "bench",
+        "--mpi",
+        "--backend",
+        "cpu-f64",
+        "--threads",
+        "1",
+        "--pop",
+        "16,33",
+        "--duration",
+        "20",
+        "--reps",
+        "2",
+        "--json",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let run = mpirun(&[(2, &[])], &args);
+    ok(&run);
+    let report: Value = serde_json::from_slice(&run.stdout).expect("JSON on stdout");
+    let rows = report["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for (row, pop) in rows.iter().zip([16u64, 33]) {
+        assert_eq!(row["pop"].as_u64(), Some(pop));
+        assert_eq!(row["ranks"].as_u64(), Some(2));
+        let generation = row["generation_s"].as_f64().unwrap();
+        let exchange = row["exchange_s"].as_f64().unwrap();
+        assert!(
+            generation > 0.0 && exchange >= 0.0 && exchange < generation,
+            "{row}"
+        );
+        let rates = row["rank_instance_steps_per_s"].as_array().unwrap();
+        assert_eq!(rates.len(), 2);
+        assert!(rates.iter().all(|r| r.as_f64().unwrap() > 0.0), "{row}");
+        assert_eq!(row["rank_backends"].as_array().unwrap().len(), 2);
+    }
+}

@@ -34,6 +34,8 @@ pub struct ClusterRow {
     pub slowest_block_s: f64,
     /// Instance-steps per second over all ranks (NP × steps / generation).
     pub instance_steps_per_s: f64,
+    /// Each rank's own rate over its blocks (its rows × steps / its block time).
+    pub rank_instance_steps_per_s: Vec<f64>,
     /// Bytes one generation moves between the ranks.
     pub bytes_per_generation: usize,
     /// Timed generations of each (after one warm-up).
@@ -78,8 +80,16 @@ pub fn run_cluster(
                 exchange.push((after.batch_s - before.batch_s) - block);
             }
         }
-        let rank_backends = snapshot().backends;
+        let timed = snapshot();
+        let rank_backends = timed.backends.clone();
         drop(cluster);
+        // The warm-up batch is in the totals too: rates over every batch.
+        let rank_instance_steps_per_s: Vec<f64> = timed
+            .evaluations
+            .iter()
+            .zip(&timed.rank_block_s)
+            .map(|(&rows, &secs)| rows as f64 * sc.steps() as f64 / secs.max(f64::MIN_POSITIVE))
+            .collect();
         let median = |v: &[f64]| stats(v).0;
         let generation_s = median(&wall);
         let row = ClusterRow {
@@ -92,6 +102,7 @@ pub fn run_cluster(
             exchange_s: median(&exchange),
             slowest_block_s: median(&slowest),
             instance_steps_per_s: (pop * sc.steps()) as f64 / generation_s,
+            rank_instance_steps_per_s,
             bytes_per_generation: RankStats::bytes_per_batch(pop, mpi.size()),
             reps,
         };
