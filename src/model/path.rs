@@ -33,7 +33,7 @@ pub enum TurnDirection {
 }
 
 /// A path as users write it (positions in metres, north then east). Read through
-/// [`PathTable`], so an error names the field inside `[path]` rather than the table.
+/// `PathTable`, so an error names the field inside `[path]` rather than the table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(
     tag = "kind",

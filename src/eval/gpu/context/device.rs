@@ -147,7 +147,8 @@ pub(in crate::eval::gpu) fn probe_adapter() -> Option<AdapterSummary> {
 }
 
 impl GpuDevice {
-    /// Opens the adapter [`select_adapter`] picks and a device with the adapter's own limits.
+    /// Opens the adapter `DETUNE_GPU_ADAPTER` (or [`choose_adapter`]) picks, else the preferred
+    /// one, and a device with the adapter's own limits.
     pub fn request() -> Result<GpuDevice, GpuError> {
         Self::request_with_limits(None)
     }
