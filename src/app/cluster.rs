@@ -63,9 +63,16 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
     if let Some((stats, dir)) = cluster_run {
         let stats = stats.lock().map(|s| s.clone()).unwrap_or_default();
         eprintln!("rank 0: scored {} candidates", stats.evaluations[LEADER]);
-        let json = serde_json::to_string_pretty(&stats)
-            .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))?;
-        crate::numerics::fs::write_atomic(&dir.join("cluster.json"), (json + "\n").as_bytes())?;
+        let written = serde_json::to_string_pretty(&stats)
+            .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))
+            .and_then(|json| {
+                crate::numerics::fs::write_atomic(
+                    &dir.join("cluster.json"),
+                    (json + "\n").as_bytes(),
+                )
+            });
+        // The run's own error, if any, is the one to report.
+        return result.and(written);
     }
     result
 }
@@ -75,7 +82,7 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
 pub fn bench(args: &BenchArgs) -> Result<()> {
     use crate::eval::cluster::{serve, Mpi, LEADER};
     use crate::experiment::bench::cluster::run_cluster;
-    use crate::experiment::bench::{BenchConfig, FULL_DURATION_S};
+    use crate::experiment::bench::FULL_DURATION_S;
 
     let mpi = Mpi::init()?;
     if mpi.rank() != LEADER {
@@ -85,13 +92,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             .map_err(|e| Error::Runtime(format!("rank {}: {e}", mpi.rank())));
     }
     let measured = (|| {
-        let cfg = BenchConfig::new(
-            &args.backend,
-            &args.pop,
-            args.duration,
-            args.threads,
-            args.reps,
-        )?;
+        let cfg = crate::app::commands::bench::config(args)?;
         let [backend] = cfg.backends[..] else {
             return Err(Error::field(
                 "--backend",
@@ -112,38 +113,11 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         )
     })();
     mpi.release_workers();
-    let rows = measured?;
-    let report = serde_json::json!({
-        "date": crate::experiment::bench::utc_now(),
-        "commit": crate::experiment::bench::commit(),
-        "device": crate::experiment::bench::device(),
-        "rows": rows,
-    });
+    let report = measured?;
     if args.json {
-        crate::app::commands::print_stdout(&format!("{report:#}\n"))
+        crate::app::commands::print_stdout(&(report.to_json()? + "\n"))
     } else {
-        let mut text = String::from(
-            "   NP ranks x threads  generation s  exchange s  slowest block s  inst-step/s  bytes/gen  per rank inst-step/s\n",
-        );
-        for r in &rows {
-            text.push_str(&format!(
-                "{:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>16.4} {:>12.3e} {:>10}  {}\n",
-                r.pop,
-                r.ranks,
-                r.threads_per_rank,
-                r.generation_s,
-                r.exchange_s,
-                r.slowest_block_s,
-                r.instance_steps_per_s,
-                r.bytes_per_generation,
-                r.rank_instance_steps_per_s
-                    .iter()
-                    .map(|v| format!("{v:.3e}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            ));
-        }
-        crate::app::commands::print_stdout(&text)
+        crate::app::commands::print_stdout(&report.table())
     }
 }
 

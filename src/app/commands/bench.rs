@@ -11,18 +11,22 @@ pub fn bench_command(args: &BenchArgs) -> Result<()> {
     if args.mpi {
         return crate::app::cluster::bench(args);
     }
-    let cfg = BenchConfig::new(
-        &args.backend,
-        &args.pop,
-        args.duration,
-        args.threads,
-        args.reps,
-    )?
-    .with_ensembles(&args.ensemble, args.ensemble_pop)?;
+    let cfg = config(args)?.with_ensembles(&args.ensemble, args.ensemble_pop)?;
     let report = run(&cfg, &mut |line| eprintln!("{line}"))?;
     if args.json {
         print_stdout(&(report.to_json()? + "\n"))
     } else {
         print_stdout(&report.table())
     }
+}
+
+/// The bench's flags checked, without the robust-tuning rows (`bench --mpi` has none).
+pub fn config(args: &BenchArgs) -> Result<BenchConfig> {
+    BenchConfig::new(
+        &args.backend,
+        &args.pop,
+        args.duration,
+        args.threads,
+        args.reps,
+    )
 }

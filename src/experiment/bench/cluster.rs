@@ -42,6 +42,55 @@ pub struct ClusterRow {
     pub reps: usize,
 }
 
+/// What `bench --mpi` prints: when, where, and one row per population.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClusterReport {
+    /// UTC date and time of the run.
+    pub date: String,
+    /// The source commit.
+    pub commit: String,
+    /// The leader's machine.
+    pub device: super::Device,
+    /// The rows.
+    pub rows: Vec<ClusterRow>,
+}
+
+impl ClusterReport {
+    /// Pretty JSON text.
+    pub fn to_json(&self) -> Result<String> {
+        serde_json::to_string_pretty(self)
+            .map_err(|e| crate::numerics::error::Error::Runtime(format!("cannot encode JSON: {e}")))
+    }
+
+    /// The table.
+    pub fn table(&self) -> String {
+        let mut text = String::from(
+            "   NP ranks x threads  generation s  exchange s  slowest block s  inst-step/s  \
+             bytes/gen  per rank inst-step/s\n",
+        );
+        for r in &self.rows {
+            let per_rank: Vec<String> = r
+                .rank_instance_steps_per_s
+                .iter()
+                .map(|v| format!("{v:.3e}"))
+                .collect();
+            text.push_str(&format!(
+                "{:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>16.4} {:>12.3e} {:>10}  {}\n",
+                r.pop,
+                r.ranks,
+                r.threads_per_rank,
+                r.generation_s,
+                r.exchange_s,
+                r.slowest_block_s,
+                r.instance_steps_per_s,
+                r.bytes_per_generation,
+                per_rank.join(" ")
+            ));
+        }
+        text
+    }
+}
+
 /// Measures each of `pops` on `backend` over the job's ranks (`threads` per rank; 0: all
 /// cores), `reps` generations after a warm-up.
 pub fn run_cluster(
@@ -52,7 +101,8 @@ pub fn run_cluster(
     duration_s: f64,
     reps: usize,
     log: &mut dyn FnMut(&str),
-) -> Result<Vec<ClusterRow>> {
+) -> Result<ClusterReport> {
+    let date = super::utc_now();
     let sc = scenario(duration_s)?;
     let threads = if threads == 0 {
         super::device().cores
@@ -112,5 +162,10 @@ pub fn run_cluster(
         ));
         rows.push(row);
     }
-    Ok(rows)
+    Ok(ClusterReport {
+        date,
+        commit: super::commit(),
+        device: super::device(),
+        rows,
+    })
 }
