@@ -93,7 +93,8 @@ def test_f32_backend_agrees_with_f64(short, cpu):
     assert both.any()
     rel = np.abs(f32["J"][both] - f64["J"][both]) / f64["J"][both]
     print(f"cpu-f32 vs cpu-f64 J: largest relative difference {rel.max():.2e}")
-    assert rel.max() < 1e-3
+    # Measured 9.8e-8 on these 8 vectors; single chaotic lanes reach 1e-4 (README).
+    assert rel.max() < 1e-5
 
 
 def test_an_ensemble_gives_member_arrays(short):
