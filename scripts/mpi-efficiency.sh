@@ -1,30 +1,35 @@
 #!/usr/bin/env bash
-# Parallel efficiency of `tune --mpi` on one machine: K ranks of T threads against one process
-# of K*T threads, on the very candidates `detune bench` times, alternating the two R times so
-# that a noisy host's drift falls on both alike. Prints each round and the medians.
+# Parallel efficiency of the cluster on one machine: `bench --mpi` over K ranks of T threads,
+# which times, in the same run and alternating batch by batch, the leader alone with T threads
+# (one rank) and one process with K*T threads (the same cores as threads). Plain rows for each
+# NP, robust rows of NP_ENS candidates x each ensemble size. Prints the table; the JSON report
+# goes to $OUT_JSON when set.
 #
-#   scripts/mpi-efficiency.sh [K=2] [T=1] [NP=1024] [R=5]      (a build with --features mpi)
+#   scripts/mpi-efficiency.sh [K=2] [T=1] [NPs=64,1024,4096] [ENSEMBLES=16,64] [NP_ENS=64] [REPS=5]
+#   (a release build with --features mpi)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ranks=${1:-2} threads=${2:-1} pop=${3:-1024} rounds=${4:-5}
+ranks=${1:-2} threads=${2:-1} pops=${3:-64,1024,4096} ensembles=${4:-16,64} ens_pop=${5:-64} reps=${6:-5}
 bin=${DETUNE_BIN:-target/release/detune}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_btl_vader_single_copy_mechanism=none
-generation() { python3 -c "import json,sys; print([r['generation_s'] for r in json.load(sys.stdin)['rows'] if r['pop']==$pop and r.get('threads', r.get('threads_per_rank'))==$1][0])"; }
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores; $(date -u +%FT%TZ); commit $(git rev-parse --short HEAD)"
-single=() cluster=()
-for r in $(seq "$rounds"); do
-  s=$("$bin" bench --backend cpu-f64 --threads $((ranks * threads)) --pop "$pop" --reps 3 --ensemble none --json 2>/dev/null | generation $((ranks * threads)))
-  c=$(mpirun --oversubscribe --bind-to none -n "$ranks" "$bin" bench --mpi --backend cpu-f64 --threads "$threads" --pop "$pop" --reps 3 --json 2>/dev/null | generation "$threads")
-  single+=("$s") cluster+=("$c")
-  echo "round $r: one process x $((ranks * threads)) threads $s s, $ranks ranks x $threads threads $c s"
-done
-python3 - "${single[*]}" "${cluster[*]}" <<'PY'
-import statistics, sys
-s = [float(x) for x in sys.argv[1].split()]
-c = [float(x) for x in sys.argv[2].split()]
-ratios = [a / b for a, b in zip(s, c)]
-print(f"median generation: one process {statistics.median(s):.4f} s, cluster {statistics.median(c):.4f} s")
-print(f"parallel efficiency (one process / cluster): median {statistics.median(ratios):.3f}, "
-      f"range {min(ratios):.3f} to {max(ratios):.3f}")
+echo "command: mpirun --oversubscribe --bind-to none -n $ranks $bin bench --mpi --backend cpu-f64 --threads $threads --pop $pops --ensemble $ensembles --ensemble-pop $ens_pop --reps $reps"
+json=$(mpirun --oversubscribe --bind-to none -n "$ranks" "$bin" bench --mpi --backend cpu-f64 \
+  --threads "$threads" --pop "$pops" --ensemble "$ensembles" --ensemble-pop "$ens_pop" \
+  --reps "$reps" --json)
+if [ -n "${OUT_JSON:-}" ]; then printf '%s\n' "$json" > "$OUT_JSON"; fi
+python3 - "$json" <<'PY'
+import json, sys
+report = json.loads(sys.argv[1])
+print(f"{'NP':>5} {'seas':>5} {'generation s':>13} {'exchange ms':>12} {'one rank s':>11} "
+      f"{'one process s':>14} {'vs 1 rank':>10} {'vs 1 process':>13}")
+for r in report["rows"]:
+    runs_steps = r["instance_steps_per_s"] * r["generation_s"]
+    one = runs_steps / r["one_rank_instance_steps_per_s"]
+    proc = r["one_process_instance_steps_per_s"]
+    proc_s = f"{runs_steps / proc:.4f}" if proc else "-"
+    vs_proc = f"{r['efficiency_vs_one_process']:.3f}" if proc else "-"
+    print(f"{r['pop']:>5} {r['seas']:>5} {r['generation_s']:>13.4f} {1e3 * r['exchange_s']:>12.3f} "
+          f"{one:>11.4f} {proc_s:>14} {r['efficiency_vs_one_rank']:>10.3f} {vs_proc:>13}")
 PY

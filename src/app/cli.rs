@@ -214,6 +214,10 @@ pub struct TuneArgs {
     /// generation on its own --backend and --threads (needs a build with `--features mpi`).
     #[arg(long)]
     pub mpi: bool,
+    /// How --mpi sizes each rank's block of a generation: `equal`, or `measured` (in
+    /// proportion to each rank's speed so far, for ranks of unequal speed).
+    #[arg(long, default_value = "equal", requires = "mpi")]
+    pub mpi_weights: String,
 }
 
 /// The flags of a robust tune, laid over the file's `[ensemble]` table.
@@ -383,4 +387,7 @@ pub struct BenchArgs {
     /// the candidates `detune bench` times (needs `--features mpi`).
     #[arg(long)]
     pub mpi: bool,
+    /// How --mpi sizes each rank's block: `equal` or `measured` (as `tune --mpi-weights`).
+    #[arg(long, default_value = "equal", requires = "mpi")]
+    pub mpi_weights: String,
 }

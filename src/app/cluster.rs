@@ -13,7 +13,8 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
     use std::sync::{Arc, Mutex};
 
     use crate::app::commands::tune::tune_with;
-    use crate::eval::cluster::{serve, ClusterEvaluator, Job, Mpi, RankStats, LEADER};
+    use crate::eval::cluster::{lead, serve, Job, Mpi, RankStats, LEADER};
+    use crate::eval::shares::Weights;
 
     let mpi = Mpi::init()?;
     #[cfg(feature = "gpu")]
@@ -27,7 +28,7 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
         crate::app::signals::install()?;
         return match serve(&mpi) {
             Ok(Some(scored)) => {
-                eprintln!("rank {}: scored {scored} candidates", mpi.rank());
+                eprintln!("rank {}: scored {scored} runs", mpi.rank());
                 Ok(())
             }
             // The leader refused the inputs and said why; this rank has nothing to add.
@@ -35,53 +36,61 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
             Err(e) => Err(Error::Runtime(format!("rank {}: {e}", mpi.rank()))),
         };
     }
-    let mut cluster_run: Option<(Arc<Mutex<RankStats>>, PathBuf)> = None;
-    let result = tune_with(args, compare, &mut |inputs, dir, local| {
-        let job = Job::new(
-            &inputs.scenario,
-            inputs.ensemble.as_ref(),
-            inputs.backend,
-            inputs.threads,
-        )?;
-        let cluster = ClusterEvaluator::lead(&mpi, &job, local)?;
-        let stats = cluster.stats();
-        let backends = stats.lock().map(|s| s.backends.clone()).unwrap_or_default();
-        for (rank, backend) in backends.iter().enumerate() {
-            eprintln!("rank {rank}: {backend}");
-        }
-        if backends.iter().any(|b| *b != backends[0]) {
-            eprintln!(
-                "note: the ranks run different backends, adapters or thread counts; f32 results \
-                 may then differ in the last bits between runs with other placements"
-            );
-        }
-        cluster_run = Some((stats, dir.to_path_buf()));
-        Ok(Box::new(cluster))
+    // Refused on the leader alone, which then releases the workers.
+    let weights = args.mpi_weights.parse::<Weights>();
+    let mut jobs: Vec<Arc<Mutex<RankStats>>> = Vec::new();
+    let mut run_dir: Option<PathBuf> = None;
+    let result = weights.and_then(|weights| {
+        tune_with(args, compare, &mut |label, inputs, dir, parts| {
+            let job = Job::new(
+                &inputs.scenario,
+                inputs.ensemble.as_ref(),
+                inputs.backend,
+                inputs.threads,
+            )?;
+            let (spread, stats) = lead(&mpi, label, &job, parts, weights)?;
+            let backends = stats.lock().map(|s| s.backends.clone()).unwrap_or_default();
+            if jobs.is_empty() {
+                for (rank, backend) in backends.iter().enumerate() {
+                    eprintln!("rank {rank}: {backend}");
+                }
+                if backends.iter().any(|b| *b != backends[0]) {
+                    eprintln!(
+                        "note: the ranks run different backends, adapters or thread counts; f32 \
+                     results may then differ in the last bits between runs with other placements"
+                    );
+                }
+            }
+            jobs.push(stats);
+            run_dir = Some(dir.to_path_buf());
+            Ok(spread)
+        })
     });
     mpi.release_workers();
     // What each rank did goes beside the run's files even when the run failed part-way.
-    if let Some((stats, dir)) = cluster_run {
-        let stats = stats.lock().map(|s| s.clone()).unwrap_or_default();
-        eprintln!("rank 0: scored {} candidates", stats.evaluations[LEADER]);
-        let written = serde_json::to_string_pretty(&stats)
-            .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))
-            .and_then(|json| {
-                crate::numerics::fs::write_atomic(
-                    &dir.join("cluster.json"),
-                    (json + "\n").as_bytes(),
-                )
-            });
-        // The run's own error, if any, is the one to report.
-        return result.and(written);
-    }
-    result
+    let Some(dir) = run_dir else {
+        return result;
+    };
+    let jobs: Vec<RankStats> = jobs
+        .iter()
+        .map(|s| s.lock().map(|s| s.clone()).unwrap_or_default())
+        .collect();
+    let scored: u64 = jobs.iter().map(|j| j.evaluations[LEADER]).sum();
+    eprintln!("rank 0: scored {scored} runs");
+    let written = serde_json::to_string_pretty(&serde_json::json!({ "jobs": jobs }))
+        .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))
+        .and_then(|json| {
+            crate::numerics::fs::write_atomic(&dir.join("cluster.json"), (json + "\n").as_bytes())
+        });
+    // The run's own error, if any, is the one to report.
+    result.and(written)
 }
 
 /// Runs `bench --mpi` on this rank: the leader measures, the others serve.
 #[cfg(feature = "mpi")]
 pub fn bench(args: &BenchArgs) -> Result<()> {
     use crate::eval::cluster::{serve, Mpi, LEADER};
-    use crate::experiment::bench::cluster::run_cluster;
+    use crate::experiment::bench::cluster::{run_cluster, ClusterBench};
     use crate::experiment::bench::FULL_DURATION_S;
 
     let mpi = Mpi::init()?;
@@ -92,25 +101,31 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             .map_err(|e| Error::Runtime(format!("rank {}: {e}", mpi.rank())));
     }
     let measured = (|| {
-        let cfg = crate::app::commands::bench::config(args)?;
+        let cfg = crate::app::commands::bench::config(args)?
+            .with_ensembles(&args.ensemble, args.ensemble_pop)?;
         let [backend] = cfg.backends[..] else {
             return Err(Error::field(
                 "--backend",
                 &args.backend,
-                "one backend with --mpi (cpu-f64, cpu-f32, cpu-scalar or gpu)",
+                "one backend with --mpi (cpu-f64, cpu-f32 or gpu)",
             ));
         };
-        let duration = cfg.duration_s.unwrap_or(FULL_DURATION_S);
-        let reps = cfg.reps.unwrap_or(5);
-        run_cluster(
-            &mpi,
+        let bench = ClusterBench {
             backend,
-            cfg.threads,
-            &cfg.pops,
-            duration,
-            reps,
-            &mut |line| eprintln!("{line}"),
-        )
+            threads: cfg.threads,
+            weights: args.mpi_weights.parse()?,
+            pops: cfg.pops.clone(),
+            // cpu-scalar has no ensemble path: its robust rows are left out, as `bench` does.
+            ensembles: if backend == crate::eval::Backend::CpuScalar {
+                Vec::new()
+            } else {
+                cfg.ensembles.clone()
+            },
+            ensemble_pop: cfg.ensemble_pop,
+            duration_s: cfg.duration_s.unwrap_or(FULL_DURATION_S),
+            reps: cfg.reps.unwrap_or(5),
+        };
+        run_cluster(&mpi, &bench, &mut |line| eprintln!("{line}"))
     })();
     mpi.release_workers();
     let report = measured?;

@@ -5,19 +5,20 @@ use std::path::Path;
 
 use crate::app::cli::TuneArgs;
 use crate::app::commands::print_stdout;
-use crate::experiment::robust::{compare_out_of_sample, default_members};
+use crate::experiment::robust::{compare_out_of_sample, default_members, Place};
 use crate::experiment::tune::TuneInputs;
 use crate::numerics::error::Result;
 use crate::numerics::fs::write_atomic;
 use crate::report::tune::{robust_json, robust_table};
 
 /// Scores `best_genome` out of sample when the tune was robust (nothing otherwise), into the
-/// run folder `dir`.
+/// run folder `dir`, with each evaluator placed by `place`.
 pub fn out_of_sample_report(
     args: &TuneArgs,
     inputs: &TuneInputs,
     best_genome: &[f64],
     dir: &Path,
+    place: Place<'_>,
 ) -> Result<()> {
     let Some(e) = &inputs.ensemble else {
         return Ok(());
@@ -31,6 +32,7 @@ pub fn out_of_sample_report(
         inputs.backend,
         inputs.threads,
         members,
+        place,
     )?;
     write_atomic(
         &dir.join("robust.json"),

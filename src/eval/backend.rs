@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{
     CpuEnsemble, CpuEvaluator, EnsembleEvaluator, Evaluator, Horizon, HorizonEvaluator,
-    MemberEvaluator,
+    MemberEvaluator, TuneEvaluator,
 };
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::EnsembleSpec;
@@ -111,10 +111,17 @@ impl Backend {
         sc: &Scenario,
         ensemble: Option<&EnsembleSpec>,
         threads: usize,
-    ) -> Result<Box<dyn Evaluator>> {
+    ) -> Result<TuneEvaluator> {
         match ensemble {
-            Some(e) => Ok(Box::new(self.ensemble(sc, e, threads)?)),
-            None => self.batch(sc, threads),
+            Some(e) => {
+                e.aggregate.validate()?;
+                let members = e.draw(sc, e.members, e.seed)?;
+                Ok(TuneEvaluator::Ensemble(
+                    self.members(&members, threads)?,
+                    e.aggregate,
+                ))
+            }
+            None => Ok(TuneEvaluator::Scenario(self.batch(sc, threads)?)),
         }
     }
 

@@ -1,12 +1,16 @@
 //! The cluster backend (feature `mpi`): one batch evaluator over the ranks of an MPI job
 //! (docs/cluster.md).
 //!
-//! Rank 0 runs the optimiser and sees a [`ClusterEvaluator`], an [`Evaluator`] like any other.
-//! Every other rank runs [`serve`]: it receives the job (the validated scenario, ship,
-//! ensemble, backend and threads, as text), builds the same local evaluator rank 0 has, and
-//! then scores its contiguous block of every batch rank 0 broadcasts. The results come back
-//! to rank 0 in row order, bit for bit what the local evaluator returns, so a tune over K ranks
-//! equals the same tune in one process: a row's result depends on its own genes alone.
+//! Rank 0 runs the optimiser and sees, through [`lead`], an evaluator like any other. Every
+//! other rank runs [`serve`]: it receives each job (the validated scenario, ship, ensemble,
+//! backend and threads, as text), builds the same local evaluator rank 0 has, and then scores
+//! its contiguous block of every batch rank 0 broadcasts: a block of rows for a plain tune, a
+//! block of the member-major (member, row) runs for a robust one, so NP 64 over 1 024 seas
+//! spreads over more ranks than NP. The blocks are equal, or follow each rank's measured speed
+//! ([`Weights`]); the leader sends them with each batch. The results come back to rank 0 in run
+//! order, bit for bit what the local evaluator returns, and rank 0 combines an ensemble's
+//! members as one process does, so a tune over K ranks equals the same tune in one process: a
+//! run's result depends on its own genes and sea alone.
 //!
 //! Every exchange is a collective that every rank enters whatever happened to it: a rank whose
 //! evaluator failed still answers, with its error in place of results, so an error on any rank
@@ -14,9 +18,10 @@
 //! the thread that started MPI calls it (thread level Funneled); this module holds no
 //! communicator, it asks for the world communicator at each exchange.
 
+use std::ops::Range;
 use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use mpi::datatype::PartitionMut;
 use mpi::topology::SimpleCommunicator;
@@ -24,7 +29,8 @@ use mpi::traits::{Communicator, Root};
 use mpi::{Count, Threading};
 use serde::{Deserialize, Serialize};
 
-use super::{Backend, Evaluator, GENES};
+use super::shares::{Speeds, Weights};
+use super::{Backend, Evaluator, MemberEvaluator, TuneEvaluator, GENES};
 use crate::model::cost::{CostSummary, CostTerms};
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::EnsembleSpec;
@@ -62,6 +68,7 @@ pub struct Mpi {
     rank: usize,
     size: usize,
     local_rank: usize,
+    local_size: usize,
 }
 
 impl Mpi {
@@ -79,7 +86,9 @@ impl Mpi {
         let rank = usize::try_from(world.rank()).unwrap_or(0);
         let size = usize::try_from(world.size()).unwrap_or(1);
         // The ranks that share this node's memory, in world order: one GPU each.
-        let local_rank = usize::try_from(world.split_shared(world.rank()).rank()).unwrap_or(0);
+        let node = world.split_shared(world.rank());
+        let local_rank = usize::try_from(node.rank()).unwrap_or(0);
+        let local_size = usize::try_from(node.size()).unwrap_or(1);
         // A panic on one rank would leave the others waiting in a collective for ever.
         let default_hook = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
@@ -91,6 +100,7 @@ impl Mpi {
             rank,
             size,
             local_rank,
+            local_size,
         })
     }
 
@@ -109,6 +119,11 @@ impl Mpi {
         self.local_rank
     }
 
+    /// Ranks on this process's node.
+    pub fn local_size(&self) -> usize {
+        self.local_size
+    }
+
     /// Ends the leader's part: tells the workers that the job in progress is over, if any,
     /// and that no other job follows (also when the leader failed before it could lead).
     /// Called once on the leader whatever the command returned.
@@ -119,7 +134,7 @@ impl Mpi {
         match LEADER_STATE.swap(RELEASED, Ordering::SeqCst) {
             IDLE => broadcast_job(None),
             LED => {
-                broadcast_header(STOP, 0);
+                broadcast_header(&stop_header());
                 broadcast_job(None);
             }
             _ => {}
@@ -162,8 +177,8 @@ impl Job {
         })
     }
 
-    /// The local evaluator this job calls for.
-    pub fn evaluator(&self) -> Result<Box<dyn Evaluator>> {
+    /// The local evaluator this job calls for, before its members are combined.
+    pub fn evaluator(&self) -> Result<TuneEvaluator> {
         let origin = std::path::Path::new("<the leader's scenario>");
         let spec = ScenarioSpec::from_toml(&self.scenario, origin)?;
         let ship = toml::from_str(&self.ship).map_err(|e| Error::Parse {
@@ -175,21 +190,67 @@ impl Job {
     }
 }
 
-/// The leader's evaluator: each batch split into contiguous blocks, one per rank, its own
-/// block scored by `local`.
-pub struct ClusterEvaluator {
-    local: Box<dyn Evaluator>,
-    ranks: usize,
-    stats: Arc<Mutex<RankStats>>,
+/// A rank's own evaluator of a job: a plain tune's batch evaluator, scoring rows, or a robust
+/// tune's members, scoring (member, row) runs.
+enum Share {
+    Rows(Box<dyn Evaluator>),
+    Runs(Box<dyn MemberEvaluator>),
 }
 
-/// What each rank did, in rank order, as the leader keeps count.
+impl Share {
+    fn describe(&self) -> String {
+        match self {
+            Share::Rows(e) => e.describe(),
+            Share::Runs(m) => m.describe(),
+        }
+    }
+
+    /// Runs of one row of the batch: 1, or the ensemble's members.
+    fn runs_per_row(&self) -> usize {
+        match self {
+            Share::Rows(_) => 1,
+            Share::Runs(m) => m.members(),
+        }
+    }
+
+    /// Scores the runs `span` of `genomes` (member-major for an ensemble).
+    fn score(&mut self, genomes: &[f64], span: Range<usize>) -> Result<Vec<CostSummary>> {
+        match self {
+            Share::Rows(e) => {
+                let mut counted = super::Counted::new(e.as_mut());
+                counted.evaluate(&genomes[span.start * GENES..span.end * GENES])
+            }
+            Share::Runs(m) => {
+                let results = m.evaluate_span(genomes, span)?;
+                super::check_results(&m.describe(), &results)?;
+                Ok(results)
+            }
+        }
+    }
+}
+
+impl From<TuneEvaluator> for Share {
+    fn from(parts: TuneEvaluator) -> Share {
+        match parts {
+            TuneEvaluator::Scenario(e) => Share::Rows(e),
+            TuneEvaluator::Ensemble(m, _) => Share::Runs(m),
+        }
+    }
+}
+
+/// What each rank did in one job, in rank order, as the leader keeps count.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct RankStats {
+    /// The step of the command this job scored (`tune`, `single-scenario tune`, ...).
+    pub job: String,
+    /// How the blocks were sized (`--mpi-weights`).
+    pub weights: Weights,
     /// Each rank's backend as it describes itself.
     pub backends: Vec<String>,
-    /// Candidates each rank scored.
+    /// Runs each rank scored: candidates, or (member, candidate) pairs of an ensemble.
     pub evaluations: Vec<u64>,
+    /// Runs of one candidate (the ensemble's members, or 1).
+    pub runs_per_candidate: usize,
     /// Batches scored (one per generation of a tune).
     pub batches: u64,
     /// Wall time of the batches on the leader, exchanges included [s].
@@ -204,77 +265,115 @@ pub struct RankStats {
 }
 
 impl RankStats {
-    /// Bytes one batch of `rows` moves: the header and the genomes to every other rank, the
-    /// results and the reports back.
-    pub fn bytes_per_batch(rows: usize, ranks: usize) -> usize {
+    /// Bytes one batch of `rows` candidates of `runs_per_candidate` runs each moves: the
+    /// header and the genomes to every other rank, the results and the reports back.
+    pub fn bytes_per_batch(rows: usize, runs_per_candidate: usize, ranks: usize) -> usize {
         let others = ranks.saturating_sub(1);
-        others * (16 + rows * GENES * 8) + rows * RECORD * 8 + ranks * REPORT_BYTES
+        others * (header_len(ranks) * 8 + rows * GENES * 8)
+            + rows * runs_per_candidate * RECORD * 8
+            + ranks * REPORT_BYTES
     }
 }
 
-impl ClusterEvaluator {
-    /// Sends `job` to the workers, waits until each has built its evaluator, and returns the
-    /// leader's; any rank's failure to build one ends the job with its message. Call it after
-    /// every input check and the run folder's lock, so workers never start on a job the leader
-    /// then refuses.
-    pub fn lead(mpi: &Mpi, job: &Job, local: Box<dyn Evaluator>) -> Result<ClusterEvaluator> {
-        if mpi.rank != LEADER {
-            return Err(Error::Runtime(format!(
-                "rank {} cannot lead: rank {LEADER} runs the optimiser",
-                mpi.rank
-            )));
-        }
-        if LEADER_STATE.load(Ordering::SeqCst) != IDLE {
-            return Err(Error::Runtime("this MPI job was led already".into()));
-        }
-        let text = serde_json::to_string(job)
-            .map_err(|e| Error::Runtime(format!("cannot encode the job: {e}")))?;
-        broadcast_job(Some(text.as_bytes()));
-        LEADER_STATE.store(LED, Ordering::SeqCst);
-        let reports = gather_reports(&Ok(local.describe()));
-        let backends = first_failure(reports)?;
-        let stats = RankStats {
-            backends,
-            evaluations: vec![0; mpi.size],
-            rank_block_s: vec![0.0; mpi.size],
-            ..RankStats::default()
-        };
-        Ok(ClusterEvaluator {
-            local,
-            ranks: mpi.size,
-            stats: Arc::new(Mutex::new(stats)),
-        })
-    }
-
-    /// The counts so far, shared: they go on updating while the evaluator runs.
-    pub fn stats(&self) -> Arc<Mutex<RankStats>> {
-        Arc::clone(&self.stats)
-    }
+/// The leader's side of one job: each batch's runs split into contiguous blocks, one per rank,
+/// its own block scored by `local`.
+struct Exchange {
+    local: Share,
+    ranks: usize,
+    weights: Weights,
+    speeds: Speeds,
+    stats: Arc<Mutex<RankStats>>,
 }
 
-impl Evaluator for ClusterEvaluator {
+/// Sends `job` to the workers, waits until each has built its evaluator, and returns the
+/// leader's `parts` spread over the ranks (split by rows, or by (member, row) runs for an
+/// ensemble, combined here as in one process) with the job's counts, which go on updating
+/// while it runs. Any rank's failure to build its evaluator ends the job with its message.
+/// Call it after every input check and the run folder's lock, so workers never start on a job
+/// the leader then refuses; the job ends when the returned evaluator is dropped.
+pub fn lead(
+    mpi: &Mpi,
+    label: &str,
+    job: &Job,
+    parts: TuneEvaluator,
+    weights: Weights,
+) -> Result<(TuneEvaluator, Arc<Mutex<RankStats>>)> {
+    if mpi.rank != LEADER {
+        return Err(Error::Runtime(format!(
+            "rank {} cannot lead: rank {LEADER} runs the optimiser",
+            mpi.rank
+        )));
+    }
+    if LEADER_STATE.load(Ordering::SeqCst) != IDLE {
+        return Err(Error::Runtime(
+            "this MPI job is in the middle of another".into(),
+        ));
+    }
+    let aggregate = match &parts {
+        TuneEvaluator::Ensemble(_, a) => Some(*a),
+        TuneEvaluator::Scenario(_) => None,
+    };
+    let local = Share::from(parts);
+    let text = serde_json::to_string(job)
+        .map_err(|e| Error::Runtime(format!("cannot encode the job: {e}")))?;
+    broadcast_job(Some(text.as_bytes()));
+    LEADER_STATE.store(LED, Ordering::SeqCst);
+    let reports = gather_reports(&Ok(local.describe()));
+    let backends = match first_failure(reports) {
+        Ok(b) => b,
+        Err(e) => {
+            end_job();
+            return Err(e);
+        }
+    };
+    let stats = Arc::new(Mutex::new(RankStats {
+        job: label.to_string(),
+        weights,
+        backends,
+        evaluations: vec![0; mpi.size],
+        runs_per_candidate: local.runs_per_row(),
+        rank_block_s: vec![0.0; mpi.size],
+        ..RankStats::default()
+    }));
+    let exchange = Exchange {
+        local,
+        ranks: mpi.size,
+        weights,
+        speeds: Speeds::new(mpi.size),
+        stats: Arc::clone(&stats),
+    };
+    let spread = match aggregate {
+        None => TuneEvaluator::Scenario(Box::new(ClusterEvaluator { exchange })),
+        Some(a) => TuneEvaluator::Ensemble(Box::new(ClusterMembers { exchange }), a),
+    };
+    Ok((spread, stats))
+}
+
+impl Exchange {
     fn describe(&self) -> String {
         format!("{} on {} MPI ranks", self.local.describe(), self.ranks)
     }
 
-    fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
+    /// Every run of `genomes`, scored over the ranks, in run order.
+    fn run(&mut self, genomes: &[f64]) -> Result<Vec<CostSummary>> {
         let started = Instant::now();
-        let rows = out.len();
-        if rows.saturating_mul(RECORD) > Count::MAX as usize {
+        let rows = genomes.len() / GENES;
+        let runs = rows.saturating_mul(self.local.runs_per_row());
+        if runs.saturating_mul(RECORD) > Count::MAX as usize {
             return Err(Error::Invalid(format!(
-                "a batch of {rows} rows is more than one MPI gather holds ({} rows)",
+                "a batch of {runs} runs is more than one MPI gather holds ({} runs)",
                 Count::MAX as usize / RECORD
             )));
         }
-        broadcast_header(EVALUATE, rows as u64);
+        let blocks = self.speeds.blocks(self.weights, runs);
+        broadcast_header(&header(EVALUATE, rows, &blocks));
         let mut batch = genomes.to_vec();
         if rows > 0 {
             leader_of(&SimpleCommunicator::world()).broadcast_into(&mut batch[..]);
         }
-        let blocks = blocks(rows, self.ranks);
         let (start, end) = blocks[LEADER];
         let block_started = Instant::now();
-        let mine = score_block(self.local.as_mut(), &batch[start * GENES..end * GENES]);
+        let mine = self.local.score(&batch, start..end);
         let block_s = block_started.elapsed().as_secs_f64();
         let records = gather_records(&mine, &blocks);
         let reports = gather_reports(&status(&mine));
@@ -293,10 +392,8 @@ impl Evaluator for ClusterEvaluator {
                     .map(|t| t.parse::<f64>().unwrap_or(0.0)),
             )
             .collect();
-        let slowest = block_times.iter().copied().fold(0.0, f64::max);
-        for (slot, record) in out.iter_mut().zip(records.chunks_exact(RECORD)) {
-            *slot = decode(record);
-        }
+        self.speeds.record(&blocks, &block_times);
+        let results: Vec<CostSummary> = records.chunks_exact(RECORD).map(decode).collect();
         let mut stats = self.stats.lock().unwrap_or_else(|p| p.into_inner());
         for (count, (start, end)) in stats.evaluations.iter_mut().zip(&blocks) {
             *count += (end - start) as u64;
@@ -304,36 +401,92 @@ impl Evaluator for ClusterEvaluator {
         stats.batches += 1;
         stats.batch_s += started.elapsed().as_secs_f64();
         stats.leader_block_s += block_s;
-        stats.slowest_block_s += slowest;
+        stats.slowest_block_s += block_times.iter().copied().fold(0.0, f64::max);
         for (total, t) in stats.rank_block_s.iter_mut().zip(&block_times) {
             *total += t;
         }
+        Ok(results)
+    }
+}
+
+impl Drop for Exchange {
+    /// Ends this job; the workers then wait for the next one (or for
+    /// [`Mpi::release_workers`]).
+    fn drop(&mut self) {
+        end_job();
+    }
+}
+
+/// Tells the workers the job in progress is over, if one is.
+fn end_job() {
+    if LEADER_STATE
+        .compare_exchange(LED, IDLE, Ordering::SeqCst, Ordering::SeqCst)
+        .is_ok()
+    {
+        broadcast_header(&stop_header());
+    }
+}
+
+/// A plain tune's evaluator on the leader: rows split over the ranks.
+struct ClusterEvaluator {
+    exchange: Exchange,
+}
+
+impl Evaluator for ClusterEvaluator {
+    fn describe(&self) -> String {
+        self.exchange.describe()
+    }
+
+    fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
+        out.copy_from_slice(&self.exchange.run(genomes)?);
         Ok(())
     }
 
     fn device_counters(&self) -> Option<super::DeviceCounters> {
-        self.local.device_counters()
+        match &self.exchange.local {
+            Share::Rows(e) => e.device_counters(),
+            Share::Runs(m) => m.device_counters(),
+        }
     }
 }
 
-impl Drop for ClusterEvaluator {
-    /// Ends this job; the workers then wait for the next one (or for
-    /// [`Mpi::release_workers`]).
-    fn drop(&mut self) {
-        if LEADER_STATE
-            .compare_exchange(LED, IDLE, Ordering::SeqCst, Ordering::SeqCst)
-            .is_ok()
-        {
-            broadcast_header(STOP, 0);
+/// A robust tune's members on the leader: (member, row) runs split over the ranks, returned
+/// per member for the leader's [`super::EnsembleEvaluator`] to combine.
+struct ClusterMembers {
+    exchange: Exchange,
+}
+
+impl MemberEvaluator for ClusterMembers {
+    fn describe(&self) -> String {
+        self.exchange.describe()
+    }
+
+    fn members(&self) -> usize {
+        self.exchange.local.runs_per_row()
+    }
+
+    fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>> {
+        let rows = genomes.len() / GENES;
+        let runs = self.exchange.run(genomes)?;
+        if rows == 0 {
+            return Ok(vec![Vec::new(); self.members()]);
+        }
+        Ok(runs.chunks(rows).map(<[CostSummary]>::to_vec).collect())
+    }
+
+    fn device_counters(&self) -> Option<super::DeviceCounters> {
+        match &self.exchange.local {
+            Share::Rows(e) => e.device_counters(),
+            Share::Runs(m) => m.device_counters(),
         }
     }
 }
 
 /// A worker's life: for each job the leader sends, build its evaluator and score this rank's
 /// block of every batch until the leader stops it; end when the leader says no job follows.
-/// Returns the candidates it scored, or `None` when the leader had no job for it (it failed
-/// its own checks and says why). A failure here has been reported to the leader already, which
-/// ends the job; the worker returns it to print it under its rank.
+/// Returns the runs it scored, or `None` when the leader had no job for it (it failed its own
+/// checks and says why). A failure here has been reported to the leader already, which ends
+/// the job; the worker returns it to print it under its rank.
 pub fn serve(mpi: &Mpi) -> Result<Option<u64>> {
     let mut scored: Option<u64> = None;
     let mut failure = None;
@@ -357,7 +510,8 @@ pub fn serve(mpi: &Mpi) -> Result<Option<u64>> {
 fn serve_job(mpi: &Mpi, text: &[u8]) -> Result<u64> {
     let built = serde_json::from_slice::<Job>(text)
         .map_err(|e| Error::Runtime(format!("cannot read the leader's job: {e}")))
-        .and_then(|job| job.evaluator());
+        .and_then(|job| job.evaluator())
+        .map(Share::from);
     gather_reports(&match &built {
         Ok(e) => Ok(e.describe()),
         Err(e) => Err(e.to_string()),
@@ -370,24 +524,18 @@ fn serve_job(mpi: &Mpi, text: &[u8]) -> Result<u64> {
     };
     let mut scored = 0u64;
     loop {
-        let (command, rows) = receive_header();
-        if command == STOP {
+        let header = receive_header(mpi.size);
+        let Some((rows, blocks)) = read_header(&header) else {
             break;
-        }
-        #[allow(
-            clippy::cast_possible_truncation,
-            reason = "the leader sent a usize of the same width"
-        )]
-        let rows = rows as usize;
+        };
         let mut batch = vec![0.0; rows * GENES];
         if rows > 0 {
             leader_of(&SimpleCommunicator::world()).broadcast_into(&mut batch[..]);
         }
-        let blocks = blocks(rows, mpi.size);
         let (start, end) = blocks[mpi.rank];
         let block_started = Instant::now();
         let mine = match (&mut evaluator, &failure) {
-            (Some(e), None) => score_block(e.as_mut(), &batch[start * GENES..end * GENES]),
+            (Some(e), None) => e.score(&batch, start..end),
             (_, failed) => Err(Error::Runtime(
                 failed
                     .as_ref()
@@ -428,32 +576,11 @@ pub fn assign_local_adapter(mpi: &Mpi) -> Option<usize> {
     Some(index)
 }
 
-/// The contiguous block `[start, end)` of each rank: equal blocks, the first `rows % ranks`
-/// one row longer.
-pub fn blocks(rows: usize, ranks: usize) -> Vec<(usize, usize)> {
-    let ranks = ranks.max(1);
-    let (base, extra) = (rows / ranks, rows % ranks);
-    let mut start = 0;
-    (0..ranks)
-        .map(|r| {
-            let len = base + usize::from(r < extra);
-            let block = (start, start + len);
-            start += len;
-            block
-        })
-        .collect()
-}
-
-fn score_block(evaluator: &mut dyn Evaluator, genomes: &[f64]) -> Result<Vec<CostSummary>> {
-    let mut counted = super::Counted::new(evaluator);
-    counted.evaluate(genomes)
-}
-
 fn broadcast_job(job: Option<&[u8]>) {
     let world = SimpleCommunicator::world();
     let root = leader_of(&world);
-    let mut len = job.map_or(0u64, |j| j.len() as u64);
-    root.broadcast_into(&mut len);
+    let mut len = [job.map_or(0u64, |j| j.len() as u64)];
+    broadcast_idle(&mut len[..]);
     if let Some(j) = job {
         let mut bytes = j.to_vec();
         root.broadcast_into(&mut bytes[..]);
@@ -463,8 +590,9 @@ fn broadcast_job(job: Option<&[u8]>) {
 fn receive_job() -> Option<Vec<u8>> {
     let world = SimpleCommunicator::world();
     let root = leader_of(&world);
-    let mut len = 0u64;
-    root.broadcast_into(&mut len);
+    let mut len = [0u64];
+    broadcast_idle(&mut len[..]);
+    let [len] = len;
     if len == 0 {
         return None;
     }
@@ -477,15 +605,77 @@ fn receive_job() -> Option<Vec<u8>> {
     Some(bytes)
 }
 
-fn broadcast_header(command: u64, rows: u64) {
-    let mut header = [command, rows];
-    leader_of(&SimpleCommunicator::world()).broadcast_into(&mut header[..]);
+/// Header words before a batch: the command, the rows, and each rank's block of runs as
+/// `ranks + 1` boundaries.
+fn header_len(ranks: usize) -> usize {
+    ranks + 3
 }
 
-fn receive_header() -> (u64, u64) {
-    let mut header = [STOP, 0];
-    leader_of(&SimpleCommunicator::world()).broadcast_into(&mut header[..]);
-    (header[0], header[1])
+fn header(command: u64, rows: usize, blocks: &[(usize, usize)]) -> Vec<u64> {
+    let mut h = vec![command, rows as u64, 0];
+    h.extend(blocks.iter().map(|&(_, end)| end as u64));
+    h
+}
+
+fn stop_header() -> Vec<u64> {
+    let ranks = usize::try_from(SimpleCommunicator::world().size()).unwrap_or(1);
+    let mut h = vec![0; header_len(ranks)];
+    h[0] = STOP;
+    h
+}
+
+/// The rows and blocks of a header, or `None` for the job's stop.
+fn read_header(h: &[u64]) -> Option<(usize, Vec<(usize, usize)>)> {
+    if h[0] == STOP {
+        return None;
+    }
+    #[allow(
+        clippy::cast_possible_truncation,
+        reason = "the leader sent usizes of the same width"
+    )]
+    let words: Vec<usize> = h[1..].iter().map(|&w| w as usize).collect();
+    let blocks = words[1..].windows(2).map(|w| (w[0], w[1])).collect();
+    Some((words[0], blocks))
+}
+
+fn broadcast_header(header: &[u64]) {
+    let mut h = header.to_vec();
+    broadcast_idle(&mut h[..]);
+}
+
+fn receive_header(ranks: usize) -> Vec<u64> {
+    let mut h = vec![0u64; header_len(ranks)];
+    broadcast_idle(&mut h[..]);
+    h
+}
+
+/// A broadcast from the leader that workers may wait in for long (between batches, while the
+/// leader runs the optimiser, writes figures or prepares the next job): non-blocking on every
+/// rank, and a worker naps between tests instead of spinning, so the cores it shares with the
+/// leader's threads stay theirs. Every rank calls it for the same broadcasts (a non-blocking
+/// collective matches only non-blocking calls).
+fn broadcast_idle<T: mpi::datatype::Equivalence>(buffer: &mut [T]) {
+    let world = SimpleCommunicator::world();
+    let root = leader_of(&world);
+    let leads = usize::try_from(world.rank()) == Ok(LEADER);
+    mpi::request::scope(|scope| {
+        let mut request = root.immediate_broadcast_into(scope, buffer);
+        if leads {
+            request.wait();
+            return;
+        }
+        let mut nap = Duration::from_micros(20);
+        loop {
+            match request.test() {
+                Ok(_) => return,
+                Err(pending) => {
+                    request = pending;
+                    std::thread::sleep(nap);
+                    nap = (nap * 2).min(Duration::from_millis(1));
+                }
+            }
+        }
+    });
 }
 
 /// Gathers every rank's block of results to the leader in row order (a failed rank sends

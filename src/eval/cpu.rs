@@ -217,4 +217,30 @@ impl<T: CpuPrecision> MemberEvaluator for CpuEnsemble<T> {
         })?;
         Ok(out)
     }
+
+    fn evaluate_span(
+        &mut self,
+        genomes: &[f64],
+        span: std::ops::Range<usize>,
+    ) -> Result<Vec<CostSummary>> {
+        let rows = genomes.len() / GENES;
+        let pieces = super::member_pieces(rows, self.models.len(), &span)?;
+        let mut out = vec![CostSummary::default(); span.len()];
+        let mut slots = Vec::with_capacity(pieces.len());
+        let mut rest = &mut out[..];
+        for &(_, start, end) in &pieces {
+            let (piece, tail) = rest.split_at_mut(end - start);
+            slots.push(piece);
+            rest = tail;
+        }
+        let models = &self.models;
+        self.pool.install(|| {
+            pieces.par_iter().zip(slots.into_par_iter()).try_for_each(
+                |(&(member, start, end), slots)| {
+                    models[member].evaluate(&genomes[start * GENES..end * GENES], slots)
+                },
+            )
+        })?;
+        Ok(out)
+    }
 }

@@ -9,6 +9,15 @@ use crate::scenario::ensemble::Aggregate;
 
 use super::{Evaluator, MemberEvaluator, GENES};
 
+/// How an ensemble's aggregate over `members` describes itself (in reports and checkpoints).
+pub fn describe(members: &dyn MemberEvaluator) -> String {
+    format!(
+        "ensemble of {} on {}",
+        members.members(),
+        members.describe()
+    )
+}
+
 /// Scores each genome over every member of an ensemble, then aggregates: the [`Evaluator`] the
 /// optimiser sees for a robust tune.
 pub struct EnsembleEvaluator {
@@ -58,11 +67,7 @@ impl EnsembleEvaluator {
 
 impl Evaluator for EnsembleEvaluator {
     fn describe(&self) -> String {
-        format!(
-            "ensemble of {} on {}",
-            self.members.members(),
-            self.members.describe()
-        )
+        describe(self.members.as_ref())
     }
 
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {

@@ -14,6 +14,7 @@ pub mod ensemble;
 pub mod gpu;
 pub mod horizon;
 pub mod lanes;
+pub mod shares;
 
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
@@ -73,9 +74,84 @@ pub trait MemberEvaluator: Send {
     /// member: `[member][row]`.
     fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>>;
 
+    /// Scores the runs `span` of the member-major (member, row) space of `genomes` (run
+    /// `member · rows + row`), one summary per run in span order, each bit for bit that run's
+    /// result in [`MemberEvaluator::evaluate_members`]: a cluster rank's share of a robust
+    /// batch. This fallback scores every member and keeps the span; the backends score the
+    /// span alone.
+    fn evaluate_span(
+        &mut self,
+        genomes: &[f64],
+        span: std::ops::Range<usize>,
+    ) -> Result<Vec<CostSummary>> {
+        let rows = genomes.len() / GENES;
+        member_pieces(rows, self.members(), &span)?;
+        let all = self.evaluate_members(genomes)?;
+        Ok(all.concat()[span].to_vec())
+    }
+
     /// As [`Evaluator::device_counters`].
     fn device_counters(&self) -> Option<DeviceCounters> {
         None
+    }
+}
+
+/// The pieces of the runs `span` of a member-major (member, row) space of `members` × `rows`:
+/// `(member, first row, end row)` in span order, so a backend can score each piece as a
+/// contiguous block of one member's rows. Refuses a span beyond the space.
+pub fn member_pieces(
+    rows: usize,
+    members: usize,
+    span: &std::ops::Range<usize>,
+) -> Result<Vec<(usize, usize, usize)>> {
+    let runs = rows.saturating_mul(members);
+    if span.start > span.end || span.end > runs {
+        return Err(Error::Invalid(format!(
+            "runs {}..{} are outside the {members} members x {rows} rows of the batch",
+            span.start, span.end
+        )));
+    }
+    let mut pieces = Vec::new();
+    let mut run = span.start;
+    while run < span.end {
+        let (member, row) = (run / rows, run % rows);
+        let end = (span.end - member * rows).min(rows);
+        pieces.push((member, row, end));
+        run += end - row;
+    }
+    Ok(pieces)
+}
+
+/// A tune's evaluator before its results are combined: the scenario's own batch evaluator, or
+/// the members of an ensemble and the rule that aggregates them. A cluster splits the first by
+/// rows and the second by (member, row) runs, then combines on the leader as one process does.
+pub enum TuneEvaluator {
+    /// Candidates over the scenario alone.
+    Scenario(Box<dyn Evaluator>),
+    /// Candidates over every member of an ensemble, aggregated on the host.
+    Ensemble(
+        Box<dyn MemberEvaluator>,
+        crate::scenario::ensemble::Aggregate,
+    ),
+}
+
+impl TuneEvaluator {
+    /// The description of the evaluator [`TuneEvaluator::into_evaluator`] makes.
+    pub fn describe(&self) -> String {
+        match self {
+            TuneEvaluator::Scenario(e) => e.describe(),
+            TuneEvaluator::Ensemble(m, _) => ensemble::describe(m.as_ref()),
+        }
+    }
+
+    /// The evaluator the optimiser sees.
+    pub fn into_evaluator(self) -> Result<Box<dyn Evaluator>> {
+        match self {
+            TuneEvaluator::Scenario(e) => Ok(e),
+            TuneEvaluator::Ensemble(m, aggregate) => {
+                Ok(Box::new(EnsembleEvaluator::new(m, aggregate)?))
+            }
+        }
     }
 }
 

@@ -6,13 +6,13 @@
 use serde::Serialize;
 
 use crate::de::DeSettings;
-use crate::eval::{Backend, CpuEnsemble, MemberEvaluator};
+use crate::eval::{Backend, TuneEvaluator};
 use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::{EnsembleSpec, Spread};
 use crate::scenario::Scenario;
 
-use super::tune::gains_of;
+use super::tune::{gains_of, TuneInputs};
 
 /// How one gain vector fares over the out-of-sample ensemble.
 #[derive(Debug, Clone, Serialize)]
@@ -53,8 +53,28 @@ pub fn default_members(tuning: &EnsembleSpec) -> usize {
     (4 * tuning.members).max(32)
 }
 
+/// Where an experiment's evaluators run: `place(job, inputs, parts)` returns the evaluator to
+/// score `inputs` on, given the one this process built. In one process it is `parts` itself;
+/// the cluster's leader spreads it over the ranks. `job` names the step for reports.
+pub type Place<'a> =
+    &'a mut dyn FnMut(&'static str, &TuneInputs, TuneEvaluator) -> Result<TuneEvaluator>;
+
+/// [`Place`] in this process: every evaluator stays where it was built.
+pub fn in_process(
+    _job: &'static str,
+    _inputs: &TuneInputs,
+    parts: TuneEvaluator,
+) -> Result<TuneEvaluator> {
+    Ok(parts)
+}
+
 /// Tunes `sc` alone with `settings` on `backend`, then scores the robust-tuned genome, that
-/// single-scenario genome and the baseline over `members` fresh seas.
+/// single-scenario genome and the baseline over `members` fresh seas, each evaluator placed by
+/// `place`.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the tune's own inputs, spelt out"
+)]
 pub fn compare_out_of_sample(
     sc: &Scenario,
     ensemble: &EnsembleSpec,
@@ -63,6 +83,7 @@ pub fn compare_out_of_sample(
     backend: Backend,
     threads: usize,
     members: usize,
+    place: Place<'_>,
 ) -> Result<RobustComparison> {
     if !(1..=4096).contains(&members) {
         return Err(Error::field(
@@ -72,11 +93,24 @@ pub fn compare_out_of_sample(
         ));
     }
     eprintln!("robust: single-scenario tune with the same DE settings, for comparison");
-    let single = super::tune_gains(sc, settings, backend.batch(sc, threads)?.as_mut())?;
+    let single_inputs = TuneInputs {
+        scenario: sc.clone(),
+        de: settings.clone(),
+        ensemble: None,
+        backend,
+        threads,
+    };
+    let single = {
+        let parts = place(
+            "single-scenario tune",
+            &single_inputs,
+            single_inputs.parts()?,
+        )?;
+        super::tune_gains(sc, settings, parts.into_evaluator()?.as_mut())?
+    };
     // A seed the tuning draws never use: the fresh ensemble shares no member with them.
     let fresh_seed = ensemble.seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
     eprintln!("robust: scoring three gain vectors over {members} fresh seas (seed {fresh_seed})");
-    let seas = ensemble.draw(sc, members, fresh_seed)?;
     let candidates: [(&'static str, Gains); 3] = [
         ("robust-tuned", gains_of(robust_genome)?),
         ("single-scenario-tuned", single),
@@ -84,7 +118,27 @@ pub fn compare_out_of_sample(
     ];
     let genomes: Vec<f64> = candidates.iter().flat_map(|(_, g)| g.0).collect();
     // Scored on the f64 reference whatever backend tuned.
-    let per_member = CpuEnsemble::<f64>::new(&seas, threads)?.evaluate_members(&genomes)?;
+    let fresh_inputs = TuneInputs {
+        ensemble: Some(EnsembleSpec {
+            members,
+            seed: fresh_seed,
+            ..ensemble.clone()
+        }),
+        backend: Backend::CpuF64,
+        ..single_inputs
+    };
+    let per_member = match place(
+        "out-of-sample scoring",
+        &fresh_inputs,
+        fresh_inputs.parts()?,
+    )? {
+        TuneEvaluator::Ensemble(mut seas, _) => seas.evaluate_members(&genomes)?,
+        TuneEvaluator::Scenario(_) => {
+            return Err(Error::Runtime(
+                "the out-of-sample seas were placed as a single scenario".into(),
+            ))
+        }
+    };
     let results = candidates
         .iter()
         .enumerate()

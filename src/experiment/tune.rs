@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use crate::de::{DeResult, DeSettings, DeState, Observer, Optimizer};
 use crate::eval::backend::check_values;
-use crate::eval::{Backend, Evaluator};
+use crate::eval::{Backend, Evaluator, TuneEvaluator};
 use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
@@ -48,6 +48,12 @@ impl TuneInputs {
     /// drawn ensemble as one batch, aggregated on the host. Built before anything is written,
     /// so a missing GPU is reported at once.
     pub fn evaluator(&self) -> Result<Box<dyn Evaluator>> {
+        self.parts()?.into_evaluator()
+    }
+
+    /// [`TuneInputs::evaluator`] before its members' results are combined, for a front end
+    /// that places the parts elsewhere (the cluster splits an ensemble's (member, row) runs).
+    pub fn parts(&self) -> Result<TuneEvaluator> {
         let e = self
             .backend
             .tune(&self.scenario, self.ensemble.as_ref(), self.threads)?;

@@ -202,3 +202,100 @@ fn gpu_ensemble_is_one_dispatch_and_matches_its_members() {
         assert_eq!(*summary, aggregate.combine(&ms));
     }
 }
+
+/// A seed that differs from run to run, printed with every failure so it can be replayed.
+fn fresh_seed() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(1, |d| d.as_nanos() as u64)
+}
+
+/// Spans of the member-major (member, row) runs, as a cluster rank scores its share: the
+/// start, the end, whole members, pieces of one member and spans that cross members.
+fn spans(rows: usize, members: usize, rng: &mut TestRng) -> Vec<std::ops::Range<usize>> {
+    let runs = rows * members;
+    let mut spans = vec![
+        0..runs,
+        0..0,
+        0..1,
+        runs - 1..runs,
+        rows..2 * rows,
+        1..rows + 2,
+    ];
+    for _ in 0..6 {
+        let a = (rng.next_f64() * runs as f64) as usize;
+        let b = a + (rng.next_f64() * (runs - a) as f64) as usize;
+        spans.push(a..b.max(a));
+    }
+    spans
+}
+
+fn assert_spans_match(
+    ens: &mut dyn MemberEvaluator,
+    genomes: &[f64],
+    rows: usize,
+    seed: u64,
+    rng: &mut TestRng,
+) {
+    let all: Vec<CostSummary> = ens.evaluate_members(genomes).unwrap().concat();
+    for span in spans(rows, ens.members(), rng) {
+        let got = ens.evaluate_span(genomes, span.clone()).unwrap();
+        assert_eq!(
+            got[..],
+            all[span.clone()],
+            "{} span {span:?}, seed {seed}",
+            ens.describe()
+        );
+    }
+    let beyond = ens.evaluate_span(genomes, 0..all.len() + 1).unwrap_err();
+    assert!(beyond.to_string().contains("outside"), "{beyond}");
+}
+
+/// A span of (member, row) runs gives exactly those runs' results of the whole batch, on the
+/// CPU in f64 and f32, for fresh random genomes and spans.
+#[test]
+fn a_span_of_member_row_runs_equals_those_runs_of_the_whole_batch_on_the_cpu() {
+    let base = builtin("paper-circle", Some(150.0));
+    let members = EnsembleSpec::default().draw(&base, 4, 3).unwrap();
+    let c = &base.spec.controller;
+    let seed = fresh_seed();
+    let mut rng = TestRng(seed);
+    let rows = 7;
+    let genomes: Vec<f64> = (0..rows)
+        .flat_map(|_| rng.gains_in(&c.lower, &c.upper))
+        .collect();
+    let mut f64s = CpuEnsemble::<f64>::new(&members, 2).unwrap();
+    assert_spans_match(&mut f64s, &genomes, rows, seed, &mut rng);
+    let mut f32s = CpuEnsemble::<f32>::new(&members, 2).unwrap();
+    assert_spans_match(&mut f32s, &genomes, rows, seed, &mut rng);
+}
+
+/// As above on the GPU: a span's lanes give those runs' results of the whole dispatch.
+#[test]
+#[cfg(feature = "gpu")]
+fn a_span_of_member_row_runs_equals_those_runs_of_the_whole_batch_on_the_gpu() {
+    use detune::eval::gpu::{GpuDevice, GpuEnsemble};
+    let gpu = match GpuDevice::request() {
+        Ok(gpu) => gpu,
+        Err(e) if std::env::var("DETUNE_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
+            panic!("DETUNE_REQUIRE_GPU=1 but no GPU: {e}")
+        }
+        Err(e) => {
+            crate::gpu::note(&format!(
+                "SKIPPED a_span_of_member_row_runs_equals_those_runs_of_the_whole_batch_on_the_gpu: {e}"
+            ));
+            return;
+        }
+    };
+    let base = builtin("paper-circle", Some(150.0));
+    let members = EnsembleSpec::default().draw(&base, 3, 9).unwrap();
+    let c = &base.spec.controller;
+    let seed = fresh_seed();
+    let mut rng = TestRng(seed);
+    let rows = 9;
+    let genomes: Vec<f64> = (0..rows)
+        .flat_map(|_| rng.gains_in(&c.lower, &c.upper))
+        .collect();
+    let mut ens = GpuEnsemble::with_device(gpu, &members).unwrap();
+    assert_spans_match(&mut ens, &genomes, rows, seed, &mut rng);
+}

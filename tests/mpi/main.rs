@@ -140,11 +140,19 @@ fn assert_same_run(one: &Path, many: &Path, what: &str) {
     );
 }
 
-/// `cluster.json`'s per-rank counts: each rank scored its share of every batch.
-fn rank_evaluations(dir: &Path) -> Vec<u64> {
+/// `cluster.json`'s jobs: the tune's first, then any that followed it.
+fn cluster_jobs(dir: &Path) -> Vec<Value> {
     let v: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("cluster.json")).unwrap()).unwrap();
-    v["evaluations"]
+    v["jobs"]
+        .as_array()
+        .expect("cluster.json lists its jobs")
+        .clone()
+}
+
+/// `cluster.json`'s per-rank counts: each rank scored its share of every batch.
+fn rank_evaluations(dir: &Path) -> Vec<u64> {
+    cluster_jobs(dir)[0]["evaluations"]
         .as_array()
         .unwrap()
         .iter()
@@ -169,7 +177,7 @@ fn a_tune_over_one_two_and_three_ranks_equals_one_process() {
         assert_eq!(per_rank, share, "{ranks} ranks");
         assert_eq!(per_rank.iter().sum::<u64>(), 40);
         for (rank, n) in per_rank.iter().enumerate() {
-            let line = format!("rank {rank}: scored {n} candidates");
+            let line = format!("rank {rank}: scored {n} runs");
             assert!(
                 stderr.contains(&line),
                 "{ranks} ranks: no `{line}` in {stderr}"
@@ -180,19 +188,58 @@ fn a_tune_over_one_two_and_three_ranks_equals_one_process() {
 }
 
 #[test]
-fn a_robust_tune_over_two_ranks_equals_one_process() {
+fn a_robust_tune_over_three_ranks_equals_one_process_and_splits_member_row_pairs() {
     let dir = temp_dir("robust");
     let extra = ["--ensemble", "3", "--out-of-sample", "4"];
     let single = dir.join("single");
     ok(&detune(&small_tune(&extra, &single)));
     let many = dir.join("many");
-    ok(&mpirun(&[(2, &[])], &with_mpi(&small_tune(&extra, &many))));
+    ok(&mpirun(&[(3, &[])], &with_mpi(&small_tune(&extra, &many))));
     assert_same_run(&single, &many, "robust");
     assert_eq!(
         std::fs::read(single.join("robust.json")).unwrap(),
         std::fs::read(many.join("robust.json")).unwrap(),
         "robust.json"
     );
+    // NP 10 x 3 members is 30 runs a batch, 10 per rank: a split by rows alone would give
+    // 4, 3 and 3 candidates (12, 9 and 9 runs).
+    assert_eq!(rank_evaluations(&many), vec![40, 40, 40]);
+    // The out-of-sample step ran over the ranks too: the single-scenario tune (NP 10 over
+    // 4 batches, by rows) and the three gain vectors over 4 fresh seas (12 runs).
+    let jobs = cluster_jobs(&many);
+    let labels: Vec<&str> = jobs.iter().map(|j| j["job"].as_str().unwrap()).collect();
+    assert_eq!(
+        labels,
+        ["tune", "single-scenario tune", "out-of-sample scoring"]
+    );
+    let shares = |j: &Value| -> Vec<u64> {
+        j["evaluations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e.as_u64().unwrap())
+            .collect()
+    };
+    assert_eq!(shares(&jobs[1]), vec![16, 12, 12]);
+    assert_eq!(shares(&jobs[2]), vec![4, 4, 4]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn blocks_that_follow_measured_speed_change_nothing_but_the_shares() {
+    let dir = temp_dir("weights");
+    let single = dir.join("single");
+    ok(&detune(&small_tune(&[], &single)));
+    let many = dir.join("many");
+    ok(&mpirun(
+        &[(3, &[])],
+        &with_mpi(&small_tune(&["--mpi-weights", "measured"], &many)),
+    ));
+    assert_same_run(&single, &many, "--mpi-weights measured");
+    let per_rank = rank_evaluations(&many);
+    assert_eq!(per_rank.iter().sum::<u64>(), 40);
+    let jobs = cluster_jobs(&many);
+    assert_eq!(jobs[0]["weights"].as_str(), Some("measured"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -344,7 +391,7 @@ fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
 }
 
 #[test]
-fn bench_over_two_ranks_reports_the_exchange_and_each_ranks_rate() {
+fn bench_over_two_ranks_reports_the_exchange_each_ranks_rate_and_the_efficiency() {
     let args: Vec<String> = [
         "bench",
         "--mpi",
@@ -354,6 +401,10 @@ fn bench_over_two_ranks_reports_the_exchange_and_each_ranks_rate() {
         "1",
         "--pop",
         "16,33",
+        "--ensemble",
+        "3",
+        "--ensemble-pop",
+        "8",
         "--duration",
         "20",
         "--reps",
@@ -367,9 +418,10 @@ fn bench_over_two_ranks_reports_the_exchange_and_each_ranks_rate() {
     ok(&run);
     let report: Value = serde_json::from_slice(&run.stdout).expect("JSON on stdout");
     let rows = report["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 2);
-    for (row, pop) in rows.iter().zip([16u64, 33]) {
+    assert_eq!(rows.len(), 3);
+    for (row, (pop, seas)) in rows.iter().zip([(16u64, 1u64), (33, 1), (8, 3)]) {
         assert_eq!(row["pop"].as_u64(), Some(pop));
+        assert_eq!(row["seas"].as_u64(), Some(seas));
         assert_eq!(row["ranks"].as_u64(), Some(2));
         let generation = row["generation_s"].as_f64().unwrap();
         let exchange = row["exchange_s"].as_f64().unwrap();
@@ -381,5 +433,22 @@ fn bench_over_two_ranks_reports_the_exchange_and_each_ranks_rate() {
         assert_eq!(rates.len(), 2);
         assert!(rates.iter().all(|r| r.as_f64().unwrap() > 0.0), "{row}");
         assert_eq!(row["rank_backends"].as_array().unwrap().len(), 2);
+        // Both ranks share this machine: both baselines are measured, and the efficiencies
+        // are the rates' ratios.
+        let rate = row["instance_steps_per_s"].as_f64().unwrap();
+        let one_rank = row["one_rank_instance_steps_per_s"].as_f64().unwrap();
+        let vs_rank = row["efficiency_vs_one_rank"].as_f64().unwrap();
+        assert!(
+            (vs_rank - rate / (2.0 * one_rank)).abs() < 1e-9 * vs_rank,
+            "{row}"
+        );
+        assert_eq!(row["one_process_threads"].as_u64(), Some(2));
+        let process = row["one_process_instance_steps_per_s"].as_f64().unwrap();
+        let vs_process = row["efficiency_vs_one_process"].as_f64().unwrap();
+        assert!(
+            (vs_process - rate / process).abs() < 1e-9 * vs_process,
+            "{row}"
+        );
+        assert!(vs_rank > 0.0 && vs_process > 0.0, "{row}");
     }
 }

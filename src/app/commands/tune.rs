@@ -12,7 +12,8 @@ use crate::app::progress::Progress;
 use crate::app::resume::{check_backend, keep_ship, resume_from};
 use crate::app::run_folder::RunFolder;
 use crate::app::signals::check_interrupted;
-use crate::eval::Evaluator;
+use crate::eval::TuneEvaluator;
+use crate::experiment::robust::in_process;
 use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, CHECKPOINT};
 use crate::numerics::error::{Error, Result};
@@ -22,14 +23,16 @@ use crate::report::tune::{write_tune_files, TuneSummary};
 
 /// Runs `detune tune` (or `compare`, which prints the side-by-side table).
 pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
-    tune_with(args, compare, &mut |_, _, evaluator| Ok(evaluator))
+    tune_with(args, compare, &mut |job, inputs, _, parts| {
+        in_process(job, inputs, parts)
+    })
 }
 
-/// Turns a tune's own evaluator into the one its generations run on, once the inputs are
-/// checked and the run folder (the path) is locked: the cluster's leader wraps it
-/// (docs/cluster.md).
+/// Places each of a tune's evaluators (the tune's own, then those of a robust tune's
+/// out-of-sample step) once the inputs are checked and the run folder (the path) is locked:
+/// the cluster's leader spreads them over the ranks (docs/cluster.md).
 pub type Distribute<'a> =
-    &'a mut dyn FnMut(&TuneInputs, &Path, Box<dyn Evaluator>) -> Result<Box<dyn Evaluator>>;
+    &'a mut dyn FnMut(&'static str, &TuneInputs, &Path, TuneEvaluator) -> Result<TuneEvaluator>;
 
 /// [`tune_command`] with the evaluator passed through `distribute`.
 pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> Result<()> {
@@ -66,11 +69,11 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
         backend: args.backend.into(),
         threads: threads(args.threads)?,
     };
-    let evaluator = inputs.evaluator()?;
+    let parts = inputs.parts()?;
     if let Some(state) = &resume {
-        check_backend(state, &evaluator.describe())?;
+        check_backend(state, &parts.describe())?;
     }
-    let optimizer = start(&inputs, &evaluator.describe(), resume)?;
+    let optimizer = start(&inputs, &parts.describe(), resume)?;
     let (sc, settings) = (&inputs.scenario, &inputs.de);
 
     let command = if compare { "compare" } else { "tune" };
@@ -91,7 +94,7 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
         de: Some(settings.clone()),
     };
     write_atomic(&dir.join("config.toml"), config.to_toml()?.as_bytes())?;
-    let mut evaluator = distribute(&inputs, &dir, evaluator)?;
+    let mut evaluator = distribute("tune", &inputs, &dir, parts)?.into_evaluator()?;
     eprintln!(
         "{command}: {} on {}: NP {} x G {}, {} steps per run, backend {}; run folder {}",
         settings.strategy,
@@ -137,5 +140,13 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
         print_stdout(&summary.text(compare))?;
     }
 
-    crate::app::robust::out_of_sample_report(args, &inputs, &tuned.result.best_genome, &dir)
+    // The tune's evaluator ends its job before the out-of-sample step places its own.
+    drop(evaluator);
+    crate::app::robust::out_of_sample_report(
+        args,
+        &inputs,
+        &tuned.result.best_genome,
+        &dir,
+        &mut |job, inputs, parts| distribute(job, inputs, &dir, parts),
+    )
 }

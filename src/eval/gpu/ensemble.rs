@@ -96,6 +96,32 @@ impl MemberEvaluator for GpuEnsemble {
         })
     }
 
+    fn evaluate_span(
+        &mut self,
+        genomes: &[f64],
+        span: std::ops::Range<usize>,
+    ) -> Result<Vec<CostSummary>> {
+        let pieces = crate::eval::member_pieces(genomes.len() / GENES, self.params.len(), &span)?;
+        let rows = pack_genomes(genomes)?;
+        let mut lanes = Vec::with_capacity(span.len());
+        for &(member, start, end) in &pieces {
+            let scenario = self.params[member].1;
+            lanes.extend(rows[start..end].iter().map(|g| Genome { scenario, ..*g }));
+        }
+        let (results, _) = self.context.run(&lanes, None)?;
+        let mut summaries = Vec::with_capacity(span.len());
+        let mut results = results.iter();
+        for &(member, start, end) in &pieces {
+            let c = &self.params[member].0.cost;
+            summaries.extend(
+                results.by_ref().take(end - start).map(|r| {
+                    layout::totals_of(r).summary(c.steps, f64::from(c.runaway_track), c.dt)
+                }),
+            );
+        }
+        Ok(summaries)
+    }
+
     fn evaluate_members(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>> {
         let rows = genomes.len() / GENES;
         let lanes = self.lanes(genomes)?;

@@ -1,27 +1,36 @@
 //! `detune bench --mpi`: the cluster evaluator's generation time on the very candidates
-//! `detune bench` times, and the exchange's own time per generation apart from evaluation
-//! (docs/cluster.md). One process with as many threads is measured by `detune bench` itself,
-//! alternating with this (`scripts/mpi-efficiency.sh`): measured here, beside workers that
-//! wait in MPI, it would share its cores with their polling.
+//! `detune bench` times (plain rows, and robust rows whose (member, row) runs the ranks share),
+//! the exchange's own time per generation apart from evaluation, and the parallel efficiency
+//! against one rank and against one process on the same cores, measured in the same run
+//! (docs/cluster.md). The one-rank and one-process baselines run on the leader between the
+//! cluster's batches, while the workers nap in their wait for the next batch.
 
 use std::time::Instant;
 
 use serde::Serialize;
 
+use super::config::ENSEMBLE_SEED;
 use super::timing::{row_batch, scenario, stats};
-use crate::eval::cluster::{ClusterEvaluator, Job, Mpi, RankStats};
-use crate::eval::{Backend, Counted};
+use crate::eval::cluster::{lead, Job, Mpi, RankStats};
+use crate::eval::shares::Weights;
+use crate::eval::{Backend, Counted, Evaluator};
 use crate::numerics::error::Result;
+use crate::scenario::ensemble::EnsembleSpec;
 
-/// One population measured over the cluster and in one process.
+/// One population (over the scenario alone, or over an ensemble of seas) measured over the
+/// cluster, on one rank and in one process.
 #[derive(Debug, Clone, Serialize)]
 pub struct ClusterRow {
     /// Population NP.
     pub pop: usize,
+    /// Seas per candidate (1: the scenario alone); a generation is NP x seas runs.
+    pub seas: usize,
     /// MPI ranks.
     pub ranks: usize,
     /// CPU threads per rank.
     pub threads_per_rank: usize,
+    /// How the blocks were sized.
+    pub weights: Weights,
     /// Simulated duration per run [s].
     pub duration_s: f64,
     /// Each rank's backend.
@@ -32,10 +41,22 @@ pub struct ClusterRow {
     pub exchange_s: f64,
     /// Median slowest rank's block [s].
     pub slowest_block_s: f64,
-    /// Instance-steps per second over all ranks (NP × steps / generation).
+    /// Instance-steps per second over all ranks (runs × steps / generation).
     pub instance_steps_per_s: f64,
-    /// Each rank's own rate over its blocks (its rows × steps / its block time).
+    /// Each rank's own rate over its blocks (its runs × steps / its block time).
     pub rank_instance_steps_per_s: Vec<f64>,
+    /// The same generation on the leader alone with one rank's threads [instance-steps/s].
+    pub one_rank_instance_steps_per_s: f64,
+    /// `instance_steps_per_s` over ranks × `one_rank_instance_steps_per_s`.
+    pub efficiency_vs_one_rank: f64,
+    /// Threads of the one-process baseline: every rank's threads, when every rank shares the
+    /// leader's node and runs on the CPU (`None` otherwise).
+    pub one_process_threads: Option<usize>,
+    /// The same generation in one process with those threads [instance-steps/s].
+    pub one_process_instance_steps_per_s: Option<f64>,
+    /// `instance_steps_per_s` over `one_process_instance_steps_per_s`: what MPI costs against
+    /// threads on the same cores.
+    pub efficiency_vs_one_process: Option<f64>,
     /// Bytes one generation moves between the ranks.
     pub bytes_per_generation: usize,
     /// Timed generations of each (after one warm-up).
@@ -65,8 +86,8 @@ impl ClusterReport {
     /// The table.
     pub fn table(&self) -> String {
         let mut text = String::from(
-            "   NP ranks x threads  generation s  exchange s  slowest block s  inst-step/s  \
-             bytes/gen  per rank inst-step/s\n",
+            "   NP  seas ranks x threads  generation s  exchange s  inst-step/s  vs 1 rank  \
+             vs 1 process  bytes/gen  per rank inst-step/s\n",
         );
         for r in &self.rows {
             let per_rank: Vec<String> = r
@@ -74,91 +95,87 @@ impl ClusterReport {
                 .iter()
                 .map(|v| format!("{v:.3e}"))
                 .collect();
+            let process = r
+                .efficiency_vs_one_process
+                .map_or("-".to_string(), |e| format!("{e:.3}"));
             text.push_str(&format!(
-                "{:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>16.4} {:>12.3e} {:>10}  {}\n",
+                "{:>5} {:>5} {:>5} x {:<7} {:>12.4} {:>11.2e} {:>12.3e} {:>10.3} {:>13} {:>10}  {}\n",
                 r.pop,
+                r.seas,
                 r.ranks,
                 r.threads_per_rank,
                 r.generation_s,
                 r.exchange_s,
-                r.slowest_block_s,
                 r.instance_steps_per_s,
+                r.efficiency_vs_one_rank,
+                process,
                 r.bytes_per_generation,
                 per_rank.join(" ")
             ));
         }
+        text.push_str(
+            "vs 1 rank: the cluster's rate over ranks x the leader's alone with one rank's \
+             threads; vs 1 process: over one process with every rank's threads (same node, \
+             CPU)\n",
+        );
         text
     }
 }
 
-/// Measures each of `pops` on `backend` over the job's ranks (`threads` per rank; 0: all
-/// cores), `reps` generations after a warm-up.
+/// What `bench --mpi` measures: the backend, its threads per rank, how blocks are sized, the
+/// plain populations, the ensemble sizes of the robust rows and their population, the
+/// simulated duration and the timed generations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClusterBench {
+    /// The backend every rank runs.
+    pub backend: Backend,
+    /// CPU threads per rank (0: all cores).
+    pub threads: usize,
+    /// How the blocks are sized.
+    pub weights: Weights,
+    /// Populations of the plain rows.
+    pub pops: Vec<usize>,
+    /// Ensemble sizes of the robust rows.
+    pub ensembles: Vec<usize>,
+    /// Population of the robust rows.
+    pub ensemble_pop: usize,
+    /// Simulated duration per run [s].
+    pub duration_s: f64,
+    /// Timed generations of each row, after a warm-up.
+    pub reps: usize,
+}
+
+/// Measures every row of `bench` over the job's ranks.
 pub fn run_cluster(
     mpi: &Mpi,
-    backend: Backend,
-    threads: usize,
-    pops: &[usize],
-    duration_s: f64,
-    reps: usize,
+    bench: &ClusterBench,
     log: &mut dyn FnMut(&str),
 ) -> Result<ClusterReport> {
     let date = super::utc_now();
-    let sc = scenario(duration_s)?;
-    let threads = if threads == 0 {
+    let threads = if bench.threads == 0 {
         super::device().cores
     } else {
-        threads
+        bench.threads
     };
+    let cases = bench
+        .pops
+        .iter()
+        .map(|&pop| (pop, None))
+        .chain(bench.ensembles.iter().map(|&members| {
+            let spec = EnsembleSpec {
+                members,
+                seed: ENSEMBLE_SEED,
+                ..EnsembleSpec::default()
+            };
+            (bench.ensemble_pop, Some(spec))
+        }));
     let mut rows = Vec::new();
-    for &pop in pops {
-        let genomes = row_batch(&sc, pop);
-        let job = Job::new(&sc, None, backend, threads)?;
-        let mut cluster = ClusterEvaluator::lead(mpi, &job, backend.batch(&sc, threads)?)?;
-        let shared = cluster.stats();
-        let snapshot = || shared.lock().map(|s| s.clone()).unwrap_or_default();
-        let (mut wall, mut exchange, mut slowest) = (Vec::new(), Vec::new(), Vec::new());
-        for rep in 0..=reps {
-            let before: RankStats = snapshot();
-            let started = Instant::now();
-            Counted::new(&mut cluster).evaluate(&genomes)?;
-            let took = started.elapsed().as_secs_f64();
-            let after = snapshot();
-            if rep > 0 {
-                let block = after.slowest_block_s - before.slowest_block_s;
-                wall.push(took);
-                slowest.push(block);
-                exchange.push((after.batch_s - before.batch_s) - block);
-            }
-        }
-        let timed = snapshot();
-        let rank_backends = timed.backends.clone();
-        drop(cluster);
-        // The warm-up batch is in the totals too: rates over every batch.
-        let rank_instance_steps_per_s: Vec<f64> = timed
-            .evaluations
-            .iter()
-            .zip(&timed.rank_block_s)
-            .map(|(&rows, &secs)| rows as f64 * sc.steps() as f64 / secs.max(f64::MIN_POSITIVE))
-            .collect();
-        let median = |v: &[f64]| stats(v).0;
-        let generation_s = median(&wall);
-        let row = ClusterRow {
-            pop,
-            ranks: mpi.size(),
-            threads_per_rank: threads,
-            duration_s,
-            rank_backends,
-            generation_s,
-            exchange_s: median(&exchange),
-            slowest_block_s: median(&slowest),
-            instance_steps_per_s: (pop * sc.steps()) as f64 / generation_s,
-            rank_instance_steps_per_s,
-            bytes_per_generation: RankStats::bytes_per_batch(pop, mpi.size()),
-            reps,
-        };
+    for (pop, ensemble) in cases {
+        let row = measure(mpi, bench, threads, pop, ensemble.as_ref())?;
         log(&format!(
-            "NP {pop}: {} ranks x {threads} threads: {:.4} s per generation, exchange {:.2e} s",
-            row.ranks, row.generation_s, row.exchange_s
+            "NP {pop} x {} seas: {} ranks x {threads} threads: {:.4} s per generation, exchange \
+             {:.2e} s, efficiency {:.3} against one rank",
+            row.seas, row.ranks, row.generation_s, row.exchange_s, row.efficiency_vs_one_rank
         ));
         rows.push(row);
     }
@@ -167,5 +184,93 @@ pub fn run_cluster(
         commit: super::commit(),
         device: super::device(),
         rows,
+    })
+}
+
+/// One row: the cluster's batches alternating with the one-rank and one-process baselines.
+fn measure(
+    mpi: &Mpi,
+    bench: &ClusterBench,
+    threads: usize,
+    pop: usize,
+    ensemble: Option<&EnsembleSpec>,
+) -> Result<ClusterRow> {
+    let sc = scenario(bench.duration_s)?;
+    let genomes = row_batch(&sc, pop);
+    let seas = ensemble.map_or(1, |e| e.members);
+    let runs_steps = (pop * seas * sc.steps()) as f64;
+    let backend = bench.backend;
+    let local = |threads| backend.tune(&sc, ensemble, threads);
+    let job = Job::new(&sc, ensemble, backend, threads)?;
+    let (spread, shared) = lead(mpi, "bench", &job, local(threads)?, bench.weights)?;
+    let mut cluster = spread.into_evaluator()?;
+    let mut one_rank = local(threads)?.into_evaluator()?;
+    let process_threads =
+        (mpi.local_size() == mpi.size() && mpi.size() > 1 && backend != Backend::Gpu)
+            .then_some(threads * mpi.size());
+    let mut one_process = match process_threads {
+        Some(t) => Some(local(t)?.into_evaluator()?),
+        None => None,
+    };
+    let snapshot = || shared.lock().map(|s| s.clone()).unwrap_or_default();
+    let time = |e: &mut dyn Evaluator| -> Result<f64> {
+        let started = Instant::now();
+        Counted::new(e).evaluate(&genomes)?;
+        Ok(started.elapsed().as_secs_f64())
+    };
+    let (mut wall, mut exchange, mut slowest) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut alone, mut process) = (Vec::new(), Vec::new());
+    for rep in 0..=bench.reps {
+        let before: RankStats = snapshot();
+        let took = time(cluster.as_mut())?;
+        let after = snapshot();
+        let took_alone = time(one_rank.as_mut())?;
+        let took_process = match one_process.as_mut() {
+            Some(e) => Some(time(e.as_mut())?),
+            None => None,
+        };
+        if rep > 0 {
+            let block = after.slowest_block_s - before.slowest_block_s;
+            wall.push(took);
+            slowest.push(block);
+            exchange.push((after.batch_s - before.batch_s) - block);
+            alone.push(took_alone);
+            process.extend(took_process);
+        }
+    }
+    let timed = snapshot();
+    drop(cluster);
+    // The warm-up batch is in the totals too: rates over every batch.
+    let rank_instance_steps_per_s: Vec<f64> = timed
+        .evaluations
+        .iter()
+        .zip(&timed.rank_block_s)
+        .map(|(&runs, &secs)| runs as f64 * sc.steps() as f64 / secs.max(f64::MIN_POSITIVE))
+        .collect();
+    let median = |v: &[f64]| stats(v).0;
+    let generation_s = median(&wall);
+    let rate = runs_steps / generation_s;
+    let one_rank_rate = runs_steps / median(&alone);
+    let process_rate = process_threads.map(|_| runs_steps / median(&process));
+    Ok(ClusterRow {
+        pop,
+        seas,
+        ranks: mpi.size(),
+        threads_per_rank: threads,
+        weights: bench.weights,
+        duration_s: bench.duration_s,
+        rank_backends: timed.backends.clone(),
+        generation_s,
+        exchange_s: median(&exchange),
+        slowest_block_s: median(&slowest),
+        instance_steps_per_s: rate,
+        rank_instance_steps_per_s,
+        one_rank_instance_steps_per_s: one_rank_rate,
+        efficiency_vs_one_rank: rate / (mpi.size() as f64 * one_rank_rate),
+        one_process_threads: process_threads,
+        one_process_instance_steps_per_s: process_rate,
+        efficiency_vs_one_process: process_rate.map(|p| rate / p),
+        bytes_per_generation: RankStats::bytes_per_batch(pop, seas, mpi.size()),
+        reps: bench.reps,
     })
 }
