@@ -320,13 +320,19 @@ pub struct AdaptArgs {
     #[command(flatten)]
     pub de: DeFlags,
     /// Perturb the optimiser's model by up to this fraction (hull derivatives, wind and current
-    /// speed, wave height), e.g. 0.1 for ±10 %.
+    /// speed, wave height; default 0.1 for ±10 %, 0 gives it the plant itself). The departure
+    /// and oracle tunes use the same model.
     #[arg(long, allow_negative_numbers = true)]
     pub model_mismatch: Option<f64>,
-    /// Offline-tuned gains to compare with (default: tune them now on the whole voyage).
+    /// Departure-tuned gains to compare with (default: tune them now on the sea known at
+    /// departure, held for the whole voyage).
+    #[arg(long, value_name = "K0,K1,K2,K3,K4,K5")]
+    pub departure_gains: Option<String>,
+    /// The oracle's offline-tuned gains to compare with (default: tune them now on the whole
+    /// voyage, its sea changes foreseen).
     #[arg(long, value_name = "K0,K1,K2,K3,K4,K5")]
     pub offline_gains: Option<String>,
-    /// Generations of the offline tune (default 50, NP 60).
+    /// Generations of the departure and oracle tunes (default 50, NP 60).
     #[arg(long)]
     pub offline_generations: Option<usize>,
     /// Evaluator of the re-tunes' horizons: cpu (f64 reference), cpu-f32, gpu (lanes start

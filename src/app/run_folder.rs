@@ -30,6 +30,8 @@ const DATA_FILES: &[&str] = &[
     "trajectory.csv",
     "baseline_trajectory.csv",
     "offline_trajectory.csv",
+    "departure_trajectory.csv",
+    "oracle_trajectory.csv",
     "gains.csv",
     "robust.json",
     "cluster.json",

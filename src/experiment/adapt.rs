@@ -30,7 +30,6 @@ use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
 use crate::eval::{Counted, Horizon, HorizonEvaluator, GENES};
 use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
-use crate::model::env::Disturbances;
 use crate::numerics::count;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::Scenario;
@@ -47,7 +46,7 @@ pub struct AdaptSettings {
     /// DE per re-tune (NP, G, F, CR, strategy, seed); default NP 20, G 8, the paper's F and CR.
     pub de: DeSettings,
     /// Relative perturbation of the optimiser's model (hull derivatives, wind and current
-    /// speed, wave height), in [0, 0.5]; default 0 (the plant's own model).
+    /// speed, wave height), in [0, 0.5]; default 0.1: no optimiser knows the plant exactly.
     pub model_mismatch: f64,
     /// Warm-start perturbation of the previous population, log scale, in (0, 1]; default 0.1.
     pub perturbation: f64,
@@ -65,7 +64,7 @@ impl Default for AdaptSettings {
                 generations: 8,
                 ..DeSettings::default()
             },
-            model_mismatch: 0.0,
+            model_mismatch: 0.1,
             perturbation: 0.1,
             threads: 0,
         }
@@ -148,45 +147,70 @@ pub struct AdaptResult {
     pub interrupted_at_s: Option<f64>,
 }
 
-/// The optimiser's copy of the ship and sea: the plant's, or perturbed by up to ±`mismatch`.
-fn estimate(
-    sc: &Scenario,
-    sea: &Disturbances,
-    mismatch: f64,
-    rng: &mut ChaCha8Rng,
-) -> Result<SimParams<f64>> {
+/// The optimiser's copy of the voyage (docs/model.md §8.3): the plant's ship and sea with the
+/// sixteen hull derivatives and the wind speed, current speed and wave height — at departure
+/// and in every later change alike — each multiplied by one factor 1 + `mismatch`·U(−1, 1)
+/// drawn from `seed`. The propeller rate is the plant's: it is measured, not estimated. With no
+/// mismatch it is the plant's scenario itself.
+pub fn model_scenario(sc: &Scenario, mismatch: f64, seed: u64) -> Scenario {
     let mut est = sc.clone();
-    let mut sea = sea.clone();
-    // The propeller rate is measured, not estimated: keep the plant's.
     est.spec.propeller.rps = Some(sc.propeller_rps);
-    if mismatch > 0.0 {
-        let mut f = || 1.0 + mismatch * (2.0 * rng.random::<f64>() - 1.0);
-        let s = &mut est.ship;
-        for c in [
-            &mut s.x_vv,
-            &mut s.x_vr,
-            &mut s.x_rr,
-            &mut s.x_vvvv,
-            &mut s.y_v,
-            &mut s.y_r,
-            &mut s.y_vvv,
-            &mut s.y_vvr,
-            &mut s.y_vrr,
-            &mut s.y_rrr,
-            &mut s.n_v,
-            &mut s.n_r,
-            &mut s.n_vvv,
-            &mut s.n_vvr,
-            &mut s.n_vrr,
-            &mut s.n_rrr,
-        ] {
-            *c *= f();
-        }
-        sea.wind.speed_ms *= f();
-        sea.current.speed_ms *= f();
-        sea.waves.height_m *= f();
+    if mismatch <= 0.0 {
+        return est;
     }
-    SimParams::with_sea(&est, &sea)
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut f = || 1.0 + mismatch * (2.0 * rng.random::<f64>() - 1.0);
+    let s = &mut est.ship;
+    for c in [
+        &mut s.x_vv,
+        &mut s.x_vr,
+        &mut s.x_rr,
+        &mut s.x_vvvv,
+        &mut s.y_v,
+        &mut s.y_r,
+        &mut s.y_vvv,
+        &mut s.y_vvr,
+        &mut s.y_vrr,
+        &mut s.y_rrr,
+        &mut s.n_v,
+        &mut s.n_r,
+        &mut s.n_vvv,
+        &mut s.n_vvr,
+        &mut s.n_vrr,
+        &mut s.n_rrr,
+    ] {
+        *c *= f();
+    }
+    let (wind, current, waves) = (f(), f(), f());
+    let spec = &mut est.spec;
+    spec.wind.speed_ms *= wind;
+    spec.current.speed_ms *= current;
+    spec.waves.height_m *= waves;
+    for change in &mut spec.changes {
+        if let Some(w) = &mut change.wind {
+            w.speed_ms *= wind;
+        }
+        if let Some(c) = &mut change.current {
+            c.speed_ms *= current;
+        }
+        if let Some(w) = &mut change.waves {
+            w.height_m *= waves;
+        }
+    }
+    est
+}
+
+/// What a captain knows at departure: `model` with the sea at departure held for the whole
+/// voyage (no change foreseen), over the same length.
+pub fn departure_scenario(model: &Scenario) -> Scenario {
+    let mut departure = model.clone();
+    departure.spec.changes.clear();
+    departure
+}
+
+/// The seed of a voyage's model error, from the DE seed (docs/model.md §8.3).
+fn mismatch_seed(de_seed: u64) -> u64 {
+    ChaCha8Rng::seed_from_u64(de_seed ^ 0x6d6f_6465_6c00).random::<u64>()
 }
 
 /// The previous population with its best member kept and the others perturbed in log scale,
@@ -244,9 +268,9 @@ pub fn adapt_on(
     let horizon_steps = count(settings.horizon_s / dt);
     let bounds = super::ismc_bounds(&sc.spec.controller)?;
     let baseline = sc.spec.controller.baseline_gains;
-    let schedule = sc.spec.sea_schedule();
-    let mut model_rng = ChaCha8Rng::seed_from_u64(settings.de.seed ^ 0x6d6f_6465_6c00);
-    let mismatch_seed = model_rng.random::<u64>();
+    // The same perturbed model at every re-tune: model error is systematic.
+    let model_sc = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
+    let schedule = model_sc.spec.sea_schedule();
     let mut warm_rng = ChaCha8Rng::seed_from_u64(settings.de.seed ^ 0x7761_726d);
 
     let mut run = Run::start(p0);
@@ -267,9 +291,7 @@ pub fn adapt_on(
             .find(|(s, _)| *s <= run.step)
             .unwrap_or(&schedule[0])
             .1;
-        // The same perturbed model at every re-tune: model error is systematic.
-        let mut rng = ChaCha8Rng::seed_from_u64(mismatch_seed);
-        let model = estimate(sc, sea, settings.model_mismatch, &mut rng)?;
+        let model = SimParams::with_sea(&model_sc, sea)?;
         horizon.retarget(&model, &run, horizon_steps)?;
         let mut de = settings.de.clone();
         de.seed = settings.de.seed.wrapping_add(retunes.len() as u64);
@@ -352,8 +374,11 @@ pub fn after_change(
 /// One controller's showing on the voyage.
 #[derive(Debug, Clone, Serialize)]
 pub struct Showing {
-    /// `fixed baseline`, `fixed offline-tuned` or `adaptive (receding horizon)`.
+    /// `fixed baseline`, `departure-tuned`, `oracle offline-tuned` or
+    /// `adaptive (receding horizon)`.
     pub label: &'static str,
+    /// What its gains were chosen on (no model for the baseline).
+    pub model: &'static str,
     /// Its cost and metrics over the whole voyage.
     #[serde(flatten)]
     pub cost: CostSummary,
@@ -363,49 +388,142 @@ pub struct Showing {
     pub rms_ye_after_change_m: Option<f64>,
 }
 
-/// The adaptive voyage beside the fixed baseline and fixed offline-tuned gains.
+/// The rudder's response to one re-tune's gains, over the first [`SWITCH_WINDOW_S`] after it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Switch {
+    /// Time of the re-tune [s].
+    pub t_s: f64,
+    /// Whether the re-tune changed the gains in force.
+    pub gains_changed: bool,
+    /// Largest |δ̇| within the window [deg/s].
+    pub peak_rudder_rate_degs: f64,
+    /// Largest |δ − δ at the switch| within the window [deg].
+    pub max_rudder_change_deg: f64,
+}
+
+/// The window after a switch in which its rudder transient is measured [s].
+pub const SWITCH_WINDOW_S: f64 = 10.0;
+
+/// Every later re-tune's rudder transient on the adaptive voyage (the first re-tune at t = 0
+/// replaces no gains in force).
+pub fn switches(retunes: &[RetuneRecord], traj: &Trajectory, dt: f64) -> Vec<Switch> {
+    retunes
+        .windows(2)
+        .map(|w| {
+            let (before, at) = (&w[0], &w[1]);
+            let rows: Vec<_> = traj
+                .rows
+                .iter()
+                .filter(|r| r.t >= at.t_s - 1e-9 && r.t <= at.t_s + SWITCH_WINDOW_S + 1e-9)
+                .collect();
+            let start = rows.first().map_or(0.0, |r| r.delta_deg);
+            let max_change = rows
+                .iter()
+                .map(|r| (r.delta_deg - start).abs())
+                .fold(0.0, f64::max);
+            let peak_rate = rows
+                .windows(2)
+                .map(|p| ((p[1].delta_deg - p[0].delta_deg) / dt).abs())
+                .fold(0.0, f64::max);
+            Switch {
+                t_s: at.t_s,
+                gains_changed: at.gains != before.gains,
+                peak_rudder_rate_degs: peak_rate,
+                max_rudder_change_deg: max_change,
+            }
+        })
+        .collect()
+}
+
+/// The gains of the fixed controllers, given or (when `None`) tuned now.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FixedGains {
+    /// Tuned on the optimiser's model with the sea at departure held for the whole voyage.
+    pub departure: Option<Gains>,
+    /// Tuned on the optimiser's model of the whole voyage, its sea changes included: an oracle.
+    pub oracle: Option<Gains>,
+}
+
+/// The adaptive voyage beside three fixed controllers.
 #[derive(Debug, Clone)]
 pub struct AdaptComparison {
     /// The receding-horizon run.
     pub adaptive: AdaptResult,
-    /// The offline-tuned gains (given, or tuned on the whole voyage).
-    pub offline_gains: Gains,
+    /// Gains tuned on what was known at departure (given, or tuned now).
+    pub departure_gains: Gains,
+    /// Gains tuned on the whole voyage, its sea changes foreseen (given, or tuned now).
+    pub oracle_gains: Gains,
     /// The scenario's baseline gains.
     pub baseline_gains: Gains,
     /// The voyage under the baseline gains.
     pub baseline_trajectory: Trajectory,
-    /// The voyage under the offline gains.
-    pub offline_trajectory: Trajectory,
-    /// Baseline, offline, adaptive, in that order.
+    /// The voyage under the departure-tuned gains.
+    pub departure_trajectory: Trajectory,
+    /// The voyage under the oracle's gains.
+    pub oracle_trajectory: Trajectory,
+    /// Baseline, departure-tuned, oracle, adaptive, in that order.
     pub runs: Vec<Showing>,
+    /// The rudder's transient after each later re-tune of the adaptive voyage.
+    pub switches: Vec<Switch>,
     /// Time of the first sea change [s].
     pub first_change_s: Option<f64>,
 }
 
-/// Runs the adaptive voyage on `horizon` and the two fixed controllers beside it: the
-/// baseline, and `offline` gains (or, when `None`, gains tuned with `offline_de` on the whole
-/// voyage on the f64 CPU reference, announced on stderr).
+/// Gains tuned with `de` on what a captain knows at departure: the optimiser's model of `sc`
+/// (the adaptive voyage's, mismatch included) with the sea at departure held for the whole
+/// voyage, on the f64 CPU reference. A sea change of `sc` does not reach it.
+pub fn tune_departure(sc: &Scenario, settings: &AdaptSettings, de: &DeSettings) -> Result<Gains> {
+    let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
+    tune_fixed(
+        &departure_scenario(&model),
+        de,
+        settings.threads,
+        "departure tune on the sea known at departure, held for the whole voyage",
+    )
+}
+
+/// Gains tuned with `de` on the optimiser's model of the whole voyage of `sc`, its sea changes
+/// foreseen: an oracle no ship has.
+pub fn tune_oracle(sc: &Scenario, settings: &AdaptSettings, de: &DeSettings) -> Result<Gains> {
+    let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
+    tune_fixed(
+        &model,
+        de,
+        settings.threads,
+        "oracle tune on the whole voyage, its sea changes foreseen",
+    )
+}
+
+fn tune_fixed(sc: &Scenario, de: &DeSettings, threads: usize, what: &str) -> Result<Gains> {
+    eprintln!("adapt: {what} (NP {} x G {})", de.pop, de.generations);
+    let mut cpu = crate::eval::CpuEvaluator::<f64>::new(sc, threads)?;
+    super::tune_gains(sc, de, &mut cpu)
+}
+
+/// Runs the adaptive voyage on `horizon` and three fixed controllers beside it: the baseline;
+/// gains tuned with `offline_de` on the optimiser's model with the sea at departure held (what
+/// a captain could have had); and gains tuned with the same budget on the optimiser's model of
+/// the whole voyage, its sea changes foreseen (an oracle). Both tunes use the adaptive voyage's
+/// model, mismatch included, so no controller knows the plant better than another. Gains given
+/// in `fixed` are used instead of tuning.
 pub fn compare_adaptive(
     sc: &Scenario,
     settings: &AdaptSettings,
     horizon: &mut dyn Horizon,
-    offline: Option<Gains>,
+    fixed: FixedGains,
     offline_de: &DeSettings,
     progress: impl FnMut(&RetuneRecord),
 ) -> Result<AdaptComparison> {
     settings.validate(sc)?;
     let voyage = Voyage::<f64>::new(sc)?;
     let baseline_gains = sc.spec.controller.baseline_gains;
-    let offline_gains = match offline {
+    let departure_gains = match fixed.departure {
         Some(g) => g,
-        None => {
-            eprintln!(
-                "adapt: offline tune on the whole voyage (NP {} x G {})",
-                offline_de.pop, offline_de.generations
-            );
-            let mut cpu = crate::eval::CpuEvaluator::<f64>::new(sc, settings.threads)?;
-            super::tune_gains(sc, offline_de, &mut cpu)?
-        }
+        None => tune_departure(sc, settings, offline_de)?,
+    };
+    let oracle_gains = match fixed.oracle {
+        Some(g) => g,
+        None => tune_oracle(sc, settings, offline_de)?,
     };
     eprintln!(
         "adapt: re-tune every {} s over {} s, NP {} x G {}, model mismatch {}, horizons on {}",
@@ -417,38 +535,68 @@ pub fn compare_adaptive(
         horizon.describe()
     );
     let adaptive = adapt_on(sc, settings, horizon, progress)?;
-    let mut baseline_trajectory = Trajectory::default();
-    let base = voyage.simulate(&baseline_gains, &mut baseline_trajectory);
-    let mut offline_trajectory = Trajectory::default();
-    let off = voyage.simulate(&offline_gains, &mut offline_trajectory);
+    let fly = |gains: &Gains| {
+        let mut traj = Trajectory::default();
+        let cost = voyage.simulate(gains, &mut traj);
+        (cost, traj)
+    };
+    let (base, baseline_trajectory) = fly(&baseline_gains);
+    let (departure, departure_trajectory) = fly(&departure_gains);
+    let (oracle, oracle_trajectory) = fly(&oracle_gains);
     let first_change_s = sc.spec.changes.first().map(|c| c.at_s);
     let threshold = sc.spec.cost.settle_threshold_m;
-    let showing = |label, cost: CostSummary, traj: &Trajectory| {
+    let showing = |label, model, cost: CostSummary, traj: &Trajectory| {
         let (settle, rms) =
             first_change_s.map_or((None, None), |c| after_change(traj, c, threshold));
         Showing {
             label,
+            model,
             cost,
             settling_after_change_s: settle,
             rms_ye_after_change_m: rms,
         }
     };
     let runs = vec![
-        showing("fixed baseline", base, &baseline_trajectory),
-        showing("fixed offline-tuned", off, &offline_trajectory),
+        showing(
+            "fixed baseline",
+            "none (hand-tuned)",
+            base,
+            &baseline_trajectory,
+        ),
+        showing(
+            "departure-tuned",
+            "optimiser's model, sea at departure held",
+            departure,
+            &departure_trajectory,
+        ),
+        showing(
+            "oracle offline-tuned",
+            "optimiser's model, whole voyage foreseen",
+            oracle,
+            &oracle_trajectory,
+        ),
         showing(
             "adaptive (receding horizon)",
+            "optimiser's model, sea in force at each re-tune",
             adaptive.summary,
             &adaptive.trajectory,
         ),
     ];
+    let switches = switches(
+        &adaptive.retunes,
+        &adaptive.trajectory,
+        sc.spec.simulation.dt_s,
+    );
     Ok(AdaptComparison {
         adaptive,
-        offline_gains,
+        departure_gains,
+        oracle_gains,
         baseline_gains,
         baseline_trajectory,
-        offline_trajectory,
+        departure_trajectory,
+        oracle_trajectory,
         runs,
+        switches,
         first_change_s,
     })
 }

@@ -1,12 +1,14 @@
 //! The report of `detune adapt`: `summary.json`, `gains.csv` (the gains at every re-tune),
 //! the trajectories, the figures (the gains drawn as steps in time, the paper's Fig. 8) and the
-//! printed table of the three controllers (docs/model.md §8, §9).
+//! printed table of the four controllers (docs/model.md §8, §9).
 
 use std::path::Path;
 
 use serde::Serialize;
 
-use crate::experiment::adapt::{AdaptComparison, AdaptSettings, RetuneRecord, Showing};
+use crate::experiment::adapt::{
+    AdaptComparison, AdaptSettings, RetuneRecord, Showing, Switch, SWITCH_WINDOW_S,
+};
 use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
@@ -23,10 +25,15 @@ pub struct AdaptSummary<'a> {
     backend: &'a str,
     first_change_s: Option<f64>,
     settings: &'a AdaptSettings,
-    offline_gains: Gains,
+    departure_gains: Gains,
+    oracle_gains: Gains,
     baseline_gains: Gains,
     runs: &'a [Showing],
     retunes: &'a [RetuneRecord],
+    /// Re-tunes after the first that changed the gains in force.
+    gain_changes: usize,
+    /// The rudder's transient after each later re-tune.
+    switches: &'a [Switch],
     mean_real_time_factor: f64,
     min_real_time_factor: f64,
     /// Set when a signal ended the voyage early: the time reached [s]; the adaptive run's
@@ -35,7 +42,7 @@ pub struct AdaptSummary<'a> {
     interrupted_at_s: Option<f64>,
 }
 
-/// Writes the data files of `c` into `dir` (`summary.json`, `gains.csv`, the three
+/// Writes the data files of `c` into `dir` (`summary.json`, `gains.csv`, the four
 /// trajectories) and returns the summary's JSON.
 pub fn write_adapt_files(
     dir: &Path,
@@ -50,10 +57,13 @@ pub fn write_adapt_files(
         backend: &result.backend,
         first_change_s: c.first_change_s,
         settings,
-        offline_gains: c.offline_gains,
+        departure_gains: c.departure_gains,
+        oracle_gains: c.oracle_gains,
         baseline_gains: c.baseline_gains,
         runs: &c.runs,
         retunes: &result.retunes,
+        gain_changes: c.switches.iter().filter(|s| s.gains_changed).count(),
+        switches: &c.switches,
         mean_real_time_factor: mean_rtf(&rtf),
         min_real_time_factor: rtf.iter().copied().fold(f64::INFINITY, f64::min),
         interrupted_at_s: result.interrupted_at_s,
@@ -67,7 +77,8 @@ pub fn write_adapt_files(
     )?;
     write_trajectory(dir, "trajectory.csv", &result.trajectory)?;
     write_trajectory(dir, "baseline_trajectory.csv", &c.baseline_trajectory)?;
-    write_trajectory(dir, "offline_trajectory.csv", &c.offline_trajectory)?;
+    write_trajectory(dir, "departure_trajectory.csv", &c.departure_trajectory)?;
+    write_trajectory(dir, "oracle_trajectory.csv", &c.oracle_trajectory)?;
     Ok(json)
 }
 
@@ -75,7 +86,7 @@ fn mean_rtf(rtf: &[f64]) -> f64 {
     rtf.iter().sum::<f64>() / rtf.len().max(1) as f64
 }
 
-/// The figures of an adapt run: the three voyages overlaid, and the gains over time.
+/// The figures of an adapt run: the four voyages overlaid, and the gains over time.
 pub fn write_adapt_figures(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> Result<()> {
     let result = &c.adaptive;
     write_runs(
@@ -87,8 +98,12 @@ pub fn write_adapt_figures(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> Re
                 traj: &c.baseline_trajectory,
             },
             Series {
-                label: "fixed offline-tuned",
-                traj: &c.offline_trajectory,
+                label: "departure-tuned",
+                traj: &c.departure_trajectory,
+            },
+            Series {
+                label: "oracle offline-tuned",
+                traj: &c.oracle_trajectory,
             },
             Series {
                 label: "adaptive",
@@ -122,7 +137,11 @@ pub fn write_adapt_figures(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> Re
             GainPoint { x: end, gains: g },
         ]
     };
-    let (off_pts, base_pts) = (constant(c.offline_gains), constant(c.baseline_gains));
+    let (departure_pts, oracle_pts, base_pts) = (
+        constant(c.departure_gains),
+        constant(c.oracle_gains),
+        constant(c.baseline_gains),
+    );
     write_gains(
         dir,
         &sc.spec.name,
@@ -133,8 +152,12 @@ pub fn write_adapt_figures(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> Re
                 points: &adaptive,
             },
             GainSeries {
-                label: "offline-tuned",
-                points: &off_pts,
+                label: "departure-tuned",
+                points: &departure_pts,
+            },
+            GainSeries {
+                label: "oracle offline-tuned",
+                points: &oracle_pts,
             },
             GainSeries {
                 label: "baseline",
@@ -142,6 +165,32 @@ pub fn write_adapt_figures(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> Re
             },
         ],
     )
+}
+
+/// How often the re-tunes changed the gains, and the rudder's response when they did.
+fn switch_line(switches: &[Switch]) -> String {
+    let changed: Vec<&Switch> = switches.iter().filter(|s| s.gains_changed).collect();
+    let mut line = format!(
+        "gains changed at {} of {} later re-tunes",
+        changed.len(),
+        switches.len()
+    );
+    if !changed.is_empty() {
+        let peak = |f: fn(&Switch) -> f64| changed.iter().map(|s| f(s)).fold(0.0, f64::max);
+        let mean = |f: fn(&Switch) -> f64| {
+            changed.iter().map(|s| f(s)).sum::<f64>() / changed.len() as f64
+        };
+        line.push_str(&format!(
+            "; within {SWITCH_WINDOW_S} s of a change: peak |rudder rate| mean {:.2}, worst {:.2} \
+             deg/s; |rudder change| mean {:.2}, worst {:.2} deg",
+            mean(|s| s.peak_rudder_rate_degs),
+            peak(|s| s.peak_rudder_rate_degs),
+            mean(|s| s.max_rudder_change_deg),
+            peak(|s| s.max_rudder_change_deg),
+        ));
+    }
+    line.push('\n');
+    line
 }
 
 /// The printed table: one column per controller.
@@ -205,6 +254,15 @@ pub fn adapt_table(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> String {
         }
         text.push('\n');
     }
+    text.push_str("tuned on: ");
+    let models: Vec<String> = c
+        .runs
+        .iter()
+        .map(|r| format!("{}: {}", r.label, r.model))
+        .collect();
+    text.push_str(&models.join("; "));
+    text.push('\n');
+    text.push_str(&switch_line(&c.switches));
     text.push_str(&format!(
         "{} re-tunes, real-time factor mean {:.0}, worst {:.0} (horizons on {})\nrun folder: {}\n",
         result.retunes.len(),

@@ -190,7 +190,8 @@ fn cpu_horizons_retarget_and_agree_across_precisions() {
 }
 
 /// `detune adapt --backend BACKEND --json` on a short voyage (200 s, two re-tunes of NP 6 × 2
-/// generations over 60 s, the baseline as the offline gains): its output and run folder.
+/// generations over 60 s, the baseline as the departure and oracle gains): its output and run
+/// folder.
 pub(crate) fn short_adapt(backend: &str) -> (std::process::Output, std::path::PathBuf) {
     let dir = crate::common::temp_dir(&format!("adapt-{backend}"));
     let baseline = detune::scenario::ControllerSpec::default()
@@ -216,6 +217,8 @@ pub(crate) fn short_adapt(backend: &str) -> (std::process::Output, std::path::Pa
         "--threads",
         "2",
         "--offline-gains",
+        &baseline,
+        "--departure-gains",
         &baseline,
         "--no-plots",
         "--json",
@@ -303,7 +306,8 @@ fn an_interrupted_adapt_writes_the_voyage_so_far() {
         .args(["adapt", "--scenario", "paper-circle", "--duration", "1500"])
         .args(["--retune-every", "25", "--horizon", "100", "--pop", "8"])
         .args(["--generations", "3", "--threads", "1", "--backend", "cpu"])
-        .args(["--offline-gains", &baseline, "--no-plots", "--out"])
+        .args(["--offline-gains", &baseline, "--departure-gains", &baseline])
+        .args(["--no-plots", "--out"])
         .arg(&run)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
@@ -363,4 +367,84 @@ fn an_interrupted_adapt_writes_the_voyage_so_far() {
         "the voyage ends where it stopped: {last_t} vs {at}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A scenario of 200 s whose sea changes at 60 s as `change` says.
+fn changing_voyage(change: &str) -> detune::scenario::Scenario {
+    let text = format!(
+        "{}\n[[changes]]\nat_s = 60.0\n{change}\n",
+        detune::scenario::ScenarioSpec::builtin("paper-circle")
+            .unwrap()
+            .to_toml()
+            .unwrap()
+            .replace("duration_s = 1500.0", "duration_s = 200.0")
+    );
+    let spec =
+        detune::scenario::ScenarioSpec::from_toml(&text, std::path::Path::new("voyage.toml"))
+            .unwrap();
+    let sc = detune::scenario::Scenario::resolve(spec, None, None).unwrap();
+    assert_eq!(sc.run_length_s(), 200.0);
+    sc
+}
+
+/// The departure tune sees only what is known at departure: two voyages that differ only in
+/// a later sea change get the same departure gains (on the same imperfect model), while the
+/// oracle, which foresees the change, tunes them apart; and the model error is drawn from the
+/// seed, so the departure gains of another seed's model differ.
+#[test]
+fn the_departure_tune_cannot_know_a_later_sea_change() {
+    use detune::experiment::adapt::{tune_departure, tune_oracle, AdaptSettings};
+    let calm = changing_voyage("[changes.current]\nspeed_ms = 0.5\ntowards_deg = 0.0");
+    let rough = changing_voyage(
+        "[changes.wind]\nspeed_ms = 30.0\nfrom_deg = 90.0\n[changes.current]\nspeed_ms = 4.0\ntowards_deg = 270.0",
+    );
+    let settings = AdaptSettings {
+        threads: 2,
+        ..AdaptSettings::default()
+    };
+    assert_eq!(
+        settings.model_mismatch, 0.1,
+        "model mismatch is the default"
+    );
+    // Without the baseline in the population, so the tunes' choices are the optimiser's own.
+    let de = detune::de::DeSettings {
+        pop: 12,
+        generations: 4,
+        include_baseline: false,
+        ..detune::de::DeSettings::default()
+    };
+    let departure = tune_departure(&calm, &settings, &de).unwrap();
+    assert_ne!(departure, calm.spec.controller.baseline_gains);
+    assert_eq!(departure, tune_departure(&rough, &settings, &de).unwrap());
+    // The change matters: the same gains fare differently on the two voyages, and the
+    // oracle, which foresees it, tunes them apart.
+    let j = |sc: &detune::scenario::Scenario| {
+        detune::sim::voyage::Voyage::<f64>::new(sc)
+            .unwrap()
+            .simulate(&departure, &mut detune::sim::NoSink)
+            .j
+    };
+    assert_ne!(j(&calm), j(&rough));
+    assert_ne!(
+        tune_oracle(&calm, &settings, &de).unwrap(),
+        tune_oracle(&rough, &settings, &de).unwrap()
+    );
+}
+
+/// The optimiser's model: the same for the same seed, another for another seed, the plant's
+/// own with no mismatch; its sea changes are perturbed by the same factors as the departure
+/// sea.
+#[test]
+fn the_optimisers_model_is_drawn_from_its_seed() {
+    use detune::experiment::adapt::model_scenario;
+    let sc = changing_voyage("[changes.wind]\nspeed_ms = 30.0\nfrom_deg = 90.0");
+    let a = model_scenario(&sc, 0.1, 5);
+    assert_eq!(a, model_scenario(&sc, 0.1, 5));
+    assert_ne!(a, model_scenario(&sc, 0.1, 6));
+    assert_eq!(model_scenario(&sc, 0.0, 5).ship, sc.ship);
+    let factor = a.spec.wind.speed_ms / sc.spec.wind.speed_ms;
+    assert!((0.9..=1.1).contains(&factor) && factor != 1.0, "{factor}");
+    let changed = a.spec.changes[0].wind.as_ref().unwrap().speed_ms;
+    assert!((changed / 30.0 - factor).abs() < 1e-12);
+    assert!((a.ship.n_r / sc.ship.n_r - 1.0).abs() <= 0.1);
 }

@@ -1,5 +1,5 @@
-//! `detune adapt`: online re-tuning along a voyage, against the fixed baseline and fixed
-//! offline-tuned gains (docs/model.md §8).
+//! `detune adapt`: online re-tuning along a voyage, against the fixed baseline, gains tuned on
+//! what was known at departure and an oracle's offline-tuned gains (docs/model.md §8).
 
 use super::print_stdout;
 use crate::app::cli::AdaptArgs;
@@ -7,7 +7,7 @@ use crate::app::config::{default_run_dir, overlay_de, parse_gains_flag, scenario
 use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
-use crate::experiment::adapt::{compare_adaptive, AdaptSettings};
+use crate::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
 use crate::numerics::error::Result;
 use crate::report::adapt::{adapt_table, write_adapt_figures, write_adapt_files};
 
@@ -27,11 +27,18 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
     }
     settings.threads = threads(args.threads)?;
     settings.validate(&sc)?;
-    let offline = args
-        .offline_gains
-        .as_deref()
-        .map(|t| parse_gains_flag("--offline-gains", t))
-        .transpose()?;
+    let fixed = FixedGains {
+        departure: args
+            .departure_gains
+            .as_deref()
+            .map(|t| parse_gains_flag("--departure-gains", t))
+            .transpose()?,
+        oracle: args
+            .offline_gains
+            .as_deref()
+            .map(|t| parse_gains_flag("--offline-gains", t))
+            .transpose()?,
+    };
     let mut offline_de = DeSettings {
         seed: settings.de.seed,
         ..DeSettings::default()
@@ -68,7 +75,7 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
     let folder = RunFolder::create(&dir, args.force, false)?;
     let dir = folder.path();
     crate::app::signals::install()?;
-    let comparison = compare_adaptive(&sc, &settings, &mut *horizon, offline, &offline_de, |r| {
+    let comparison = compare_adaptive(&sc, &settings, &mut *horizon, fixed, &offline_de, |r| {
         eprintln!(
             "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
             r.t_s,
