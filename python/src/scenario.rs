@@ -120,11 +120,11 @@ impl PyScenario {
     /// The scenario as a TOML file (with the file's `[ensemble]` and `[de]` tables) that
     /// `Scenario(path)` reads back to the same scenario.
     fn to_toml(&self) -> PyResult<String> {
-        let file = ExperimentSpec {
-            scenario: self.scenario.spec.clone(),
-            ensemble: self.ensemble.clone(),
-            de: self.de.clone(),
-        };
+        let file = ExperimentSpec::of(
+            self.scenario.spec.clone(),
+            self.ensemble.clone(),
+            self.de.clone(),
+        );
         file.to_toml().map_err(to_py)
     }
 

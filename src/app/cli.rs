@@ -335,6 +335,16 @@ pub struct AdaptArgs {
     /// Generations of the departure and oracle tunes (default 50, NP 60).
     #[arg(long)]
     pub offline_generations: Option<usize>,
+    /// Run N voyages instead of the scenario's own: departure seas drawn from the file's
+    /// `[ensemble]` table, sea changes from its `[voyages]` table (defaults in docs/model.md
+    /// §8.8), each with the four controllers, its own DE seeds and model error; reports the
+    /// statistics and the paired differences (`voyages.json`, `voyages.csv`).
+    #[arg(long, conflicts_with_all = ["departure_gains", "offline_gains"])]
+    pub voyages: Option<usize>,
+    /// Seed of the voyages' draws: the departure seas and the changes (default: the file's, or
+    /// 0).
+    #[arg(long, requires = "voyages")]
+    pub voyage_seed: Option<u64>,
     /// Evaluator of the re-tunes' horizons: cpu (f64 reference), cpu-f32, gpu (lanes start
     /// from the snapshot), auto (a GPU if one is found that is not CPU-emulated, else cpu). The
     /// offline tune and the voyages themselves always run on the CPU in f64.

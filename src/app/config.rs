@@ -32,6 +32,8 @@ pub struct FileTables {
     pub de: Option<DeSettings>,
     /// `[ensemble]`.
     pub ensemble: Option<EnsembleSpec>,
+    /// `[voyages]`.
+    pub voyages: Option<crate::scenario::voyages::VoyagesSpec>,
 }
 
 /// The scenario of a command that runs no optimiser (`simulate`), with the file's `[de]` table
@@ -79,6 +81,7 @@ pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, Fi
     let tables = FileTables {
         de: file.de,
         ensemble: file.ensemble,
+        voyages: file.voyages,
     };
     let sc = Scenario::resolve(spec, ship, base.as_deref())?;
     for note in &sc.notes {

@@ -33,6 +33,8 @@ const DATA_FILES: &[&str] = &[
     "departure_trajectory.csv",
     "oracle_trajectory.csv",
     "gains.csv",
+    "voyages.json",
+    "voyages.csv",
     "robust.json",
     "cluster.json",
     "maneuver.json",

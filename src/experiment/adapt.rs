@@ -474,28 +474,17 @@ pub struct AdaptComparison {
 /// voyage, on the f64 CPU reference. A sea change of `sc` does not reach it.
 pub fn tune_departure(sc: &Scenario, settings: &AdaptSettings, de: &DeSettings) -> Result<Gains> {
     let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
-    tune_fixed(
-        &departure_scenario(&model),
-        de,
-        settings.threads,
-        "departure tune on the sea known at departure, held for the whole voyage",
-    )
+    tune_fixed(&departure_scenario(&model), de, settings.threads)
 }
 
 /// Gains tuned with `de` on the optimiser's model of the whole voyage of `sc`, its sea changes
 /// foreseen: an oracle no ship has.
 pub fn tune_oracle(sc: &Scenario, settings: &AdaptSettings, de: &DeSettings) -> Result<Gains> {
     let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
-    tune_fixed(
-        &model,
-        de,
-        settings.threads,
-        "oracle tune on the whole voyage, its sea changes foreseen",
-    )
+    tune_fixed(&model, de, settings.threads)
 }
 
-fn tune_fixed(sc: &Scenario, de: &DeSettings, threads: usize, what: &str) -> Result<Gains> {
-    eprintln!("adapt: {what} (NP {} x G {})", de.pop, de.generations);
+fn tune_fixed(sc: &Scenario, de: &DeSettings, threads: usize) -> Result<Gains> {
     let mut cpu = crate::eval::CpuEvaluator::<f64>::new(sc, threads)?;
     super::tune_gains(sc, de, &mut cpu)
 }
@@ -505,27 +494,40 @@ fn tune_fixed(sc: &Scenario, de: &DeSettings, threads: usize, what: &str) -> Res
 /// a captain could have had); and gains tuned with the same budget on the optimiser's model of
 /// the whole voyage, its sea changes foreseen (an oracle). Both tunes use the adaptive voyage's
 /// model, mismatch included, so no controller knows the plant better than another. Gains given
-/// in `fixed` are used instead of tuning.
+/// in `fixed` are used instead of tuning. `log` hears what is being done.
 pub fn compare_adaptive(
     sc: &Scenario,
     settings: &AdaptSettings,
     horizon: &mut dyn Horizon,
     fixed: FixedGains,
     offline_de: &DeSettings,
+    log: &dyn Fn(&str),
     progress: impl FnMut(&RetuneRecord),
 ) -> Result<AdaptComparison> {
+    let budget = format!("(NP {} x G {})", offline_de.pop, offline_de.generations);
     settings.validate(sc)?;
     let voyage = Voyage::<f64>::new(sc)?;
     let baseline_gains = sc.spec.controller.baseline_gains;
     let departure_gains = match fixed.departure {
         Some(g) => g,
-        None => tune_departure(sc, settings, offline_de)?,
+        None => {
+            log(&format!(
+                "adapt: departure tune on the sea known at departure, held for the whole voyage \
+                 {budget}"
+            ));
+            tune_departure(sc, settings, offline_de)?
+        }
     };
     let oracle_gains = match fixed.oracle {
         Some(g) => g,
-        None => tune_oracle(sc, settings, offline_de)?,
+        None => {
+            log(&format!(
+                "adapt: oracle tune on the whole voyage, its sea changes foreseen {budget}"
+            ));
+            tune_oracle(sc, settings, offline_de)?
+        }
     };
-    eprintln!(
+    log(&format!(
         "adapt: re-tune every {} s over {} s, NP {} x G {}, model mismatch {}, horizons on {}",
         settings.retune_every_s,
         settings.horizon_s,
@@ -533,7 +535,7 @@ pub fn compare_adaptive(
         settings.de.generations,
         settings.model_mismatch,
         horizon.describe()
-    );
+    ));
     let adaptive = adapt_on(sc, settings, horizon, progress)?;
     let fly = |gains: &Gains| {
         let mut traj = Trajectory::default();

@@ -9,6 +9,7 @@ pub mod bench;
 pub mod robust;
 pub mod spec;
 pub mod tune;
+pub mod voyages;
 
 use std::path::Path;
 

@@ -59,15 +59,6 @@ pub fn default_members(tuning: &EnsembleSpec) -> usize {
 pub type Place<'a> =
     &'a mut dyn FnMut(&'static str, &TuneInputs, TuneEvaluator) -> Result<TuneEvaluator>;
 
-/// [`Place`] in this process: every evaluator stays where it was built.
-pub fn in_process(
-    _job: &'static str,
-    _inputs: &TuneInputs,
-    parts: TuneEvaluator,
-) -> Result<TuneEvaluator> {
-    Ok(parts)
-}
-
 /// Tunes `sc` alone with `settings` on `backend`, then scores the robust-tuned genome, that
 /// single-scenario genome and the baseline over `members` fresh seas, each evaluator placed by
 /// `place`.

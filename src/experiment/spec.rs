@@ -10,10 +10,11 @@ use serde::{Deserialize, Serialize};
 use crate::de::DeSettings;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::EnsembleSpec;
+use crate::scenario::voyages::VoyagesSpec;
 use crate::scenario::{load_scenario, ScenarioSpec};
 
 /// The top-level tables of a scenario file that belong to the experiment, not the scenario.
-const EXPERIMENT_TABLES: &[&str] = &["ensemble", "de"];
+const EXPERIMENT_TABLES: &[&str] = &["ensemble", "de", "voyages"];
 
 /// A scenario and the DE settings and ensemble a file gives for it.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +26,9 @@ pub struct ExperimentSpec {
     pub ensemble: Option<EnsembleSpec>,
     /// The file's `[de]` table (absent: the defaults, overridden by flags).
     pub de: Option<DeSettings>,
+    /// The file's `[voyages]` table: how the sea changes along `adapt --voyages`' voyages
+    /// (absent: the defaults).
+    pub voyages: Option<VoyagesSpec>,
 }
 
 /// The experiment's tables, in the order files have always had them.
@@ -35,9 +39,25 @@ struct Tables {
     ensemble: Option<EnsembleSpec>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     de: Option<DeSettings>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    voyages: Option<VoyagesSpec>,
 }
 
 impl ExperimentSpec {
+    /// A scenario with an ensemble and DE settings, and no `[voyages]` table.
+    pub fn of(
+        scenario: ScenarioSpec,
+        ensemble: Option<EnsembleSpec>,
+        de: Option<DeSettings>,
+    ) -> Self {
+        ExperimentSpec {
+            scenario,
+            ensemble,
+            de,
+            voyages: None,
+        }
+    }
+
     /// Loads `--scenario`: a built-in name or a TOML file, with its `[ensemble]` and `[de]`
     /// tables if any (the ensemble checked). Returns the folder that relative ship paths are
     /// resolved against too.
@@ -45,7 +65,7 @@ impl ExperimentSpec {
         let (scenario, apart, base) = load_scenario(name_or_path, EXPERIMENT_TABLES)?;
         let tables: Tables = apart.try_into().map_err(|e| Error::Parse {
             path: Path::new(name_or_path).to_path_buf(),
-            message: format!("[ensemble] or [de]: {e}"),
+            message: format!("[ensemble], [de] or [voyages]: {e}"),
         })?;
         if let Some(e) = &tables.ensemble {
             e.validate()?;
@@ -54,17 +74,19 @@ impl ExperimentSpec {
             scenario,
             ensemble: tables.ensemble,
             de: tables.de,
+            voyages: tables.voyages,
         };
         Ok((file, base))
     }
 
-    /// The file as TOML: the scenario, then `[ensemble]` and `[de]` (round-trips through
+    /// The file as TOML: the scenario, then `[ensemble]`, `[de]` and `[voyages]` (round-trips through
     /// [`ExperimentSpec::load`]).
     pub fn to_toml(&self) -> Result<String> {
         let mut text = self.scenario.to_toml()?;
         let tables = Tables {
             ensemble: self.ensemble.clone(),
             de: self.de.clone(),
+            voyages: self.voyages.clone(),
         };
         let tables = toml::to_string(&tables)
             .map_err(|e| Error::Runtime(format!("cannot write TOML: {e}")))?;

@@ -13,3 +13,4 @@ pub mod figures;
 pub mod plot;
 pub mod summary;
 pub mod tune;
+pub mod voyages;

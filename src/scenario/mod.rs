@@ -8,6 +8,7 @@
 mod compile;
 pub mod ensemble;
 mod ship_file;
+pub mod voyages;
 
 pub use ship_file::{load_ship, read_ship_file};
 

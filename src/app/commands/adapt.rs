@@ -3,7 +3,7 @@
 
 use super::print_stdout;
 use crate::app::cli::AdaptArgs;
-use crate::app::config::{default_run_dir, overlay_de, parse_gains_flag, scenario_or, threads};
+use crate::app::config::{default_run_dir, experiment_or, overlay_de, parse_gains_flag, threads};
 use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
@@ -13,7 +13,7 @@ use crate::report::adapt::{adapt_table, write_adapt_figures, write_adapt_files};
 
 /// Runs `detune adapt`.
 pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
-    let sc = scenario_or(&args.scenario, "paper-circle-changing")?;
+    let (sc, tables) = experiment_or(&args.scenario, "paper-circle-changing")?;
     let mut settings = AdaptSettings::default();
     if let Some(v) = args.retune_every {
         settings.retune_every_s = v;
@@ -58,6 +58,9 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         },
         e => e,
     })?;
+    if let Some(count) = args.voyages {
+        return super::voyages::adapt_voyages(args, &sc, tables, &settings, &offline_de, count);
+    }
     // Before the run folder and the offline tune, so a missing GPU is reported at once.
     let mut horizon = Backend::from(args.backend).horizon(&sc, settings.threads)?;
     let c = &sc.spec.controller;
@@ -75,25 +78,33 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
     let folder = RunFolder::create(&dir, args.force, false)?;
     let dir = folder.path();
     crate::app::signals::install()?;
-    let comparison = compare_adaptive(&sc, &settings, &mut *horizon, fixed, &offline_de, |r| {
-        eprintln!(
-            "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
-            r.t_s,
-            r.horizon_j,
-            if r.horizon_feasible {
-                ""
-            } else {
-                " (infeasible)"
-            },
-            r.wall_s,
-            r.real_time_factor,
-            r.gains
-                .iter()
-                .map(|k| format!("{k:.3e}"))
-                .collect::<Vec<_>>()
-                .join(" ")
-        );
-    })?;
+    let comparison = compare_adaptive(
+        &sc,
+        &settings,
+        &mut *horizon,
+        fixed,
+        &offline_de,
+        &|line| eprintln!("{line}"),
+        |r| {
+            eprintln!(
+                "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
+                r.t_s,
+                r.horizon_j,
+                if r.horizon_feasible {
+                    ""
+                } else {
+                    " (infeasible)"
+                },
+                r.wall_s,
+                r.real_time_factor,
+                r.gains
+                    .iter()
+                    .map(|k| format!("{k:.3e}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
+        },
+    )?;
     let json = write_adapt_files(dir, &sc, &settings, &comparison)?;
     if !args.no_plots {
         write_adapt_figures(dir, &sc, &comparison)?;

@@ -6,6 +6,7 @@ pub mod maneuver;
 pub mod show;
 pub mod simulate;
 pub mod tune;
+pub mod voyages;
 
 use std::io::Write;
 use std::path::Path;

@@ -13,7 +13,6 @@ use crate::app::resume::{check_backend, keep_ship, resume_from};
 use crate::app::run_folder::RunFolder;
 use crate::app::signals::check_interrupted;
 use crate::eval::TuneEvaluator;
-use crate::experiment::robust::in_process;
 use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, CHECKPOINT};
 use crate::numerics::error::{Error, Result};
@@ -23,9 +22,7 @@ use crate::report::tune::{write_tune_files, TuneSummary};
 
 /// Runs `detune tune` (or `compare`, which prints the side-by-side table).
 pub fn tune_command(args: &TuneArgs, compare: bool) -> Result<()> {
-    tune_with(args, compare, &mut |job, inputs, _, parts| {
-        in_process(job, inputs, parts)
-    })
+    tune_with(args, compare, &mut |_, _, _, parts| Ok(parts))
 }
 
 /// Places each of a tune's evaluators (the tune's own, then those of a robust tune's
@@ -55,11 +52,7 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
     };
     crate::experiment::ismc_bounds(&sc.spec.controller)?;
     if args.print_config {
-        let file = ExperimentSpec {
-            scenario: sc.spec.clone(),
-            ensemble,
-            de: Some(settings),
-        };
+        let file = ExperimentSpec::of(sc.spec.clone(), ensemble, Some(settings));
         return print_stdout(&file.to_toml()?);
     }
     let inputs = TuneInputs {
@@ -88,11 +81,11 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
     };
     let dir = folder.path().to_path_buf();
     keep_ship(&dir, sc)?;
-    let config = ExperimentSpec {
-        scenario: sc.spec.clone(),
-        ensemble: inputs.ensemble.clone(),
-        de: Some(settings.clone()),
-    };
+    let config = ExperimentSpec::of(
+        sc.spec.clone(),
+        inputs.ensemble.clone(),
+        Some(settings.clone()),
+    );
     write_atomic(&dir.join("config.toml"), config.to_toml()?.as_bytes())?;
     let mut evaluator = distribute("tune", &inputs, &dir, parts)?.into_evaluator()?;
     eprintln!(

@@ -1,0 +1,276 @@
+//! `adapt --voyages N` (docs/model.md §8.8): the four controllers of [`compare_adaptive`] on N
+//! voyages drawn from the `[ensemble]` and `[voyages]` tables, each voyage with its own DE seeds
+//! and its own model error, and the paired differences between the controllers with bootstrap
+//! confidence intervals. The voyages are independent: they run as one parallel loop over the
+//! CPU's threads, each voyage on one thread, so a voyage's results are those it gets alone.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::adapt::{compare_adaptive, AdaptSettings, FixedGains, Showing};
+use crate::de::DeSettings;
+use crate::eval::Backend;
+use crate::model::control::Gains;
+use crate::numerics::error::{Error, Result};
+use crate::scenario::ensemble::{EnsembleSpec, Spread};
+use crate::scenario::voyages::VoyagesSpec;
+use crate::scenario::Scenario;
+
+/// The controllers in the order every voyage reports them.
+pub const CONTROLLERS: [&str; 4] = [
+    "fixed baseline",
+    "departure-tuned",
+    "oracle offline-tuned",
+    "adaptive (receding horizon)",
+];
+
+/// One voyage's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct VoyageOutcome {
+    /// Its index (its draws depend on it and the seeds alone).
+    pub index: usize,
+    /// The DE seed of its re-tunes and fixed tunes (also the seed of its model error).
+    pub de_seed: u64,
+    /// Times of its sea changes [s].
+    pub changes_at_s: Vec<f64>,
+    /// The departure-tuned gains.
+    pub departure_gains: Gains,
+    /// The oracle's gains.
+    pub oracle_gains: Gains,
+    /// The four controllers, in [`CONTROLLERS`] order.
+    pub runs: Vec<Showing>,
+    /// Re-tunes after the first that changed the gains.
+    pub gain_changes: usize,
+}
+
+/// One controller over every voyage.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerStats {
+    /// The controller.
+    pub label: &'static str,
+    /// J over the voyages.
+    #[serde(rename = "J")]
+    pub j: Spread,
+    /// Fraction of voyages where it is feasible.
+    pub feasible_fraction: f64,
+    /// Last-third RMS |y_e| over the voyages [m] (a voyage that never reaches its last third
+    /// counts as infinite).
+    pub rms_ye_last_third_m: Spread,
+    /// Mean chattering sum M [deg]: how much the rudder works.
+    pub mean_chatter_deg: f64,
+    /// Mean rudder reversals [1/min].
+    pub mean_reversals_per_min: f64,
+}
+
+/// J of one controller less J of another, voyage by voyage (negative: the first is better).
+#[derive(Debug, Clone, Serialize)]
+pub struct Paired {
+    /// The controller whose J is taken.
+    pub controller: &'static str,
+    /// The one it is compared with.
+    pub versus: &'static str,
+    /// Mean of the differences.
+    pub mean: f64,
+    /// Median of the differences.
+    pub median: f64,
+    /// 95 % bootstrap interval of the mean (percentile, 2 000 resamples of the voyages).
+    pub ci95: [f64; 2],
+    /// Voyages where `controller` has the lower J.
+    pub wins: usize,
+    /// Voyages where it has the higher J.
+    pub losses: usize,
+}
+
+/// What `adapt --voyages` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct VoyagesReport {
+    /// How the voyages were drawn.
+    pub voyages: VoyagesSpec,
+    /// The departure seas' distributions.
+    pub departure: EnsembleSpec,
+    /// The re-tuning settings (the DE seed is the first voyage's).
+    pub settings: AdaptSettings,
+    /// The fixed tunes' DE budget.
+    pub offline_de: DeSettings,
+    /// Every voyage that finished, in index order.
+    pub outcomes: Vec<VoyageOutcome>,
+    /// Each controller over the voyages, in [`CONTROLLERS`] order.
+    pub controllers: Vec<ControllerStats>,
+    /// The adaptive voyage against each fixed controller, and the departure-tuned gains
+    /// against the oracle's.
+    pub paired: Vec<Paired>,
+    /// Set when a stop request ended the run: the voyages not finished are left out.
+    pub interrupted: bool,
+}
+
+/// Runs every voyage of `voyages` drawn around `sc` (departure seas from `departure`) with
+/// the horizons on `backend` (a CPU backend), `settings.threads` voyages at a time; voyage i
+/// uses the DE seed `settings.de.seed + i` for its re-tunes, its fixed tunes (`offline_de`'s
+/// budget) and its model error. `log` hears of each voyage as it ends.
+pub fn run_voyages(
+    sc: &Scenario,
+    voyages: &VoyagesSpec,
+    departure: &EnsembleSpec,
+    settings: &AdaptSettings,
+    offline_de: &DeSettings,
+    backend: Backend,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<VoyagesReport> {
+    if !matches!(backend, Backend::CpuF64 | Backend::CpuF32) {
+        return Err(Error::field(
+            "--backend",
+            backend,
+            "cpu or cpu-f32 with --voyages (the voyages run as one parallel loop on the CPU)",
+        ));
+    }
+    settings.validate(sc)?;
+    let drawn = voyages.draw(sc, departure)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads)
+        .build()
+        .map_err(|e| Error::Runtime(format!("cannot start the voyages' threads: {e}")))?;
+    let outcomes: Vec<Option<VoyageOutcome>> = pool.install(|| {
+        drawn
+            .par_iter()
+            .enumerate()
+            .map(|(i, voyage)| {
+                if crate::numerics::cancel::requested() {
+                    return Ok(None);
+                }
+                let outcome = one_voyage(i, voyage, settings, offline_de, backend)?;
+                if let Some(o) = &outcome {
+                    let j: Vec<String> =
+                        o.runs.iter().map(|r| format!("{:.2}", r.cost.j)).collect();
+                    log(&format!("voyage {i}: J {}", j.join(" / ")));
+                }
+                Ok(outcome)
+            })
+            .collect::<Result<_>>()
+    })?;
+    let interrupted = outcomes.iter().any(Option::is_none);
+    let outcomes: Vec<VoyageOutcome> = outcomes.into_iter().flatten().collect();
+    if outcomes.is_empty() {
+        return Err(Error::Cancelled);
+    }
+    let j = |o: &VoyageOutcome, c: usize| o.runs[c].cost.j;
+    let controllers = (0..CONTROLLERS.len())
+        .map(|c| stats(&outcomes, c))
+        .collect();
+    let pair = |a: usize, b: usize| {
+        let d: Vec<f64> = outcomes.iter().map(|o| j(o, a) - j(o, b)).collect();
+        paired(CONTROLLERS[a], CONTROLLERS[b], &d, voyages.seed)
+    };
+    Ok(VoyagesReport {
+        voyages: voyages.clone(),
+        departure: departure.clone(),
+        settings: settings.clone(),
+        offline_de: offline_de.clone(),
+        paired: vec![pair(3, 1), pair(3, 2), pair(3, 0), pair(1, 2)],
+        controllers,
+        outcomes,
+        interrupted,
+    })
+}
+
+/// One voyage on one thread, or `None` when a stop request cut it short.
+fn one_voyage(
+    index: usize,
+    voyage: &Scenario,
+    settings: &AdaptSettings,
+    offline_de: &DeSettings,
+    backend: Backend,
+) -> Result<Option<VoyageOutcome>> {
+    let mut own = settings.clone();
+    own.de.seed = settings.de.seed.wrapping_add(index as u64);
+    own.threads = 1;
+    let fixed_de = DeSettings {
+        seed: own.de.seed,
+        ..offline_de.clone()
+    };
+    let mut horizon = backend.horizon(voyage, 1)?;
+    let c = match compare_adaptive(
+        voyage,
+        &own,
+        &mut *horizon,
+        FixedGains::default(),
+        &fixed_de,
+        &|_| {},
+        |_| {},
+    ) {
+        Ok(c) => c,
+        Err(Error::Cancelled) => return Ok(None),
+        Err(e) => return Err(e),
+    };
+    if c.adaptive.interrupted_at_s.is_some() {
+        return Ok(None);
+    }
+    Ok(Some(VoyageOutcome {
+        index,
+        de_seed: own.de.seed,
+        changes_at_s: voyage.spec.changes.iter().map(|ch| ch.at_s).collect(),
+        departure_gains: c.departure_gains,
+        oracle_gains: c.oracle_gains,
+        gain_changes: c.switches.iter().filter(|s| s.gains_changed).count(),
+        runs: c.runs,
+    }))
+}
+
+fn stats(outcomes: &[VoyageOutcome], c: usize) -> ControllerStats {
+    let n = outcomes.len() as f64;
+    let runs: Vec<&Showing> = outcomes.iter().map(|o| &o.runs[c]).collect();
+    let js: Vec<f64> = runs.iter().map(|r| r.cost.j).collect();
+    let rms: Vec<f64> = runs
+        .iter()
+        .map(|r| r.cost.rms_ye_last_third_m.unwrap_or(f64::INFINITY))
+        .collect();
+    ControllerStats {
+        label: CONTROLLERS[c],
+        j: Spread::of(&js),
+        feasible_fraction: runs.iter().filter(|r| r.cost.feasible).count() as f64 / n,
+        rms_ye_last_third_m: Spread::of(&rms),
+        mean_chatter_deg: runs.iter().map(|r| r.cost.chatter_total_deg).sum::<f64>() / n,
+        mean_reversals_per_min: runs.iter().map(|r| r.cost.reversals_per_min).sum::<f64>() / n,
+    }
+}
+
+/// Resamples of the bootstrap.
+const RESAMPLES: usize = 2000;
+
+/// The paired differences `d` summarised, with a percentile bootstrap of their mean seeded by
+/// `seed`.
+pub fn paired(controller: &'static str, versus: &'static str, d: &[f64], seed: u64) -> Paired {
+    let n = d.len();
+    let mean = |xs: &mut dyn Iterator<Item = f64>| xs.sum::<f64>() / n as f64;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x626f_6f74);
+    let mut means: Vec<f64> = (0..RESAMPLES)
+        .map(|_| mean(&mut (0..n).map(|_| d[rng.random_range(0..n)])))
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        #[allow(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "a rank within the resamples"
+        )]
+        let i = ((q * RESAMPLES as f64) as usize).min(RESAMPLES - 1);
+        means[i]
+    };
+    let mut sorted = d.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    };
+    Paired {
+        controller,
+        versus,
+        mean: mean(&mut d.iter().copied()),
+        median,
+        ci95: [at(0.025), at(0.975)],
+        wins: d.iter().filter(|x| **x < 0.0).count(),
+        losses: d.iter().filter(|x| **x > 0.0).count(),
+    }
+}

@@ -1,0 +1,100 @@
+//! The report of `adapt --voyages`: `voyages.json` (every voyage, every controller, the
+//! statistics and the paired differences), `voyages.csv` (one row per voyage and controller)
+//! and the printed table (docs/model.md §8.8).
+
+use std::path::Path;
+
+use crate::experiment::voyages::VoyagesReport;
+use crate::numerics::error::{Error, Result};
+use crate::numerics::fs::write_atomic;
+use crate::report::csv::write_table;
+
+/// The columns of `voyages.csv`.
+const HEADER: [&str; 10] = [
+    "voyage",
+    "controller",
+    "J",
+    "feasible",
+    "rms_ye_last_third_m",
+    "max_ye_last_third_m",
+    "max_rudder_deg",
+    "chatter_total_deg",
+    "reversals_per_min",
+    "gain_changes",
+];
+
+/// Writes `voyages.json` and `voyages.csv` into `dir`; returns the JSON.
+pub fn write_voyages_files(dir: &Path, report: &VoyagesReport) -> Result<String> {
+    let json = serde_json::to_string_pretty(report)
+        .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))?;
+    write_atomic(&dir.join("voyages.json"), json.as_bytes())?;
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    let rows = report.outcomes.iter().flat_map(|o| {
+        o.runs.iter().map(move |r| {
+            let c = &r.cost;
+            [
+                o.index.to_string(),
+                r.label.to_string(),
+                c.j.to_string(),
+                c.feasible.to_string(),
+                opt(c.rms_ye_last_third_m),
+                opt(c.max_ye_last_third_m),
+                c.max_rudder_deg.to_string(),
+                c.chatter_total_deg.to_string(),
+                c.reversals_per_min.to_string(),
+                o.gain_changes.to_string(),
+            ]
+        })
+    });
+    write_table(&dir.join("voyages.csv"), HEADER, rows)?;
+    Ok(json)
+}
+
+/// The printed table: each controller over the voyages, then the paired differences.
+pub fn voyages_table(dir: &Path, scenario: &str, report: &VoyagesReport) -> String {
+    let n = report.outcomes.len();
+    let mut text = format!(
+        "{scenario}: {n} voyages (departure seas from [ensemble] seed {}, changes from [voyages] \
+         seed {}{})\n",
+        report.departure.seed,
+        report.voyages.seed,
+        if report.interrupted {
+            "; interrupted, the finished voyages only"
+        } else {
+            ""
+        }
+    );
+    text.push_str(&format!(
+        "{:<30} {:>9} {:>9} {:>12} {:>9} {:>13} {:>10} {:>9}\n",
+        "controller",
+        "mean J",
+        "median J",
+        "worst-10% J",
+        "feasible",
+        "median RMS ye",
+        "mean M deg",
+        "rev/min"
+    ));
+    for c in &report.controllers {
+        text.push_str(&format!(
+            "{:<30} {:>9.3} {:>9.3} {:>12.3} {:>9.3} {:>13.2} {:>10.3} {:>9.2}\n",
+            c.label,
+            c.j.mean,
+            c.j.median,
+            c.j.worst_decile_mean,
+            c.feasible_fraction,
+            c.rms_ye_last_third_m.median,
+            c.mean_chatter_deg,
+            c.mean_reversals_per_min
+        ));
+    }
+    text.push_str("paired J differences (negative: the first is better), 95 % bootstrap interval of the mean:\n");
+    for p in &report.paired {
+        text.push_str(&format!(
+            "  {} - {}: mean {:+.3} [{:+.3}, {:+.3}], median {:+.3}; better on {} of {n}, worse on {}\n",
+            p.controller, p.versus, p.mean, p.ci95[0], p.ci95[1], p.median, p.wins, p.losses
+        ));
+    }
+    text.push_str(&format!("run folder: {}\n", dir.display()));
+    text
+}
