@@ -345,6 +345,12 @@ pub struct AdaptArgs {
     /// 0).
     #[arg(long, requires = "voyages")]
     pub voyage_seed: Option<u64>,
+    /// With --voyages: take each voyage's departure and oracle gains from the `voyages.json`
+    /// of an earlier run of the same voyages (same draws, model mismatch, DE seed and fixed
+    /// tunes' budget) instead of tuning them again, so a sweep of the re-tuning settings tunes
+    /// them once.
+    #[arg(long, value_name = "DIR", requires = "voyages")]
+    pub fixed_from: Option<PathBuf>,
     /// Evaluator of the re-tunes' horizons: cpu (f64 reference), cpu-f32, gpu (lanes start
     /// from the snapshot), auto (a GPU if one is found that is not CPU-emulated, else cpu). The
     /// offline tune and the voyages themselves always run on the CPU in f64.

@@ -6,6 +6,7 @@ pub mod cli;
 pub mod cluster;
 pub mod commands;
 pub mod config;
+pub mod fixed_gains;
 pub mod progress;
 pub mod resume;
 pub mod robust;

@@ -43,6 +43,10 @@ pub struct VoyageOutcome {
     pub runs: Vec<Showing>,
     /// Re-tunes after the first that changed the gains.
     pub gain_changes: usize,
+    /// Mean wall time of a re-tune, on one thread [s].
+    pub mean_retune_s: f64,
+    /// Slowest re-tune, on one thread [s].
+    pub max_retune_s: f64,
 }
 
 /// One controller over every voyage.
@@ -108,7 +112,10 @@ pub struct VoyagesReport {
 /// Runs every voyage of `voyages` drawn around `sc` (departure seas from `departure`) with
 /// the horizons on `backend` (a CPU backend), `settings.threads` voyages at a time; voyage i
 /// uses the DE seed `settings.de.seed + i` for its re-tunes, its fixed tunes (`offline_de`'s
-/// budget) and its model error. `log` hears of each voyage as it ends.
+/// budget) and its model error. `fixed[i]`, where given, holds voyage i's departure and oracle
+/// gains from an earlier run of the same voyages, so a sweep of the re-tuning settings tunes
+/// them once. `log` hears of each voyage as it ends.
+#[allow(clippy::too_many_arguments, reason = "the voyages' inputs, spelt out")]
 pub fn run_voyages(
     sc: &Scenario,
     voyages: &VoyagesSpec,
@@ -116,6 +123,7 @@ pub fn run_voyages(
     settings: &AdaptSettings,
     offline_de: &DeSettings,
     backend: Backend,
+    fixed: &[FixedGains],
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<VoyagesReport> {
     if !matches!(backend, Backend::CpuF64 | Backend::CpuF32) {
@@ -139,7 +147,8 @@ pub fn run_voyages(
                 if crate::numerics::cancel::requested() {
                     return Ok(None);
                 }
-                let outcome = one_voyage(i, voyage, settings, offline_de, backend)?;
+                let given = fixed.get(i).copied().unwrap_or_default();
+                let outcome = one_voyage(i, voyage, settings, offline_de, backend, given)?;
                 if let Some(o) = &outcome {
                     let j: Vec<String> =
                         o.runs.iter().map(|r| format!("{:.2}", r.cost.j)).collect();
@@ -181,6 +190,7 @@ fn one_voyage(
     settings: &AdaptSettings,
     offline_de: &DeSettings,
     backend: Backend,
+    fixed: FixedGains,
 ) -> Result<Option<VoyageOutcome>> {
     let mut own = settings.clone();
     own.de.seed = settings.de.seed.wrapping_add(index as u64);
@@ -194,7 +204,7 @@ fn one_voyage(
         voyage,
         &own,
         &mut *horizon,
-        FixedGains::default(),
+        fixed,
         &fixed_de,
         &|_| {},
         |_| {},
@@ -206,6 +216,7 @@ fn one_voyage(
     if c.adaptive.interrupted_at_s.is_some() {
         return Ok(None);
     }
+    let walls: Vec<f64> = c.adaptive.retunes.iter().map(|r| r.wall_s).collect();
     Ok(Some(VoyageOutcome {
         index,
         de_seed: own.de.seed,
@@ -213,6 +224,8 @@ fn one_voyage(
         departure_gains: c.departure_gains,
         oracle_gains: c.oracle_gains,
         gain_changes: c.switches.iter().filter(|s| s.gains_changed).count(),
+        mean_retune_s: walls.iter().sum::<f64>() / walls.len().max(1) as f64,
+        max_retune_s: walls.iter().copied().fold(0.0, f64::max),
         runs: c.runs,
     }))
 }

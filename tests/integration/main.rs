@@ -21,3 +21,4 @@ mod plots;
 mod run_folder;
 mod tune;
 mod validation;
+mod voyages;

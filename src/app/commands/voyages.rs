@@ -50,6 +50,12 @@ pub fn adapt_voyages(
         settings.de.generations,
         settings.model_mismatch
     );
+    let fixed = match &args.fixed_from {
+        Some(from) => {
+            crate::app::fixed_gains::fixed_from(from, &voyages, &departure, settings, offline_de)?
+        }
+        None => Vec::new(),
+    };
     let report = run_voyages(
         sc,
         &voyages,
@@ -57,6 +63,7 @@ pub fn adapt_voyages(
         settings,
         offline_de,
         backend,
+        &fixed,
         &|line| eprintln!("  {line}"),
     )
     .map_err(|e| match e {

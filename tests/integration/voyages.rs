@@ -1,0 +1,257 @@
+//! `adapt --voyages`: voyages drawn from their seed, run as one parallel loop with the same
+//! results as one by one, and the CLI's refusals.
+
+use detune::de::DeSettings;
+use detune::eval::Backend;
+use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
+use detune::experiment::voyages::run_voyages;
+use detune::scenario::ensemble::EnsembleSpec;
+use detune::scenario::voyages::VoyagesSpec;
+
+use crate::common::{assert_refused_naming, builtin, detune};
+
+fn spec(count: usize, seed: u64) -> VoyagesSpec {
+    VoyagesSpec {
+        count,
+        seed,
+        ..VoyagesSpec::default()
+    }
+}
+
+/// The same seed draws the same voyages, another seed others; the first voyages do not depend
+/// on how many are drawn; every change falls inside the run, after the previous one, and
+/// moves the sea by the table's ranges.
+#[test]
+fn voyages_reproduce_from_their_seed() {
+    let base = builtin("paper-circle", Some(1500.0));
+    let departure = EnsembleSpec::default();
+    let a = spec(8, 3).draw(&base, &departure).unwrap();
+    assert_eq!(a, spec(8, 3).draw(&base, &departure).unwrap());
+    assert_ne!(a, spec(8, 4).draw(&base, &departure).unwrap());
+    assert_eq!(spec(3, 3).draw(&base, &departure).unwrap()[..], a[..3]);
+    let d = VoyagesSpec::default();
+    for v in &a {
+        let n = v.spec.changes.len();
+        assert!((d.changes[0]..=d.changes[1]).contains(&n), "{n} changes");
+        let mut previous = 0.0;
+        let mut sea = v.spec.disturbances();
+        for c in &v.spec.changes {
+            assert!(c.at_s > previous && c.at_s >= 300.0 - 0.1 && c.at_s <= 1200.0 + 0.1);
+            previous = c.at_s;
+            let wind = c.wind.as_ref().unwrap();
+            let factor = wind.speed_ms / sea.wind.speed_ms;
+            assert!((0.6 - 1e-9..=1.6 + 1e-9).contains(&factor), "{factor}");
+            let veer = (wind.from_deg - sea.wind.from_deg + 540.0).rem_euclid(360.0) - 180.0;
+            assert!(veer.abs() <= 90.0 + 1e-9, "{veer}");
+            sea.wind = wind.clone();
+        }
+    }
+    assert!(a.iter().any(|v| v.spec.changes.len() == 2));
+}
+
+/// The voyages of one parallel loop equal the same voyages run one by one, bit for bit, and
+/// the thread count changes nothing.
+#[test]
+fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
+    let base = builtin("paper-circle", Some(200.0));
+    let voyages = spec(3, 9);
+    let departure = EnsembleSpec::default();
+    let mut settings = AdaptSettings {
+        retune_every_s: 100.0,
+        horizon_s: 60.0,
+        threads: 2,
+        ..AdaptSettings::default()
+    };
+    settings.de.pop = 6;
+    settings.de.generations = 2;
+    let offline = DeSettings {
+        pop: 8,
+        generations: 2,
+        ..DeSettings::default()
+    };
+    let run = |threads| {
+        let s = AdaptSettings {
+            threads,
+            ..settings.clone()
+        };
+        run_voyages(
+            &base,
+            &voyages,
+            &departure,
+            &s,
+            &offline,
+            Backend::CpuF64,
+            &[],
+            &|_| {},
+        )
+        .unwrap()
+    };
+    let batch = run(2);
+    assert_eq!(batch.outcomes.len(), 3);
+    let drawn = voyages.draw(&base, &departure).unwrap();
+    for (i, (outcome, voyage)) in batch.outcomes.iter().zip(&drawn).enumerate() {
+        let mut own = settings.clone();
+        own.de.seed += i as u64;
+        own.threads = 1;
+        let de = DeSettings {
+            seed: own.de.seed,
+            ..offline.clone()
+        };
+        let mut horizon = Backend::CpuF64.horizon(voyage, 1).unwrap();
+        let alone = compare_adaptive(
+            voyage,
+            &own,
+            &mut *horizon,
+            FixedGains::default(),
+            &de,
+            &|_| {},
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(outcome.departure_gains, alone.departure_gains, "voyage {i}");
+        assert_eq!(outcome.oracle_gains, alone.oracle_gains, "voyage {i}");
+        for (a, b) in outcome.runs.iter().zip(&alone.runs) {
+            assert_eq!(a.cost, b.cost, "voyage {i}: {}", a.label);
+        }
+    }
+    let one_thread = run(1);
+    let costs = |r: &detune::experiment::voyages::VoyagesReport| -> Vec<_> {
+        r.outcomes
+            .iter()
+            .flat_map(|o| o.runs.iter().map(|s| s.cost))
+            .collect()
+    };
+    assert_eq!(costs(&batch), costs(&one_thread));
+    // The paired statistics come from those costs: adaptive less departure, voyage by voyage.
+    let d: Vec<f64> = batch
+        .outcomes
+        .iter()
+        .map(|o| o.runs[3].cost.j - o.runs[1].cost.j)
+        .collect();
+    let p = &batch.paired[0];
+    assert!((p.mean - d.iter().sum::<f64>() / 3.0).abs() < 1e-12);
+    assert!(p.ci95[0] <= p.mean && p.mean <= p.ci95[1]);
+    assert_eq!(p.wins + p.losses, d.iter().filter(|x| **x != 0.0).count());
+}
+
+/// Bad voyage settings are refused naming the flag or field and its range.
+#[test]
+fn adapt_voyages_refuses_bad_settings() {
+    assert_refused_naming(
+        &detune(&["adapt", "--voyages", "0"]),
+        "no voyages",
+        &["--voyages", "1 to 1024"],
+    );
+    assert_refused_naming(
+        &detune(&["adapt", "--voyages", "2", "--backend", "gpu"]),
+        "gpu voyages",
+        &["--backend", "cpu or cpu-f32"],
+    );
+    let out = detune(&["adapt", "--voyage-seed", "3"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--voyages"));
+    let dir = crate::common::temp_dir("voyages-bad-table");
+    let file = dir.join("v.toml");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = detune::scenario::ScenarioSpec::builtin("paper-circle")
+        .unwrap()
+        .to_toml()
+        .unwrap()
+        + "\n[voyages]\nwind_speed_factor = [2.0, 1.0]\n";
+    std::fs::write(&file, text).unwrap();
+    assert_refused_naming(
+        &detune(&[
+            "adapt",
+            "--voyages",
+            "2",
+            "--scenario",
+            file.to_str().unwrap(),
+        ]),
+        "reversed range",
+        &["voyages.wind_speed_factor", "lo <= hi"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `adapt --voyages 2` on a short voyage writes its files and prints the paired table.
+#[test]
+fn adapt_voyages_writes_its_report() {
+    let dir = crate::common::temp_dir("voyages-cli");
+    let short = [
+        "adapt",
+        "--voyages",
+        "2",
+        "--scenario",
+        "paper-circle",
+        "--duration",
+        "200",
+        "--retune-every",
+        "100",
+        "--horizon",
+        "60",
+        "--pop",
+        "6",
+        "--generations",
+        "2",
+        "--offline-generations",
+        "2",
+        "--threads",
+        "2",
+    ];
+    let mut first = short.to_vec();
+    first.extend(["--out", dir.to_str().unwrap()]);
+    let out = detune(&first);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("adaptive (receding horizon) - departure-tuned"),
+        "{stdout}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("voyages.json")).unwrap()).unwrap();
+    assert_eq!(v["outcomes"].as_array().unwrap().len(), 2);
+    assert_eq!(v["controllers"].as_array().unwrap().len(), 4);
+    let csv = std::fs::read_to_string(dir.join("voyages.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 4);
+
+    // Another horizon over the same voyages reuses their departure and oracle gains; a run of
+    // other voyages (another model error) is refused.
+    let again = crate::common::temp_dir("voyages-cli-again");
+    let mut args: Vec<&str> = short.to_vec();
+    let at = args.iter().position(|a| *a == "--horizon").unwrap();
+    args[at + 1] = "80";
+    let dir_text = dir.to_str().unwrap();
+    let again_text = again.to_str().unwrap();
+    args.extend(["--fixed-from", dir_text, "--out", again_text]);
+    let out = detune(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let w: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(again.join("voyages.json")).unwrap())
+            .unwrap();
+    for (a, b) in v["outcomes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(w["outcomes"].as_array().unwrap())
+    {
+        assert_eq!(a["departure_gains"], b["departure_gains"]);
+        assert_eq!(a["oracle_gains"], b["oracle_gains"]);
+    }
+    let mut other = short.to_vec();
+    other.extend(["--model-mismatch", "0", "--fixed-from", dir_text]);
+    assert_refused_naming(
+        &detune(&other),
+        "other voyages",
+        &["--fixed-from", "model_mismatch"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&again);
+}
