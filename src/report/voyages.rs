@@ -54,9 +54,8 @@ pub fn write_voyages_files(dir: &Path, report: &VoyagesReport) -> Result<String>
 pub fn voyages_table(dir: &Path, scenario: &str, report: &VoyagesReport) -> String {
     let n = report.outcomes.len();
     let mut text = format!(
-        "{scenario}: {n} voyages (departure seas from [ensemble] seed {}, changes from [voyages] \
+        "{scenario}: {n} voyages (departure seas from [ensemble], sea changes from [voyages], \
          seed {}{})\n",
-        report.departure.seed,
         report.voyages.seed,
         if report.interrupted {
             "; interrupted, the finished voyages only"
