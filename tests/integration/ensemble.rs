@@ -207,11 +207,16 @@ fn gpu_ensemble_is_one_dispatch_and_matches_its_members() {
 fn fresh_seed() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
-        .map_or(1, |d| d.as_nanos() as u64)
+        .map_or(1, |d| d.as_secs() ^ u64::from(d.subsec_nanos()))
 }
 
 /// Spans of the member-major (member, row) runs, as a cluster rank scores its share: the
 /// start, the end, whole members, pieces of one member and spans that cross members.
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    reason = "draws in [0, runs), floored"
+)]
 fn spans(rows: usize, members: usize, rng: &mut TestRng) -> Vec<std::ops::Range<usize>> {
     let runs = rows * members;
     let mut spans = vec![
