@@ -79,6 +79,12 @@ fn simulate(lane: u32, slot: u32, g: Genome) -> LaneResult {
             params[sc].start.delta,
             params[sc].start.integ,
         );
+        // A bumpless switch: the integrator rescaled so that σ2 = φ_e + k2 I does not jump
+        // (the CPU's `Run::switch_gains`, the same f32 operations).
+        let bumpless_k2 = params[sc].start.bumpless_k2;
+        if (bumpless_k2 > 0.0) {
+            state.integ = state.integ * (bumpless_k2 / g.k2);
+        }
         leg_index = params[sc].start.leg;
         step = first;
         cost = cost_accumulator_restart_at(params[sc].start);

@@ -166,7 +166,8 @@ struct StartState {
     prev_delta_deg: f32,
     prev_increment: f32,
     chatter_now: f32,
-    pad0: f32,
+    // The k2 the integrator was accumulated under (a bumpless switch); 0: none.
+    bumpless_k2: f32,
     // Slot j is component j % 4 of vector j / 4: the bytes of the Rust [f32; N], in a form a
     // uniform buffer can hold too (its arrays need a 16-byte stride).
     window: array<vec4<f32>, MAX_CHATTER_WINDOW / 4u>,

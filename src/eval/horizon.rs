@@ -126,6 +126,7 @@ impl<T: CpuPrecision> Evaluator for HorizonEvaluator<T> {
                 .for_each(|(g, slot)| {
                     let gains: [T; 6] = std::array::from_fn(|i| T::from_f64(g[i]));
                     let mut run = snap.clone();
+                    run.switch_gains(gains[2]);
                     run.advance(p, &gains, h, &mut NoSink);
                     *slot = run.summary(p);
                 });

@@ -41,6 +41,8 @@ pub struct LaneRun<V: Lanes> {
     pub step: usize,
     /// Cost accumulated so far, one lane per candidate.
     pub cost: CostAccumulator<V>,
+    /// As [`Run::bumpless_k2`]: each lane's integrator is rescaled to its own k2 at the start.
+    pub bumpless_k2: Option<V>,
 }
 
 impl<V: Lanes> LaneRun<V> {
@@ -52,6 +54,7 @@ impl<V: Lanes> LaneRun<V> {
             legs: [0; MAX_LANES],
             step: 0,
             cost: CostAccumulator::new(&p.cost, p.initial.delta, V::mask_from_fn(|_| true)),
+            bumpless_k2: None,
         }
     }
 
@@ -75,6 +78,7 @@ impl<V: Lanes> LaneRun<V> {
             legs: [run.leg; MAX_LANES],
             step: run.step,
             cost: run.cost.splat(),
+            bumpless_k2: run.bumpless_k2.map(v),
         }
     }
 
@@ -222,6 +226,9 @@ fn evaluate_segments<'p, V: Lanes>(
         .try_for_each(|(chunk, slots)| {
             let gains = lane_gains::<V>(|l| row(chunk * V::LANES + l));
             let mut run = start.clone();
+            if let Some(k) = run.bumpless_k2.take() {
+                run.state.integ = run.state.integ * (k / gains[2]);
+            }
             loop {
                 let (p, end) = at(run.step);
                 if !run.going(p) {

@@ -52,6 +52,11 @@ pub struct AdaptSettings {
     pub perturbation: f64,
     /// CPU threads (0: all cores).
     pub threads: usize,
+    /// Switch gains without a kick: at each re-tune the integrator is rescaled so that
+    /// σ2 = φ_e + k2·I stays continuous, in the plant and in every candidate's horizon alike
+    /// (docs/model.md §8.6).
+    #[serde(default)]
+    pub bumpless: bool,
 }
 
 impl Default for AdaptSettings {
@@ -67,6 +72,7 @@ impl Default for AdaptSettings {
             model_mismatch: 0.1,
             perturbation: 0.1,
             threads: 0,
+            bumpless: false,
         }
     }
 }
@@ -278,6 +284,7 @@ pub fn adapt_on(
     let mut retunes = Vec::new();
     let mut warm: Option<Vec<Vec<f64>>> = None;
     let mut interrupted_at_s = None;
+    let mut in_force: Option<Gains> = None;
     while run.going(p0) {
         // A stop request ends the voyage at a re-tune boundary, with what it has so far.
         if crate::numerics::cancel::requested() {
@@ -292,6 +299,9 @@ pub fn adapt_on(
             .unwrap_or(&schedule[0])
             .1;
         let model = SimParams::with_sea(&model_sc, sea)?;
+        // The candidates, like the plant after the switch, continue with the integrator
+        // rescaled to their own k2 when the switch is bumpless.
+        run.bumpless_k2 = in_force.filter(|_| settings.bumpless).map(|g| g.0[2]);
         horizon.retarget(&model, &run, horizon_steps)?;
         let mut de = settings.de.clone();
         de.seed = settings.de.seed.wrapping_add(retunes.len() as u64);
@@ -338,6 +348,8 @@ pub fn adapt_on(
         };
         progress(&record);
         retunes.push(record);
+        run.switch_gains(gains.0[2]);
+        in_force = Some(gains);
         voyage.advance(&mut run, &gains, retune_steps, &mut trajectory);
     }
     let summary = run.summary(p0);

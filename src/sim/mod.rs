@@ -356,6 +356,21 @@ pub struct Run<T: Real> {
     pub step: usize,
     /// Cost accumulated so far.
     pub cost: CostAccumulator<T>,
+    /// The k2 under which the integrator I was accumulated, when candidates with other gains
+    /// are to continue this run without a jump of σ2 = φ_e + k2·I (a bumpless switch,
+    /// docs/model.md §8.6): each starts from I·(k2_run / k2) ([`Run::switch_gains`]). `None`:
+    /// I is taken as it is.
+    pub bumpless_k2: Option<T>,
+}
+
+impl<T: Real> Run<T> {
+    /// Prepares this run to continue under gains whose k2 is `k2`: with [`Run::bumpless_k2`]
+    /// set, the integrator is rescaled so that σ2 does not jump, and the mark is cleared.
+    pub fn switch_gains(&mut self, k2: T) {
+        if let Some(k) = self.bumpless_k2.take() {
+            self.state.integ = self.state.integ * (k / k2);
+        }
+    }
 }
 
 impl<T: Scalar> Run<T> {
@@ -366,6 +381,7 @@ impl<T: Scalar> Run<T> {
             leg: 0,
             step: 0,
             cost: CostAccumulator::new(&p.cost, p.initial.delta, true),
+            bumpless_k2: None,
         }
     }
 
@@ -388,6 +404,7 @@ impl<T: Scalar> Run<T> {
             leg: self.leg,
             step: self.step,
             cost: self.cost.cast(),
+            bumpless_k2: self.bumpless_k2.map(f),
         }
     }
 

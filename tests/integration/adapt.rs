@@ -193,12 +193,20 @@ fn cpu_horizons_retarget_and_agree_across_precisions() {
 /// generations over 60 s, the baseline as the departure and oracle gains): its output and run
 /// folder.
 pub(crate) fn short_adapt(backend: &str) -> (std::process::Output, std::path::PathBuf) {
-    let dir = crate::common::temp_dir(&format!("adapt-{backend}"));
+    short_adapt_with(backend, &[])
+}
+
+/// [`short_adapt`] with `extra` flags.
+pub(crate) fn short_adapt_with(
+    backend: &str,
+    extra: &[&str],
+) -> (std::process::Output, std::path::PathBuf) {
+    let dir = crate::common::temp_dir(&format!("adapt-{backend}-{}", extra.join("")));
     let baseline = detune::scenario::ControllerSpec::default()
         .baseline_gains
         .map(|g| format!("{g:e}"))
         .join(",");
-    let out = crate::common::detune(&[
+    let mut args = vec![
         "adapt",
         "--backend",
         backend,
@@ -224,8 +232,9 @@ pub(crate) fn short_adapt(backend: &str) -> (std::process::Output, std::path::Pa
         "--json",
         "--out",
         dir.to_str().unwrap(),
-    ]);
-    (out, dir)
+    ];
+    args.extend(extra);
+    (crate::common::detune(&args), dir)
 }
 
 /// `detune adapt --backend cpu-f32` runs a short voyage end to end and names its horizon
@@ -447,4 +456,78 @@ fn the_optimisers_model_is_drawn_from_its_seed() {
     let changed = a.spec.changes[0].wind.as_ref().unwrap().speed_ms;
     assert!((changed / 30.0 - factor).abs() < 1e-12);
     assert!((a.ship.n_r / sc.ship.n_r - 1.0).abs() <= 0.1);
+}
+
+/// A bumpless switch keeps σ2 = φ_e + k2·I continuous: the integrator is rescaled to the new
+/// k2. Every horizon path starts each candidate from the snapshot rescaled to its own k2,
+/// exactly as the plant continues after the switch: the scalar rows equal that continuation
+/// bit for bit, the SIMD lanes agree within 1e-9 (as plain lanes do), and the rescale changes
+/// the candidates' J.
+#[test]
+fn bumpless_horizons_continue_the_snapshot_as_the_plant_does() {
+    use crate::common::TestRng;
+    let sc = builtin("paper-circle", Some(900.0));
+    let p = detune::sim::SimParams::<f64>::new(&sc).unwrap();
+    let c = &sc.spec.controller;
+    let mut run = Run::start(&p);
+    run.advance(&p, &c.baseline_gains, 3_017, &mut NoSink);
+    assert!(
+        run.state.integ.abs() > 1.0,
+        "the integrator is still near 0"
+    );
+    let k2_before = c.baseline_gains[2];
+
+    let mut switched = run.clone();
+    switched.bumpless_k2 = Some(k2_before);
+    switched.switch_gains(0.008);
+    assert!((0.008 * switched.state.integ - k2_before * run.state.integ).abs() < 1e-12);
+    assert_eq!(switched.bumpless_k2, None);
+
+    let h = 1_500;
+    let mut rng = TestRng(0xb0b);
+    let genomes: Vec<f64> = (0..12)
+        .flat_map(|_| rng.gains_in(&c.lower, &c.upper))
+        .collect();
+    let mut marked = run.clone();
+    marked.bumpless_k2 = Some(k2_before);
+    let score = |e: &mut dyn Evaluator| Counted::new(e).evaluate(&genomes).unwrap();
+    let scalar = score(&mut HorizonEvaluator::<f64>::scalar(p.clone(), &marked, h, 2).unwrap());
+    let lanes = score(&mut HorizonEvaluator::<f64>::new(p.clone(), &marked, h, 2).unwrap());
+    let kicked = score(&mut HorizonEvaluator::<f64>::scalar(p.clone(), &run, h, 2).unwrap());
+    let mut differ = 0;
+    for (i, g) in genomes.chunks(6).enumerate() {
+        let gains: [f64; 6] = std::array::from_fn(|k| g[k]);
+        let (hp, mut plant) = marked.horizon(&p, h);
+        plant.switch_gains(gains[2]);
+        plant.advance(&hp, &gains, h, &mut NoSink);
+        assert_eq!(scalar[i], plant.summary(&hp), "row {i}");
+        assert!(
+            (lanes[i].j - scalar[i].j).abs() <= 1e-9 * scalar[i].j,
+            "row {i}: lanes {} scalar {}",
+            lanes[i].j,
+            scalar[i].j
+        );
+        differ += usize::from(kicked[i].j != scalar[i].j);
+    }
+    assert!(
+        differ >= 10,
+        "the rescale changed only {differ} of 12 candidates"
+    );
+}
+
+/// `adapt --bumpless` says so in its summary and its voyage differs from the kicked one.
+#[test]
+fn adapt_bumpless_is_reported_and_changes_the_voyage() {
+    let (kicked, dir) = short_adapt("cpu");
+    let a = crate::common::json_stdout(&kicked);
+    assert_eq!(a["settings"]["bumpless"], false);
+    let _ = std::fs::remove_dir_all(&dir);
+    let (smooth, dir) = short_adapt_with("cpu", &["--bumpless"]);
+    let b = crate::common::json_stdout(&smooth);
+    assert_eq!(b["settings"]["bumpless"], true);
+    assert_ne!(
+        a["runs"][3]["J"], b["runs"][3]["J"],
+        "the switch changed nothing"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -26,6 +26,7 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         settings.model_mismatch = v;
     }
     settings.threads = threads(args.threads)?;
+    settings.bumpless = args.bumpless;
     settings.validate(&sc)?;
     let fixed = FixedGains {
         departure: args

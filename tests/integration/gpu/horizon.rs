@@ -442,3 +442,62 @@ fn gpu_follows_sea_changes_along_the_voyage() {
     assert!(compared >= 10, "{compared} lanes compared");
     assert!(differ >= rows / 2, "only {differ} lanes feel the change");
 }
+
+/// A bumpless snapshot on the GPU: every lane starts from the integrator rescaled to its own
+/// k2, as the CPU f32 horizon does, within the horizon tolerance; without the mark the lanes
+/// start from the integrator as it is, and their J differ.
+#[test]
+fn gpu_bumpless_horizons_agree_with_cpu_bumpless_horizons() {
+    use detune::eval::Horizon;
+    use detune::eval::HorizonEvaluator;
+    let Some(mut shared) = shared_gpu("gpu_bumpless_horizons_agree_with_cpu_bumpless_horizons")
+    else {
+        return;
+    };
+    let device = shared.context_mut().device().clone();
+    let sc = scenario();
+    let mut gpu = detune::eval::gpu::GpuHorizonEvaluator::with_device(device, &sc).expect("gpu");
+    let baseline = ControllerSpec::default().baseline_gains;
+    let p = SimParams::<f64>::new(&sc).expect("params");
+    let mut run = Run::start(&p);
+    run.advance(&p, &baseline, SNAPSHOT_STEP, &mut NoSink);
+    let genomes = random_gains(0x5eed_0b0b, 32);
+    let rows = genomes.len() / 6;
+    let eval = |e: &mut dyn Evaluator| {
+        let mut out = vec![CostSummary::default(); rows];
+        e.evaluate(&genomes, &mut out).expect("evaluation");
+        out
+    };
+    gpu.retarget(&p, &run, HORIZON_STEPS).expect("retarget");
+    let kicked = eval(&mut gpu);
+    let mut marked = run.clone();
+    marked.bumpless_k2 = Some(baseline[2]);
+    gpu.retarget(&p, &marked, HORIZON_STEPS).expect("retarget");
+    let smooth = eval(&mut gpu);
+    let cpu =
+        eval(&mut HorizonEvaluator::<f32>::new(p.clone(), &marked, HORIZON_STEPS, 0).expect("cpu"));
+    let (mut compared, mut differ) = (0, 0);
+    for i in 0..rows {
+        let (g, c) = (&smooth[i], &cpu[i]);
+        differ += usize::from(kicked[i].j != g.j);
+        if g.feasible != c.feasible || g.runaway || c.runaway {
+            continue;
+        }
+        // J without its chattering term, which counts rudder reversals (a discontinuous
+        // function of the trajectory: one reversal more or less in f32 moves it by percent, as
+        // in `gpu_horizons_agree_with_cpu_horizons`).
+        let smooth = |r: &CostSummary| r.j - r.terms.chatter;
+        assert!(
+            rel(smooth(g), smooth(c)) <= J_REL_TOL,
+            "lane {i}: bumpless horizon J gpu {:?} cpu f32 {:?}",
+            g.terms,
+            c.terms
+        );
+        compared += 1;
+    }
+    assert!(compared >= 16, "only {compared} lanes compared");
+    assert!(
+        differ >= 24,
+        "the rescale changed only {differ} of {rows} lanes"
+    );
+}

@@ -354,8 +354,9 @@ gpu_struct! {
         pub prev_increment: f32,
         /// Chattering measure M after the last sample [deg].
         pub chatter_now: f32,
-        /// Padding.
-        pub pad0: f32,
+        /// The k2 the integrator was accumulated under, for a bumpless switch: a lane starts
+        /// from integ·(bumpless_k2 / its k2) ([`crate::sim::Run::bumpless_k2`]); 0: as it is.
+        pub bumpless_k2: f32,
         /// Chattering window: sample k's ρ_k |Δ_k| [deg] in slot (k − 1) mod n; the slots from n
         /// on stay 0.
         pub window: [f32; MAX_CHATTER_WINDOW],

@@ -55,7 +55,7 @@ pub fn pack_start(run: &Run<f32>) -> Result<StartState, GpuError> {
         prev_delta_deg,
         prev_increment,
         chatter_now: run.cost.chatter_measure(),
-        pad0: 0.0,
+        bumpless_k2: run.bumpless_k2.unwrap_or(0.0),
         window,
     })
 }
