@@ -227,7 +227,7 @@ fn evaluate_segments<'p, V: Lanes>(
             let gains = lane_gains::<V>(|l| row(chunk * V::LANES + l));
             let mut run = start.clone();
             if let Some(k) = run.bumpless_k2.take() {
-                run.state.integ = run.state.integ * (k / gains[2]);
+                run.state.integ *= k / gains[2];
             }
             loop {
                 let (p, end) = at(run.step);

@@ -368,7 +368,7 @@ impl<T: Real> Run<T> {
     /// set, the integrator is rescaled so that σ2 does not jump, and the mark is cleared.
     pub fn switch_gains(&mut self, k2: T) {
         if let Some(k) = self.bumpless_k2.take() {
-            self.state.integ = self.state.integ * (k / k2);
+            self.state.integ *= k / k2;
         }
     }
 }
