@@ -1,12 +1,12 @@
 //! `adapt --voyages N` (docs/model.md §8.8): the four controllers of [`compare_adaptive`] on N
 //! voyages drawn from the `[ensemble]` and `[voyages]` tables, each voyage with its own DE seeds
 //! and its own model error, and the paired differences between the controllers with bootstrap
-//! confidence intervals. The voyages are independent: they run as one parallel loop over the
-//! CPU's threads, each voyage on one thread, so a voyage's results are those it gets alone.
+//! confidence intervals. The voyages are independent: they run side by side on the CPU's
+//! threads, each voyage on one thread, so a voyage's results are those it gets alone and its
+//! re-tunes' wall times are one core's.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::Serialize;
 
 use super::adapt::{compare_adaptive, AdaptSettings, FixedGains, Showing};
@@ -110,7 +110,8 @@ pub struct VoyagesReport {
 }
 
 /// Runs every voyage of `voyages` drawn around `sc` (departure seas from `departure`) with
-/// the horizons on `backend` (a CPU backend), `settings.threads` voyages at a time; voyage i
+/// the horizons on `backend` (a CPU backend), `settings.threads` voyages at a time (0: one per
+/// core); voyage i
 /// uses the DE seed `settings.de.seed + i` for its re-tunes, its fixed tunes (`offline_de`'s
 /// budget) and its model error. `fixed[i]`, where given, holds voyage i's departure and oracle
 /// gains from an earlier run of the same voyages, so a sweep of the re-tuning settings tunes
@@ -135,29 +136,48 @@ pub fn run_voyages(
     }
     settings.validate(sc)?;
     let drawn = voyages.draw(sc, departure)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.threads)
-        .build()
-        .map_err(|e| Error::Runtime(format!("cannot start the voyages' threads: {e}")))?;
-    let outcomes: Vec<Option<VoyageOutcome>> = pool.install(|| {
-        drawn
-            .par_iter()
-            .enumerate()
-            .map(|(i, voyage)| {
-                if crate::numerics::cancel::requested() {
-                    return Ok(None);
-                }
-                let given = fixed.get(i).copied().unwrap_or_default();
-                let outcome = one_voyage(i, voyage, settings, offline_de, backend, given)?;
-                if let Some(o) = &outcome {
+    // Plain threads, each taking the next voyage: a voyage's own evaluators block its thread
+    // while they run (a rayon worker would instead steal another voyage meanwhile, and its
+    // re-tunes' wall times would count that voyage too).
+    let threads = match settings.threads {
+        0 => std::thread::available_parallelism().map_or(1, usize::from),
+        t => t,
+    }
+    .min(drawn.len());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<Option<VoyageOutcome>>>>> =
+        drawn.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let Some(voyage) = drawn.get(i) else {
+                    break;
+                };
+                let outcome = if crate::numerics::cancel::requested() {
+                    Ok(None)
+                } else {
+                    let given = fixed.get(i).copied().unwrap_or_default();
+                    one_voyage(i, voyage, settings, offline_de, backend, given)
+                };
+                if let Ok(Some(o)) = &outcome {
                     let j: Vec<String> =
                         o.runs.iter().map(|r| format!("{:.2}", r.cost.j)).collect();
                     log(&format!("voyage {i}: J {}", j.join(" / ")));
                 }
-                Ok(outcome)
-            })
-            .collect::<Result<_>>()
-    })?;
+                let failed = outcome.is_err();
+                *slots[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(outcome);
+                if failed {
+                    // No new voyage starts once one has failed.
+                    next.store(drawn.len(), std::sync::atomic::Ordering::SeqCst);
+                }
+            });
+        }
+    });
+    let outcomes: Vec<Option<VoyageOutcome>> = slots
+        .into_iter()
+        .filter_map(|m| m.into_inner().unwrap_or_else(|p| p.into_inner()))
+        .collect::<Result<_>>()?;
     let interrupted = outcomes.iter().any(Option::is_none);
     let outcomes: Vec<VoyageOutcome> = outcomes.into_iter().flatten().collect();
     if outcomes.is_empty() {
