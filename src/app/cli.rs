@@ -324,10 +324,11 @@ pub struct AdaptArgs {
     /// and oracle tunes use the same model.
     #[arg(long, allow_negative_numbers = true)]
     pub model_mismatch: Option<f64>,
-    /// Switch gains without a kick: rescale the controller's integrator at each re-tune so
-    /// that σ2 = φ_e + k2·I stays continuous (in the plant and in every candidate's horizon).
+    /// Switch gains with a kick, as before 2026-12-18: keep the controller's integrator as it
+    /// is at each re-tune, so σ2 = φ_e + k2·I jumps with k2 (by default it is rescaled so that
+    /// σ2 stays continuous, in the plant and in every candidate's horizon).
     #[arg(long)]
-    pub bumpless: bool,
+    pub no_bumpless: bool,
     /// Departure-tuned gains to compare with (default: tune them now on the sea known at
     /// departure, held for the whole voyage).
     #[arg(long, value_name = "K0,K1,K2,K3,K4,K5")]

@@ -52,9 +52,9 @@ pub struct AdaptSettings {
     pub perturbation: f64,
     /// CPU threads (0: all cores).
     pub threads: usize,
-    /// Switch gains without a kick: at each re-tune the integrator is rescaled so that
-    /// σ2 = φ_e + k2·I stays continuous, in the plant and in every candidate's horizon alike
-    /// (docs/model.md §8.6).
+    /// Switch gains without a kick (default): at each re-tune the integrator is rescaled so
+    /// that σ2 = φ_e + k2·I stays continuous, in the plant and in every candidate's horizon
+    /// alike (docs/model.md §8.6).
     #[serde(default)]
     pub bumpless: bool,
 }
@@ -72,7 +72,7 @@ impl Default for AdaptSettings {
             model_mismatch: 0.1,
             perturbation: 0.1,
             threads: 0,
-            bumpless: false,
+            bumpless: true,
         }
     }
 }

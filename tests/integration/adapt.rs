@@ -515,14 +515,15 @@ fn bumpless_horizons_continue_the_snapshot_as_the_plant_does() {
     );
 }
 
-/// `adapt --bumpless` says so in its summary and its voyage differs from the kicked one.
+/// `adapt` switches bumplessly by default and says so in its summary; `--no-bumpless` keeps
+/// the integrator, and its voyage differs.
 #[test]
 fn adapt_bumpless_is_reported_and_changes_the_voyage() {
-    let (kicked, dir) = short_adapt("cpu");
+    let (kicked, dir) = short_adapt_with("cpu", &["--no-bumpless"]);
     let a = crate::common::json_stdout(&kicked);
     assert_eq!(a["settings"]["bumpless"], false);
     let _ = std::fs::remove_dir_all(&dir);
-    let (smooth, dir) = short_adapt_with("cpu", &["--bumpless"]);
+    let (smooth, dir) = short_adapt("cpu");
     let b = crate::common::json_stdout(&smooth);
     assert_eq!(b["settings"]["bumpless"], true);
     assert_ne!(

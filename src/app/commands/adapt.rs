@@ -26,7 +26,7 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         settings.model_mismatch = v;
     }
     settings.threads = threads(args.threads)?;
-    settings.bumpless = args.bumpless;
+    settings.bumpless = !args.no_bumpless;
     settings.validate(&sc)?;
     let fixed = FixedGains {
         departure: args
