@@ -142,11 +142,43 @@ fn adapt_voyages_refuses_bad_settings() {
         "no voyages",
         &["--voyages", "1 to 1024"],
     );
+    // Refused before the run folder is made.
+    let refused = crate::common::temp_dir("voyages-refused");
+    let refused_out = refused.join("run");
+    let refused_text = refused_out.to_str().unwrap();
     assert_refused_naming(
-        &detune(&["adapt", "--voyages", "2", "--backend", "gpu"]),
+        &detune(&[
+            "adapt",
+            "--voyages",
+            "2",
+            "--backend",
+            "gpu",
+            "--out",
+            refused_text,
+        ]),
         "gpu voyages",
         &["--backend", "cpu or cpu-f32"],
     );
+    assert!(!refused_out.exists(), "the refused gpu run left its folder");
+    let missing = refused.join("missing");
+    assert_refused_naming(
+        &detune(&[
+            "adapt",
+            "--voyages",
+            "2",
+            "--fixed-from",
+            missing.to_str().unwrap(),
+            "--out",
+            refused_text,
+        ]),
+        "missing --fixed-from",
+        &["--fixed-from", "voyages.json"],
+    );
+    assert!(
+        !refused_out.exists(),
+        "the refused --fixed-from run left its folder"
+    );
+    let _ = std::fs::remove_dir_all(&refused);
     let out = detune(&["adapt", "--voyage-seed", "3"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--voyages"));
@@ -246,12 +278,15 @@ fn adapt_voyages_writes_its_report() {
         assert_eq!(a["oracle_gains"], b["oracle_gains"]);
     }
     let mut other = short.to_vec();
+    let other_out = again.join("other");
     other.extend(["--model-mismatch", "0", "--fixed-from", dir_text]);
+    other.extend(["--out", other_out.to_str().unwrap()]);
     assert_refused_naming(
         &detune(&other),
         "other voyages",
         &["--fixed-from", "model_mismatch"],
     );
+    assert!(!other_out.exists(), "the refused run left its folder");
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&again);
 }
