@@ -127,13 +127,7 @@ pub fn run_voyages(
     fixed: &[FixedGains],
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<VoyagesReport> {
-    if !matches!(backend, Backend::CpuF64 | Backend::CpuF32) {
-        return Err(Error::field(
-            "--backend",
-            backend,
-            "cpu or cpu-f32 with --voyages (the voyages run as one parallel loop on the CPU)",
-        ));
-    }
+    check_backend(backend)?;
     settings.validate(sc)?;
     let drawn = voyages.draw(sc, departure)?;
     // Plain threads, each taking the next voyage: a voyage's own evaluators block its thread
@@ -201,6 +195,18 @@ pub fn run_voyages(
         outcomes,
         interrupted,
     })
+}
+
+/// Refuses a backend the voyages cannot run on: they run side by side on the CPU.
+pub fn check_backend(backend: Backend) -> Result<()> {
+    if matches!(backend, Backend::CpuF64 | Backend::CpuF32) {
+        return Ok(());
+    }
+    Err(Error::field(
+        "--backend",
+        backend,
+        "cpu or cpu-f32 with --voyages (the voyages run side by side on the CPU's threads)",
+    ))
 }
 
 /// One voyage on one thread, or `None` when a stop request cut it short.

@@ -8,7 +8,7 @@ use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
 use crate::experiment::adapt::AdaptSettings;
-use crate::experiment::voyages::run_voyages;
+use crate::experiment::voyages::{check_backend, run_voyages};
 use crate::numerics::error::{Error, Result};
 use crate::report::voyages::{voyages_table, write_voyages_files};
 use crate::scenario::Scenario;
@@ -30,6 +30,13 @@ pub fn adapt_voyages(
     voyages.validate()?;
     let departure = tables.ensemble.unwrap_or_default();
     let backend = Backend::from(args.backend);
+    check_backend(backend)?;
+    let fixed = match &args.fixed_from {
+        Some(from) => {
+            crate::app::fixed_gains::fixed_from(from, &voyages, &departure, settings, offline_de)?
+        }
+        None => Vec::new(),
+    };
     let dir = args
         .out
         .clone()
@@ -50,12 +57,6 @@ pub fn adapt_voyages(
         settings.de.generations,
         settings.model_mismatch
     );
-    let fixed = match &args.fixed_from {
-        Some(from) => {
-            crate::app::fixed_gains::fixed_from(from, &voyages, &departure, settings, offline_de)?
-        }
-        None => Vec::new(),
-    };
     let report = run_voyages(
         sc,
         &voyages,
