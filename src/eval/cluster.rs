@@ -205,6 +205,13 @@ impl Share {
         }
     }
 
+    fn device_counters(&self) -> Option<super::DeviceCounters> {
+        match self {
+            Share::Rows(e) => e.device_counters(),
+            Share::Runs(m) => m.device_counters(),
+        }
+    }
+
     /// Runs of one row of the batch: 1, or the ensemble's members.
     fn runs_per_row(&self) -> usize {
         match self {
@@ -443,10 +450,7 @@ impl Evaluator for ClusterEvaluator {
     }
 
     fn device_counters(&self) -> Option<super::DeviceCounters> {
-        match &self.exchange.local {
-            Share::Rows(e) => e.device_counters(),
-            Share::Runs(m) => m.device_counters(),
-        }
+        self.exchange.local.device_counters()
     }
 }
 
@@ -475,10 +479,7 @@ impl MemberEvaluator for ClusterMembers {
     }
 
     fn device_counters(&self) -> Option<super::DeviceCounters> {
-        match &self.exchange.local {
-            Share::Rows(e) => e.device_counters(),
-            Share::Runs(m) => m.device_counters(),
-        }
+        self.exchange.local.device_counters()
     }
 }
 

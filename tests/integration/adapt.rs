@@ -196,6 +196,25 @@ pub(crate) fn short_adapt(backend: &str) -> (std::process::Output, std::path::Pa
     short_adapt_with(backend, &[])
 }
 
+/// The short voyage of the CLI tests: 200 s, two re-tunes of NP 6 × 2 generations over 60 s,
+/// on 2 threads.
+pub(crate) const SHORT_VOYAGE: [&str; 14] = [
+    "--scenario",
+    "paper-circle",
+    "--duration",
+    "200",
+    "--retune-every",
+    "100",
+    "--horizon",
+    "60",
+    "--pop",
+    "6",
+    "--generations",
+    "2",
+    "--threads",
+    "2",
+];
+
 /// [`short_adapt`] with `extra` flags.
 pub(crate) fn short_adapt_with(
     backend: &str,
@@ -206,24 +225,9 @@ pub(crate) fn short_adapt_with(
         .baseline_gains
         .map(|g| format!("{g:e}"))
         .join(",");
-    let mut args = vec![
-        "adapt",
-        "--backend",
-        backend,
-        "--scenario",
-        "paper-circle",
-        "--duration",
-        "200",
-        "--retune-every",
-        "100",
-        "--horizon",
-        "60",
-        "--pop",
-        "6",
-        "--generations",
-        "2",
-        "--threads",
-        "2",
+    let mut args = vec!["adapt", "--backend", backend];
+    args.extend(SHORT_VOYAGE);
+    args.extend([
         "--offline-gains",
         &baseline,
         "--departure-gains",
@@ -232,7 +236,7 @@ pub(crate) fn short_adapt_with(
         "--json",
         "--out",
         dir.to_str().unwrap(),
-    ];
+    ]);
     args.extend(extra);
     (crate::common::detune(&args), dir)
 }

@@ -133,19 +133,11 @@ fn cpu_ensemble_equals_its_members_evaluated_alone() {
 #[test]
 #[cfg(feature = "gpu")]
 fn gpu_ensemble_is_one_dispatch_and_matches_its_members() {
-    use detune::eval::gpu::{GpuDevice, GpuEnsemble, GpuEvaluator};
-    let gpu = match GpuDevice::request() {
-        Ok(gpu) => gpu,
-        Err(e) if std::env::var("DETUNE_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
-            panic!("DETUNE_REQUIRE_GPU=1 but no GPU: {e}")
-        }
-        Err(e) => {
-            // Written past the harness's capture, as the GPU tests skip: a skip must be seen.
-            crate::gpu::note(&format!(
-                "SKIPPED gpu_ensemble_is_one_dispatch_and_matches_its_members: {e}"
-            ));
-            return;
-        }
+    use detune::eval::gpu::{GpuEnsemble, GpuEvaluator};
+    let Some(gpu) =
+        crate::gpu::shared_device("gpu_ensemble_is_one_dispatch_and_matches_its_members")
+    else {
+        return;
     };
     let base = builtin("paper-circle", Some(300.0));
     let members = EnsembleSpec::default().draw(&base, 6, 5).unwrap();
@@ -279,18 +271,11 @@ fn a_span_of_member_row_runs_equals_those_runs_of_the_whole_batch_on_the_cpu() {
 #[test]
 #[cfg(feature = "gpu")]
 fn a_span_of_member_row_runs_equals_those_runs_of_the_whole_batch_on_the_gpu() {
-    use detune::eval::gpu::{GpuDevice, GpuEnsemble};
-    let gpu = match GpuDevice::request() {
-        Ok(gpu) => gpu,
-        Err(e) if std::env::var("DETUNE_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
-            panic!("DETUNE_REQUIRE_GPU=1 but no GPU: {e}")
-        }
-        Err(e) => {
-            crate::gpu::note(&format!(
-                "SKIPPED a_span_of_member_row_runs_equals_those_runs_of_the_whole_batch_on_the_gpu: {e}"
-            ));
-            return;
-        }
+    use detune::eval::gpu::GpuEnsemble;
+    let Some(gpu) = crate::gpu::shared_device(
+        "a_span_of_member_row_runs_equals_those_runs_of_the_whole_batch_on_the_gpu",
+    ) else {
+        return;
     };
     let base = builtin("paper-circle", Some(150.0));
     let members = EnsembleSpec::default().draw(&base, 3, 9).unwrap();

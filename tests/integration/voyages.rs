@@ -209,27 +209,8 @@ fn adapt_voyages_refuses_bad_settings() {
 #[test]
 fn adapt_voyages_writes_its_report() {
     let dir = crate::common::temp_dir("voyages-cli");
-    let short = [
-        "adapt",
-        "--voyages",
-        "2",
-        "--scenario",
-        "paper-circle",
-        "--duration",
-        "200",
-        "--retune-every",
-        "100",
-        "--horizon",
-        "60",
-        "--pop",
-        "6",
-        "--generations",
-        "2",
-        "--offline-generations",
-        "2",
-        "--threads",
-        "2",
-    ];
+    let mut short = vec!["adapt", "--voyages", "2", "--offline-generations", "2"];
+    short.extend(crate::adapt::SHORT_VOYAGE);
     let mut first = short.to_vec();
     first.extend(["--out", dir.to_str().unwrap()]);
     let out = detune(&first);

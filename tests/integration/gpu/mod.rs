@@ -69,6 +69,12 @@ fn shared_gpu(test: &str) -> Option<MutexGuard<'static, GpuEvaluator>> {
     }
 }
 
+/// The shared evaluator's device, for a test that builds its own evaluator on it; `None`
+/// (after a visible skip line) when there is no adapter.
+pub(crate) fn shared_device(test: &str) -> Option<detune::eval::gpu::GpuDevice> {
+    shared_gpu(test).map(|mut g| g.context_mut().device().clone())
+}
+
 /// `count` gain vectors uniform in the default DE box, k3 ≤ k4 repaired by swapping.
 fn random_gains(seed: u64, count: usize) -> Vec<f64> {
     let c = ControllerSpec::default();
