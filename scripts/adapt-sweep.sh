@@ -26,12 +26,18 @@ for h in $horizons; do for t in $periods; do for b in $budgets; do
   dir="$out/H$h-T$t-$b"
   finished "$dir" && continue
   echo "running H $h s, T_r $t s, NP x G $b" >&2
+  start=$(date +%s)
   run --horizon "$h" --retune-every "$t" --pop "${b%x*}" --generations "${b#*x}" \
       --fixed-from "$fixed" --out "$dir" --force
+  echo $(( $(date +%s) - start )) > "$dir/wall_s"
 done; done; done
 python3 - "$out" <<'PY'
 import glob, json, os, sys
 rows = []
+def wall(folder):
+    # The whole configuration's wall time on this machine, where the sweep recorded it.
+    path = os.path.join(folder, "wall_s")
+    return open(path).read().strip() if os.path.exists(path) else "-"
 for path in sorted(glob.glob(os.path.join(sys.argv[1], "H*-T*-*", "voyages.json"))):
     r = json.load(open(path))
     s = r["settings"]
@@ -40,15 +46,16 @@ for path in sorted(glob.glob(os.path.join(sys.argv[1], "H*-T*-*", "voyages.json"
     slowest = max(o["max_retune_s"] for o in r["outcomes"])
     rows.append((s["horizon_s"], s["retune_every_s"], f'{s["de"]["pop"]}x{s["de"]["generations"]}',
                  adaptive["J"]["mean"], vs["mean"], vs["ci95"], vs["wins"], len(r["outcomes"]),
-                 adaptive["feasible_fraction"], slowest, slowest <= s["retune_every_s"] / 10))
+                 adaptive["feasible_fraction"], slowest, slowest <= s["retune_every_s"] / 10,
+                 wall(os.path.dirname(path))))
 departure = r["controllers"][1]["J"]["mean"]
 oracle = r["controllers"][2]["J"]["mean"]
 print(f"{len(rows)} configurations; departure-tuned mean J {departure:.3f}, oracle {oracle:.3f}")
 print(f"{'H s':>5} {'T_r s':>6} {'NPxG':>6} {'mean J':>9} {'adaptive - departure [95% CI]':>32} "
-      f"{'wins':>6} {'feasible':>8} {'slowest re-tune s':>17} {'in budget':>9}")
-for h, t, b, j, d, ci, w, n, f, slow, ok in rows:
+      f"{'wins':>6} {'feasible':>8} {'slowest re-tune s':>17} {'in budget':>9} {'run s':>6}")
+for h, t, b, j, d, ci, w, n, f, slow, ok, run_s in rows:
     print(f"{h:>5.0f} {t:>6.0f} {b:>6} {j:>9.3f} {d:>+10.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}]      "
-          f"{w:>3}/{n:<2} {f:>8.3f} {slow:>17.3f} {str(ok):>9}")
+          f"{w:>3}/{n:<2} {f:>8.3f} {slow:>17.3f} {str(ok):>9} {run_s:>6}")
 ok = [r for r in rows if r[10]]
 if ok:
     best = min(ok, key=lambda r: r[3])

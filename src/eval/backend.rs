@@ -163,6 +163,59 @@ impl Backend {
     }
 }
 
+/// Where each voyage of an `adapt --voyages` run gets its horizon evaluator (docs/model.md
+/// §8.8): on the CPU every voyage its own, one thread each; on a GPU one kernel shared by every
+/// voyage, a generation of all of them in one dispatch.
+pub enum VoyageHorizons {
+    /// Each voyage its own CPU horizon evaluator on one thread.
+    PerVoyage(Backend),
+    /// Every voyage's horizons batched on one GPU.
+    #[cfg(feature = "gpu")]
+    Batched(std::sync::Arc<super::gpu::GpuVoyageHorizons>),
+}
+
+impl VoyageHorizons {
+    /// Voyage `index` (the scenario `voyage`)'s horizon evaluator.
+    pub fn voyage(&self, index: usize, voyage: &Scenario) -> Result<Box<dyn Horizon>> {
+        match self {
+            VoyageHorizons::PerVoyage(backend) => backend.horizon(voyage, 1),
+            #[cfg(feature = "gpu")]
+            VoyageHorizons::Batched(shared) => Ok(Box::new(shared.voyage(index)?)),
+        }
+    }
+
+    /// Where the horizons run, for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            VoyageHorizons::PerVoyage(backend) => {
+                format!("{backend} horizons, each voyage on its own thread")
+            }
+            #[cfg(feature = "gpu")]
+            VoyageHorizons::Batched(shared) => shared.describe(),
+        }
+    }
+
+    /// Whether the voyages must all sail at once: a batch is as wide as the voyages sailing.
+    pub fn batched(&self) -> bool {
+        !matches!(self, VoyageHorizons::PerVoyage(_))
+    }
+}
+
+impl Backend {
+    /// The horizon evaluators of `voyages`, each voyage re-tuning on its own thread: CPU
+    /// backends give each voyage its own; the GPU (or `auto` finding one) batches them all.
+    pub fn voyages(self, voyages: &[Scenario]) -> Result<VoyageHorizons> {
+        match self {
+            Backend::Gpu => gpu::voyages(voyages),
+            Backend::Auto => auto(
+                || gpu::voyages(voyages),
+                || Ok(VoyageHorizons::PerVoyage(Backend::CpuF64)),
+            ),
+            cpu => Ok(VoyageHorizons::PerVoyage(cpu)),
+        }
+    }
+}
+
 impl fmt::Display for Backend {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
@@ -238,7 +291,9 @@ fn auto<T>(gpu: impl FnOnce() -> Result<T>, cpu: impl FnOnce() -> Result<T>) -> 
 
 #[cfg(feature = "gpu")]
 mod gpu {
-    use super::super::gpu::{probe, GpuEnsemble, GpuEvaluator, GpuHorizonEvaluator};
+    use super::super::gpu::{
+        probe, GpuEnsemble, GpuEvaluator, GpuHorizonEvaluator, GpuVoyageHorizons,
+    };
     use super::{Evaluator, Horizon, MemberEvaluator, Result, Scenario};
 
     pub(super) fn batch(sc: &Scenario) -> Result<Box<dyn Evaluator>> {
@@ -251,6 +306,12 @@ mod gpu {
 
     pub(super) fn horizon(sc: &Scenario) -> Result<Box<dyn Horizon>> {
         Ok(Box::new(GpuHorizonEvaluator::new(sc)?))
+    }
+
+    pub(super) fn voyages(voyages: &[Scenario]) -> Result<super::VoyageHorizons> {
+        Ok(super::VoyageHorizons::Batched(std::sync::Arc::new(
+            GpuVoyageHorizons::new(voyages)?,
+        )))
     }
 
     /// `Ok` when a real GPU adapter exists, else why not.
@@ -287,6 +348,10 @@ mod gpu {
     }
 
     pub(super) fn horizon(_: &Scenario) -> Result<Box<dyn Horizon>> {
+        missing()
+    }
+
+    pub(super) fn voyages(_: &[Scenario]) -> Result<super::VoyageHorizons> {
         missing()
     }
 

@@ -19,7 +19,7 @@ pub mod shares;
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
 
-pub use backend::Backend;
+pub use backend::{Backend, VoyageHorizons};
 pub use cpu::{CpuEnsemble, CpuEvaluator};
 pub use ensemble::EnsembleEvaluator;
 pub use horizon::HorizonEvaluator;

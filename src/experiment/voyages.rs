@@ -1,9 +1,11 @@
 //! `adapt --voyages N` (docs/model.md §8.8): the four controllers of [`compare_adaptive`] on N
 //! voyages drawn from the `[ensemble]` and `[voyages]` tables, each voyage with its own DE seeds
 //! and its own model error, and the paired differences between the controllers with bootstrap
-//! confidence intervals. The voyages are independent: they run side by side on the CPU's
-//! threads, each voyage on one thread, so a voyage's results are those it gets alone and its
-//! re-tunes' wall times are one core's.
+//! confidence intervals. The voyages are independent: each re-tunes on its own thread, so a
+//! voyage's results are those it gets alone. On the CPU they run side by side, a voyage to a
+//! core, and a re-tune's wall time is one core's; on a GPU every voyage sails at once and a
+//! generation of all of them is one dispatch ([`VoyageHorizons`]), so a re-tune's wall time is
+//! that of the shared batch.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -11,7 +13,7 @@ use serde::Serialize;
 
 use super::adapt::{compare_adaptive, AdaptSettings, FixedGains, Showing};
 use crate::de::DeSettings;
-use crate::eval::Backend;
+use crate::eval::{Horizon, VoyageHorizons};
 use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::{EnsembleSpec, Spread};
@@ -98,6 +100,8 @@ pub struct VoyagesReport {
     pub settings: AdaptSettings,
     /// The fixed tunes' DE budget.
     pub offline_de: DeSettings,
+    /// Where the re-tunes' horizons ran.
+    pub backend: String,
     /// Every voyage that finished, in index order.
     pub outcomes: Vec<VoyageOutcome>,
     /// Each controller over the voyages, in [`CONTROLLERS`] order.
@@ -110,8 +114,9 @@ pub struct VoyagesReport {
 }
 
 /// Runs every voyage of `voyages` drawn around `sc` (departure seas from `departure`) with
-/// the horizons on `backend` (a CPU backend), `settings.threads` voyages at a time (0: one per
-/// core); voyage i
+/// the horizons from `horizons` (made by [`crate::eval::Backend::voyages`] for these voyages):
+/// on the CPU `settings.threads` voyages at a time (0: one per core), batched on a GPU all at
+/// once; voyage i
 /// uses the DE seed `settings.de.seed + i` for its re-tunes, its fixed tunes (`offline_de`'s
 /// budget) and its model error. `fixed[i]`, where given, holds voyage i's departure and oracle
 /// gains from an earlier run of the same voyages, so a sweep of the re-tuning settings tunes
@@ -123,21 +128,38 @@ pub fn run_voyages(
     departure: &EnsembleSpec,
     settings: &AdaptSettings,
     offline_de: &DeSettings,
-    backend: Backend,
+    horizons: &VoyageHorizons,
     fixed: &[FixedGains],
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<VoyagesReport> {
-    check_backend(backend)?;
     settings.validate(sc)?;
     let drawn = voyages.draw(sc, departure)?;
     // Plain threads, each taking the next voyage: a voyage's own evaluators block its thread
     // while they run (a rayon worker would instead steal another voyage meanwhile, and its
     // re-tunes' wall times would count that voyage too).
     let threads = match settings.threads {
+        _ if horizons.batched() => drawn.len(),
         0 => std::thread::available_parallelism().map_or(1, usize::from),
         t => t,
     }
     .min(drawn.len());
+    // A batched horizon waits for every voyage holding one, so all are handed out before any
+    // voyage sails (else an early voyage could dispatch alone), and a voyage that will not
+    // sail gives its back.
+    let handed: Vec<std::sync::Mutex<Option<Box<dyn Horizon>>>> = if horizons.batched() {
+        drawn
+            .iter()
+            .enumerate()
+            .map(|(i, v)| Ok(std::sync::Mutex::new(Some(horizons.voyage(i, v)?))))
+            .collect::<Result<_>>()?
+    } else {
+        Vec::new()
+    };
+    let take = |i: usize| {
+        handed
+            .get(i)
+            .and_then(|m| m.lock().unwrap_or_else(|p| p.into_inner()).take())
+    };
     let next = std::sync::atomic::AtomicUsize::new(0);
     let slots: Vec<std::sync::Mutex<Option<Result<Option<VoyageOutcome>>>>> =
         drawn.iter().map(|_| std::sync::Mutex::new(None)).collect();
@@ -148,11 +170,14 @@ pub fn run_voyages(
                 let Some(voyage) = drawn.get(i) else {
                     break;
                 };
-                let outcome = if crate::numerics::cancel::requested() {
-                    Ok(None)
-                } else {
-                    let given = fixed.get(i).copied().unwrap_or_default();
-                    one_voyage(i, voyage, settings, offline_de, backend, given)
+                let horizon = take(i).map_or_else(|| horizons.voyage(i, voyage), Ok);
+                let outcome = match horizon {
+                    _ if crate::numerics::cancel::requested() => Ok(None),
+                    Ok(horizon) => {
+                        let given = fixed.get(i).copied().unwrap_or_default();
+                        one_voyage(i, voyage, settings, offline_de, horizon, given)
+                    }
+                    Err(e) => Err(e),
                 };
                 if let Ok(Some(o)) = &outcome {
                     let j: Vec<String> =
@@ -162,8 +187,9 @@ pub fn run_voyages(
                 let failed = outcome.is_err();
                 *slots[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(outcome);
                 if failed {
-                    // No new voyage starts once one has failed.
+                    // No new voyage starts once one has failed, nor holds up the batch.
                     next.store(drawn.len(), std::sync::atomic::Ordering::SeqCst);
+                    (0..drawn.len()).for_each(|j| drop(take(j)));
                 }
             });
         }
@@ -190,23 +216,12 @@ pub fn run_voyages(
         departure: departure.clone(),
         settings: settings.clone(),
         offline_de: offline_de.clone(),
+        backend: horizons.describe(),
         paired: vec![pair(3, 1), pair(3, 2), pair(3, 0), pair(1, 2)],
         controllers,
         outcomes,
         interrupted,
     })
-}
-
-/// Refuses a backend the voyages cannot run on: they run side by side on the CPU.
-pub fn check_backend(backend: Backend) -> Result<()> {
-    if matches!(backend, Backend::CpuF64 | Backend::CpuF32) {
-        return Ok(());
-    }
-    Err(Error::field(
-        "--backend",
-        backend,
-        "cpu or cpu-f32 with --voyages (the voyages run side by side on the CPU's threads)",
-    ))
 }
 
 /// One voyage on one thread, or `None` when a stop request cut it short.
@@ -215,7 +230,7 @@ fn one_voyage(
     voyage: &Scenario,
     settings: &AdaptSettings,
     offline_de: &DeSettings,
-    backend: Backend,
+    mut horizon: Box<dyn Horizon>,
     fixed: FixedGains,
 ) -> Result<Option<VoyageOutcome>> {
     let mut own = settings.clone();
@@ -225,7 +240,6 @@ fn one_voyage(
         seed: own.de.seed,
         ..offline_de.clone()
     };
-    let mut horizon = backend.horizon(voyage, 1)?;
     let c = match compare_adaptive(
         voyage,
         &own,

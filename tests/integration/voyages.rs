@@ -69,6 +69,9 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
         generations: 2,
         ..DeSettings::default()
     };
+    let drawn = voyages.draw(&base, &departure).unwrap();
+    let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
+    assert!(!horizons.batched());
     let run = |threads| {
         let s = AdaptSettings {
             threads,
@@ -80,7 +83,7 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
             &departure,
             &s,
             &offline,
-            Backend::CpuF64,
+            &horizons,
             &[],
             &|_| {},
         )
@@ -88,7 +91,6 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
     };
     let batch = run(2);
     assert_eq!(batch.outcomes.len(), 3);
-    let drawn = voyages.draw(&base, &departure).unwrap();
     for (i, (outcome, voyage)) in batch.outcomes.iter().zip(&drawn).enumerate() {
         let mut own = settings.clone();
         own.de.seed += i as u64;
@@ -146,20 +148,6 @@ fn adapt_voyages_refuses_bad_settings() {
     let refused = crate::common::temp_dir("voyages-refused");
     let refused_out = refused.join("run");
     let refused_text = refused_out.to_str().unwrap();
-    assert_refused_naming(
-        &detune(&[
-            "adapt",
-            "--voyages",
-            "2",
-            "--backend",
-            "gpu",
-            "--out",
-            refused_text,
-        ]),
-        "gpu voyages",
-        &["--backend", "cpu or cpu-f32"],
-    );
-    assert!(!refused_out.exists(), "the refused gpu run left its folder");
     let missing = refused.join("missing");
     assert_refused_naming(
         &detune(&[

@@ -8,7 +8,7 @@ use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
 use crate::experiment::adapt::AdaptSettings;
-use crate::experiment::voyages::{check_backend, run_voyages};
+use crate::experiment::voyages::run_voyages;
 use crate::numerics::error::{Error, Result};
 use crate::report::voyages::{voyages_table, write_voyages_files};
 use crate::scenario::Scenario;
@@ -29,14 +29,15 @@ pub fn adapt_voyages(
     }
     voyages.validate()?;
     let departure = tables.ensemble.unwrap_or_default();
-    let backend = Backend::from(args.backend);
-    check_backend(backend)?;
     let fixed = match &args.fixed_from {
         Some(from) => {
             crate::app::fixed_gains::fixed_from(from, &voyages, &departure, settings, offline_de)?
         }
         None => Vec::new(),
     };
+    // The backend opens (a GPU compiles its kernel for every voyage) before the run folder
+    // exists, so a backend that cannot start leaves nothing behind.
+    let horizons = Backend::from(args.backend).voyages(&voyages.draw(sc, &departure)?)?;
     let dir = args
         .out
         .clone()
@@ -63,7 +64,7 @@ pub fn adapt_voyages(
         &departure,
         settings,
         offline_de,
-        backend,
+        &horizons,
         &fixed,
         &|line| eprintln!("  {line}"),
     )

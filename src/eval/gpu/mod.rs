@@ -18,6 +18,7 @@ mod error;
 pub mod horizon;
 pub mod kernel;
 pub mod layout;
+mod voyages;
 
 pub use context::{
     adapter_list, choose_adapter, GpuContext, GpuDevice, RecordRequest, ADAPTER_ENV,
@@ -27,6 +28,7 @@ pub use error::GpuError;
 pub use horizon::GpuHorizonEvaluator;
 pub use kernel::ParamsMemory;
 pub use layout::{Genome, LaneResult, TraceRecord};
+pub use voyages::{GpuVoyageHorizons, VoyageHorizon};
 
 use crate::eval::{Evaluator, GENES};
 use crate::model::cost::{CostSummary, CostTotals};

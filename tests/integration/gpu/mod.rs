@@ -23,6 +23,7 @@ mod layout;
 mod portability;
 mod robustness;
 mod throughput;
+mod voyages;
 
 use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 

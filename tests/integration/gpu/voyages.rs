@@ -1,0 +1,113 @@
+//! `adapt --voyages` on the GPU: every voyage's generation in one batch, each voyage's outcome
+//! the one it gets alone.
+
+use std::sync::Arc;
+
+use detune::de::DeSettings;
+use detune::eval::gpu::{GpuHorizonEvaluator, GpuVoyageHorizons};
+use detune::eval::VoyageHorizons;
+use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
+use detune::experiment::voyages::run_voyages;
+use detune::scenario::ensemble::EnsembleSpec;
+use detune::scenario::voyages::VoyagesSpec;
+
+use super::{shared_device, shared_gpu};
+use crate::common::builtin;
+
+/// Three short voyages batched on one GPU equal, bit for bit, each voyage re-tuned alone on its
+/// own GPU horizon evaluator, and every batch held all three: as many batches as one voyage
+/// makes evaluations.
+#[test]
+fn batched_gpu_voyages_equal_each_voyage_alone() {
+    let Some(device) = shared_device("batched_gpu_voyages_equal_each_voyage_alone") else {
+        return;
+    };
+    let base = builtin("paper-circle", Some(200.0));
+    let voyages = VoyagesSpec {
+        count: 3,
+        seed: 9,
+        ..VoyagesSpec::default()
+    };
+    let departure = EnsembleSpec::default();
+    let drawn = voyages.draw(&base, &departure).unwrap();
+    let mut settings = AdaptSettings {
+        retune_every_s: 100.0,
+        horizon_s: 60.0,
+        ..AdaptSettings::default()
+    };
+    settings.de.pop = 6;
+    settings.de.generations = 2;
+    let offline = DeSettings {
+        pop: 8,
+        generations: 2,
+        ..DeSettings::default()
+    };
+    // The fixed controllers' tunes run on the CPU whatever the backend: given here, so the
+    // test measures only what the GPU does.
+    let baseline = base.spec.controller.baseline_gains;
+    let fixed = FixedGains {
+        departure: Some(baseline),
+        oracle: Some(baseline),
+    };
+    let shared = Arc::new(GpuVoyageHorizons::with_device(device.clone(), &drawn).unwrap());
+    let horizons = VoyageHorizons::Batched(Arc::clone(&shared));
+    assert!(horizons.batched());
+    let report = run_voyages(
+        &base,
+        &voyages,
+        &departure,
+        &settings,
+        &offline,
+        &horizons,
+        &[fixed; 3],
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(report.outcomes.len(), 3);
+    let mut evaluations_alone = Vec::new();
+    for (i, (outcome, voyage)) in report.outcomes.iter().zip(&drawn).enumerate() {
+        let mut own = settings.clone();
+        own.de.seed += i as u64;
+        own.threads = 1;
+        let mut alone = GpuHorizonEvaluator::with_device(device.clone(), voyage).unwrap();
+        let c =
+            compare_adaptive(voyage, &own, &mut alone, fixed, &offline, &|_| {}, |_| {}).unwrap();
+        for (a, b) in outcome.runs.iter().zip(&c.runs) {
+            assert_eq!(a.cost, b.cost, "voyage {i}: {}", a.label);
+        }
+        let calls: u64 = c
+            .adaptive
+            .retunes
+            .iter()
+            .map(|r| r.evaluations / settings.de.pop as u64)
+            .sum();
+        evaluations_alone.push(calls);
+    }
+    assert!(evaluations_alone.iter().all(|&c| c == evaluations_alone[0]));
+    assert_eq!(shared.batches(), evaluations_alone[0]);
+}
+
+/// `detune adapt --voyages 2 --backend gpu` runs end to end and names the batched backend.
+#[test]
+fn adapt_voyages_cli_batches_on_the_gpu() {
+    let Some(held) = shared_gpu("adapt_voyages_cli_batches_on_the_gpu") else {
+        return;
+    };
+    // Held while the child runs, so no other GPU test shares the device with it.
+    let _held = held;
+    let dir = crate::common::temp_dir("voyages-gpu-cli");
+    let mut args = vec!["adapt", "--voyages", "2", "--offline-generations", "1"];
+    args.extend(crate::adapt::SHORT_VOYAGE);
+    args.extend(["--backend", "gpu", "--json", "--out", dir.to_str().unwrap()]);
+    let out = crate::common::detune(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = crate::common::json_stdout(&out);
+    assert_eq!(v["outcomes"].as_array().unwrap().len(), 2);
+    let backend = v["backend"].as_str().unwrap_or_default();
+    assert!(backend.starts_with("gpu horizons of every voyage"), "{v}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
