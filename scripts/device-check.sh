@@ -5,12 +5,13 @@
 # 64 lanes until it saturates, plain and robust-tuning batches, with the CPU backends of the same
 # machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
 # into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
-# workgroups.txt, bench-cpu.txt, summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE,
-# DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS and DETUNE_CHECK_DURATION shrink it for a dry run
+# workgroups.txt, bench-cpu.txt, voyages.txt, summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE,
+# DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and DETUNE_CHECK_DURATION
+# shrink it for a dry run
 # on lavapipe.
 #
-# Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 170 +
-# 8 × 27 + 80 s = 596 s) keep the worst case under 10 minutes, and one slow stage cannot eat the
+# Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 160 +
+# 8 × 24 + 65 + 45 s = 592 s) keep the worst case under 10 minutes, and one slow stage cannot eat the
 # rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -45,16 +46,16 @@ log "tests rc=$? ($(grep -E '^test result' "$out/tests.txt" | tail -1))"
 # 2. GPU throughput until it saturates: 300 s runs (3000 steps) so large batches are not launch
 # bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas.
 log "gpu sweep"
-timeout 170 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+timeout 160 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_POPS:-64,1024,4096,16384,65536,262144,1048576}" \
   --ensemble "${DETUNE_CHECK_ENSEMBLE:-64,1024}" --json \
   > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
 log "gpu sweep rc=$?"
 
 # One GPU row at the sweep size under a kernel setting (VAR=VALUE; no result depends on either
-# setting below), labelled and appended to workgroups.txt; 27 s at most.
+# setting below), labelled and appended to workgroups.txt; 24 s at most.
 gpu_row() {
-  env "$2" timeout 27 "$bin/detune" bench --backend gpu \
+  env "$2" timeout 24 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
     --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
 }
@@ -80,7 +81,14 @@ gpu_row "steps per dispatch 500" DETUNE_GPU_STEPS_PER_DISPATCH=500
 
 # 4. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
 log "cpu rows"
-timeout 80 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+timeout 65 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_CPU_POPS:-1024,16384}" --ensemble 64 > "$out/bench-cpu.txt" 2>&1
 log "cpu rows rc=$?"
+
+# 5. adapt --voyages: 64 voyages' re-tunes batched in one dispatch per generation against the
+# same voyages one by one (docs/adapt.md); the batched time is printed first.
+log "voyages batched"
+DETUNE_VOYAGES=${DETUNE_CHECK_VOYAGES:-64} timeout 45 "$bin/integration" \
+  voyages_batched_against_one_by_one --ignored --nocapture > "$out/voyages.txt" 2>&1
+log "voyages rc=$? ($(grep -E 'voyages (batched|of)' "$out/voyages.txt" | tail -1))"
 grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"

@@ -111,3 +111,81 @@ fn adapt_voyages_cli_batches_on_the_gpu() {
     assert!(backend.starts_with("gpu horizons of every voyage"), "{v}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A measurement, not a check (ignored unless asked for): `DETUNE_VOYAGES` (default 16) voyages
+/// of 300 s with the default re-tuning (H 300 s every 50 s, NP 20 × G 8), their horizons
+/// batched on the GPU against the same voyages one by one, each on its own GPU horizon
+/// evaluator (its kernel built once per voyage, as separate `adapt` runs would). The fixed
+/// controllers' gains are given, so only the re-tuning is timed; both ways give the same
+/// costs, bit for bit.
+/// `WGPU_BACKEND=vulkan NODEVICE_SELECT=1 cargo test --release --test integration voyages_batched_against_one_by_one -- --ignored --nocapture`
+#[test]
+#[ignore = "a measurement, not a check: run it explicitly"]
+fn voyages_batched_against_one_by_one() {
+    let Some(mut held) = shared_gpu("voyages_batched_against_one_by_one") else {
+        return;
+    };
+    // `held` stays held: no other GPU test runs on the device meanwhile.
+    let device = held.context_mut().device().clone();
+    let count: usize = std::env::var("DETUNE_VOYAGES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(16);
+    let base = builtin("paper-circle-changing", Some(300.0));
+    let voyages = VoyagesSpec {
+        count,
+        seed: 5,
+        changes: [1, 1],
+        ..VoyagesSpec::default()
+    };
+    let departure = EnsembleSpec::default();
+    let drawn = voyages.draw(&base, &departure).unwrap();
+    let baseline = base.spec.controller.baseline_gains;
+    let fixed = vec![
+        FixedGains {
+            departure: Some(baseline),
+            oracle: Some(baseline),
+        };
+        count
+    ];
+    let settings = AdaptSettings::default();
+    let offline = DeSettings::default();
+    let timed = |horizons: &VoyageHorizons, threads: usize| {
+        let s = AdaptSettings {
+            threads,
+            ..settings.clone()
+        };
+        let started = std::time::Instant::now();
+        let report = run_voyages(
+            &base,
+            &voyages,
+            &departure,
+            &s,
+            &offline,
+            horizons,
+            &fixed,
+            &|_| {},
+        )
+        .unwrap();
+        (started.elapsed().as_secs_f64(), report)
+    };
+    let batched = VoyageHorizons::Batched(Arc::new(
+        GpuVoyageHorizons::with_device(device, &drawn).unwrap(),
+    ));
+    let one_by_one = VoyageHorizons::PerVoyage(detune::eval::Backend::Gpu);
+    let (batched_s, a) = timed(&batched, 0);
+    // Said at once, so a run cut short by a timeout still has it.
+    crate::common::note(&format!("{count} voyages batched: {batched_s:.2} s"));
+    let (alone_s, b) = timed(&one_by_one, 1);
+    for (x, y) in a.outcomes.iter().zip(&b.outcomes) {
+        for (p, q) in x.runs.iter().zip(&y.runs) {
+            assert_eq!(p.cost, q.cost, "voyage {}: {}", x.index, p.label);
+        }
+    }
+    crate::common::note(&format!(
+        "{count} voyages of 300 s on {}: batched {batched_s:.2} s, one by one {alone_s:.2} s, \
+         ratio {:.2}",
+        batched.describe(),
+        alone_s / batched_s
+    ));
+}
