@@ -5,10 +5,9 @@
 # 64 lanes until it saturates, plain and robust-tuning batches, with the CPU backends of the same
 # machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
 # into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
-# workgroups.txt, bench-cpu.txt, voyages.txt, summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE,
-# DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and DETUNE_CHECK_DURATION
-# shrink it for a dry run
-# on lavapipe.
+# workgroups.txt, bench-cpu.txt, voyages.txt, summary.txt. DETUNE_CHECK_POPS,
+# DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and
+# DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
 #
 # Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 160 +
 # 8 × 24 + 65 + 45 s = 592 s) keep the worst case under 10 minutes, and one slow stage cannot eat the
