@@ -124,10 +124,10 @@ pub enum BackendChoice {
 /// The DE flags of `tune`, `compare` and `adapt`, laid over the file's `[de]` table.
 #[derive(Debug, Clone, Default, Args)]
 pub struct DeFlags {
-    /// Population size NP (tune: default 60; adapt: per re-tune, default 20).
+    /// Population size NP (tune: default 60; adapt: per re-tune, default 60).
     #[arg(long)]
     pub pop: Option<usize>,
-    /// Generations G (tune: default 50, the paper's; adapt: per re-tune, default 8).
+    /// Generations G (tune: default 50, the paper's; adapt: per re-tune, default 10).
     #[arg(long)]
     pub generations: Option<usize>,
     /// Differential weight F (default 0.35, the paper's).
@@ -313,7 +313,7 @@ pub struct AdaptArgs {
     /// Re-tune every S seconds of simulated time (default 50).
     #[arg(long, allow_negative_numbers = true)]
     pub retune_every: Option<f64>,
-    /// Horizon of each candidate's run [s] (default 300).
+    /// Horizon of each candidate's run [s] (default 600).
     #[arg(long, allow_negative_numbers = true)]
     pub horizon: Option<f64>,
     /// DE settings of every re-tune.
@@ -357,8 +357,9 @@ pub struct AdaptArgs {
     #[arg(long, value_name = "DIR", requires = "voyages")]
     pub fixed_from: Option<PathBuf>,
     /// Evaluator of the re-tunes' horizons: cpu (f64 reference), cpu-f32, gpu (lanes start
-    /// from the snapshot), auto (a GPU if one is found that is not CPU-emulated, else cpu). The
-    /// offline tune and the voyages themselves always run on the CPU in f64.
+    /// from the snapshot; with --voyages, a generation of every voyage in one dispatch), auto
+    /// (a GPU if one is found that is not CPU-emulated, else cpu). The offline tunes and the
+    /// voyages themselves always run on the CPU in f64.
     #[arg(long, value_enum, default_value = "cpu")]
     pub backend: BackendChoice,
     /// CPU threads (default: all cores).

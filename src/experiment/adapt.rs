@@ -41,9 +41,10 @@ use crate::sim::{Run, SimParams, Trajectory};
 pub struct AdaptSettings {
     /// Re-tune every T_r seconds of simulated time [s]; default 50 (docs/model.md §8).
     pub retune_every_s: f64,
-    /// Horizon H of each candidate's run [s]; default 300 (docs/model.md §8).
+    /// Horizon H of each candidate's run [s]; default 600 (docs/model.md §8.7).
     pub horizon_s: f64,
-    /// DE per re-tune (NP, G, F, CR, strategy, seed); default NP 20, G 8, the paper's F and CR.
+    /// DE per re-tune (NP, G, F, CR, strategy, seed); default NP 60, G 10 (docs/model.md §8.7),
+    /// the paper's F and CR.
     pub de: DeSettings,
     /// Relative perturbation of the optimiser's model (hull derivatives, wind and current
     /// speed, wave height), in [0, 0.5]; default 0.1: no optimiser knows the plant exactly.
@@ -62,11 +63,12 @@ pub struct AdaptSettings {
 impl Default for AdaptSettings {
     fn default() -> Self {
         AdaptSettings {
+            // Chosen by the sweep over training voyages (docs/adapt.md, docs/model.md §8.7).
             retune_every_s: 50.0,
-            horizon_s: 300.0,
+            horizon_s: 600.0,
             de: DeSettings {
-                pop: 20,
-                generations: 8,
+                pop: 60,
+                generations: 10,
                 ..DeSettings::default()
             },
             model_mismatch: 0.1,

@@ -113,7 +113,7 @@ fn adapt_voyages_cli_batches_on_the_gpu() {
 }
 
 /// A measurement, not a check (ignored unless asked for): `DETUNE_VOYAGES` (default 16) voyages
-/// of 300 s with the default re-tuning (H 300 s every 50 s, NP 20 × G 8), their horizons
+/// of 300 s with the default re-tuning (docs/model.md §8.7), their horizons
 /// batched on the GPU against the same voyages one by one, each on its own GPU horizon
 /// evaluator (its kernel built once per voyage, as separate `adapt` runs would). The fixed
 /// controllers' gains are given, so only the re-tuning is timed; both ways give the same
