@@ -94,6 +94,7 @@ pub fn voyages_table(dir: &Path, scenario: &str, report: &VoyagesReport) -> Stri
             p.controller, p.versus, p.mean, p.ci95[0], p.ci95[1], p.median, p.wins, p.losses
         ));
     }
+    text.push_str(&format!("re-tunes' horizons on {}\n", report.backend));
     text.push_str(&format!("run folder: {}\n", dir.display()));
     text
 }

@@ -212,6 +212,10 @@ fn adapt_voyages_writes_its_report() {
         stdout.contains("adaptive (receding horizon) - departure-tuned"),
         "{stdout}"
     );
+    assert!(
+        stdout.contains("re-tunes' horizons on cpu-f64 horizons, each voyage on its own thread"),
+        "{stdout}"
+    );
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("voyages.json")).unwrap()).unwrap();
     assert_eq!(v["outcomes"].as_array().unwrap().len(), 2);
