@@ -42,8 +42,9 @@ struct Batch {
     sailing: usize,
     /// Each voyage's submitted generation, waiting for the batch.
     waiting: Vec<Option<Vec<f64>>>,
-    /// Each voyage's results, or the error its batch met, until it collects them.
-    results: Vec<Option<std::result::Result<Vec<CostSummary>, String>>>,
+    /// Each voyage's results, or the error its batch met (`None`: a stop request), until it
+    /// collects them.
+    results: Vec<Option<std::result::Result<Vec<CostSummary>, Option<String>>>>,
     /// Batches dispatched so far.
     batches: u64,
 }
@@ -143,8 +144,9 @@ impl GpuVoyageHorizons {
                 }
             }
             Err(e) => {
+                let error = (!matches!(e, Error::Cancelled)).then(|| e.to_string());
                 for i in voyages {
-                    batch.results[i] = Some(Err(e.to_string()));
+                    batch.results[i] = Some(Err(error.clone()));
                 }
             }
         }
@@ -217,7 +219,7 @@ impl Evaluator for VoyageHorizon {
         shared.dispatch_if_complete(&mut batch);
         loop {
             if let Some(result) = batch.results[self.index].take() {
-                let summaries = result.map_err(Error::Runtime)?;
+                let summaries = result.map_err(|e| e.map_or(Error::Cancelled, Error::Runtime))?;
                 out.copy_from_slice(&summaries);
                 return Ok(());
             }
