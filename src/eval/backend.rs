@@ -176,6 +176,13 @@ pub enum VoyageHorizons {
 
 impl VoyageHorizons {
     /// Voyage `index` (the scenario `voyage`)'s horizon evaluator.
+    #[cfg_attr(
+        not(feature = "gpu"),
+        allow(
+            unused_variables,
+            reason = "only the GPU batch tells voyages apart by index"
+        )
+    )]
     pub fn voyage(&self, index: usize, voyage: &Scenario) -> Result<Box<dyn Horizon>> {
         match self {
             VoyageHorizons::PerVoyage(backend) => backend.horizon(voyage, 1),
