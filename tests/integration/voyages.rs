@@ -49,17 +49,13 @@ fn voyages_reproduce_from_their_seed() {
     assert!(a.iter().any(|v| v.spec.changes.len() == 2));
 }
 
-/// The voyages of one parallel loop equal the same voyages run one by one, bit for bit, and
-/// the thread count changes nothing.
-#[test]
-fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
-    let base = builtin("paper-circle", Some(200.0));
-    let voyages = spec(3, 9);
-    let departure = EnsembleSpec::default();
+/// The short re-tuning of the library's voyage tests: a re-tune every 100 s of NP 6 × 2
+/// generations over 60 s, on `threads` threads, and fixed tunes of NP 8 × 2 generations.
+pub(crate) fn short_retuning(threads: usize) -> (AdaptSettings, DeSettings) {
     let mut settings = AdaptSettings {
         retune_every_s: 100.0,
         horizon_s: 60.0,
-        threads: 2,
+        threads,
         ..AdaptSettings::default()
     };
     settings.de.pop = 6;
@@ -69,6 +65,17 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
         generations: 2,
         ..DeSettings::default()
     };
+    (settings, offline)
+}
+
+/// The voyages of one parallel loop equal the same voyages run one by one, bit for bit, and
+/// the thread count changes nothing.
+#[test]
+fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
+    let base = builtin("paper-circle", Some(200.0));
+    let voyages = spec(3, 9);
+    let departure = EnsembleSpec::default();
+    let (settings, offline) = short_retuning(2);
     let drawn = voyages.draw(&base, &departure).unwrap();
     let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
     assert!(!horizons.batched());

@@ -14,7 +14,7 @@
 //! [`Real::from_f64`]: crate::numerics::real::Real::from_f64
 
 use super::layout;
-use super::{AdapterSummary, GpuContext, GpuDevice, GpuError, GpuEvaluator, TraceRecord};
+use super::{AdapterSummary, GpuContext, GpuDevice, GpuEvaluator, TraceRecord};
 use crate::eval::{Evaluator, Horizon};
 use crate::model::cost::CostSummary;
 use crate::numerics::error::Result;
@@ -57,11 +57,7 @@ impl GpuHorizonEvaluator {
         run: &Run<f32>,
         horizon_steps: usize,
     ) -> Result<()> {
-        if horizon_steps == 0 {
-            return Err(GpuError::Input("a horizon of 0 steps: it needs at least 1".into()).into());
-        }
-        let (params, start) = run.horizon(model, horizon_steps);
-        let (packed, legs) = layout::pack_params_from(&params, &start)?;
+        let (params, packed, legs) = pack_horizon_block(model, run, horizon_steps)?;
         self.inner.context.set_scenarios(&[packed], &legs)?;
         self.inner.params = params;
         Ok(())
@@ -109,4 +105,18 @@ impl Horizon for GpuHorizonEvaluator {
     ) -> Result<()> {
         self.retarget_f32(&model.cast(), &run.cast(), horizon_steps)
     }
+}
+
+/// The horizon's `f32` constants and its params block with legs: lanes continue `run` for
+/// `horizon_steps` steps under `model`, refused like every backend's horizon when it has no
+/// step.
+pub(super) fn pack_horizon_block(
+    model: &SimParams<f32>,
+    run: &Run<f32>,
+    horizon_steps: usize,
+) -> Result<(SimParams<f32>, layout::Params, Vec<layout::Leg>)> {
+    crate::eval::horizon::check_horizon(horizon_steps)?;
+    let (params, start) = run.horizon(model, horizon_steps);
+    let (packed, legs) = layout::pack_params_from(&params, &start)?;
+    Ok((params, packed, legs))
 }

@@ -127,6 +127,18 @@ pub fn pack_genomes(genomes: &[f64]) -> std::result::Result<Vec<Genome>, GpuErro
         .collect()
 }
 
+/// Refuses a batch whose genes do not make one genome per result slot.
+fn check_batch(genomes: &[f64], out: &[CostSummary]) -> std::result::Result<(), GpuError> {
+    if genomes.len() == out.len() * GENES {
+        return Ok(());
+    }
+    Err(GpuError::Input(format!(
+        "{} genes for {} results: expected {GENES} genes per result",
+        genomes.len(),
+        out.len()
+    )))
+}
+
 /// Evaluates ISMC genomes on a GPU, one lane per genome, one dispatch per batch (split only
 /// when the batch exceeds what one dispatch can hold).
 #[derive(Debug)]
@@ -214,14 +226,7 @@ impl Evaluator for GpuEvaluator {
     }
 
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
-        if genomes.len() != out.len() * GENES {
-            return Err(GpuError::Input(format!(
-                "{} genes for {} results: expected {GENES} genes per result",
-                genomes.len(),
-                out.len()
-            ))
-            .into());
-        }
+        check_batch(genomes, out)?;
         let totals = self.evaluate_totals(genomes)?;
         for (slot, t) in out.iter_mut().zip(&totals) {
             *slot = self.summary_of(t);

@@ -14,7 +14,7 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use super::context::{GpuContext, GpuDevice};
 use super::layout::{self, Leg, Params, MAX_LEGS};
 use super::{pack_genomes, AdapterSummary, GpuError};
-use crate::eval::{Evaluator, Horizon, GENES};
+use crate::eval::{Evaluator, Horizon};
 use crate::model::cost::CostSummary;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::Scenario;
@@ -205,14 +205,7 @@ impl Evaluator for VoyageHorizon {
     }
 
     fn evaluate(&mut self, genomes: &[f64], out: &mut [CostSummary]) -> Result<()> {
-        if genomes.len() != out.len() * GENES {
-            return Err(GpuError::Input(format!(
-                "{} genes for {} results: expected {GENES} genes per result",
-                genomes.len(),
-                out.len()
-            ))
-            .into());
-        }
+        super::check_batch(genomes, out)?;
         let shared = &self.shared;
         let mut batch = shared.lock();
         batch.waiting[self.index] = Some(genomes.to_vec());
@@ -243,12 +236,8 @@ impl Horizon for VoyageHorizon {
         run: &Run<f64>,
         horizon_steps: usize,
     ) -> Result<()> {
-        if horizon_steps == 0 {
-            return Err(GpuError::Input("a horizon of 0 steps: it needs at least 1".into()).into());
-        }
-        // Rounded once to f32 exactly as `GpuHorizonEvaluator::retarget` rounds them.
-        let (params, start) = run.cast::<f32>().horizon(&model.cast(), horizon_steps);
-        let (block, legs) = layout::pack_params_from(&params, &start)?;
+        let (params, block, legs) =
+            super::horizon::pack_horizon_block(&model.cast(), &run.cast(), horizon_steps)?;
         let mut batch = self.shared.lock();
         batch.blocks[self.index] = block;
         batch.legs[self.index * MAX_LEGS..(self.index + 1) * MAX_LEGS].copy_from_slice(&legs);

@@ -30,18 +30,7 @@ fn batched_gpu_voyages_equal_each_voyage_alone() {
     };
     let departure = EnsembleSpec::default();
     let drawn = voyages.draw(&base, &departure).unwrap();
-    let mut settings = AdaptSettings {
-        retune_every_s: 100.0,
-        horizon_s: 60.0,
-        ..AdaptSettings::default()
-    };
-    settings.de.pop = 6;
-    settings.de.generations = 2;
-    let offline = DeSettings {
-        pop: 8,
-        generations: 2,
-        ..DeSettings::default()
-    };
+    let (settings, offline) = crate::voyages::short_retuning(0);
     // The fixed controllers' tunes run on the CPU whatever the backend: given here, so the
     // test measures only what the GPU does.
     let baseline = base.spec.controller.baseline_gains;
