@@ -31,6 +31,8 @@ struct CostAccumulator {
     prev_increment: f32,
     window: array<vec4<f32>, MAX_CHATTER_WINDOW / 4u>,
     chatter_now: f32,
+    // The Kahan compensation of M where CHATTER_SUM keeps it as a running sum (0 otherwise).
+    chatter_compensation: f32,
     reversals: u32,
     chatter_total: KahanSum,
     max_abs_delta: f32,
@@ -115,30 +117,43 @@ fn cost_accumulator_update(acc: ptr<function, CostAccumulator>, c: CostParams, k
     let chatter_step = select(0.0, abs(increment), reversal);
     let slot = (k - 1u) % c.window;
     let old = (*acc).window[slot / 4u][slot % 4u];
-    (*acc).window[slot / 4u][slot % 4u] = select(old, chatter_step, live);
-    // M = Σ of the window, added in index order from zero exactly as the CPU adds it. Entries at
-    // and past `c.window` are never written and stay 0, and x + 0 = x, so adding all
-    // MAX_CHATTER_WINDOW entries gives the CPU's sum bit for bit. It is written out instead of
-    // looped because lavapipe (llvmpipe) caps the loop iterations of one invocation at 65535 in
-    // total, inner loops included: a 50-step inner loop would end a run after ~1260 steps.
-    const_assert MAX_CHATTER_WINDOW == 128u;
+    let written = select(old, chatter_step, live);
+    (*acc).window[slot / 4u][slot % 4u] = written;
+    // M, the window's sum, formed as CHATTER_SUM says (docs/gpu.md §The chattering window).
+    // Full and blocks add the entries in index order from zero exactly as the CPU adds them.
+    // Entries at and past `c.window` are never written and stay 0, and x + 0 = x (M ≥ 0 has no
+    // −0 to lose), so full's MAX_CHATTER_WINDOW entries and blocks' whole 8-entry blocks that
+    // cover the window give the CPU's sum bit for bit. The sum is written out instead of looped
+    // because lavapipe (llvmpipe) caps the loop iterations of one invocation at 65535 in total,
+    // inner loops included: a 50-step inner loop would end a run after ~1260 steps.
     var measure = 0.0;
-    measure = measure + (*acc).window[0].x + (*acc).window[0].y + (*acc).window[0].z + (*acc).window[0].w + (*acc).window[1].x + (*acc).window[1].y + (*acc).window[1].z + (*acc).window[1].w;
-    measure = measure + (*acc).window[2].x + (*acc).window[2].y + (*acc).window[2].z + (*acc).window[2].w + (*acc).window[3].x + (*acc).window[3].y + (*acc).window[3].z + (*acc).window[3].w;
-    measure = measure + (*acc).window[4].x + (*acc).window[4].y + (*acc).window[4].z + (*acc).window[4].w + (*acc).window[5].x + (*acc).window[5].y + (*acc).window[5].z + (*acc).window[5].w;
-    measure = measure + (*acc).window[6].x + (*acc).window[6].y + (*acc).window[6].z + (*acc).window[6].w + (*acc).window[7].x + (*acc).window[7].y + (*acc).window[7].z + (*acc).window[7].w;
-    measure = measure + (*acc).window[8].x + (*acc).window[8].y + (*acc).window[8].z + (*acc).window[8].w + (*acc).window[9].x + (*acc).window[9].y + (*acc).window[9].z + (*acc).window[9].w;
-    measure = measure + (*acc).window[10].x + (*acc).window[10].y + (*acc).window[10].z + (*acc).window[10].w + (*acc).window[11].x + (*acc).window[11].y + (*acc).window[11].z + (*acc).window[11].w;
-    measure = measure + (*acc).window[12].x + (*acc).window[12].y + (*acc).window[12].z + (*acc).window[12].w + (*acc).window[13].x + (*acc).window[13].y + (*acc).window[13].z + (*acc).window[13].w;
-    measure = measure + (*acc).window[14].x + (*acc).window[14].y + (*acc).window[14].z + (*acc).window[14].w + (*acc).window[15].x + (*acc).window[15].y + (*acc).window[15].z + (*acc).window[15].w;
-    measure = measure + (*acc).window[16].x + (*acc).window[16].y + (*acc).window[16].z + (*acc).window[16].w + (*acc).window[17].x + (*acc).window[17].y + (*acc).window[17].z + (*acc).window[17].w;
-    measure = measure + (*acc).window[18].x + (*acc).window[18].y + (*acc).window[18].z + (*acc).window[18].w + (*acc).window[19].x + (*acc).window[19].y + (*acc).window[19].z + (*acc).window[19].w;
-    measure = measure + (*acc).window[20].x + (*acc).window[20].y + (*acc).window[20].z + (*acc).window[20].w + (*acc).window[21].x + (*acc).window[21].y + (*acc).window[21].z + (*acc).window[21].w;
-    measure = measure + (*acc).window[22].x + (*acc).window[22].y + (*acc).window[22].z + (*acc).window[22].w + (*acc).window[23].x + (*acc).window[23].y + (*acc).window[23].z + (*acc).window[23].w;
-    measure = measure + (*acc).window[24].x + (*acc).window[24].y + (*acc).window[24].z + (*acc).window[24].w + (*acc).window[25].x + (*acc).window[25].y + (*acc).window[25].z + (*acc).window[25].w;
-    measure = measure + (*acc).window[26].x + (*acc).window[26].y + (*acc).window[26].z + (*acc).window[26].w + (*acc).window[27].x + (*acc).window[27].y + (*acc).window[27].z + (*acc).window[27].w;
-    measure = measure + (*acc).window[28].x + (*acc).window[28].y + (*acc).window[28].z + (*acc).window[28].w + (*acc).window[29].x + (*acc).window[29].y + (*acc).window[29].z + (*acc).window[29].w;
-    measure = measure + (*acc).window[30].x + (*acc).window[30].y + (*acc).window[30].z + (*acc).window[30].w + (*acc).window[31].x + (*acc).window[31].y + (*acc).window[31].z + (*acc).window[31].w;
+    if (CHATTER_SUM == CHATTER_SUM_RUNNING) {
+        // M carried from step to step with its Kahan compensation: the entry in, the entry
+        // out. Equal to the window's sum up to rounding, not bit for bit.
+        var running = kahan_sum_add(KahanSum((*acc).chatter_now, (*acc).chatter_compensation), written);
+        running = kahan_sum_add(running, -old);
+        measure = running.sum;
+        (*acc).chatter_compensation = select((*acc).chatter_compensation, running.compensation, live);
+    } else {
+        const_assert MAX_CHATTER_WINDOW == 128u;
+        let all = CHATTER_SUM == CHATTER_SUM_FULL;
+        measure = measure + (*acc).window[0].x + (*acc).window[0].y + (*acc).window[0].z + (*acc).window[0].w + (*acc).window[1].x + (*acc).window[1].y + (*acc).window[1].z + (*acc).window[1].w;
+        if (all || c.window > 8u) { measure = measure + (*acc).window[2].x + (*acc).window[2].y + (*acc).window[2].z + (*acc).window[2].w + (*acc).window[3].x + (*acc).window[3].y + (*acc).window[3].z + (*acc).window[3].w; }
+        if (all || c.window > 16u) { measure = measure + (*acc).window[4].x + (*acc).window[4].y + (*acc).window[4].z + (*acc).window[4].w + (*acc).window[5].x + (*acc).window[5].y + (*acc).window[5].z + (*acc).window[5].w; }
+        if (all || c.window > 24u) { measure = measure + (*acc).window[6].x + (*acc).window[6].y + (*acc).window[6].z + (*acc).window[6].w + (*acc).window[7].x + (*acc).window[7].y + (*acc).window[7].z + (*acc).window[7].w; }
+        if (all || c.window > 32u) { measure = measure + (*acc).window[8].x + (*acc).window[8].y + (*acc).window[8].z + (*acc).window[8].w + (*acc).window[9].x + (*acc).window[9].y + (*acc).window[9].z + (*acc).window[9].w; }
+        if (all || c.window > 40u) { measure = measure + (*acc).window[10].x + (*acc).window[10].y + (*acc).window[10].z + (*acc).window[10].w + (*acc).window[11].x + (*acc).window[11].y + (*acc).window[11].z + (*acc).window[11].w; }
+        if (all || c.window > 48u) { measure = measure + (*acc).window[12].x + (*acc).window[12].y + (*acc).window[12].z + (*acc).window[12].w + (*acc).window[13].x + (*acc).window[13].y + (*acc).window[13].z + (*acc).window[13].w; }
+        if (all || c.window > 56u) { measure = measure + (*acc).window[14].x + (*acc).window[14].y + (*acc).window[14].z + (*acc).window[14].w + (*acc).window[15].x + (*acc).window[15].y + (*acc).window[15].z + (*acc).window[15].w; }
+        if (all || c.window > 64u) { measure = measure + (*acc).window[16].x + (*acc).window[16].y + (*acc).window[16].z + (*acc).window[16].w + (*acc).window[17].x + (*acc).window[17].y + (*acc).window[17].z + (*acc).window[17].w; }
+        if (all || c.window > 72u) { measure = measure + (*acc).window[18].x + (*acc).window[18].y + (*acc).window[18].z + (*acc).window[18].w + (*acc).window[19].x + (*acc).window[19].y + (*acc).window[19].z + (*acc).window[19].w; }
+        if (all || c.window > 80u) { measure = measure + (*acc).window[20].x + (*acc).window[20].y + (*acc).window[20].z + (*acc).window[20].w + (*acc).window[21].x + (*acc).window[21].y + (*acc).window[21].z + (*acc).window[21].w; }
+        if (all || c.window > 88u) { measure = measure + (*acc).window[22].x + (*acc).window[22].y + (*acc).window[22].z + (*acc).window[22].w + (*acc).window[23].x + (*acc).window[23].y + (*acc).window[23].z + (*acc).window[23].w; }
+        if (all || c.window > 96u) { measure = measure + (*acc).window[24].x + (*acc).window[24].y + (*acc).window[24].z + (*acc).window[24].w + (*acc).window[25].x + (*acc).window[25].y + (*acc).window[25].z + (*acc).window[25].w; }
+        if (all || c.window > 104u) { measure = measure + (*acc).window[26].x + (*acc).window[26].y + (*acc).window[26].z + (*acc).window[26].w + (*acc).window[27].x + (*acc).window[27].y + (*acc).window[27].z + (*acc).window[27].w; }
+        if (all || c.window > 112u) { measure = measure + (*acc).window[28].x + (*acc).window[28].y + (*acc).window[28].z + (*acc).window[28].w + (*acc).window[29].x + (*acc).window[29].y + (*acc).window[29].z + (*acc).window[29].w; }
+        if (all || c.window > 120u) { measure = measure + (*acc).window[30].x + (*acc).window[30].y + (*acc).window[30].z + (*acc).window[30].w + (*acc).window[31].x + (*acc).window[31].y + (*acc).window[31].z + (*acc).window[31].w; }
+    }
     (*acc).chatter_now = select((*acc).chatter_now, measure, live);
     let excess = (measure - c.chatter_target_deg) / c.chatter_target_deg;
     let chatter_index = select(max(excess, 0.0), excess, c.two_sided != 0u);

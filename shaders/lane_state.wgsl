@@ -21,7 +21,7 @@ struct LaneState {
     max_abs_delta: f32,
     after_max_y: f32,
     last_third_max_y: f32,
-    pad0: f32,
+    chatter_compensation: f32,
     terms: array<KahanSum, 5>,
     violation: KahanSum,
     chatter_total: KahanSum,
@@ -49,7 +49,7 @@ fn lane_state_of(state: State, step: u32, leg: u32, sc: u32, acc: CostAccumulato
         acc.max_abs_delta,
         acc.after_max_y,
         acc.last_third_max_y,
-        0.0,
+        acc.chatter_compensation,
         acc.terms,
         acc.violation,
         acc.chatter_total,
@@ -71,6 +71,7 @@ fn cost_accumulator_of(s: LaneState) -> CostAccumulator {
     acc.prev_increment = s.prev_increment;
     acc.window = s.window;
     acc.chatter_now = s.chatter_now;
+    acc.chatter_compensation = s.chatter_compensation;
     acc.reversals = s.reversals;
     acc.chatter_total = s.chatter_total;
     acc.max_abs_delta = s.max_abs_delta;

@@ -111,6 +111,71 @@ impl ParamsMemory {
     }
 }
 
+/// How the kernel forms the chattering measure M each step (the WGSL override `CHATTER_SUM`):
+/// three ways to the same sum, so one build can compare their cost on a device
+/// (`docs/gpu.md` §The chattering window).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ChatterSum {
+    /// Adds all `MAX_CHATTER_WINDOW` entries every step, in index order: the CPU's sum bit for
+    /// bit, at the same cost for every window length.
+    #[default]
+    Full,
+    /// Adds only the 8-entry blocks that hold the scenario's window (7 of 16 for the default
+    /// 50 steps), in the same order: still the CPU's sum bit for bit.
+    Blocks,
+    /// Carries M from step to step (plus the entry in, minus the entry out, each a Kahan add):
+    /// two adds instead of up to 128, one window read instead of all of them. Equal to the
+    /// window's sum up to rounding, not bit for bit, so results differ from the CPU f32 path at
+    /// rounding level; a comparison setting, not a default.
+    Running,
+}
+
+/// Environment variable that picks the [`ChatterSum`] (`full`, `blocks` or `running`), so a
+/// device check compares them without a rebuild.
+pub const CHATTER_SUM_ENV: &str = "DETUNE_GPU_WINDOW";
+
+impl ChatterSum {
+    /// Every variant, in the order the device check compares them.
+    pub const ALL: [ChatterSum; 3] = [ChatterSum::Full, ChatterSum::Blocks, ChatterSum::Running];
+
+    /// [`CHATTER_SUM_ENV`]'s choice, or the default.
+    pub fn choose() -> Result<ChatterSum, GpuError> {
+        Self::parse(std::env::var(CHATTER_SUM_ENV).ok().as_deref())
+    }
+
+    fn parse(text: Option<&str>) -> Result<ChatterSum, GpuError> {
+        let Some(text) = text else {
+            return Ok(ChatterSum::default());
+        };
+        Self::ALL
+            .into_iter()
+            .find(|v| v.name() == text.trim())
+            .ok_or_else(|| {
+                GpuError::Setting(format!(
+                    "{CHATTER_SUM_ENV} = {text:?}: full, blocks or running"
+                ))
+            })
+    }
+
+    /// `full`, `blocks` or `running`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ChatterSum::Full => "full",
+            ChatterSum::Blocks => "blocks",
+            ChatterSum::Running => "running",
+        }
+    }
+
+    /// The value of the WGSL override `CHATTER_SUM` (its `CHATTER_SUM_*` constants).
+    pub fn code(self) -> u32 {
+        match self {
+            ChatterSum::Full => 0,
+            ChatterSum::Blocks => 1,
+            ChatterSum::Running => 2,
+        }
+    }
+}
+
 /// The lane-state binding of a kernel that splits runs in time.
 const LANE_STATE_BOUND: &str = include_str!("../../../shaders/lane_state_bound.wgsl");
 /// Its stand-in in a kernel that runs every run whole.
@@ -187,6 +252,38 @@ pub mod binding {
     pub const LANE_STATES: u32 = 6;
 }
 
+/// The kernel settings a pipeline is built with; none changes a result except
+/// [`ChatterSum::Running`], at rounding level.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KernelOptions {
+    /// Invocations per workgroup (the WGSL `override` `WORKGROUP_SIZE`).
+    pub workgroup_size: u32,
+    /// Where `params` lives (the WGSL source must declare it there: [`shader_source`] of the
+    /// same memory).
+    pub params_memory: ParamsMemory,
+    /// How the chattering measure is formed (the WGSL `override` `CHATTER_SUM`).
+    pub chatter_sum: ChatterSum,
+}
+
+impl KernelOptions {
+    /// `workgroup_size` and `params_memory` with the default [`ChatterSum`].
+    pub fn new(workgroup_size: u32, params_memory: ParamsMemory) -> KernelOptions {
+        KernelOptions {
+            workgroup_size,
+            params_memory,
+            chatter_sum: ChatterSum::default(),
+        }
+    }
+
+    /// The pipeline-overridable constants these options set, by WGSL name.
+    pub fn constants(self) -> [(&'static str, f64); 2] {
+        [
+            ("WORKGROUP_SIZE", f64::from(self.workgroup_size)),
+            ("CHATTER_SUM", f64::from(self.chatter_sum.code())),
+        ]
+    }
+}
+
 /// The compiled kernel: its bind group layout and compute pipeline.
 #[derive(Debug, Clone)]
 pub struct Kernel {
@@ -194,11 +291,8 @@ pub struct Kernel {
     pub bind_group_layout: wgpu::BindGroupLayout,
     /// The compute pipeline of [`ENTRY_POINT`].
     pub pipeline: wgpu::ComputePipeline,
-    /// Invocations per workgroup the pipeline was built with (the WGSL `override`
-    /// `WORKGROUP_SIZE`).
-    pub workgroup_size: u32,
-    /// Where `params` lives.
-    pub params_memory: ParamsMemory,
+    /// The settings it was built with.
+    pub options: KernelOptions,
     /// Whether it binds the lane states and so can split a run over several dispatches.
     pub splits: bool,
 }
@@ -263,26 +357,23 @@ impl Kernel {
         Self::with_options(
             device,
             wgsl,
-            super::layout::WORKGROUP_SIZE,
-            ParamsMemory::Storage,
+            KernelOptions::new(super::layout::WORKGROUP_SIZE, ParamsMemory::Storage),
         )
     }
 
-    /// As [`Kernel::new`], with `workgroup_size` invocations per workgroup and `params` in
-    /// `memory` (which `wgsl` must declare: [`shader_source`] of the same `memory`). The kernel
-    /// splits runs in time when `wgsl` declares the lane-state binding
-    /// ([`shader_source_with`]).
+    /// As [`Kernel::new`], built with `options` (whose params memory `wgsl` must declare:
+    /// [`shader_source`] of the same memory). The kernel splits runs in time when `wgsl`
+    /// declares the lane-state binding ([`shader_source_with`]).
     pub fn with_options(
         device: &wgpu::Device,
         wgsl: &str,
-        workgroup_size: u32,
-        memory: ParamsMemory,
+        options: KernelOptions,
     ) -> Result<Kernel, GpuError> {
         // The shader translators can still panic on input that passed validation (naga 30's
         // SPIR-V writer does on some pointer arguments); that is a pipeline error too.
         let splits = wgsl.contains("var<storage, read_write> lane_states");
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            Self::build(device, wgsl, workgroup_size, memory, splits)
+            Self::build(device, wgsl, options, splits)
         }))
         .unwrap_or_else(|panic| {
             let why = panic
@@ -299,8 +390,7 @@ impl Kernel {
     fn build(
         device: &wgpu::Device,
         wgsl: &str,
-        workgroup_size: u32,
-        memory: ParamsMemory,
+        options: KernelOptions,
         splits: bool,
     ) -> Result<Kernel, GpuError> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -316,7 +406,7 @@ impl Kernel {
         let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("detune evaluate"),
             entries: &[
-                match memory {
+                match options.params_memory {
                     ParamsMemory::Uniform(_) => uniform_entry(binding::PARAMS),
                     ParamsMemory::Storage => storage_entry(binding::PARAMS, true),
                 },
@@ -339,7 +429,7 @@ impl Kernel {
             module: &module,
             entry_point: Some(ENTRY_POINT),
             compilation_options: wgpu::PipelineCompilationOptions {
-                constants: &[("WORKGROUP_SIZE", f64::from(workgroup_size))],
+                constants: &options.constants(),
                 ..Default::default()
             },
             cache: None,
@@ -350,8 +440,7 @@ impl Kernel {
         Ok(Kernel {
             bind_group_layout,
             pipeline,
-            workgroup_size,
-            params_memory: memory,
+            options,
             splits,
         })
     }
@@ -359,7 +448,7 @@ impl Kernel {
 
 #[cfg(test)]
 mod tests {
-    use super::{parse_workgroup_size, ParamsMemory, MAX_UNIFORM_PARAMS};
+    use super::{parse_workgroup_size, ChatterSum, ParamsMemory, MAX_UNIFORM_PARAMS};
 
     #[test]
     fn params_go_to_a_uniform_when_they_fit() {
@@ -393,6 +482,25 @@ mod tests {
                 .to_string();
             assert!(
                 e.contains("DETUNE_GPU_WORKGROUP_SIZE") && e.contains("1024"),
+                "{bad}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn chatter_sum_is_one_of_three_names() {
+        assert_eq!(ChatterSum::parse(None).unwrap(), ChatterSum::Full);
+        for v in ChatterSum::ALL {
+            assert_eq!(ChatterSum::parse(Some(v.name())).unwrap(), v);
+        }
+        assert_eq!(
+            ChatterSum::parse(Some(" running ")).unwrap(),
+            ChatterSum::Running
+        );
+        for bad in ["", "Full", "sum", "2"] {
+            let e = ChatterSum::parse(Some(bad)).unwrap_err().to_string();
+            assert!(
+                e.contains("DETUNE_GPU_WINDOW") && e.contains("full, blocks or running"),
                 "{bad}: {e}"
             );
         }

@@ -26,7 +26,7 @@ pub use context::{
 pub use ensemble::GpuEnsemble;
 pub use error::GpuError;
 pub use horizon::GpuHorizonEvaluator;
-pub use kernel::ParamsMemory;
+pub use kernel::{ChatterSum, KernelOptions, ParamsMemory};
 pub use layout::{Genome, LaneResult, TraceRecord};
 pub use voyages::{GpuVoyageHorizons, VoyageHorizon};
 

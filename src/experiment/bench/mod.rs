@@ -253,7 +253,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     })
 }
 
-/// The GPU's adapter, workgroup size, params memory and fma rounding, from a backend started
+/// The GPU's adapter, kernel settings and fma rounding, from a backend started
 /// on `base`.
 #[cfg(feature = "gpu")]
 fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
@@ -263,6 +263,7 @@ fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
         adapter: g.adapter().describe(),
         workgroup_size: g.context_mut().workgroup_size(),
         params_memory: g.context_mut().params_memory().name(),
+        chatter_sum: g.context_mut().chatter_sum().name(),
         fused_fma,
         timestamps: g.context_mut().kernel_seconds().is_some(),
     })

@@ -119,6 +119,9 @@ pub struct GpuInfo {
     /// (`DETUNE_GPU_PARAMS` forces one; ensembles of more members than a uniform holds use
     /// storage).
     pub params_memory: &'static str,
+    /// How the kernel forms the chattering measure, `full`, `blocks` or `running`
+    /// (`DETUNE_GPU_WINDOW`; docs/gpu.md §The chattering window).
+    pub chatter_sum: &'static str,
     /// Whether the device rounds WGSL `fma` once, as the CPU paths do
     /// ([`crate::eval::gpu::GpuDevice::fuses_fma`]; llvmpipe does not).
     pub fused_fma: bool,
@@ -166,10 +169,12 @@ impl BenchReport {
         );
         if let Some(g) = &self.gpu {
             s += &format!(
-                "gpu: {}, workgroup size {}, params in {}, fma {}, kernel timestamps {}\n",
+                "gpu: {}, workgroup size {}, params in {}, chattering window sum {}, fma {}, \
+                 kernel timestamps {}\n",
                 g.adapter,
                 g.workgroup_size,
                 g.params_memory,
+                g.chatter_sum,
                 if g.fused_fma { "fused" } else { "not fused" },
                 if g.timestamps { "yes" } else { "no" }
             );

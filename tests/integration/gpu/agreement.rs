@@ -26,7 +26,7 @@ pub(super) const BOUND_MARGIN_M: f64 = 1.0;
 pub(super) const J_REL_TOL: f64 = 1e-3;
 
 /// The largest |y_e| at t ≥ t_D of `gains` in the f64 model [m].
-fn max_ye_after_bound(sc: &Scenario, gains: &[f64]) -> f64 {
+pub(super) fn max_ye_after_bound(sc: &Scenario, gains: &[f64]) -> f64 {
     let p = SimParams::<f64>::new(sc).expect("params");
     let mut traj = Trajectory::default();
     simulate(&p, &std::array::from_fn(|i| gains[i]), &mut traj);

@@ -3,7 +3,7 @@
 //! host takes for speed, so each is held to exact equality.
 
 use detune::eval::gpu::layout::{self, WORKGROUP_SIZE};
-use detune::eval::gpu::ParamsMemory;
+use detune::eval::gpu::{KernelOptions, ParamsMemory};
 use detune::sim::SimParams;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -148,8 +148,7 @@ fn params_memory_changes_no_result() {
             device.clone(),
             &[params],
             &legs,
-            WORKGROUP_SIZE,
-            memory,
+            KernelOptions::new(WORKGROUP_SIZE, memory),
         )
         .expect("context");
         assert_eq!(ctx.params_memory(), memory);
@@ -162,8 +161,7 @@ fn params_memory_changes_no_result() {
         device,
         &[params, params],
         &two_legs,
-        WORKGROUP_SIZE,
-        ParamsMemory::Uniform(1),
+        KernelOptions::new(WORKGROUP_SIZE, ParamsMemory::Uniform(1)),
     )
     .unwrap_err()
     .to_string();

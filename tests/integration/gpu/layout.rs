@@ -5,7 +5,7 @@ use detune::eval::gpu::kernel;
 use detune::eval::gpu::layout::{
     self, struct_layouts, MAX_CHATTER_WINDOW, MAX_LEGS, WORKGROUP_SIZE,
 };
-use detune::eval::gpu::ParamsMemory;
+use detune::eval::gpu::{ChatterSum, ParamsMemory};
 
 fn naga_module(src: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(src)
@@ -144,17 +144,31 @@ fn layout_matches_wgsl() {
     };
     assert_eq!(u32_const("MAX_LEGS") as usize, MAX_LEGS);
     assert_eq!(u32_const("MAX_CHATTER_WINDOW") as usize, MAX_CHATTER_WINDOW);
-    // The workgroup size is pipeline-overridable; its default is the Rust one.
-    let (_, size) = module
-        .overrides
-        .iter()
-        .find(|(_, o)| o.name.as_deref() == Some("WORKGROUP_SIZE"))
-        .expect("WGSL has no override WORKGROUP_SIZE");
-    let default = size.init.map(|e| &module.global_expressions[e]);
-    assert!(
-        matches!(default, Some(naga::Expression::Literal(naga::Literal::U32(n))) if *n == WORKGROUP_SIZE),
-        "WORKGROUP_SIZE defaults to {default:?}"
+    // The workgroup size and the chattering sum are pipeline-overridable; their defaults are
+    // the Rust ones, and so are the sum's codes.
+    let override_default = |name: &str| {
+        let (_, o) = module
+            .overrides
+            .iter()
+            .find(|(_, o)| o.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("WGSL has no override {name}"));
+        match o.init.map(|e| &module.global_expressions[e]) {
+            Some(naga::Expression::Literal(naga::Literal::U32(n))) => *n,
+            other => panic!("{name} defaults to {other:?}"),
+        }
+    };
+    assert_eq!(override_default("WORKGROUP_SIZE"), WORKGROUP_SIZE);
+    assert_eq!(
+        override_default("CHATTER_SUM"),
+        ChatterSum::default().code()
     );
+    for (name, sum) in [
+        ("CHATTER_SUM_FULL", ChatterSum::Full),
+        ("CHATTER_SUM_BLOCKS", ChatterSum::Blocks),
+        ("CHATTER_SUM_RUNNING", ChatterSum::Running),
+    ] {
+        assert_eq!(u32_const(name), sum.code(), "{name}");
+    }
     assert_eq!(u32_const("LEG_LINE"), layout::LEG_LINE);
     assert_eq!(u32_const("LEG_ARC"), layout::LEG_ARC);
 

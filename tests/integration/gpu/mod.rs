@@ -24,6 +24,7 @@ mod portability;
 mod robustness;
 mod throughput;
 mod voyages;
+mod window;
 
 use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 

@@ -1,6 +1,7 @@
 //! The kernel on every wgpu backend: naga's SPIR-V (Vulkan), MSL (Metal) and HLSL (DX12) back
 //! ends translate the assembled kernel — every params-memory variant, with and without the
-//! lane-state binding of runs split in time, every workgroup size the override takes — without an error, and `spirv-val` (Debian `spirv-tools`) accepts the SPIR-V
+//! lane-state binding of runs split in time, every workgroup size the override takes and every
+//! way of summing the chattering window — without an error, and `spirv-val` (Debian `spirv-tools`) accepts the SPIR-V
 //! where it is installed. Needs no adapter.
 //!
 //! What this does not prove (docs/gpu.md §Portability): that Apple's Metal compiler and
@@ -10,8 +11,8 @@
 use std::process::Command;
 
 use detune::eval::gpu::kernel::{
-    shader_source, shader_source_with, ParamsMemory, ENTRY_POINT, FMA_PROBE_SOURCE,
-    MAX_UNIFORM_PARAMS,
+    shader_source, shader_source_with, ChatterSum, KernelOptions, ParamsMemory, ENTRY_POINT,
+    FMA_PROBE_SOURCE, MAX_UNIFORM_PARAMS,
 };
 use naga::back::{hlsl, msl, spv};
 use naga::valid::{Capabilities, ModuleInfo, ValidationFlags, Validator};
@@ -129,18 +130,35 @@ fn the_kernel_translates_for_every_wgpu_backend() {
     for (memory, split) in variants {
         let src = shader_source_with(memory, split);
         let (module, info) = parse(&src, memory.name());
-        for size in WORKGROUP_SIZES {
+        // Every workgroup size with the default window sum, every other sum at the default size.
+        let options = WORKGROUP_SIZES
+            .map(|size| KernelOptions::new(size, memory))
+            .into_iter()
+            .chain(
+                ChatterSum::ALL
+                    .into_iter()
+                    .filter(|&sum| sum != ChatterSum::default())
+                    .map(|chatter_sum| KernelOptions {
+                        chatter_sum,
+                        ..KernelOptions::new(64, memory)
+                    }),
+            );
+        for options in options {
             let what = format!(
-                "{} params, {}, workgroup {size}",
+                "{} params, {}, workgroup {}, window sum {}",
                 memory.name(),
                 if split {
                     "runs split in time"
                 } else {
                     "runs whole"
-                }
+                },
+                options.workgroup_size,
+                options.chatter_sum.name()
             );
             let mut constants = naga::back::PipelineConstants::default();
-            constants.insert("WORKGROUP_SIZE".to_string(), f64::from(size));
+            for (name, value) in options.constants() {
+                constants.insert(name.to_string(), value);
+            }
             let (resolved, resolved_info) = naga::back::pipeline_constants::process_overrides(
                 &module,
                 &info,
@@ -254,8 +272,7 @@ fn a_device_with_downlevel_limits_gives_the_same_results() {
     let err = detune::eval::gpu::kernel::Kernel::with_options(
         downlevel.device(),
         &shader_source(ParamsMemory::Storage),
-        64,
-        ParamsMemory::Storage,
+        KernelOptions::new(64, ParamsMemory::Storage),
     )
     .expect_err("five storage buffers on a four-buffer device");
     note(&format!("downlevel device, storage params: {err}"));

@@ -27,7 +27,7 @@ mod device;
 pub(super) use device::probe_adapter;
 pub use device::{adapter_list, choose_adapter, GpuDevice, ADAPTER_ENV};
 
-use super::kernel::{binding, Kernel, ParamsMemory};
+use super::kernel::{binding, ChatterSum, Kernel, KernelOptions, ParamsMemory};
 use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord};
 use super::GpuError;
 
@@ -236,20 +236,25 @@ impl GpuContext {
         workgroup_size: u32,
     ) -> Result<GpuContext, GpuError> {
         let uniform_limit = gpu.device().limits().max_uniform_buffer_binding_size;
-        let memory = ParamsMemory::choose(params.len(), uniform_limit)?;
-        Self::with_options(gpu, params, legs, workgroup_size, memory)
+        let options = KernelOptions {
+            workgroup_size,
+            params_memory: ParamsMemory::choose(params.len(), uniform_limit)?,
+            chatter_sum: ChatterSum::choose()?,
+        };
+        Self::with_options(gpu, params, legs, options)
     }
 
-    /// As [`GpuContext::with_workgroup_size`] with the params in `memory` (a lane's result does
-    /// not depend on it either); a uniform must hold every block within the device's range.
+    /// As [`GpuContext::with_workgroup_size`] with every kernel setting given (a lane's result
+    /// depends on none of them but [`ChatterSum::Running`], at rounding level); a uniform must
+    /// hold every block within the device's range.
     pub fn with_options(
         gpu: GpuDevice,
         params: &[Params],
         legs: &[Leg],
-        workgroup_size: u32,
-        memory: ParamsMemory,
+        options: KernelOptions,
     ) -> Result<GpuContext, GpuError> {
         check_scenarios(&gpu, params, legs)?;
+        let memory = options.params_memory;
         if let ParamsMemory::Uniform(blocks) = memory {
             let bytes = byte_len::<Params>(blocks as usize);
             let limit = gpu.device().limits().max_uniform_buffer_binding_size;
@@ -268,8 +273,7 @@ impl GpuContext {
         let kernel = Kernel::with_options(
             gpu.device(),
             &super::kernel::shader_source_with(memory, splits),
-            workgroup_size,
-            memory,
+            options,
         )?;
         let steps_per_dispatch =
             parse_steps_per_dispatch(std::env::var(STEPS_PER_DISPATCH_ENV).ok().as_deref())?;
@@ -351,12 +355,17 @@ impl GpuContext {
 
     /// Invocations per workgroup of the kernel.
     pub fn workgroup_size(&self) -> u32 {
-        self.kernel.workgroup_size
+        self.kernel.options.workgroup_size
     }
 
     /// Where the kernel reads the params.
     pub fn params_memory(&self) -> ParamsMemory {
-        self.kernel.params_memory
+        self.kernel.options.params_memory
+    }
+
+    /// How the kernel forms the chattering measure.
+    pub fn chatter_sum(&self) -> ChatterSum {
+        self.kernel.options.chatter_sum
     }
 
     /// The kernel's own time so far [s], from timestamps around every compute pass; `None`
