@@ -10,7 +10,7 @@
 # DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
 #
 # Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 160 +
-# 8 × 24 + 65 + 45 s = 592 s) keep the worst case under 10 minutes, and one slow stage cannot eat the
+# 9 × 22 + 65 + 45 s = 598 s) keep the worst case under 10 minutes, and one slow stage cannot eat the
 # rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -51,10 +51,10 @@ timeout 160 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATIO
   > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
 log "gpu sweep rc=$?"
 
-# One GPU row at the sweep size under a kernel setting (VAR=VALUE; no result depends on either
-# setting below), labelled and appended to workgroups.txt; 24 s at most.
+# One GPU row at the sweep size under a kernel setting (VAR=VALUE; only the running window sum
+# changes results, at rounding level), labelled and appended to workgroups.txt; 22 s at most.
 gpu_row() {
-  env "$2" timeout 24 "$bin/detune" bench --backend gpu \
+  env "$2" timeout 22 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
     --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
 }
@@ -65,14 +65,20 @@ for size in 32 64 128 256 512; do
   gpu_row "workgroup $size" DETUNE_GPU_WORKGROUP_SIZE=$size
 done
 
-# 3b. Params in a uniform (the default for a single scenario) against a storage array, at the
-# default workgroup size.
+# 3b. Params in a storage array against a uniform (the default for a single scenario: the
+# "workgroup 64" row above), at the default workgroup size.
 log "params memory"
-for memory in uniform storage; do
-  gpu_row "params $memory" DETUNE_GPU_PARAMS=$memory
+gpu_row "params storage" DETUNE_GPU_PARAMS=storage
+
+# 3c. The chattering measure: all 128 entries every step, or a running sum, against adding only
+# the blocks that hold the window (the default: the "workgroup 64" row); docs/gpu.md §The
+# chattering window.
+log "window sum"
+for sum in full running; do
+  gpu_row "window $sum" DETUNE_GPU_WINDOW=$sum
 done
 
-# 3c. The cost of runs split in time: the same lanes in dispatches of 500 steps (six per
+# 3d. The cost of runs split in time: the same lanes in dispatches of 500 steps (six per
 # 3000-step run) against the "workgroup 64" row above (one dispatch per run: the default keeps
 # 65 536 lanes x 3000 steps whole); the results are the same bit for bit (tests).
 log "split in time"

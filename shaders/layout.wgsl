@@ -20,11 +20,11 @@ const MAX_CHATTER_WINDOW: u32 = 128u;
 override WORKGROUP_SIZE: u32 = 64u;
 // How the cost forms the chattering measure M each step (DETUNE_GPU_WINDOW, the Rust
 // `ChatterSum`; pipeline-overridable so one build compares them): the whole window, its
-// 8-entry blocks that hold the window, or a running sum.
+// 8-entry blocks that hold the window (the default), or a running sum.
 const CHATTER_SUM_FULL: u32 = 0u;
 const CHATTER_SUM_BLOCKS: u32 = 1u;
 const CHATTER_SUM_RUNNING: u32 = 2u;
-override CHATTER_SUM: u32 = 0u;
+override CHATTER_SUM: u32 = 1u;
 const LEG_LINE: u32 = 0u;
 const LEG_ARC: u32 = 1u;
 

@@ -118,10 +118,11 @@ impl ParamsMemory {
 pub enum ChatterSum {
     /// Adds all `MAX_CHATTER_WINDOW` entries every step, in index order: the CPU's sum bit for
     /// bit, at the same cost for every window length.
-    #[default]
     Full,
     /// Adds only the 8-entry blocks that hold the scenario's window (7 of 16 for the default
-    /// 50 steps), in the same order: still the CPU's sum bit for bit.
+    /// 50 steps), in the same order: still the CPU's sum bit for bit. The default: on lavapipe
+    /// 1.16× the throughput of [`ChatterSum::Full`] (docs/gpu.md §The chattering window).
+    #[default]
     Blocks,
     /// Carries M from step to step (plus the entry in, minus the entry out, each a Kahan add):
     /// two adds instead of up to 128, one window read instead of all of them. Equal to the
@@ -489,7 +490,7 @@ mod tests {
 
     #[test]
     fn chatter_sum_is_one_of_three_names() {
-        assert_eq!(ChatterSum::parse(None).unwrap(), ChatterSum::Full);
+        assert_eq!(ChatterSum::parse(None).unwrap(), ChatterSum::Blocks);
         for v in ChatterSum::ALL {
             assert_eq!(ChatterSum::parse(Some(v.name())).unwrap(), v);
         }
