@@ -12,6 +12,7 @@ use detune::model::control::Gains;
 use detune::report::csv::trajectory_columns;
 use detune::report::summary::RunSummary;
 use detune::scenario::ensemble::EnsembleSpec;
+use detune::scenario::voyages::VoyagesSpec;
 use detune::scenario::Scenario;
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -29,6 +30,8 @@ pub(crate) struct PyScenario {
     pub(crate) de: Option<DeSettings>,
     /// The file's `[ensemble]` table, if any.
     pub(crate) ensemble: Option<EnsembleSpec>,
+    /// The file's `[voyages]` table, if any: unused here, kept so `to_toml` loses nothing.
+    pub(crate) voyages: Option<VoyagesSpec>,
 }
 
 #[pymethods]
@@ -60,6 +63,7 @@ impl PyScenario {
             scenario,
             de: tables.de,
             ensemble: tables.ensemble,
+            voyages: tables.voyages,
         })
     }
 
@@ -117,14 +121,17 @@ impl PyScenario {
         PyArray1::from_slice(py, &self.scenario.spec.controller.upper)
     }
 
-    /// The scenario as a TOML file (with the file's `[ensemble]` and `[de]` tables) that
-    /// `Scenario(path)` reads back to the same scenario.
+    /// The scenario as a TOML file (with the file's `[ensemble]`, `[de]` and `[voyages]`
+    /// tables) that `Scenario(path)` reads back to the same scenario.
     fn to_toml(&self) -> PyResult<String> {
-        let file = ExperimentSpec::of(
-            self.scenario.spec.clone(),
-            self.ensemble.clone(),
-            self.de.clone(),
-        );
+        let file = ExperimentSpec {
+            voyages: self.voyages.clone(),
+            ..ExperimentSpec::of(
+                self.scenario.spec.clone(),
+                self.ensemble.clone(),
+                self.de.clone(),
+            )
+        };
         file.to_toml().map_err(to_py)
     }
 

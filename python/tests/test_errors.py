@@ -75,6 +75,21 @@ def test_a_scenario_round_trips_through_its_toml(tmp_path, short):
     assert again.duration == short.duration == SHORT_S
 
 
+def test_a_files_experiment_tables_survive_to_toml(tmp_path):
+    tables = (
+        "[ensemble]\nmembers = 3\n\n[de]\npop = 12\n\n"
+        "[voyages]\nchanges = [2, 3]\nwind_veer_deg = [-45.0, 45.0]\n"
+    )
+    path = tmp_path / "tables.toml"
+    path.write_text(detune.Scenario("paper-circle").to_toml() + "\n" + tables)
+    text = detune.Scenario(path).to_toml()
+    for line in ["members = 3", "pop = 12", "[voyages]", "changes = [2, 3]", "wind_veer_deg = [-45.0, 45.0]"]:
+        assert line in text, line
+    again = tmp_path / "again.toml"
+    again.write_text(text)
+    assert detune.Scenario(again).to_toml() == text
+
+
 @pytest.mark.parametrize(
     "kwargs, named",
     [

@@ -96,3 +96,38 @@ impl From<GpuError> for Error {
         }
     }
 }
+
+/// Runs `work`, turning a panic (wgpu's and naga's code may still panic on input they accepted)
+/// into `Err(on_panic(message))`, so a caller that must answer other threads never unwinds.
+pub(crate) fn panic_as_error<T, E>(
+    work: impl FnOnce() -> std::result::Result<T, E>,
+    on_panic: impl FnOnce(&str) -> E,
+) -> std::result::Result<T, E> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)).unwrap_or_else(|panic| {
+        let why = panic
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| panic.downcast_ref::<&str>().copied())
+            .unwrap_or("a panic without a message");
+        Err(on_panic(why))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::panic_as_error;
+
+    #[test]
+    fn a_panic_becomes_the_error_with_its_message() {
+        let ok: Result<u8, String> = panic_as_error(|| Ok(3), |why| why.to_string());
+        assert_eq!(ok, Ok(3));
+        let failed: Result<u8, String> = panic_as_error(|| Err("no".into()), |why| why.into());
+        assert_eq!(failed, Err("no".to_string()));
+        let n = 7;
+        let panicked: Result<u8, String> =
+            panic_as_error(|| panic!("lane {n} broke"), |why| format!("caught: {why}"));
+        assert_eq!(panicked, Err("caught: lane 7 broke".to_string()));
+        let literal: Result<u8, String> = panic_as_error(|| panic!("static"), |why| why.into());
+        assert_eq!(literal, Err("static".to_string()));
+    }
+}

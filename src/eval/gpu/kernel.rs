@@ -373,19 +373,10 @@ impl Kernel {
         // The shader translators can still panic on input that passed validation (naga 30's
         // SPIR-V writer does on some pointer arguments); that is a pipeline error too.
         let splits = wgsl.contains("var<storage, read_write> lane_states");
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            Self::build(device, wgsl, options, splits)
-        }))
-        .unwrap_or_else(|panic| {
-            let why = panic
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| panic.downcast_ref::<&str>().copied())
-                .unwrap_or("a panic without a message");
-            Err(GpuError::Pipeline(format!(
-                "the shader translator panicked: {why}"
-            )))
-        })
+        super::error::panic_as_error(
+            || Self::build(device, wgsl, options, splits),
+            |why| GpuError::Pipeline(format!("the shader translator panicked: {why}")),
+        )
     }
 
     fn build(

@@ -133,7 +133,13 @@ impl GpuVoyageHorizons {
         if submitted == 0 || submitted < batch.sailing {
             return;
         }
-        let outcome = batch.run();
+        // A panic in the dispatch would leave the other voyages waiting on a poisoned batch, or
+        // abort the process when the unwinding handle's drop dispatched again: it is an error
+        // for every voyage of the batch instead.
+        let outcome = super::error::panic_as_error(
+            || batch.run(),
+            |why| Error::Runtime(format!("the voyages' GPU batch panicked: {why}")),
+        );
         let voyages: Vec<usize> = (0..batch.waiting.len())
             .filter(|&i| batch.waiting[i].take().is_some())
             .collect();
