@@ -109,6 +109,23 @@ impl RunFolder {
         &self.path
     }
 
+    /// Gives up a folder nothing was written into: its marker and lock go, and the folder too
+    /// when that leaves it empty (whether it went is the answer), so a run stopped before its
+    /// first result leaves no clutter behind.
+    pub fn discard(self) -> Result<bool> {
+        for name in [MARKER, LOCK] {
+            let p = self.path.join(name);
+            match std::fs::remove_file(&p) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(Error::io(&p, e)),
+            }
+        }
+        let path = self.path.clone();
+        drop(self);
+        Ok(std::fs::remove_dir(&path).is_ok())
+    }
+
     fn lock(path: &Path, flag: &str) -> Result<Self> {
         let lock_path = path.join(LOCK);
         let mut file = File::options()

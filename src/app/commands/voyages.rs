@@ -43,7 +43,6 @@ pub fn adapt_voyages(
         .clone()
         .unwrap_or_else(|| default_run_dir("adapt-voyages", &sc.spec.name, settings.de.seed));
     let folder = RunFolder::create(&dir, args.force, false)?;
-    let dir = folder.path();
     crate::app::signals::install()?;
     eprintln!(
         "adapt: {count} voyages of {} (seed {}), each: departure and oracle tunes NP {} x G {}, \
@@ -58,7 +57,7 @@ pub fn adapt_voyages(
         settings.de.generations,
         settings.model_mismatch
     );
-    let report = run_voyages(
+    let report = match run_voyages(
         sc,
         &voyages,
         &departure,
@@ -67,17 +66,31 @@ pub fn adapt_voyages(
         &horizons,
         &fixed,
         &|line| eprintln!("  {line}"),
-    )
-    .map_err(|e| match e {
-        Error::Cancelled => {
+    ) {
+        Ok(report) => report,
+        Err(Error::Cancelled) => {
             let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
-            Error::Interrupted {
+            let removed = folder.discard()?;
+            let left = if removed {
+                "removed"
+            } else {
+                "kept: it holds files detune did not write"
+            };
+            return Err(Error::Interrupted {
                 code,
-                message: format!("interrupted ({name}) before any voyage finished"),
-            }
+                message: format!(
+                    "interrupted ({name}) before any voyage finished: nothing to write, {} {left}",
+                    dir.display()
+                ),
+            });
         }
-        e => e,
-    })?;
+        Err(e) => {
+            // A failed run leaves no empty folder behind either; the error is what matters.
+            let _ = folder.discard();
+            return Err(e);
+        }
+    };
+    let dir = folder.path();
     let json = write_voyages_files(dir, &report)?;
     if report.interrupted {
         let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
