@@ -120,8 +120,9 @@ pub enum ChatterSum {
     /// bit, at the same cost for every window length.
     Full,
     /// Adds only the 8-entry blocks that hold the scenario's window (7 of 16 for the default
-    /// 50 steps), in the same order: still the CPU's sum bit for bit. The default: on lavapipe
-    /// 1.16× the throughput of [`ChatterSum::Full`] (docs/gpu.md §The chattering window).
+    /// 50 steps), in the same order: still the CPU's sum bit for bit. The default: fewer reads
+    /// for the same bits (on lavapipe a median 1.05× [`ChatterSum::Full`]'s throughput, within
+    /// that machine's noise; docs/gpu.md §The chattering window).
     #[default]
     Blocks,
     /// Carries M from step to step (plus the entry in, minus the entry out, each a Kahan add):
