@@ -95,7 +95,10 @@ fn running_window_sum_agrees_with_the_cpu() {
     let (mut vs_f64, mut vs_f32) = (Vec::new(), Vec::new());
     for i in 0..gpu.len() {
         let (a, b, g) = (&f64r[i], &f32r[i], &gpu[i]);
-        assert!(g.j.is_finite() && g.violation.is_finite(), "lane {i}: {g:?}");
+        assert!(
+            g.j.is_finite() && g.violation.is_finite(),
+            "lane {i}: {g:?}"
+        );
         if a.feasible != g.feasible || b.feasible != g.feasible {
             let max_ye = max_ye_after_bound(&sc, &genomes[6 * i..6 * i + 6]);
             assert!(
@@ -119,7 +122,11 @@ fn running_window_sum_agrees_with_the_cpu() {
         quantiles(vs_f32.clone())
     ));
     assert!(gpu[0].feasible, "the baseline gains are feasible");
-    assert!(vs_f64.len() >= 10, "too few feasible lanes ({})", vs_f64.len());
+    assert!(
+        vs_f64.len() >= 10,
+        "too few feasible lanes ({})",
+        vs_f64.len()
+    );
     for (what, v) in [("CPU f64", &vs_f64), ("CPU f32", &vs_f32)] {
         let worst = v.iter().copied().fold(0.0, f64::max);
         assert!(
