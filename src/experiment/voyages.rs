@@ -310,18 +310,11 @@ pub fn paired(controller: &'static str, versus: &'static str, d: &[f64], seed: u
         let i = ((q * RESAMPLES as f64) as usize).min(RESAMPLES - 1);
         means[i]
     };
-    let mut sorted = d.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let median = if n % 2 == 1 {
-        sorted[n / 2]
-    } else {
-        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
-    };
     Paired {
         controller,
         versus,
         mean: mean(&mut d.iter().copied()),
-        median,
+        median: crate::numerics::stats::median_of_sorted(&crate::numerics::stats::sorted(d)),
         ci95: [at(0.025), at(0.975)],
         wins: d.iter().filter(|x| **x < 0.0).count(),
         losses: d.iter().filter(|x| **x > 0.0).count(),

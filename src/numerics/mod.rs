@@ -8,6 +8,7 @@ pub mod exact;
 pub mod fs;
 pub mod hash;
 pub mod real;
+pub mod stats;
 pub mod units;
 
 pub use units::{count, KNOT};

@@ -19,18 +19,11 @@ use crate::scenario::{Scenario, ScenarioSpec};
 
 /// Median, minimum and maximum of a sample (empty: zeros).
 pub(super) fn stats(samples: &[f64]) -> (f64, f64, f64) {
-    let mut s = samples.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n == 0 {
-        return (0.0, 0.0, 0.0);
+    let s = crate::numerics::stats::sorted(samples);
+    match (s.first(), s.last()) {
+        (Some(&lo), Some(&hi)) => (crate::numerics::stats::median_of_sorted(&s), lo, hi),
+        _ => (0.0, 0.0, 0.0),
     }
-    let median = if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    };
-    (median, s[0], s[n - 1])
 }
 
 /// Seeded random gains in the scenario's DE box (k3 ≤ k4 repaired by swapping), as DE's
