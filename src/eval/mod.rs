@@ -77,12 +77,18 @@ pub trait MemberEvaluator: Send {
     /// Scores the runs `span` of the member-major (member, row) space of `genomes` (run
     /// `member · rows + row`), one summary per run in span order, each bit for bit that run's
     /// result in [`MemberEvaluator::evaluate_members`]: a cluster rank's share of a robust
-    /// batch, scored alone ([`member_pieces`] splits it by member).
+    /// batch. This fallback scores every member and keeps the span; the backends score the
+    /// span alone.
     fn evaluate_span(
         &mut self,
         genomes: &[f64],
         span: std::ops::Range<usize>,
-    ) -> Result<Vec<CostSummary>>;
+    ) -> Result<Vec<CostSummary>> {
+        let rows = genomes.len() / GENES;
+        member_pieces(rows, self.members(), &span)?;
+        let all = self.evaluate_members(genomes)?;
+        Ok(all.concat()[span].to_vec())
+    }
 
     /// As [`Evaluator::device_counters`].
     fn device_counters(&self) -> Option<DeviceCounters> {
