@@ -339,11 +339,7 @@ fn an_interrupted_adapt_writes_the_voyage_so_far() {
             _ => panic!("adapt ended before two re-tunes: {seen:?}"),
         }
     }
-    let sent = std::process::Command::new("kill")
-        .args(["-INT".to_string(), child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
+    crate::common::send_signal(&child, "INT");
     let rest: Vec<String> = lines.map_while(std::result::Result::ok).collect();
     let status = child.wait().unwrap();
     let stderr = rest.join("\n");

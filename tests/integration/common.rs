@@ -172,6 +172,35 @@ pub(crate) fn detune(args: &[&str]) -> std::process::Output {
         .expect("run detune")
 }
 
+/// Starts the `detune` binary with `args`, stdout dropped and stderr piped, for a test that
+/// signals it mid-run.
+pub(crate) fn spawn_detune(args: &[&str]) -> std::process::Child {
+    std::process::Command::new(detune_bin())
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start detune")
+}
+
+/// Waits until `path` exists or `limit` has passed; whether it exists.
+pub(crate) fn wait_for(path: &std::path::Path, limit: std::time::Duration) -> bool {
+    let started = std::time::Instant::now();
+    while !path.exists() && started.elapsed() < limit {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    path.exists()
+}
+
+/// Sends `signal` (`INT`, `TERM`, ...) to `child` with `kill`, asserting it was delivered.
+pub(crate) fn send_signal(child: &std::process::Child, signal: &str) {
+    let sent = std::process::Command::new("kill")
+        .args([format!("-{signal}"), child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(sent.success(), "kill -{signal} failed");
+}
+
 /// A fresh, empty temporary folder for one test.
 pub(crate) fn temp_dir(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("detune-test-{tag}-{}", std::process::id()));

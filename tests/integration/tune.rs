@@ -550,31 +550,24 @@ fn signals_stop_a_tune_at_a_checkpoint() {
     for (signal, code) in [("INT", 130), ("TERM", 143), ("HUP", 129)] {
         let dir = temp_dir(&format!("signal-{signal}"));
         let run = dir.join("run");
-        let child = Command::new(crate::common::detune_bin())
-            .args([
-                "tune",
-                "--duration",
-                "60",
-                "--pop",
-                "8",
-                "--generations",
-                "100000",
-            ])
-            .args(["--backend", "cpu", "--threads", "1", "--no-plots", "--out"])
-            .arg(&run)
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let started = Instant::now();
-        while !run.join("checkpoint.json").exists() && started.elapsed() < Duration::from_secs(60) {
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let sent = Command::new("kill")
-            .args([format!("-{signal}"), child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(sent.success());
+        let child = crate::common::spawn_detune(&[
+            "tune",
+            "--duration",
+            "60",
+            "--pop",
+            "8",
+            "--generations",
+            "100000",
+            "--backend",
+            "cpu",
+            "--threads",
+            "1",
+            "--no-plots",
+            "--out",
+            run.to_str().unwrap(),
+        ]);
+        crate::common::wait_for(&run.join("checkpoint.json"), Duration::from_secs(60));
+        crate::common::send_signal(&child, signal);
         let out = child.wait_with_output().unwrap();
         let e = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(code), "{signal}: {e}");
@@ -616,33 +609,27 @@ fn a_signal_abandons_a_long_generation() {
     let run = dir.join("run");
     // A robust generation of 8 candidates x 160 seas x 15 000 steps on one thread: about 15 s
     // on the CI's 2-core machines, far past the grace period.
-    let child = Command::new(crate::common::detune_bin())
-        .args([
-            "tune",
-            "--ensemble",
-            "160",
-            "--pop",
-            "8",
-            "--generations",
-            "3",
-        ])
-        .args(["--backend", "cpu", "--threads", "1", "--no-plots", "--out"])
-        .arg(&run)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = crate::common::spawn_detune(&[
+        "tune",
+        "--ensemble",
+        "160",
+        "--pop",
+        "8",
+        "--generations",
+        "3",
+        "--backend",
+        "cpu",
+        "--threads",
+        "1",
+        "--no-plots",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
     let started = Instant::now();
-    while !run.join("checkpoint.json").exists() && started.elapsed() < Duration::from_secs(300) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    crate::common::wait_for(&run.join("checkpoint.json"), Duration::from_secs(300));
     let first_generation = started.elapsed();
     let signalled = Instant::now();
-    let sent = Command::new("kill")
-        .args(["-INT".to_string(), child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
+    crate::common::send_signal(&child, "INT");
     let out = child.wait_with_output().unwrap();
     let stopped_after = signalled.elapsed();
     let e = String::from_utf8_lossy(&out.stderr);

@@ -275,29 +275,25 @@ fn adapt_voyages_writes_its_report() {
 /// was written, and takes its empty run folder away with it.
 #[test]
 fn adapt_voyages_stopped_before_any_voyage_leaves_no_folder() {
-    use std::process::{Command, Stdio};
-    use std::time::{Duration, Instant};
     let dir = crate::common::temp_dir("voyages-stopped");
     let run = dir.join("run");
+    let run_text = run.to_str().unwrap();
     // Two departure tunes of 1 500 s runs on one thread each: minutes, far past the signal.
-    let child = Command::new(crate::common::detune_bin())
-        .args(["adapt", "--voyages", "2", "--backend", "cpu", "--out"])
-        .arg(&run)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    while !run.join(".detune-run").exists() && started.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(run.is_dir(), "the run folder never appeared");
-    std::thread::sleep(Duration::from_millis(300));
-    let sent = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
+    let child = crate::common::spawn_detune(&[
+        "adapt",
+        "--voyages",
+        "2",
+        "--backend",
+        "cpu",
+        "--out",
+        run_text,
+    ]);
+    assert!(
+        crate::common::wait_for(&run.join(".detune-run"), std::time::Duration::from_secs(60)),
+        "the run folder never appeared"
+    );
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    crate::common::send_signal(&child, "INT");
     let out = child.wait_with_output().unwrap();
     let e = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{e}");
