@@ -37,7 +37,7 @@ fn totals(ctx: &mut GpuContext, genomes: &[f64]) -> Vec<CostTotals> {
 
 /// Blocks equal full bit for bit on windows at and around the 8-entry block edges (1, 8, 9, 50,
 /// 127, 128 steps), and on each the chattering term is non-zero for some lane, so a block left
-/// out would show.
+/// out would show (`scripts/window-mutants.sh` leaves one out).
 #[test]
 fn blocks_window_sum_changes_no_result() {
     let Some(device) = shared_device("blocks_window_sum_changes_no_result") else {
@@ -139,7 +139,8 @@ fn running_window_sum_agrees_with_the_cpu() {
 /// The running sum's Kahan compensation survives the lane state: M recorded step by step, split
 /// in time at every 7th step, equals the whole run's bit for bit, on a 128-step window where
 /// chattering steps overlap (below its target M moves no J, so the totals alone would not
-/// show a lost compensation; dropping it at every split changes 36 of these rows).
+/// show a lost compensation; dropping it at every split changes 36 of these rows, as
+/// `scripts/window-mutants.sh` shows).
 #[test]
 fn running_window_sum_survives_runs_split_in_time() {
     let Some(device) = shared_device("running_window_sum_survives_runs_split_in_time") else {
