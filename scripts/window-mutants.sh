@@ -18,7 +18,9 @@ failed_as_expected=0
 for i in "${!files[@]}"; do
   file=${files[$i]} expr=${exprs[$i]} what=${whats[$i]}
   cp "$file" "$file.orig"
-  trap 'mv "$file.orig" "$file"' EXIT
+  # The restored file is touched: its copy is older than the mutant's build, and cargo would
+  # otherwise keep the mutant compiled into the test binary.
+  trap 'mv "$file.orig" "$file"; touch "$file"' EXIT
   sed -i "$expr" "$file"
   if cmp -s "$file" "$file.orig"; then
     echo "mutant did not apply: $what"; exit 1
@@ -29,6 +31,7 @@ for i in "${!files[@]}"; do
   echo "killed: $what"
   grep -E "panicked|rows differ|window of" <<< "$out" | head -3 | sed 's/^/  /'
   mv "$file.orig" "$file"
+  touch "$file"
   trap - EXIT
   failed_as_expected=$((failed_as_expected + 1))
 done
