@@ -25,6 +25,11 @@ const CHATTER_SUM_FULL: u32 = 0u;
 const CHATTER_SUM_BLOCKS: u32 = 1u;
 const CHATTER_SUM_RUNNING: u32 = 2u;
 override CHATTER_SUM: u32 = 1u;
+// When the RK4 step adds its middle stages, k2 + k3 (DETUNE_GPU_RK4, the Rust `Rk4Sums`): in
+// the final combination (the default) or as soon as k3 is known. The same adds either way.
+const RK4_SUMS_END: u32 = 0u;
+const RK4_SUMS_EARLY: u32 = 1u;
+override RK4_SUMS: u32 = 0u;
 const LEG_LINE: u32 = 0u;
 const LEG_ARC: u32 = 1u;
 

@@ -43,23 +43,33 @@ fn state_add_scaled(s: State, d: State, h: f32) -> State {
     );
 }
 
-// One component of `State::rk4_combine`: x + w (a + 2 (b + c) + d).
-fn rk4_component(x: f32, w: f32, a: f32, b: f32, c: f32, d: f32) -> f32 {
-    return fma(w, fma(2.0, b + c, a + d), x);
-}
-
-// Twin of `State::rk4_combine`: s + dt/6 (k1 + 2 (k2 + k3) + k4).
-fn state_rk4_combine(s: State, k1: State, k2: State, k3: State, k4: State, dt: f32) -> State {
+// Twin of `State::rk4_combine` on the middle stages' sum: s + dt/6 (k1 + 2 middle + k4), where
+// middle = k2 + k3 (the CPU's `b + c`), each component fma(w, fma(2, middle, k1 + k4), s).
+fn state_rk4_combine(s: State, k1: State, middle: State, k4: State, dt: f32) -> State {
     let w = dt / 6.0;
     return State(
-        rk4_component(s.x, w, k1.x, k2.x, k3.x, k4.x),
-        rk4_component(s.y, w, k1.y, k2.y, k3.y, k4.y),
-        rk4_component(s.psi, w, k1.psi, k2.psi, k3.psi, k4.psi),
-        rk4_component(s.u, w, k1.u, k2.u, k3.u, k4.u),
-        rk4_component(s.v, w, k1.v, k2.v, k3.v, k4.v),
-        rk4_component(s.r, w, k1.r, k2.r, k3.r, k4.r),
-        rk4_component(s.delta, w, k1.delta, k2.delta, k3.delta, k4.delta),
-        rk4_component(s.integ, w, k1.integ, k2.integ, k3.integ, k4.integ),
+        fma(w, fma(2.0, middle.x, k1.x + k4.x), s.x),
+        fma(w, fma(2.0, middle.y, k1.y + k4.y), s.y),
+        fma(w, fma(2.0, middle.psi, k1.psi + k4.psi), s.psi),
+        fma(w, fma(2.0, middle.u, k1.u + k4.u), s.u),
+        fma(w, fma(2.0, middle.v, k1.v + k4.v), s.v),
+        fma(w, fma(2.0, middle.r, k1.r + k4.r), s.r),
+        fma(w, fma(2.0, middle.delta, k1.delta + k4.delta), s.delta),
+        fma(w, fma(2.0, middle.integ, k1.integ + k4.integ), s.integ),
+    );
+}
+
+// k2 + k3, component by component: the middle stages' sum of `State::rk4_combine`.
+fn state_middle_sum(k2: State, k3: State) -> State {
+    return State(
+        k2.x + k3.x,
+        k2.y + k3.y,
+        k2.psi + k3.psi,
+        k2.u + k3.u,
+        k2.v + k3.v,
+        k2.r + k3.r,
+        k2.delta + k3.delta,
+        k2.integ + k3.integ,
     );
 }
 
@@ -131,8 +141,18 @@ fn rk4_step(sc: u32, leg: Leg, gains: Gains, s: State, k: u32) -> Step {
     let k1 = first.rate;
     let k2 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k1, half), t0 + half).rate;
     let k3 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k2, half), t0 + half).rate;
-    let k4 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k3, dt), t0 + dt).rate;
-    var next = state_rk4_combine(s, k1, k2, k3, k4, dt);
+    let last = state_add_scaled(s, k3, dt);
+    // RK4_SUMS only moves the same adds (the same bits): formed before the last stage, k2 + k3
+    // holds 8 values through it instead of k2 and k3's 16 (docs/gpu.md §Live registers).
+    var middle: State;
+    if (RK4_SUMS == RK4_SUMS_EARLY) {
+        middle = state_middle_sum(k2, k3);
+    }
+    let k4 = closed_loop_rhs(sc, leg, gains, last, t0 + dt).rate;
+    if (RK4_SUMS != RK4_SUMS_EARLY) {
+        middle = state_middle_sum(k2, k3);
+    }
+    var next = state_rk4_combine(s, k1, middle, k4, dt);
     let max_angle = params[sc].steering.max_angle;
     next.delta = min(max(next.delta, -max_angle), max_angle);
     return Step(next, controller_within);

@@ -111,6 +111,46 @@ impl ParamsMemory {
     }
 }
 
+/// A kernel setting named by an environment variable and passed to the pipeline as a WGSL
+/// override, so one build compares its variants on a device (`scripts/device-check.sh`).
+pub trait KernelVariant: Copy + Default + PartialEq + 'static {
+    /// The environment variable that picks the variant.
+    const ENV: &'static str;
+    /// Every variant, in the order the device check compares them.
+    const ALL: &'static [Self];
+
+    /// The variant's name, as the environment variable takes it.
+    fn name(self) -> &'static str;
+
+    /// The value of the variant's WGSL override.
+    fn code(self) -> u32;
+
+    /// [`KernelVariant::ENV`]'s choice, or the default.
+    fn choose() -> Result<Self, GpuError> {
+        Self::parse(std::env::var(Self::ENV).ok().as_deref())
+    }
+
+    /// `text`'s variant (`None`: the default); any other name is an error that lists them.
+    fn parse(text: Option<&str>) -> Result<Self, GpuError> {
+        let Some(text) = text else {
+            return Ok(Self::default());
+        };
+        Self::ALL
+            .iter()
+            .copied()
+            .find(|v| v.name() == text.trim())
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|v| v.name()).collect();
+                let (last, rest) = names.split_last().expect("a variant");
+                GpuError::Setting(format!(
+                    "{} = {text:?}: {} or {last}",
+                    Self::ENV,
+                    rest.join(", ")
+                ))
+            })
+    }
+}
+
 /// How the kernel forms the chattering measure M each step (the WGSL override `CHATTER_SUM`):
 /// three ways to the same sum, so one build can compare their cost on a device
 /// (`docs/gpu.md` §The chattering window).
@@ -132,35 +172,14 @@ pub enum ChatterSum {
     Running,
 }
 
-/// Environment variable that picks the [`ChatterSum`] (`full`, `blocks` or `running`), so a
-/// device check compares them without a rebuild.
+/// Environment variable that picks the [`ChatterSum`] (`full`, `blocks` or `running`).
 pub const CHATTER_SUM_ENV: &str = "DETUNE_GPU_WINDOW";
 
-impl ChatterSum {
-    /// Every variant, in the order the device check compares them.
-    pub const ALL: [ChatterSum; 3] = [ChatterSum::Full, ChatterSum::Blocks, ChatterSum::Running];
+impl KernelVariant for ChatterSum {
+    const ENV: &'static str = CHATTER_SUM_ENV;
+    const ALL: &'static [ChatterSum] = &[ChatterSum::Full, ChatterSum::Blocks, ChatterSum::Running];
 
-    /// [`CHATTER_SUM_ENV`]'s choice, or the default.
-    pub fn choose() -> Result<ChatterSum, GpuError> {
-        Self::parse(std::env::var(CHATTER_SUM_ENV).ok().as_deref())
-    }
-
-    fn parse(text: Option<&str>) -> Result<ChatterSum, GpuError> {
-        let Some(text) = text else {
-            return Ok(ChatterSum::default());
-        };
-        Self::ALL
-            .into_iter()
-            .find(|v| v.name() == text.trim())
-            .ok_or_else(|| {
-                GpuError::Setting(format!(
-                    "{CHATTER_SUM_ENV} = {text:?}: full, blocks or running"
-                ))
-            })
-    }
-
-    /// `full`, `blocks` or `running`.
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             ChatterSum::Full => "full",
             ChatterSum::Blocks => "blocks",
@@ -168,12 +187,48 @@ impl ChatterSum {
         }
     }
 
-    /// The value of the WGSL override `CHATTER_SUM` (its `CHATTER_SUM_*` constants).
-    pub fn code(self) -> u32 {
+    /// The `CHATTER_SUM_*` constants of `layout.wgsl`.
+    fn code(self) -> u32 {
         match self {
             ChatterSum::Full => 0,
             ChatterSum::Blocks => 1,
             ChatterSum::Running => 2,
+        }
+    }
+}
+
+/// When the RK4 step adds its middle stages' rates, k2 + k3 (the WGSL override `RK4_SUMS`):
+/// the same adds on the same values either way, so the same bits, but a different number of
+/// values live through the last stage's evaluation (`docs/gpu.md` §Live registers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Rk4Sums {
+    /// In the final combination, as the CPU writes it: k2 and k3 (16 values) are held through
+    /// the fourth stage.
+    #[default]
+    End,
+    /// As soon as k3 is known: only their sum (8 values) is held through the fourth stage.
+    Early,
+}
+
+/// Environment variable that picks the [`Rk4Sums`] (`end` or `early`).
+pub const RK4_SUMS_ENV: &str = "DETUNE_GPU_RK4";
+
+impl KernelVariant for Rk4Sums {
+    const ENV: &'static str = RK4_SUMS_ENV;
+    const ALL: &'static [Rk4Sums] = &[Rk4Sums::End, Rk4Sums::Early];
+
+    fn name(self) -> &'static str {
+        match self {
+            Rk4Sums::End => "end",
+            Rk4Sums::Early => "early",
+        }
+    }
+
+    /// The `RK4_SUMS_*` constants of `layout.wgsl`.
+    fn code(self) -> u32 {
+        match self {
+            Rk4Sums::End => 0,
+            Rk4Sums::Early => 1,
         }
     }
 }
@@ -265,23 +320,27 @@ pub struct KernelOptions {
     pub params_memory: ParamsMemory,
     /// How the chattering measure is formed (the WGSL `override` `CHATTER_SUM`).
     pub chatter_sum: ChatterSum,
+    /// When RK4 adds k2 + k3 (the WGSL `override` `RK4_SUMS`).
+    pub rk4_sums: Rk4Sums,
 }
 
 impl KernelOptions {
-    /// `workgroup_size` and `params_memory` with the default [`ChatterSum`].
+    /// `workgroup_size` and `params_memory` with the default variants.
     pub fn new(workgroup_size: u32, params_memory: ParamsMemory) -> KernelOptions {
         KernelOptions {
             workgroup_size,
             params_memory,
             chatter_sum: ChatterSum::default(),
+            rk4_sums: Rk4Sums::default(),
         }
     }
 
     /// The pipeline-overridable constants these options set, by WGSL name.
-    pub fn constants(self) -> [(&'static str, f64); 2] {
+    pub fn constants(self) -> [(&'static str, f64); 3] {
         [
             ("WORKGROUP_SIZE", f64::from(self.workgroup_size)),
             ("CHATTER_SUM", f64::from(self.chatter_sum.code())),
+            ("RK4_SUMS", f64::from(self.rk4_sums.code())),
         ]
     }
 }
@@ -441,7 +500,9 @@ impl Kernel {
 
 #[cfg(test)]
 mod tests {
-    use super::{parse_workgroup_size, ChatterSum, ParamsMemory, MAX_UNIFORM_PARAMS};
+    use super::{
+        parse_workgroup_size, ChatterSum, KernelVariant, ParamsMemory, Rk4Sums, MAX_UNIFORM_PARAMS,
+    };
 
     #[test]
     fn params_go_to_a_uniform_when_they_fit() {
@@ -483,7 +544,7 @@ mod tests {
     #[test]
     fn chatter_sum_is_one_of_three_names() {
         assert_eq!(ChatterSum::parse(None).unwrap(), ChatterSum::Blocks);
-        for v in ChatterSum::ALL {
+        for &v in ChatterSum::ALL {
             assert_eq!(ChatterSum::parse(Some(v.name())).unwrap(), v);
         }
         assert_eq!(
@@ -494,6 +555,22 @@ mod tests {
             let e = ChatterSum::parse(Some(bad)).unwrap_err().to_string();
             assert!(
                 e.contains("DETUNE_GPU_WINDOW") && e.contains("full, blocks or running"),
+                "{bad}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn rk4_sums_is_end_or_early() {
+        assert_eq!(Rk4Sums::parse(None).unwrap(), Rk4Sums::End);
+        assert_eq!(Rk4Sums::parse(Some("early ")).unwrap(), Rk4Sums::Early);
+        assert_eq!(Rk4Sums::parse(Some("end")).unwrap(), Rk4Sums::End);
+        let codes: Vec<u32> = Rk4Sums::ALL.iter().map(|v| v.code()).collect();
+        assert_eq!(codes, [0, 1]);
+        for bad in ["", "late", "1"] {
+            let e = Rk4Sums::parse(Some(bad)).unwrap_err().to_string();
+            assert!(
+                e.contains("DETUNE_GPU_RK4") && e.contains(": end or early"),
                 "{bad}: {e}"
             );
         }

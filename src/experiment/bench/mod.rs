@@ -257,13 +257,16 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
 /// on `base`.
 #[cfg(feature = "gpu")]
 fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
+    use crate::eval::gpu::KernelVariant;
     let mut g = crate::eval::gpu::GpuEvaluator::new(base)?;
+    let options = g.context_mut().kernel_options();
     let fused_fma = g.context_mut().device().fuses_fma()?;
     Ok(GpuInfo {
         adapter: g.adapter().describe(),
         workgroup_size: g.context_mut().workgroup_size(),
         params_memory: g.context_mut().params_memory().name(),
-        chatter_sum: g.context_mut().chatter_sum().name(),
+        chatter_sum: options.chatter_sum.name(),
+        rk4_sums: options.rk4_sums.name(),
         fused_fma,
         timestamps: g.context_mut().kernel_seconds().is_some(),
     })

@@ -122,6 +122,9 @@ pub struct GpuInfo {
     /// How the kernel forms the chattering measure, `full`, `blocks` or `running`
     /// (`DETUNE_GPU_WINDOW`; docs/gpu.md §The chattering window).
     pub chatter_sum: &'static str,
+    /// When the RK4 step adds k2 + k3, `end` or `early` (`DETUNE_GPU_RK4`; docs/gpu.md §Live
+    /// registers).
+    pub rk4_sums: &'static str,
     /// Whether the device rounds WGSL `fma` once, as the CPU paths do
     /// ([`crate::eval::gpu::GpuDevice::fuses_fma`]; llvmpipe does not).
     pub fused_fma: bool,
@@ -169,12 +172,13 @@ impl BenchReport {
         );
         if let Some(g) = &self.gpu {
             s += &format!(
-                "gpu: {}, workgroup size {}, params in {}, chattering window sum {}, fma {}, \
-                 kernel timestamps {}\n",
+                "gpu: {}, workgroup size {}, params in {}, chattering window sum {}, rk4 sums \
+                 {}, fma {}, kernel timestamps {}\n",
                 g.adapter,
                 g.workgroup_size,
                 g.params_memory,
                 g.chatter_sum,
+                g.rk4_sums,
                 if g.fused_fma { "fused" } else { "not fused" },
                 if g.timestamps { "yes" } else { "no" }
             );

@@ -5,7 +5,7 @@ use detune::eval::gpu::kernel;
 use detune::eval::gpu::layout::{
     self, struct_layouts, MAX_CHATTER_WINDOW, MAX_LEGS, WORKGROUP_SIZE,
 };
-use detune::eval::gpu::{ChatterSum, ParamsMemory};
+use detune::eval::gpu::{ChatterSum, KernelVariant, ParamsMemory, Rk4Sums};
 
 fn naga_module(src: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(src)
@@ -168,6 +168,13 @@ fn layout_matches_wgsl() {
         ("CHATTER_SUM_RUNNING", ChatterSum::Running),
     ] {
         assert_eq!(u32_const(name), sum.code(), "{name}");
+    }
+    assert_eq!(override_default("RK4_SUMS"), Rk4Sums::default().code());
+    for (name, sums) in [
+        ("RK4_SUMS_END", Rk4Sums::End),
+        ("RK4_SUMS_EARLY", Rk4Sums::Early),
+    ] {
+        assert_eq!(u32_const(name), sums.code(), "{name}");
     }
     assert_eq!(u32_const("LEG_LINE"), layout::LEG_LINE);
     assert_eq!(u32_const("LEG_ARC"), layout::LEG_ARC);

@@ -21,6 +21,7 @@ mod dispatch;
 mod horizon;
 mod layout;
 mod portability;
+mod registers;
 mod robustness;
 mod throughput;
 mod voyages;
@@ -28,10 +29,14 @@ mod window;
 
 use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 
-use detune::eval::gpu::{GpuDevice, GpuError, GpuEvaluator};
+use detune::eval::gpu::layout as buffers;
+use detune::eval::gpu::{
+    GpuContext, GpuDevice, GpuError, GpuEvaluator, KernelOptions, ParamsMemory,
+};
 use detune::eval::{CpuEvaluator, Evaluator};
 use detune::model::cost::CostSummary;
 use detune::scenario::{ControllerSpec, Scenario, ScenarioSpec};
+use detune::sim::SimParams;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -75,6 +80,22 @@ fn shared_gpu(test: &str) -> Option<MutexGuard<'static, GpuEvaluator>> {
 /// (after a visible skip line) when there is no adapter.
 pub(crate) fn shared_device(test: &str) -> Option<detune::eval::gpu::GpuDevice> {
     shared_gpu(test).map(|mut g| g.context_mut().device().clone())
+}
+
+/// A context of its own for `sc` on `device`, its kernel built with the default settings (params
+/// in a uniform, as for any single scenario) changed by `set`, and the f32 params it packs.
+fn variant_context(
+    device: &GpuDevice,
+    sc: &Scenario,
+    set: impl FnOnce(&mut KernelOptions),
+) -> (GpuContext, SimParams<f32>) {
+    let p = SimParams::<f32>::new(sc).expect("params");
+    let (params, legs) = buffers::pack_params(&p).expect("pack");
+    let mut options = KernelOptions::new(buffers::WORKGROUP_SIZE, ParamsMemory::Uniform(1));
+    set(&mut options);
+    let ctx = GpuContext::with_options(device.clone(), &[params], &legs, options).expect("context");
+    assert_eq!(ctx.kernel_options(), options);
+    (ctx, p)
 }
 
 /// `count` gain vectors uniform in the default DE box, k3 ≤ k4 repaired by swapping.

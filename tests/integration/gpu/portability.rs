@@ -11,8 +11,8 @@
 use std::process::Command;
 
 use detune::eval::gpu::kernel::{
-    shader_source, shader_source_with, ChatterSum, KernelOptions, ParamsMemory, ENTRY_POINT,
-    FMA_PROBE_SOURCE, MAX_UNIFORM_PARAMS,
+    shader_source, shader_source_with, ChatterSum, KernelOptions, KernelVariant, ParamsMemory,
+    Rk4Sums, ENTRY_POINT, FMA_PROBE_SOURCE, MAX_UNIFORM_PARAMS,
 };
 use naga::back::{hlsl, msl, spv};
 use naga::valid::{Capabilities, ModuleInfo, ValidationFlags, Validator};
@@ -130,22 +130,30 @@ fn the_kernel_translates_for_every_wgpu_backend() {
     for (memory, split) in variants {
         let src = shader_source_with(memory, split);
         let (module, info) = parse(&src, memory.name());
-        // Every workgroup size with the default window sum, every other sum at the default size.
+        // Every workgroup size with the default variants, every other variant at the default
+        // size.
+        let base = KernelOptions::new(64, memory);
         let options = WORKGROUP_SIZES
             .map(|size| KernelOptions::new(size, memory))
             .into_iter()
             .chain(
                 ChatterSum::ALL
-                    .into_iter()
-                    .filter(|&sum| sum != ChatterSum::default())
-                    .map(|chatter_sum| KernelOptions {
+                    .iter()
+                    .filter(|&&sum| sum != ChatterSum::default())
+                    .map(|&chatter_sum| KernelOptions {
                         chatter_sum,
-                        ..KernelOptions::new(64, memory)
+                        ..base
                     }),
+            )
+            .chain(
+                Rk4Sums::ALL
+                    .iter()
+                    .filter(|&&sums| sums != Rk4Sums::default())
+                    .map(|&rk4_sums| KernelOptions { rk4_sums, ..base }),
             );
         for options in options {
             let what = format!(
-                "{} params, {}, workgroup {}, window sum {}",
+                "{} params, {}, workgroup {}, window sum {}, rk4 sums {}",
                 memory.name(),
                 if split {
                     "runs split in time"
@@ -153,7 +161,8 @@ fn the_kernel_translates_for_every_wgpu_backend() {
                     "runs whole"
                 },
                 options.workgroup_size,
-                options.chatter_sum.name()
+                options.chatter_sum.name(),
+                options.rk4_sums.name()
             );
             let mut constants = naga::back::PipelineConstants::default();
             for (name, value) in options.constants() {

@@ -3,30 +3,20 @@
 //! whole window's sum bit for bit at every window length, and the running sum agrees with the
 //! CPU reference within the GPU's stated tolerances, whole or split in time.
 
-use detune::eval::gpu::layout::{self, WORKGROUP_SIZE};
-use detune::eval::gpu::{
-    pack_genomes, ChatterSum, GpuContext, GpuDevice, KernelOptions, RecordRequest,
-};
+use detune::eval::gpu::layout;
+use detune::eval::gpu::{pack_genomes, ChatterSum, GpuContext, GpuDevice, RecordRequest};
 use detune::model::cost::{CostSummary, CostTotals};
 use detune::scenario::{ControllerSpec, Scenario};
 use detune::sim::SimParams;
 
 use super::agreement::{max_ye_after_bound, BOUND_MARGIN_M, J_REL_TOL};
-use super::{cpu_eval, note, quantiles, random_gains, rel, scenario, shared_device};
+use super::{
+    cpu_eval, note, quantiles, random_gains, rel, scenario, shared_device, variant_context,
+};
 
-/// A context for `sc` whose kernel forms M as `sum` (default workgroup size, params in a
-/// uniform as for any single scenario).
+/// A context for `sc` whose kernel forms M as `sum`.
 fn context(device: &GpuDevice, sc: &Scenario, sum: ChatterSum) -> (GpuContext, SimParams<f32>) {
-    let p = SimParams::<f32>::new(sc).expect("params");
-    let (params, legs) = layout::pack_params(&p).expect("pack");
-    let memory = detune::eval::gpu::ParamsMemory::Uniform(1);
-    let options = KernelOptions {
-        chatter_sum: sum,
-        ..KernelOptions::new(WORKGROUP_SIZE, memory)
-    };
-    let ctx = GpuContext::with_options(device.clone(), &[params], &legs, options).expect("context");
-    assert_eq!(ctx.chatter_sum(), sum);
-    (ctx, p)
+    variant_context(device, sc, |o| o.chatter_sum = sum)
 }
 
 fn totals(ctx: &mut GpuContext, genomes: &[f64]) -> Vec<CostTotals> {
@@ -37,7 +27,7 @@ fn totals(ctx: &mut GpuContext, genomes: &[f64]) -> Vec<CostTotals> {
 
 /// Blocks equal full bit for bit on windows at and around the 8-entry block edges (1, 8, 9, 50,
 /// 127, 128 steps), and on each the chattering term is non-zero for some lane, so a block left
-/// out would show (`scripts/window-mutants.sh` leaves one out).
+/// out would show (`scripts/kernel-mutants.sh` leaves one out).
 #[test]
 fn blocks_window_sum_changes_no_result() {
     let Some(device) = shared_device("blocks_window_sum_changes_no_result") else {
@@ -140,7 +130,7 @@ fn running_window_sum_agrees_with_the_cpu() {
 /// in time at every 7th step, equals the whole run's bit for bit, on a 128-step window where
 /// chattering steps overlap (below its target M moves no J, so the totals alone would not
 /// show a lost compensation; dropping it at every split changes 36 of these rows, as
-/// `scripts/window-mutants.sh` shows).
+/// `scripts/kernel-mutants.sh` shows).
 #[test]
 fn running_window_sum_survives_runs_split_in_time() {
     let Some(device) = shared_device("running_window_sum_survives_runs_split_in_time") else {

@@ -27,7 +27,9 @@ mod device;
 pub(super) use device::probe_adapter;
 pub use device::{adapter_list, choose_adapter, GpuDevice, ADAPTER_ENV};
 
-use super::kernel::{binding, ChatterSum, Kernel, KernelOptions, ParamsMemory};
+use super::kernel::{
+    binding, ChatterSum, Kernel, KernelOptions, KernelVariant, ParamsMemory, Rk4Sums,
+};
 use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord};
 use super::GpuError;
 
@@ -240,6 +242,7 @@ impl GpuContext {
             workgroup_size,
             params_memory: ParamsMemory::choose(params.len(), uniform_limit)?,
             chatter_sum: ChatterSum::choose()?,
+            rk4_sums: Rk4Sums::choose()?,
         };
         Self::with_options(gpu, params, legs, options)
     }
@@ -363,9 +366,9 @@ impl GpuContext {
         self.kernel.options.params_memory
     }
 
-    /// How the kernel forms the chattering measure.
-    pub fn chatter_sum(&self) -> ChatterSum {
-        self.kernel.options.chatter_sum
+    /// The settings the kernel was built with.
+    pub fn kernel_options(&self) -> KernelOptions {
+        self.kernel.options
     }
 
     /// The kernel's own time so far [s], from timestamps around every compute pass; `None`
