@@ -5,13 +5,13 @@
 # 64 lanes until it saturates, plain and robust-tuning batches, with the CPU backends of the same
 # machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
 # into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
-# workgroups.txt, bench-cpu.txt, voyages.txt, summary.txt. DETUNE_CHECK_POPS,
+# workgroups.txt, statistics.txt, bench-cpu.txt, voyages.txt, summary.txt. DETUNE_CHECK_POPS,
 # DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and
 # DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
 #
 # Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 160 +
-# 10 × 18 + 65 + 45 s = 580 s) keep the worst case under 10 minutes, and one slow stage cannot eat
-# the rest.
+# 10 × 16 + 25 + 65 + 45 s = 585 s) keep the worst case under 10 minutes, and one slow stage
+# cannot eat the rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-/tmp/detune-device}
@@ -52,10 +52,10 @@ timeout 160 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATIO
 log "gpu sweep rc=$?"
 
 # One GPU row at the sweep size under a kernel setting (VAR=VALUE; only the running window sum
-# changes results, at rounding level), labelled and appended to workgroups.txt; 18 s at most
+# changes results, at rounding level), labelled and appended to workgroups.txt; 16 s at most
 # (a 65 536-lane, 3000-step generation takes well under a second on an H100).
 gpu_row() {
-  env "$2" timeout 18 "$bin/detune" bench --backend gpu \
+  env "$2" timeout 16 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
     --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
 }
@@ -89,6 +89,13 @@ gpu_row "rk4 sums early" DETUNE_GPU_RK4=early
 # 65 536 lanes x 3000 steps whole); the results are the same bit for bit (tests).
 log "split in time"
 gpu_row "steps per dispatch 500" DETUNE_GPU_STEPS_PER_DISPATCH=500
+
+# 3f. What the driver says about each of those kernels (registers, spills, local memory, as far
+# as it reports them through VK_KHR_pipeline_executable_properties), to find why a variant is
+# faster or the kernel short of the op-count ceiling.
+log "driver statistics"
+timeout 25 "$bin/integration" gpu::statistics --ignored --nocapture > "$out/statistics.txt" 2>&1
+log "driver statistics rc=$? ($(grep -c '^driver statistics' "$out/statistics.txt") kernels)"
 
 # 4. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
 log "cpu rows"

@@ -12,8 +12,10 @@
 //! against the CPU, with the tolerances the other groups reuse), `robustness` (divergent lanes
 //! and bad input), `dispatch` (batch order, splitting, workgroup size and params memory change
 //! no result), `horizon` (lanes that start from a snapshot, seas that change), `cli` (the
-//! commands on the GPU) and `throughput` (a measurement, ignored by default). The adapter tests
-//! stay in this file.
+//! commands on the GPU), `portability` (the kernel translated for every wgpu backend, no GPU),
+//! `window` and `registers` (kernel variants that the device check compares), `statistics`
+//! (the Vulkan driver's own statistics of the kernel), `voyages` and `throughput` (a
+//! measurement, ignored by default). The adapter tests stay in this file.
 
 mod agreement;
 mod cli;
@@ -23,6 +25,7 @@ mod layout;
 mod portability;
 mod registers;
 mod robustness;
+mod statistics;
 mod throughput;
 mod voyages;
 mod window;

@@ -24,13 +24,36 @@ use super::{note, shared_gpu};
 /// largest a desktop adapter takes.
 const WORKGROUP_SIZES: [u32; 4] = [1, 32, 64, 256];
 
-fn parse(src: &str, what: &str) -> (Module, ModuleInfo) {
+/// The WGSL module `src`, parsed and validated (`what` names it in a failure).
+pub(super) fn parse(src: &str, what: &str) -> (Module, ModuleInfo) {
     let module = naga::front::wgsl::parse_str(src)
         .unwrap_or_else(|e| panic!("{what}: {}", e.emit_to_string(src)));
     let info = Validator::new(ValidationFlags::all(), Capabilities::default())
         .validate(&module)
         .unwrap_or_else(|e| panic!("{what}: {}", e.emit_to_string(src)));
     (module, info)
+}
+
+/// `module` with the pipeline constants of `options` substituted for its overrides, as wgpu
+/// does before it writes a backend's code.
+pub(super) fn with_overrides(
+    module: &Module,
+    info: &ModuleInfo,
+    options: KernelOptions,
+    what: &str,
+) -> (Module, ModuleInfo) {
+    let mut constants = naga::back::PipelineConstants::default();
+    for (name, value) in options.constants() {
+        constants.insert(name.to_string(), value);
+    }
+    let (module, info) = naga::back::pipeline_constants::process_overrides(
+        module,
+        info,
+        Some((ShaderStage::Compute, ENTRY_POINT)),
+        &constants,
+    )
+    .unwrap_or_else(|e| panic!("{what}: overrides: {e}"));
+    (module.into_owned(), info.into_owned())
 }
 
 /// SPIR-V, MSL 2.0 and 2.4, HLSL SM 5.1 and 6.0 of `module`'s compute entry point `entry`;
@@ -164,17 +187,7 @@ fn the_kernel_translates_for_every_wgpu_backend() {
                 options.chatter_sum.name(),
                 options.rk4_sums.name()
             );
-            let mut constants = naga::back::PipelineConstants::default();
-            for (name, value) in options.constants() {
-                constants.insert(name.to_string(), value);
-            }
-            let (resolved, resolved_info) = naga::back::pipeline_constants::process_overrides(
-                &module,
-                &info,
-                Some((ShaderStage::Compute, ENTRY_POINT)),
-                &constants,
-            )
-            .unwrap_or_else(|e| panic!("{what}: overrides: {e}"));
+            let (resolved, resolved_info) = with_overrides(&module, &info, options, &what);
             let words = translate(&resolved, &resolved_info, ENTRY_POINT, &what);
             translated += 1;
             validated += self::validated(&words, &what);
@@ -184,15 +197,8 @@ fn the_kernel_translates_for_every_wgpu_backend() {
         // The check can fail: a module cut short is refused.
         let src = shader_source(ParamsMemory::Storage);
         let (module, info) = parse(&src, "storage");
-        let mut constants = naga::back::PipelineConstants::default();
-        constants.insert("WORKGROUP_SIZE".to_string(), 64.0);
-        let (m, i) = naga::back::pipeline_constants::process_overrides(
-            &module,
-            &info,
-            Some((ShaderStage::Compute, ENTRY_POINT)),
-            &constants,
-        )
-        .unwrap();
+        let options = KernelOptions::new(64, ParamsMemory::Storage);
+        let (m, i) = with_overrides(&module, &info, options, "storage");
         let words = translate(&m, &i, ENTRY_POINT, "storage");
         let cut = &words[..words.len() / 2];
         assert!(
