@@ -110,3 +110,11 @@ DETUNE_VOYAGES=${DETUNE_CHECK_VOYAGES:-64} timeout 45 "$bin/integration" \
   voyages_batched_against_one_by_one --ignored --nocapture > "$out/voyages.txt" 2>&1
 log "voyages rc=$? ($(grep -E 'voyages (batched|of)' "$out/voyages.txt" | tail -1))"
 grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"
+# Each kernel setting against the default ("workgroup 64"), wall clock and kernel alone (the
+# last column, where the device has timestamps): the numbers to choose the defaults from.
+awk -F': ' 'NF >= 2 { split($2, f, " +"); rows[NR] = $1; wall[NR] = f[6]; kern[NR] = f[length(f)]
+  if ($1 == "workgroup 64") { w0 = f[6]; k0 = f[length(f)] } }
+  END { for (i = 1; i <= NR; i++) if (w0 > 0 && (i in rows))
+    printf "vs workgroup 64: %-24s wall %.3f, kernel %s\n", rows[i], wall[i] / w0,
+      (k0 > 0 && kern[i] > 0) ? sprintf("%.3f", kern[i] / k0) : "-" }' \
+  "$out/workgroups.txt" | tee -a "$out/summary.txt"

@@ -40,10 +40,17 @@ fn run(cli: detune::app::cli::Cli) -> ExitCode {
             ExitCode::from(err.exit_code())
         }
         Err(err) => {
-            eprintln!("error: {err}");
+            let mut shown = err.to_string();
+            eprintln!("error: {shown}");
             let mut source = std::error::Error::source(&err);
             while let Some(cause) = source {
-                eprintln!("  caused by: {cause}");
+                // A message that already quotes its cause (`cannot read F: <why>`) is not
+                // followed by that cause again.
+                let text = cause.to_string();
+                if !shown.contains(&text) {
+                    eprintln!("  caused by: {text}");
+                    shown.push_str(&text);
+                }
                 source = cause.source();
             }
             ExitCode::from(err.exit_code())

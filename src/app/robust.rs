@@ -33,6 +33,7 @@ pub fn out_of_sample_report(
         inputs.threads,
         members,
         place,
+        &|line| eprintln!("{line}"),
     )?;
     write_atomic(
         &dir.join("robust.json"),

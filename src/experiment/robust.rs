@@ -61,7 +61,7 @@ pub type Place<'a> =
 
 /// Tunes `sc` alone with `settings` on `backend`, then scores the robust-tuned genome, that
 /// single-scenario genome and the baseline over `members` fresh seas, each evaluator placed by
-/// `place`.
+/// `place`; `log` hears each step as it starts.
 #[allow(
     clippy::too_many_arguments,
     reason = "the tune's own inputs, spelt out"
@@ -75,6 +75,7 @@ pub fn compare_out_of_sample(
     threads: usize,
     members: usize,
     place: Place<'_>,
+    log: &dyn Fn(&str),
 ) -> Result<RobustComparison> {
     if !(1..=4096).contains(&members) {
         return Err(Error::field(
@@ -83,7 +84,7 @@ pub fn compare_out_of_sample(
             "1 to 4096 members",
         ));
     }
-    eprintln!("robust: single-scenario tune with the same DE settings, for comparison");
+    log("robust: single-scenario tune with the same DE settings, for comparison");
     let single_inputs = TuneInputs {
         scenario: sc.clone(),
         de: settings.clone(),
@@ -101,7 +102,9 @@ pub fn compare_out_of_sample(
     };
     // A seed the tuning draws never use: the fresh ensemble shares no member with them.
     let fresh_seed = ensemble.seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    eprintln!("robust: scoring three gain vectors over {members} fresh seas (seed {fresh_seed})");
+    log(&format!(
+        "robust: scoring three gain vectors over {members} fresh seas (seed {fresh_seed})"
+    ));
     let candidates: [(&'static str, Gains); 3] = [
         ("robust-tuned", gains_of(robust_genome)?),
         ("single-scenario-tuned", single),

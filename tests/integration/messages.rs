@@ -161,3 +161,16 @@ fn simulate_checks_the_files_de_table() {
     assert_refused_naming(&out, "[de] pop", &["de.pop = 2"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A file that cannot be read is named once with the system's reason, which is not printed a
+/// second time as a cause.
+#[test]
+fn a_missing_file_is_named_once_with_its_reason() {
+    let dir = temp_dir("missing-file");
+    let missing = dir.join("no-such-ship.toml");
+    let out = detune(&["simulate", "--ship", missing.to_str().unwrap()]);
+    assert_refused_naming(&out, "missing ship", &["cannot read", "no-such-ship.toml"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.matches("No such file").count(), 1, "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
