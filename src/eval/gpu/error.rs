@@ -39,10 +39,11 @@ pub enum GpuError {
     #[error(
         "the GPU device was lost ({0}). The usual cause is a driver reset after a dispatch ran \
          past the driver's watchdog (about 2 s on desktop Windows and on GPUs that drive a \
-         display; a whole run of every lane is one dispatch); otherwise the GPU was removed or \
-         its driver failed. No result of this batch is used. Give the GPU less per dispatch (a \
-         smaller population, ensemble or --duration), run on a GPU without a display, or use \
-         --backend cpu"
+         display); otherwise the GPU was removed or its driver failed. No result of this batch \
+         is used. Give each dispatch less work: fewer steps per dispatch \
+         (DETUNE_GPU_STEPS_PER_DISPATCH, by default about 2e8 instance-steps a dispatch), a \
+         smaller population or ensemble; or run on a GPU without a display, or use --backend \
+         cpu"
     )]
     DeviceLost(String),
     /// Mapping a read-back buffer failed.

@@ -212,5 +212,9 @@ fn a_lost_device_is_an_error_not_a_hang() {
             text.contains("watchdog"),
             "{which}: no likely cause named: {text}"
         );
+        assert!(
+            text.contains("DETUNE_GPU_STEPS_PER_DISPATCH"),
+            "{which}: the setting that shortens a dispatch is not named: {text}"
+        );
     }
 }
