@@ -71,7 +71,14 @@ impl StatisticsDevice {
         // given, and each handle is destroyed once, in `Drop`, after its children.
         unsafe {
             let entry = ash::Entry::load().map_err(|e| format!("no Vulkan loader: {e}"))?;
-            let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_1);
+            // The newest Vulkan up to 1.3 the loader offers, as wgpu asks for.
+            let instance_version = entry
+                .try_enumerate_instance_version()
+                .ok()
+                .flatten()
+                .unwrap_or(vk::API_VERSION_1_0)
+                .min(vk::API_VERSION_1_3);
+            let app = vk::ApplicationInfo::default().api_version(instance_version);
             let instance = entry
                 .create_instance(
                     &vk::InstanceCreateInfo::default().application_info(&app),
@@ -143,10 +150,12 @@ impl StatisticsDevice {
                     return Err(format!("vkCreateDevice: {e}"));
                 }
             };
+            // The version in use is the lower of the device's and the instance's; wgpu's choice
+            // of SPIR-V: the newest that version takes.
             let api = instance
                 .get_physical_device_properties(physical)
-                .api_version;
-            // wgpu's choice: the newest SPIR-V the device's Vulkan version takes.
+                .api_version
+                .min(instance_version);
             let spirv_version = match (vk::api_version_major(api), vk::api_version_minor(api)) {
                 (1, 0) => (1, 0),
                 (1, 1) => (1, 3),
