@@ -194,6 +194,9 @@ impl StatisticsDevice {
                 binding_array: BoundsCheckPolicy::Unchecked,
             },
             force_loop_bounding: true,
+            emit_int_div_checks: true,
+            fake_missing_bindings: false,
+            use_storage_input_output_16: false,
             flags: spv::WriterFlags::FORCE_POINT_SIZE | spv::WriterFlags::LABEL_VARYINGS,
             ..spv::Options::default()
         };
