@@ -195,7 +195,10 @@ impl StatisticsDevice {
             },
             force_loop_bounding: true,
             emit_int_div_checks: true,
-            fake_missing_bindings: false,
+            // wgpu maps its layout's entries to Vulkan bindings 0, 1, 2, ... in order, which for
+            // the kernel's bindings 0..=6 is each binding's own number: what naga writes for a
+            // binding missing from its map.
+            fake_missing_bindings: true,
             use_storage_input_output_16: false,
             flags: spv::WriterFlags::FORCE_POINT_SIZE | spv::WriterFlags::LABEL_VARYINGS,
             ..spv::Options::default()
