@@ -10,7 +10,7 @@
 # DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
 #
 # Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 160 +
-# 10 × 16 + 25 + 65 + 45 s = 585 s) keep the worst case under 10 minutes, and one slow stage
+# 11 × 15 + 25 + 65 + 45 s = 590 s) keep the worst case under 10 minutes, and one slow stage
 # cannot eat the rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -52,10 +52,10 @@ timeout 160 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATIO
 log "gpu sweep rc=$?"
 
 # One GPU row at the sweep size under a kernel setting (VAR=VALUE; only the running window sum
-# changes results, at rounding level), labelled and appended to workgroups.txt; 16 s at most
+# changes results, at rounding level), labelled and appended to workgroups.txt; 15 s at most
 # (a 65 536-lane, 3000-step generation takes well under a second on an H100).
 gpu_row() {
-  env "$2" timeout 16 "$bin/detune" bench --backend gpu \
+  env "$2" timeout 15 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
     --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
 }
@@ -79,10 +79,11 @@ for sum in full running; do
   gpu_row "window $sum" DETUNE_GPU_WINDOW=$sum
 done
 
-# 3d. k2 + k3 formed before the fourth RK4 stage, so fewer values stay live through it (the same
-# bits), against the default (docs/gpu.md §Live registers).
-log "rk4 sums"
+# 3d. Fewer values live through a step for the same bits, against the default (docs/gpu.md §Live
+# registers): k2 + k3 formed before the fourth RK4 stage; the leg read at each use, not held.
+log "rk4 sums, leg loads"
 gpu_row "rk4 sums early" DETUNE_GPU_RK4=early
+gpu_row "leg at-use" DETUNE_GPU_LEG=at-use
 
 # 3e. The cost of runs split in time: the same lanes in dispatches of 500 steps (six per
 # 3000-step run) against the "workgroup 64" row above (one dispatch per run: the default keeps

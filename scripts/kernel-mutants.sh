@@ -10,13 +10,15 @@ cd "$(dirname "$0")/.."
 export WGPU_BACKEND=${WGPU_BACKEND:-vulkan} NODEVICE_SELECT=1 DETUNE_REQUIRE_GPU=1
 
 # Each mutant: the file, a sed expression, what it breaks.
-files=(shaders/cost.wgsl shaders/lane_state.wgsl shaders/sim.wgsl)
+files=(shaders/cost.wgsl shaders/lane_state.wgsl shaders/sim.wgsl shaders/sim.wgsl)
 exprs=('s/if (all || c.window > 48u)/if (all || c.window > 56u)/'
        '/acc.chatter_compensation = s.chatter_compensation;/d'
-       '0,/middle = state_middle_sum(k2, k3);/s//middle = state_middle_sum(k2, k2);/')
+       '0,/middle = state_middle_sum(k2, k3);/s//middle = state_middle_sum(k2, k2);/'
+       's/        return legs\[slot\];/        return legs[slot + 1u];/')
 whats=('blocks leaves out slots 48..55'
        "a split run drops the running sum's compensation"
-       'early RK4 sums add k2 twice')
+       'early RK4 sums add k2 twice'
+       'legs read at use read the next leg')
 failed_as_expected=0
 for i in "${!files[@]}"; do
   file=${files[$i]} expr=${exprs[$i]} what=${whats[$i]}

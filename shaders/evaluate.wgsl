@@ -104,12 +104,20 @@ fn simulate(lane: u32, slot: u32, g: Genome) -> LaneResult {
             }
             sc = params[sc].next_segment;
         }
-        let leg = legs[base + leg_index];
-        let stepped = rk4_step(sc, leg, gains, state, step);
+        let leg_slot = base + leg_index;
+        let leg = legs[leg_slot];
+        let stepped = rk4_step(sc, leg_slot, leg, gains, state, step);
         state = stepped.state;
         step += 1u;
         let sc_psi = real_sin_cos(state.psi);
-        let e = path_errors(leg, params[sc].min_radius, state.x, state.y, sc_psi.y, sc_psi.x);
+        let e = path_errors(
+            leg_in_use(leg_slot, leg),
+            params[sc].min_radius,
+            state.x,
+            state.y,
+            sc_psi.y,
+            sc_psi.x,
+        );
         cost_accumulator_update(
             &cost,
             params[sc].cost,
@@ -126,9 +134,9 @@ fn simulate(lane: u32, slot: u32, g: Genome) -> LaneResult {
             ),
         );
         if (recording && cost.alive && step - first <= info.record_steps) {
-            run_emit(sc, lane, gains, leg, state, step, step - first, cost.chatter_now);
+            run_emit(sc, lane, gains, leg_in_use(leg_slot, leg), state, step, step - first, cost.chatter_now);
         }
-        leg_index = next_leg(leg, leg_index, params[sc].leg_count, e.along);
+        leg_index = next_leg(leg_in_use(leg_slot, leg), leg_index, params[sc].leg_count, e.along);
     }
     if (info.store != 0u) {
         lane_state_store(slot, lane_state_of(state, step, leg_index, sc, cost));

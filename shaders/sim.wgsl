@@ -119,6 +119,16 @@ fn closed_loop_rhs(sc: u32, leg: Leg, gains: Gains, s: State, t: f32) -> ClosedL
     return ClosedLoop(rate, errors, control, plant.acc);
 }
 
+// GPU only: the leg a use works on, the copy the step holds or (LEG_LOADS_AT_USE) a fresh read
+// of its slot in `legs`, which leaves the held copy unused, so the driver need not keep its
+// nine values live through the four stages (docs/gpu.md §Live registers).
+fn leg_in_use(slot: u32, held: Leg) -> Leg {
+    if (LEG_LOADS == LEG_LOADS_AT_USE) {
+        return legs[slot];
+    }
+    return held;
+}
+
 // Twin of `Step`: the stepped state and whether the controller at the start state stayed
 // within the controller limit.
 struct Step {
@@ -127,20 +137,20 @@ struct Step {
 }
 
 // Twin of `rk4_step`: one step from index k (t_k = f32(k)·dt, never accumulated), stage times
-// t_k, t_k + dt/2, t_k + dt, then the rudder clamp.
-fn rk4_step(sc: u32, leg: Leg, gains: Gains, s: State, k: u32) -> Step {
+// t_k, t_k + dt/2, t_k + dt, then the rudder clamp; the leg is `leg_in_use(leg_slot, leg)`.
+fn rk4_step(sc: u32, leg_slot: u32, leg: Leg, gains: Gains, s: State, k: u32) -> Step {
     let dt = params[sc].dt;
     let half = dt * 0.5;
     let t0 = f32(k) * dt;
-    let first = closed_loop_rhs(sc, leg, gains, s, t0);
+    let first = closed_loop_rhs(sc, leg_in_use(leg_slot, leg), gains, s, t0);
     let controller_within = cost_accumulator_controller_within(
         params[sc].cost,
         first.control.sigma,
         first.control.rudder_rate_cmd,
     );
     let k1 = first.rate;
-    let k2 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k1, half), t0 + half).rate;
-    let k3 = closed_loop_rhs(sc, leg, gains, state_add_scaled(s, k2, half), t0 + half).rate;
+    let k2 = closed_loop_rhs(sc, leg_in_use(leg_slot, leg), gains, state_add_scaled(s, k1, half), t0 + half).rate;
+    let k3 = closed_loop_rhs(sc, leg_in_use(leg_slot, leg), gains, state_add_scaled(s, k2, half), t0 + half).rate;
     let last = state_add_scaled(s, k3, dt);
     // RK4_SUMS only moves the same adds (the same bits): formed before the last stage, k2 + k3
     // holds 8 values through it instead of k2 and k3's 16 (docs/gpu.md §Live registers).
@@ -148,7 +158,7 @@ fn rk4_step(sc: u32, leg: Leg, gains: Gains, s: State, k: u32) -> Step {
     if (RK4_SUMS == RK4_SUMS_EARLY) {
         middle = state_middle_sum(k2, k3);
     }
-    let k4 = closed_loop_rhs(sc, leg, gains, last, t0 + dt).rate;
+    let k4 = closed_loop_rhs(sc, leg_in_use(leg_slot, leg), gains, last, t0 + dt).rate;
     if (RK4_SUMS != RK4_SUMS_EARLY) {
         middle = state_middle_sum(k2, k3);
     }

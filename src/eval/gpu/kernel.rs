@@ -233,6 +233,42 @@ impl KernelVariant for Rk4Sums {
     }
 }
 
+/// Where each use of the active leg gets it (the WGSL override `LEG_LOADS`): the same values
+/// either way, but a held copy is nine values live through the whole step (`docs/gpu.md`
+/// §Live registers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LegLoads {
+    /// Loaded once a step and held through its four stages and the cost update.
+    #[default]
+    Held,
+    /// Read from the legs buffer at each use (five a step; every lane of a leg reads the same
+    /// address), so no copy is held.
+    AtUse,
+}
+
+/// Environment variable that picks the [`LegLoads`] (`held` or `at-use`).
+pub const LEG_LOADS_ENV: &str = "DETUNE_GPU_LEG";
+
+impl KernelVariant for LegLoads {
+    const ENV: &'static str = LEG_LOADS_ENV;
+    const ALL: &'static [LegLoads] = &[LegLoads::Held, LegLoads::AtUse];
+
+    fn name(self) -> &'static str {
+        match self {
+            LegLoads::Held => "held",
+            LegLoads::AtUse => "at-use",
+        }
+    }
+
+    /// The `LEG_LOADS_*` constants of `layout.wgsl`.
+    fn code(self) -> u32 {
+        match self {
+            LegLoads::Held => 0,
+            LegLoads::AtUse => 1,
+        }
+    }
+}
+
 /// The lane-state binding of a kernel that splits runs in time.
 const LANE_STATE_BOUND: &str = include_str!("../../../shaders/lane_state_bound.wgsl");
 /// Its stand-in in a kernel that runs every run whole.
@@ -322,6 +358,8 @@ pub struct KernelOptions {
     pub chatter_sum: ChatterSum,
     /// When RK4 adds k2 + k3 (the WGSL `override` `RK4_SUMS`).
     pub rk4_sums: Rk4Sums,
+    /// Where each use of the active leg gets it (the WGSL `override` `LEG_LOADS`).
+    pub leg_loads: LegLoads,
 }
 
 impl KernelOptions {
@@ -332,15 +370,17 @@ impl KernelOptions {
             params_memory,
             chatter_sum: ChatterSum::default(),
             rk4_sums: Rk4Sums::default(),
+            leg_loads: LegLoads::default(),
         }
     }
 
     /// The pipeline-overridable constants these options set, by WGSL name.
-    pub fn constants(self) -> [(&'static str, f64); 3] {
+    pub fn constants(self) -> [(&'static str, f64); 4] {
         [
             ("WORKGROUP_SIZE", f64::from(self.workgroup_size)),
             ("CHATTER_SUM", f64::from(self.chatter_sum.code())),
             ("RK4_SUMS", f64::from(self.rk4_sums.code())),
+            ("LEG_LOADS", f64::from(self.leg_loads.code())),
         ]
     }
 }
@@ -501,7 +541,8 @@ impl Kernel {
 #[cfg(test)]
 mod tests {
     use super::{
-        parse_workgroup_size, ChatterSum, KernelVariant, ParamsMemory, Rk4Sums, MAX_UNIFORM_PARAMS,
+        parse_workgroup_size, ChatterSum, KernelVariant, LegLoads, ParamsMemory, Rk4Sums,
+        MAX_UNIFORM_PARAMS,
     };
 
     #[test]
@@ -558,6 +599,17 @@ mod tests {
                 "{bad}: {e}"
             );
         }
+    }
+
+    #[test]
+    fn leg_loads_is_held_or_at_use() {
+        assert_eq!(LegLoads::parse(None).unwrap(), LegLoads::Held);
+        assert_eq!(LegLoads::parse(Some(" at-use")).unwrap(), LegLoads::AtUse);
+        let e = LegLoads::parse(Some("at_use")).unwrap_err().to_string();
+        assert!(
+            e.contains("DETUNE_GPU_LEG") && e.contains(": held or at-use"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -26,7 +26,7 @@ pub use context::{
 pub use ensemble::GpuEnsemble;
 pub use error::GpuError;
 pub use horizon::GpuHorizonEvaluator;
-pub use kernel::{ChatterSum, KernelOptions, KernelVariant, ParamsMemory, Rk4Sums};
+pub use kernel::{ChatterSum, KernelOptions, KernelVariant, LegLoads, ParamsMemory, Rk4Sums};
 pub use layout::{Genome, LaneResult, TraceRecord};
 pub use voyages::{GpuVoyageHorizons, VoyageHorizon};
 

@@ -267,6 +267,7 @@ fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
         params_memory: g.context_mut().params_memory().name(),
         chatter_sum: options.chatter_sum.name(),
         rk4_sums: options.rk4_sums.name(),
+        leg_loads: options.leg_loads.name(),
         fused_fma,
         timestamps: g.context_mut().kernel_seconds().is_some(),
     })

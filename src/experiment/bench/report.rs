@@ -125,6 +125,9 @@ pub struct GpuInfo {
     /// When the RK4 step adds k2 + k3, `end` or `early` (`DETUNE_GPU_RK4`; docs/gpu.md §Live
     /// registers).
     pub rk4_sums: &'static str,
+    /// Where each use of the active leg gets it, `held` or `at-use` (`DETUNE_GPU_LEG`;
+    /// docs/gpu.md §Live registers).
+    pub leg_loads: &'static str,
     /// Whether the device rounds WGSL `fma` once, as the CPU paths do
     /// ([`crate::eval::gpu::GpuDevice::fuses_fma`]; llvmpipe does not).
     pub fused_fma: bool,
@@ -173,12 +176,13 @@ impl BenchReport {
         if let Some(g) = &self.gpu {
             s += &format!(
                 "gpu: {}, workgroup size {}, params in {}, chattering window sum {}, rk4 sums \
-                 {}, fma {}, kernel timestamps {}\n",
+                 {}, leg {}, fma {}, kernel timestamps {}\n",
                 g.adapter,
                 g.workgroup_size,
                 g.params_memory,
                 g.chatter_sum,
                 g.rk4_sums,
+                g.leg_loads,
                 if g.fused_fma { "fused" } else { "not fused" },
                 if g.timestamps { "yes" } else { "no" }
             );

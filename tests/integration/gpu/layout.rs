@@ -5,7 +5,7 @@ use detune::eval::gpu::kernel;
 use detune::eval::gpu::layout::{
     self, struct_layouts, MAX_CHATTER_WINDOW, MAX_LEGS, WORKGROUP_SIZE,
 };
-use detune::eval::gpu::{ChatterSum, KernelVariant, ParamsMemory, Rk4Sums};
+use detune::eval::gpu::{ChatterSum, KernelVariant, LegLoads, ParamsMemory, Rk4Sums};
 
 fn naga_module(src: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(src)
@@ -170,6 +170,13 @@ fn layout_matches_wgsl() {
         assert_eq!(u32_const(name), sum.code(), "{name}");
     }
     assert_eq!(override_default("RK4_SUMS"), Rk4Sums::default().code());
+    assert_eq!(override_default("LEG_LOADS"), LegLoads::default().code());
+    for (name, loads) in [
+        ("LEG_LOADS_HELD", LegLoads::Held),
+        ("LEG_LOADS_AT_USE", LegLoads::AtUse),
+    ] {
+        assert_eq!(u32_const(name), loads.code(), "{name}");
+    }
     for (name, sums) in [
         ("RK4_SUMS_END", Rk4Sums::End),
         ("RK4_SUMS_EARLY", Rk4Sums::Early),

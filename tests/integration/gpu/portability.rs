@@ -11,8 +11,8 @@
 use std::process::Command;
 
 use detune::eval::gpu::kernel::{
-    shader_source, shader_source_with, ChatterSum, KernelOptions, KernelVariant, ParamsMemory,
-    Rk4Sums, ENTRY_POINT, FMA_PROBE_SOURCE, MAX_UNIFORM_PARAMS,
+    shader_source, shader_source_with, ChatterSum, KernelOptions, KernelVariant, LegLoads,
+    ParamsMemory, Rk4Sums, ENTRY_POINT, FMA_PROBE_SOURCE, MAX_UNIFORM_PARAMS,
 };
 use naga::back::{hlsl, msl, spv};
 use naga::valid::{Capabilities, ModuleInfo, ValidationFlags, Validator};
@@ -173,10 +173,16 @@ fn the_kernel_translates_for_every_wgpu_backend() {
                     .iter()
                     .filter(|&&sums| sums != Rk4Sums::default())
                     .map(|&rk4_sums| KernelOptions { rk4_sums, ..base }),
+            )
+            .chain(
+                LegLoads::ALL
+                    .iter()
+                    .filter(|&&loads| loads != LegLoads::default())
+                    .map(|&leg_loads| KernelOptions { leg_loads, ..base }),
             );
         for options in options {
             let what = format!(
-                "{} params, {}, workgroup {}, window sum {}, rk4 sums {}",
+                "{} params, {}, workgroup {}, window sum {}, rk4 sums {}, leg {}",
                 memory.name(),
                 if split {
                     "runs split in time"
@@ -185,7 +191,8 @@ fn the_kernel_translates_for_every_wgpu_backend() {
                 },
                 options.workgroup_size,
                 options.chatter_sum.name(),
-                options.rk4_sums.name()
+                options.rk4_sums.name(),
+                options.leg_loads.name()
             );
             let (resolved, resolved_info) = with_overrides(&module, &info, options, &what);
             let words = translate(&resolved, &resolved_info, ENTRY_POINT, &what);

@@ -15,7 +15,7 @@ use ash::vk;
 use detune::eval::gpu::kernel::{
     shader_source_with, KernelOptions, ParamsMemory, ENTRY_POINT, MAX_UNIFORM_PARAMS,
 };
-use detune::eval::gpu::{ChatterSum, KernelVariant, Rk4Sums};
+use detune::eval::gpu::{ChatterSum, KernelVariant, LegLoads, Rk4Sums};
 use naga::back::spv;
 use naga::proc::{BoundsCheckPolicies, BoundsCheckPolicy};
 
@@ -442,6 +442,13 @@ fn driver_statistics_of_every_variant() {
             ..uniform
         };
         variants.push((format!("rk4 sums {}", rk4_sums.name()), options));
+    }
+    for &leg_loads in LegLoads::ALL.iter().filter(|&&v| v != LegLoads::default()) {
+        let options = KernelOptions {
+            leg_loads,
+            ..uniform
+        };
+        variants.push((format!("leg {}", leg_loads.name()), options));
     }
     for (what, options) in variants {
         report(

@@ -28,7 +28,7 @@ pub(super) use device::probe_adapter;
 pub use device::{adapter_list, choose_adapter, GpuDevice, ADAPTER_ENV};
 
 use super::kernel::{
-    binding, ChatterSum, Kernel, KernelOptions, KernelVariant, ParamsMemory, Rk4Sums,
+    binding, ChatterSum, Kernel, KernelOptions, KernelVariant, LegLoads, ParamsMemory, Rk4Sums,
 };
 use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord};
 use super::GpuError;
@@ -243,6 +243,7 @@ impl GpuContext {
             params_memory: ParamsMemory::choose(params.len(), uniform_limit)?,
             chatter_sum: ChatterSum::choose()?,
             rk4_sums: Rk4Sums::choose()?,
+            leg_loads: LegLoads::choose()?,
         };
         Self::with_options(gpu, params, legs, options)
     }
