@@ -80,10 +80,11 @@ for sum in full running; do
 done
 
 # 3d. Fewer values live through a step for the same bits, against the default (docs/gpu.md §Live
-# registers): k2 + k3 formed before the fourth RK4 stage; the leg read at each use, not held.
+# registers): k2 + k3 formed before the fourth RK4 stage; the leg held through the step (the
+# default reads it at each use).
 log "rk4 sums, leg loads"
 gpu_row "rk4 sums early" DETUNE_GPU_RK4=early
-gpu_row "leg at-use" DETUNE_GPU_LEG=at-use
+gpu_row "leg held" DETUNE_GPU_LEG=held
 
 # 3e. The cost of runs split in time: the same lanes in dispatches of 500 steps (six per
 # 3000-step run) against the "workgroup 64" row above (one dispatch per run: the default keeps

@@ -18,7 +18,7 @@ exprs=('s/if (all || c.window > 48u)/if (all || c.window > 56u)/'
 whats=('blocks leaves out slots 48..55'
        "a split run drops the running sum's compensation"
        'early RK4 sums add k2 twice'
-       'legs read at use read the next leg')
+       'the default reads the next leg at a use')
 failed_as_expected=0
 for i in "${!files[@]}"; do
   file=${files[$i]} expr=${exprs[$i]} what=${whats[$i]}

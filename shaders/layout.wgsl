@@ -31,11 +31,11 @@ const RK4_SUMS_END: u32 = 0u;
 const RK4_SUMS_EARLY: u32 = 1u;
 override RK4_SUMS: u32 = 0u;
 // Where each use of the active leg gets it (DETUNE_GPU_LEG, the Rust `LegLoads`): from the copy
-// the step loads once and holds (the default), or read from the legs buffer at each use, so no
+// the step loads once and holds, or read from the legs buffer at each use (the default), so no
 // copy stays live through the step. The same values either way.
 const LEG_LOADS_HELD: u32 = 0u;
 const LEG_LOADS_AT_USE: u32 = 1u;
-override LEG_LOADS: u32 = 0u;
+override LEG_LOADS: u32 = 1u;
 const LEG_LINE: u32 = 0u;
 const LEG_ARC: u32 = 1u;
 

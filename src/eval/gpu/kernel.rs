@@ -239,10 +239,12 @@ impl KernelVariant for Rk4Sums {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LegLoads {
     /// Loaded once a step and held through its four stages and the cost update.
-    #[default]
     Held,
     /// Read from the legs buffer at each use (five a step; every lane of a leg reads the same
-    /// address), so no copy is held.
+    /// address), so no copy is held. The default: the same bits, and on lavapipe a median
+    /// 1.05× [`LegLoads::Held`]'s throughput over 12 pairs, ahead in 9 (docs/gpu.md §Live
+    /// registers).
+    #[default]
     AtUse,
 }
 
@@ -603,7 +605,7 @@ mod tests {
 
     #[test]
     fn leg_loads_is_held_or_at_use() {
-        assert_eq!(LegLoads::parse(None).unwrap(), LegLoads::Held);
+        assert_eq!(LegLoads::parse(None).unwrap(), LegLoads::AtUse);
         assert_eq!(LegLoads::parse(Some(" at-use")).unwrap(), LegLoads::AtUse);
         let e = LegLoads::parse(Some("at_use")).unwrap_err().to_string();
         assert!(

@@ -51,13 +51,17 @@ fn early_rk4_sums_change_no_result() {
     same_bits(&device, "early rk4 sums", |o| o.rk4_sums = Rk4Sums::Early);
 }
 
-/// The leg read at each use (`DETUNE_GPU_LEG=at-use`) against the copy held through the step.
+/// The leg held through the step (`DETUNE_GPU_LEG=held`) against reading it at each use, the
+/// default (`scripts/kernel-mutants.sh` shows the comparison can fail).
 #[test]
-fn legs_read_at_use_change_no_result() {
-    let Some(device) = shared_device("legs_read_at_use_change_no_result") else {
+fn a_held_leg_changes_no_result() {
+    assert_eq!(
+        LegLoads::default(),
+        LegLoads::AtUse,
+        "held is compared with the default"
+    );
+    let Some(device) = shared_device("a_held_leg_changes_no_result") else {
         return;
     };
-    same_bits(&device, "legs read at use", |o| {
-        o.leg_loads = LegLoads::AtUse
-    });
+    same_bits(&device, "a held leg", |o| o.leg_loads = LegLoads::Held);
 }
