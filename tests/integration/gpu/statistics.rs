@@ -375,14 +375,18 @@ fn report(adapter: &str, what: &str, executables: Option<&[Executable]>) {
         note(&format!(
             "driver statistics, {adapter}, {what}, {}: {}",
             e.name,
-            stats.join("; ")
+            if stats.is_empty() {
+                "(no statistics)".to_string()
+            } else {
+                stats.join("; ")
+            }
         ));
     }
 }
 
 /// The default kernel (params in a uniform of 64 blocks, as for any single scenario on a
 /// desktop GPU), written as wgpu writes it, builds on the driver directly; where the driver
-/// keeps statistics, it reports at least one stage, each with named statistics.
+/// keeps statistics, it reports at least one stage, and every statistic has a name and a value.
 #[test]
 fn the_driver_reports_the_kernels_statistics() {
     let Some((device, adapter)) = statistics_device("the_driver_reports_the_kernels_statistics")
@@ -396,8 +400,9 @@ fn the_driver_reports_the_kernels_statistics() {
         return;
     };
     assert!(!executables.is_empty(), "the pipeline has no executables");
+    // A driver may keep no statistics for a stage (the extension allows it); the report above
+    // then shows none, and only what it does report must be well formed.
     for e in &executables {
-        assert!(!e.statistics.is_empty(), "{}: no statistics", e.name);
         assert!(e
             .statistics
             .iter()
