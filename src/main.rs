@@ -36,30 +36,24 @@ fn run(cli: detune::app::cli::Cli) -> ExitCode {
     match detune::app::commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err @ detune::Error::Interrupted { .. }) => {
-            say(&format!("{err}\n"));
+            detune::app::say_whole(&err.to_string());
             ExitCode::from(err.exit_code())
         }
         Err(err) => {
-            let mut text = format!("error: {err}\n");
+            let mut text = format!("error: {err}");
             let mut source = std::error::Error::source(&err);
             while let Some(cause) = source {
                 // A message that already quotes its cause (`cannot read F: <why>`) is not
                 // followed by that cause again.
                 let why = cause.to_string();
                 if !text.contains(&why) {
-                    text += &format!("  caused by: {why}\n");
+                    text += &format!("\n  caused by: {why}");
                 }
                 source = cause.source();
             }
-            say(&text);
+            // One write: the ranks of an MPI job share mpirun's stderr.
+            detune::app::say_whole(&text);
             ExitCode::from(err.exit_code())
         }
     }
-}
-
-/// Writes `text` to stderr in one write, so that the ranks of an MPI job, which share mpirun's
-/// stderr, do not interleave their error lines (`eprintln!` writes its pieces one by one).
-fn say(text: &str) {
-    use std::io::Write;
-    let _ = std::io::stderr().write_all(text.as_bytes());
 }

@@ -28,7 +28,7 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
         crate::app::signals::install()?;
         return match serve(&mpi) {
             Ok(Some(scored)) => {
-                say_whole(&format!("rank {}: scored {scored} runs", mpi.rank()));
+                crate::app::say_whole(&format!("rank {}: scored {scored} runs", mpi.rank()));
                 Ok(())
             }
             // The leader refused the inputs and said why; this rank has nothing to add.
@@ -76,7 +76,7 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
         .map(|s| s.lock().map(|s| s.clone()).unwrap_or_default())
         .collect();
     let scored: u64 = jobs.iter().map(|j| j.evaluations[LEADER]).sum();
-    say_whole(&format!("rank 0: scored {scored} runs"));
+    crate::app::say_whole(&format!("rank 0: scored {scored} runs"));
     let written = serde_json::to_string_pretty(&serde_json::json!({ "jobs": jobs }))
         .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))
         .and_then(|json| {
@@ -134,14 +134,6 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     } else {
         crate::app::commands::print_stdout(&report.table())
     }
-}
-
-/// Writes `line` and its newline to stderr in one write, so that the lines of ranks which share
-/// mpirun's stderr do not interleave within a line (`eprintln!` writes its pieces one by one).
-#[cfg(feature = "mpi")]
-fn say_whole(line: &str) {
-    use std::io::Write;
-    let _ = std::io::stderr().write_all(format!("{line}\n").as_bytes());
 }
 
 /// Without the `mpi` feature, `--mpi` says how to get it.

@@ -12,3 +12,10 @@ pub mod resume;
 pub mod robust;
 pub mod run_folder;
 pub mod signals;
+
+/// Writes `text` and a newline to stderr in one write, so that the lines of ranks which share
+/// mpirun's stderr do not interleave within a line (`eprintln!` writes its pieces one by one).
+pub fn say_whole(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stderr().write_all(format!("{text}\n").as_bytes());
+}
