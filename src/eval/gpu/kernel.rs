@@ -122,8 +122,13 @@ pub trait KernelVariant: Copy + Default + PartialEq + 'static {
     /// The variant's name, as the environment variable takes it.
     fn name(self) -> &'static str;
 
-    /// The value of the variant's WGSL override.
-    fn code(self) -> u32;
+    /// The value of the variant's WGSL override: its place in [`KernelVariant::ALL`], which
+    /// lists the variants in the order of their `*_` constants in `layout.wgsl` (the layout
+    /// test compares them).
+    fn code(self) -> u32 {
+        let place = Self::ALL.iter().position(|&v| v == self);
+        u32::try_from(place.expect("every variant is in ALL")).expect("a few variants")
+    }
 
     /// [`KernelVariant::ENV`]'s choice, or the default.
     fn choose() -> Result<Self, GpuError> {
@@ -186,15 +191,6 @@ impl KernelVariant for ChatterSum {
             ChatterSum::Running => "running",
         }
     }
-
-    /// The `CHATTER_SUM_*` constants of `layout.wgsl`.
-    fn code(self) -> u32 {
-        match self {
-            ChatterSum::Full => 0,
-            ChatterSum::Blocks => 1,
-            ChatterSum::Running => 2,
-        }
-    }
 }
 
 /// When the RK4 step adds its middle stages' rates, k2 + k3 (the WGSL override `RK4_SUMS`):
@@ -221,14 +217,6 @@ impl KernelVariant for Rk4Sums {
         match self {
             Rk4Sums::End => "end",
             Rk4Sums::Early => "early",
-        }
-    }
-
-    /// The `RK4_SUMS_*` constants of `layout.wgsl`.
-    fn code(self) -> u32 {
-        match self {
-            Rk4Sums::End => 0,
-            Rk4Sums::Early => 1,
         }
     }
 }
@@ -259,14 +247,6 @@ impl KernelVariant for LegLoads {
         match self {
             LegLoads::Held => "held",
             LegLoads::AtUse => "at-use",
-        }
-    }
-
-    /// The `LEG_LOADS_*` constants of `layout.wgsl`.
-    fn code(self) -> u32 {
-        match self {
-            LegLoads::Held => 0,
-            LegLoads::AtUse => 1,
         }
     }
 }
