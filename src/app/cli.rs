@@ -181,7 +181,8 @@ pub struct TuneArgs {
     /// DE settings.
     #[command(flatten)]
     pub de: DeFlags,
-    /// Evaluator: auto (GPU if found, else CPU), cpu, cpu-f32, gpu.
+    /// Evaluator: auto (GPU if found, else CPU; with --resume, the backend the run was tuned
+    /// on), cpu, cpu-f32, gpu.
     #[arg(long, value_enum, default_value = "auto")]
     pub backend: BackendChoice,
     /// CPU threads (default: all cores).

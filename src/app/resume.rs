@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use crate::app::cli::TuneArgs;
+use crate::app::cli::{BackendChoice, TuneArgs};
 use crate::app::config::{ensemble_spec, experiment_or, overlay_de, DEFAULT_SCENARIO};
 use crate::de::DeSettings;
 use crate::eval::backend::kind_of;
@@ -34,6 +34,10 @@ pub struct Resumed {
     pub ensemble: Option<EnsembleSpec>,
     /// The saved optimiser state.
     pub state: TuneState,
+    /// What the resumed run scores on: `--backend`, or for `auto` (the default) the backend
+    /// the run was tuned on, which its checkpoint requires, rather than what auto would pick on
+    /// this machine now (a robust run's checkpoint names its ensemble: auto stays auto).
+    pub backend: BackendChoice,
 }
 
 /// Keeps a copy of the ship of `sc` in `dir` when it came from a file, so a resume finds it
@@ -106,18 +110,25 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
             members(&ensemble)
         )));
     }
+    let backend = match (args.backend, tuned_kind(&state)) {
+        (BackendChoice::Auto, "cpu-f64") => BackendChoice::Cpu,
+        (BackendChoice::Auto, "cpu-f32") => BackendChoice::CpuF32,
+        (BackendChoice::Auto, "gpu") => BackendChoice::Gpu,
+        (given, _) => given,
+    };
     Ok(Resumed {
         scenario,
         de,
         ensemble,
         state,
+        backend,
     })
 }
 
 /// A resumed run must score on the backend kind its checkpoint's results came from (the last
 /// word of its digest): another precision would mix two models in one population.
 pub fn check_backend(state: &TuneState, describe: &str) -> Result<()> {
-    let was = state.digest.rsplit(' ').next().unwrap_or("");
+    let was = tuned_kind(state);
     let now = kind_of(describe);
     if was == now {
         return Ok(());
@@ -126,6 +137,11 @@ pub fn check_backend(state: &TuneState, describe: &str) -> Result<()> {
         "--backend: the run was tuned on {was} and its checkpoint holds {was} results; this run \
          would score on {now} (another precision): resume with a {was} backend"
     )))
+}
+
+/// The backend kind a checkpoint's results came from: the last word of its digest.
+fn tuned_kind(state: &TuneState) -> &str {
+    state.digest.rsplit(' ').next().unwrap_or("")
 }
 
 fn load_ship_copy(dir: &Path) -> Result<ShipParams> {

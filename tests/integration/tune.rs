@@ -455,6 +455,50 @@ fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
     assert_eq!(one.evaluations, 72);
 }
 
+/// `tune --resume DIR` without `--backend` continues on the backend the run was tuned on, not on
+/// the one `auto` would pick now: an f32 run resumes on cpu-f32 where auto means cpu-f64 (or a
+/// GPU), and its checkpoint then holds the extended run.
+#[test]
+fn resume_without_a_backend_keeps_the_runs_backend() {
+    let dir = temp_dir("resume-backend");
+    let run = dir.join("run");
+    let run_arg = run.to_str().unwrap();
+    let out = detune(&[
+        "tune",
+        "--duration",
+        "60",
+        "--pop",
+        "8",
+        "--generations",
+        "1",
+        "--backend",
+        "cpu-f32",
+        "--no-plots",
+        "--out",
+        run_arg,
+    ]);
+    crate::common::assert_exit(&out, 0);
+    let resumed = detune(&[
+        "tune",
+        "--resume",
+        run_arg,
+        "--generations",
+        "2",
+        "--no-plots",
+    ]);
+    crate::common::assert_exit(&resumed, 0);
+    let e = String::from_utf8_lossy(&resumed.stderr);
+    assert!(
+        e.contains("cpu-f32"),
+        "the resumed run names its backend: {e}"
+    );
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap())
+            .unwrap();
+    assert_eq!(saved["generation"].as_u64(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `tune --resume DIR` alone continues the run from any directory, with a ship from a file
 /// kept in the folder; a flag that defines the run and contradicts the folder is exit 2 naming
 /// the flag and both values; `--generations` extends the run and says so, ending where an

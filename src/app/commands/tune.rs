@@ -38,16 +38,16 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
             return Err(Error::field("--out-of-sample", n, "1 to 4096 members"));
         }
     }
-    let (sc, settings, ensemble, resume) = match &args.resume {
+    let (sc, settings, ensemble, resume, backend) = match &args.resume {
         Some(dir) => {
             let r = resume_from(dir, args)?;
-            (r.scenario, r.de, r.ensemble, Some(r.state))
+            (r.scenario, r.de, r.ensemble, Some(r.state), r.backend)
         }
         None => {
             let (sc, file) = experiment_or(&args.scenario, DEFAULT_SCENARIO)?;
             let settings = de_settings(file.de, args)?;
             let ensemble = ensemble_spec(file.ensemble, &args.sea)?;
-            (sc, settings, ensemble, None)
+            (sc, settings, ensemble, None, args.backend)
         }
     };
     crate::experiment::ismc_bounds(&sc.spec.controller)?;
@@ -59,7 +59,7 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
         scenario: sc,
         de: settings,
         ensemble,
-        backend: args.backend.into(),
+        backend: backend.into(),
         threads: threads(args.threads)?,
     };
     let parts = inputs.parts()?;
