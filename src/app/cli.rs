@@ -357,6 +357,12 @@ pub struct AdaptArgs {
     /// them once.
     #[arg(long, value_name = "DIR", requires = "voyages")]
     pub fixed_from: Option<PathBuf>,
+    /// With --voyages: share the voyages over the ranks of an MPI job (`mpirun -n K detune
+    /// adapt --voyages N --mpi ...`, K at most N): voyage i sails on rank i mod K with its own
+    /// --backend and --threads, and rank 0 gathers the outcomes and writes the run folder, as
+    /// one process would (needs a build with `--features mpi`).
+    #[arg(long, requires = "voyages")]
+    pub mpi: bool,
     /// Evaluator of the re-tunes' horizons: cpu (f64 reference), cpu-f32, gpu (lanes start
     /// from the snapshot; with --voyages, a generation of every voyage in one dispatch), auto
     /// (a GPU if one is found that is not CPU-emulated, else cpu). The offline tunes and the

@@ -1,9 +1,10 @@
-//! `tune --mpi` and `compare --mpi`: the command on every rank of an MPI job
-//! (docs/cluster.md). Rank 0 runs the command as in one process, with its evaluator handed to
-//! the cluster once the inputs are checked and the run folder is locked; every other rank
-//! serves its blocks of the generations and ends when rank 0 says the job is over.
+//! `tune --mpi`, `compare --mpi`, `adapt --voyages N --mpi` and `bench --mpi`: the command on
+//! every rank of an MPI job (docs/cluster.md). Rank 0 runs the command as in one process, with
+//! its evaluator (or its voyages) handed to the cluster once the inputs are checked and the run
+//! folder is locked; every other rank serves its blocks of the generations (or sails its share
+//! of the voyages) and ends when rank 0 says the job is over.
 
-use crate::app::cli::{BenchArgs, TuneArgs};
+use crate::app::cli::{AdaptArgs, BenchArgs, TuneArgs};
 use crate::numerics::error::{Error, Result};
 
 /// Runs `tune --mpi` (or `compare --mpi`) on this rank.
@@ -77,13 +78,72 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
         .collect();
     let scored: u64 = jobs.iter().map(|j| j.evaluations[LEADER]).sum();
     crate::app::say_whole(&format!("rank 0: scored {scored} runs"));
-    let written = serde_json::to_string_pretty(&serde_json::json!({ "jobs": jobs }))
-        .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))
-        .and_then(|json| {
-            crate::numerics::fs::write_atomic(&dir.join("cluster.json"), (json + "\n").as_bytes())
-        });
     // The run's own error, if any, is the one to report.
-    result.and(written)
+    result.and(write_cluster_json(
+        &dir,
+        &serde_json::json!({ "jobs": jobs }),
+    ))
+}
+
+/// Runs `adapt --voyages N --mpi` on this rank: every rank sails its share of the voyages, and
+/// the leader writes the run folder with `cluster.json` beside it (what each rank sailed).
+#[cfg(feature = "mpi")]
+pub fn adapt(args: &AdaptArgs) -> Result<()> {
+    use crate::app::commands::adapt::adapt_with;
+    use crate::eval::cluster::{Mpi, LEADER};
+    use crate::experiment::voyages::cluster::{lead_voyages, serve_voyages};
+
+    let mpi = Mpi::init()?;
+    #[cfg(feature = "gpu")]
+    if args.backend != crate::app::cli::BackendChoice::Cpu {
+        crate::eval::cluster::assign_local_adapter(&mpi);
+    }
+    let log = |line: &str| crate::app::say_whole(&format!("  {line}"));
+    if mpi.rank() != LEADER {
+        // Every rank hears the stop request mpirun forwards and ends its voyages in flight.
+        crate::app::signals::install()?;
+        return match serve_voyages(&mpi, &log) {
+            Ok(Some(sailed)) => {
+                crate::app::say_whole(&format!("rank {}: {}", mpi.rank(), sailed));
+                Ok(())
+            }
+            // The leader refused the inputs, or another rank could not start, and says so.
+            Ok(None) => Ok(()),
+            Err(e) => Err(Error::Runtime(format!("rank {}: {e}", mpi.rank()))),
+        };
+    }
+    let mut ranks = None;
+    let mut run_dir = None;
+    let result = adapt_with(
+        args,
+        Some(&mut |sc, inputs, dir| {
+            run_dir = Some(dir.to_path_buf());
+            let (report, did) = lead_voyages(&mpi, sc, inputs, &log)?;
+            crate::app::say_whole(&format!("rank {LEADER}: {}", did.summary(LEADER)));
+            ranks = Some(did);
+            Ok(report)
+        }),
+    );
+    mpi.release_workers();
+    let (Some(dir), Some(ranks)) = (run_dir, ranks) else {
+        return result;
+    };
+    // The folder is gone when no voyage finished; otherwise cluster.json goes beside it.
+    if !dir.exists() {
+        return result;
+    }
+    result.and(write_cluster_json(
+        &dir,
+        &serde_json::json!({ "voyages": ranks }),
+    ))
+}
+
+/// What each rank did, as `cluster.json` in the run folder `dir`.
+#[cfg(feature = "mpi")]
+fn write_cluster_json(dir: &std::path::Path, what: &serde_json::Value) -> Result<()> {
+    let json = serde_json::to_string_pretty(what)
+        .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))?;
+    crate::numerics::fs::write_atomic(&dir.join("cluster.json"), (json + "\n").as_bytes())
 }
 
 /// Runs `bench --mpi` on this rank: the leader measures, the others serve.
@@ -139,6 +199,12 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
 /// Without the `mpi` feature, `--mpi` says how to get it.
 #[cfg(not(feature = "mpi"))]
 pub fn tune(_args: &TuneArgs, _compare: bool) -> Result<()> {
+    Err(without_mpi())
+}
+
+/// Without the `mpi` feature, `--mpi` says how to get it.
+#[cfg(not(feature = "mpi"))]
+pub fn adapt(_args: &AdaptArgs) -> Result<()> {
     Err(without_mpi())
 }
 

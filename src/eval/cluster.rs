@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 
 use mpi::datatype::PartitionMut;
 use mpi::topology::SimpleCommunicator;
-use mpi::traits::{Communicator, Root};
+use mpi::traits::{Communicator, CommunicatorCollectives, Root};
 use mpi::{Count, Threading};
 use serde::{Deserialize, Serialize};
 
@@ -34,7 +34,7 @@ use super::{Backend, Evaluator, MemberEvaluator, TuneEvaluator, GENES};
 use crate::model::cost::{CostSummary, CostTerms};
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::EnsembleSpec;
-use crate::scenario::{Scenario, ScenarioSpec};
+use crate::scenario::{Scenario, ScenarioText};
 
 /// The rank that runs the optimiser, does every input check and writes the run folder.
 pub const LEADER: usize = 0;
@@ -146,10 +146,8 @@ impl Mpi {
 /// workers read no file and repeat no check.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Job {
-    /// The scenario's TOML ([`ScenarioSpec::to_toml`]).
-    pub scenario: String,
-    /// The ship's TOML (the resolved ship, not the name it was given by).
-    pub ship: String,
+    /// The scenario and its resolved ship.
+    pub scenario: ScenarioText,
     /// The ensemble of a robust tune.
     pub ensemble: Option<EnsembleSpec>,
     /// The backend each rank runs.
@@ -166,11 +164,8 @@ impl Job {
         backend: Backend,
         threads: usize,
     ) -> Result<Job> {
-        let ship = toml::to_string(&sc.ship)
-            .map_err(|e| Error::Runtime(format!("cannot encode the ship: {e}")))?;
         Ok(Job {
-            scenario: sc.spec.to_toml()?,
-            ship,
+            scenario: ScenarioText::of(sc)?,
             ensemble: ensemble.cloned(),
             backend,
             threads,
@@ -179,13 +174,7 @@ impl Job {
 
     /// The local evaluator this job calls for, before its members are combined.
     pub fn evaluator(&self) -> Result<TuneEvaluator> {
-        let origin = std::path::Path::new("<the leader's scenario>");
-        let spec = ScenarioSpec::from_toml(&self.scenario, origin)?;
-        let ship = toml::from_str(&self.ship).map_err(|e| Error::Parse {
-            path: origin.to_path_buf(),
-            message: format!("the leader's ship: {e}"),
-        })?;
-        let sc = Scenario::resolve(spec, Some(ship), None)?;
+        let sc = self.scenario.resolve()?;
         self.backend.tune(&sc, self.ensemble.as_ref(), self.threads)
     }
 }
@@ -560,6 +549,117 @@ fn serve_job(mpi: &Mpi, text: &[u8]) -> Result<u64> {
     }
 }
 
+/// Hands every worker the text of a job of independent shares (`None`: there is none, the
+/// leader refused its inputs), which they take with [`receive_shares`]. Each rank then does its
+/// own share, the ranks agree they are ready with [`all_ready`] and the leader collects the
+/// shares' results with [`gather_texts`]. No job of [`lead`] follows in this MPI job.
+pub fn hand_out(mpi: &Mpi, text: Option<&str>) -> Result<()> {
+    if mpi.rank != LEADER {
+        return Err(Error::Runtime(format!(
+            "rank {} cannot hand out a job: rank {LEADER} does",
+            mpi.rank
+        )));
+    }
+    if LEADER_STATE.swap(RELEASED, Ordering::SeqCst) != IDLE {
+        return Err(Error::Runtime(
+            "this MPI job is in the middle of another".into(),
+        ));
+    }
+    broadcast_job(text.map(str::as_bytes));
+    Ok(())
+}
+
+/// On a worker: the text the leader handed out, or `None` when it had no job.
+pub fn receive_shares(mpi: &Mpi) -> Result<Option<String>> {
+    if mpi.rank == LEADER {
+        return Err(Error::Runtime(format!(
+            "rank {LEADER} hands out the job; it does not receive one"
+        )));
+    }
+    receive_job()
+        .map(|bytes| {
+            String::from_utf8(bytes)
+                .map_err(|e| Error::Runtime(format!("cannot read the leader's job: {e}")))
+        })
+        .transpose()
+}
+
+/// Every rank's word that it is ready (`Ok` with how it describes itself) or why not, on every
+/// rank, so that all ranks go on or none does: the descriptions in rank order, or the first
+/// failure as the error, naming its rank.
+pub fn all_ready(mine: &std::result::Result<String, String>) -> Result<Vec<String>> {
+    let world = SimpleCommunicator::world();
+    let size = usize::try_from(world.size()).unwrap_or(1);
+    let mut all = vec![0u8; REPORT_BYTES * size];
+    world.all_gather_into(&encode_report(mine)[..], &mut all[..]);
+    first_failure(decode_reports(&all))
+}
+
+/// Gathers each rank's text of any length (its share's result, or its error) to the leader, in
+/// rank order; empty elsewhere. A rank that finished its share first waits for the others in a
+/// napping barrier.
+pub fn gather_texts(
+    mine: &std::result::Result<String, String>,
+) -> Result<Vec<std::result::Result<String, String>>> {
+    let world = SimpleCommunicator::world();
+    wait_napping(world.immediate_barrier());
+    let root = leader_of(&world);
+    let (status, text) = match mine {
+        Ok(t) => (0u64, t.as_bytes()),
+        Err(e) => (1u64, e.as_bytes()),
+    };
+    // A text too long for one gather is sent as an error saying so.
+    let too_long;
+    let (status, text) = if Count::try_from(text.len()).is_ok() {
+        (status, text)
+    } else {
+        too_long = format!(
+            "a result of {} bytes is more than one MPI gather holds",
+            text.len()
+        );
+        (1, too_long.as_bytes())
+    };
+    let head = [status, text.len() as u64];
+    if usize::try_from(world.rank()) != Ok(LEADER) {
+        root.gather_into(&head[..]);
+        root.gather_varcount_into(text);
+        return Ok(Vec::new());
+    }
+    let size = usize::try_from(world.size()).unwrap_or(1);
+    let mut heads = vec![0u64; 2 * size];
+    root.gather_into_root(&head[..], &mut heads[..]);
+    let counts: Vec<Count> = heads
+        .chunks_exact(2)
+        .map(|h| Count::try_from(h[1]).unwrap_or(Count::MAX))
+        .collect();
+    let mut displs = Vec::with_capacity(size);
+    let mut total: Count = 0;
+    for &c in &counts {
+        displs.push(total);
+        total = total.checked_add(c).ok_or_else(|| {
+            Error::Runtime("the ranks' results are more than one MPI gather holds".into())
+        })?;
+    }
+    let mut all = vec![0u8; usize::try_from(total).unwrap_or(0)];
+    {
+        let mut partition = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+        root.gather_varcount_into_root(text, &mut partition);
+    }
+    Ok(heads
+        .chunks_exact(2)
+        .zip(displs.iter().zip(&counts))
+        .map(|(h, (&at, &len))| {
+            let (at, len) = (at as usize, len as usize);
+            let text = String::from_utf8_lossy(&all[at..at + len]).into_owned();
+            if h[0] == 0 {
+                Ok(text)
+            } else {
+                Err(text)
+            }
+        })
+        .collect())
+}
+
 /// Points this rank's GPU backend at the adapter of its node-local rank (modulo the node's
 /// adapters) unless `DETUNE_GPU_ADAPTER` names one; returns the index chosen.
 #[cfg(feature = "gpu")]
@@ -660,23 +760,31 @@ fn broadcast_idle<T: mpi::datatype::Equivalence>(buffer: &mut [T]) {
     let root = leader_of(&world);
     let leads = usize::try_from(world.rank()) == Ok(LEADER);
     mpi::request::scope(|scope| {
-        let mut request = root.immediate_broadcast_into(scope, buffer);
+        let request = root.immediate_broadcast_into(scope, buffer);
         if leads {
             request.wait();
-            return;
-        }
-        let mut nap = Duration::from_micros(20);
-        loop {
-            match request.test() {
-                Ok(_) => return,
-                Err(pending) => {
-                    request = pending;
-                    std::thread::sleep(nap);
-                    nap = (nap * 2).min(Duration::from_millis(1));
-                }
-            }
+        } else {
+            wait_napping(request);
         }
     });
+}
+
+/// Waits for `request` testing it between naps, so a rank that waits long leaves the cores it
+/// shares with other ranks' threads to them.
+fn wait_napping<'a, D: ?Sized, S: mpi::request::Scope<'a>>(
+    mut request: mpi::request::Request<'a, D, S>,
+) {
+    let mut nap = Duration::from_micros(20);
+    loop {
+        match request.test() {
+            Ok(_) => return,
+            Err(pending) => {
+                request = pending;
+                std::thread::sleep(nap);
+                nap = (nap * 2).min(Duration::from_millis(1));
+            }
+        }
+    }
 }
 
 /// Gathers every rank's block of results to the leader in row order (a failed rank sends
@@ -715,11 +823,23 @@ fn gather_reports(
 ) -> Vec<std::result::Result<String, String>> {
     let world = SimpleCommunicator::world();
     let root = leader_of(&world);
-    let rank = usize::try_from(world.rank()).unwrap_or(0);
+    let report = encode_report(mine);
+    if usize::try_from(world.rank()) != Ok(LEADER) {
+        root.gather_into(&report[..]);
+        return Vec::new();
+    }
+    let size = usize::try_from(world.size()).unwrap_or(1);
+    let mut all = vec![0u8; REPORT_BYTES * size];
+    root.gather_into_root(&report[..], &mut all[..]);
+    decode_reports(&all)
+}
+
+/// A report as [`REPORT_BYTES`] bytes: its status, then its text cut to fit.
+fn encode_report(mine: &std::result::Result<String, String>) -> [u8; REPORT_BYTES] {
     let mut report = [0u8; REPORT_BYTES];
     let (status, text) = match mine {
-        Ok(t) => (0u8, t.clone()),
-        Err(e) => (1u8, e.clone()),
+        Ok(t) => (0u8, t),
+        Err(e) => (1u8, e),
     };
     report[0] = status;
     let mut cut = text.len().min(REPORT_BYTES - 1);
@@ -727,13 +847,11 @@ fn gather_reports(
         cut -= 1;
     }
     report[1..=cut].copy_from_slice(&text.as_bytes()[..cut]);
-    if rank != LEADER {
-        root.gather_into(&report[..]);
-        return Vec::new();
-    }
-    let size = usize::try_from(world.size()).unwrap_or(1);
-    let mut all = vec![0u8; REPORT_BYTES * size];
-    root.gather_into_root(&report[..], &mut all[..]);
+    report
+}
+
+/// The reports of every rank, in rank order, from their bytes.
+fn decode_reports(all: &[u8]) -> Vec<std::result::Result<String, String>> {
     all.chunks_exact(REPORT_BYTES)
         .map(|r| {
             let end = r[1..]

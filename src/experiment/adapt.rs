@@ -385,6 +385,24 @@ pub fn after_change(
     (settle, Some(rms))
 }
 
+/// The four controllers of a comparison, in the order it reports them, each with what its
+/// gains were chosen on.
+pub const SHOWINGS: [(&str, &str); 4] = [
+    ("fixed baseline", "none (hand-tuned)"),
+    (
+        "departure-tuned",
+        "optimiser's model, sea at departure held",
+    ),
+    (
+        "oracle offline-tuned",
+        "optimiser's model, whole voyage foreseen",
+    ),
+    (
+        "adaptive (receding horizon)",
+        "optimiser's model, sea in force at each re-tune",
+    ),
+];
+
 /// One controller's showing on the voyage.
 #[derive(Debug, Clone, Serialize)]
 pub struct Showing {
@@ -400,6 +418,42 @@ pub struct Showing {
     pub settling_after_change_s: Option<f64>,
     /// RMS |y_e| after the first sea change [m].
     pub rms_ye_after_change_m: Option<f64>,
+}
+
+/// A [`Showing`] read back (an outcome sent between the ranks of an MPI job), its label and
+/// model still text.
+#[derive(Deserialize)]
+struct ShowingRead {
+    label: String,
+    model: String,
+    #[serde(flatten)]
+    cost: CostSummary,
+    settling_after_change_s: Option<f64>,
+    rms_ye_after_change_m: Option<f64>,
+}
+
+// By hand: a derived impl would borrow the `&'static str` names from its input.
+impl<'de> Deserialize<'de> for Showing {
+    /// The showing of the controller of [`SHOWINGS`] it names, or an error naming it.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let read = ShowingRead::deserialize(d)?;
+        let &(label, model) = SHOWINGS
+            .iter()
+            .find(|(label, model)| *label == read.label && *model == read.model)
+            .ok_or_else(|| {
+                serde::de::Error::custom(format!(
+                    "no controller is {:?} on {:?}",
+                    read.label, read.model
+                ))
+            })?;
+        Ok(Showing {
+            label,
+            model,
+            cost: read.cost,
+            settling_after_change_s: read.settling_after_change_s,
+            rms_ye_after_change_m: read.rms_ye_after_change_m,
+        })
+    }
 }
 
 /// The rudder's response to one re-tune's gains, over the first [`SWITCH_WINDOW_S`] after it.
@@ -450,7 +504,7 @@ pub fn switches(retunes: &[RetuneRecord], traj: &Trajectory, dt: f64) -> Vec<Swi
 }
 
 /// The gains of the fixed controllers, given or (when `None`) tuned now.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct FixedGains {
     /// Tuned on the optimiser's model with the sea at departure held for the whole voyage.
     pub departure: Option<Gains>,
@@ -572,32 +626,17 @@ pub fn compare_adaptive(
             rms_ye_after_change_m: rms,
         }
     };
-    let runs = vec![
-        showing(
-            "fixed baseline",
-            "none (hand-tuned)",
-            base,
-            &baseline_trajectory,
-        ),
-        showing(
-            "departure-tuned",
-            "optimiser's model, sea at departure held",
-            departure,
-            &departure_trajectory,
-        ),
-        showing(
-            "oracle offline-tuned",
-            "optimiser's model, whole voyage foreseen",
-            oracle,
-            &oracle_trajectory,
-        ),
-        showing(
-            "adaptive (receding horizon)",
-            "optimiser's model, sea in force at each re-tune",
-            adaptive.summary,
-            &adaptive.trajectory,
-        ),
+    let fixed_runs = [
+        (base, &baseline_trajectory),
+        (departure, &departure_trajectory),
+        (oracle, &oracle_trajectory),
+        (adaptive.summary, &adaptive.trajectory),
     ];
+    let runs = SHOWINGS
+        .iter()
+        .zip(fixed_runs)
+        .map(|(&(label, model), (cost, traj))| showing(label, model, cost, traj))
+        .collect();
     let switches = switches(
         &adaptive.retunes,
         &adaptive.trajectory,

@@ -450,6 +450,39 @@ pub struct Scenario {
     pub notes: Vec<String>,
 }
 
+/// A resolved scenario as text, for another process to resolve again (a rank of an MPI job):
+/// the scenario's TOML and the resolved ship's, so the receiver reads no file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioText {
+    /// The scenario's TOML ([`ScenarioSpec::to_toml`]).
+    pub scenario: String,
+    /// The ship's TOML (the resolved ship, not the name it was given by).
+    pub ship: String,
+}
+
+impl ScenarioText {
+    /// `sc` as text.
+    pub fn of(sc: &Scenario) -> Result<ScenarioText> {
+        let ship = toml::to_string(&sc.ship)
+            .map_err(|e| Error::Runtime(format!("cannot encode the ship: {e}")))?;
+        Ok(ScenarioText {
+            scenario: sc.spec.to_toml()?,
+            ship,
+        })
+    }
+
+    /// The scenario again, resolved as the sender resolved it.
+    pub fn resolve(&self) -> Result<Scenario> {
+        let origin = Path::new("<the sender's scenario>");
+        let spec = ScenarioSpec::from_toml(&self.scenario, origin)?;
+        let ship = toml::from_str(&self.ship).map_err(|e| Error::Parse {
+            path: origin.to_path_buf(),
+            message: format!("the sender's ship: {e}"),
+        })?;
+        Scenario::resolve(spec, Some(ship), None)
+    }
+}
+
 impl Scenario {
     /// Validates `spec`, loads its ship (unless `ship` overrides it) and computes the propeller
     /// rate.

@@ -4,7 +4,7 @@
 use detune::de::DeSettings;
 use detune::eval::Backend;
 use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
-use detune::experiment::voyages::run_voyages;
+use detune::experiment::voyages::{run_voyages, summarise, Fleet, Sailed};
 use detune::scenario::ensemble::EnsembleSpec;
 use detune::scenario::voyages::VoyagesSpec;
 
@@ -303,4 +303,95 @@ fn adapt_voyages_stopped_before_any_voyage_leaves_no_folder() {
     );
     assert!(!run.exists(), "the empty run folder is still there");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A report as JSON without the re-tunes' wall times.
+fn untimed(report: &impl serde::Serialize) -> serde_json::Value {
+    let mut v = serde_json::to_value(report).unwrap();
+    for o in v["outcomes"].as_array_mut().unwrap() {
+        let o = o.as_object_mut().unwrap();
+        o.remove("mean_retune_s");
+        o.remove("max_retune_s");
+    }
+    v
+}
+
+/// Shares of the voyages (as the ranks of `adapt --voyages --mpi` sail them) give each voyage
+/// the outcome it has in the whole run, read back from JSON as written, and summarise to the
+/// whole run's report; an outcome naming no known controller is refused, naming it.
+#[test]
+fn shares_of_the_voyages_sail_and_summarise_as_the_whole_run() {
+    let base = builtin("paper-circle", Some(200.0));
+    let voyages = spec(3, 9);
+    let departure = EnsembleSpec::default();
+    let (settings, offline) = short_retuning(2);
+    let drawn = voyages.draw(&base, &departure).unwrap();
+    let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
+    let quiet = |_: &str| {};
+    let whole = run_voyages(
+        &base,
+        &voyages,
+        &departure,
+        &settings,
+        &offline,
+        &horizons,
+        &[],
+        &quiet,
+    )
+    .unwrap();
+    let fleet = Fleet {
+        settings: &settings,
+        offline_de: &offline,
+        fixed: &[],
+    };
+    let sail = |chosen: &[usize]| {
+        let ours: Vec<_> = chosen.iter().map(|&i| drawn[i].clone()).collect();
+        let horizons = Backend::CpuF64.voyages(&ours).unwrap();
+        fleet.sail(&drawn, chosen, &horizons, &quiet).unwrap()
+    };
+    let share = sail(&[2, 0]);
+    assert!(!share.interrupted);
+    let indices: Vec<usize> = share.outcomes.iter().map(|o| o.index).collect();
+    assert_eq!(indices, [2, 0]);
+    let text = serde_json::to_string(&share).unwrap();
+    let back: Sailed = serde_json::from_str(&text).unwrap();
+    assert_eq!(serde_json::to_string(&back).unwrap(), text);
+    let bad = text.replacen("\"fixed baseline\"", "\"fixed fancy\"", 1);
+    let refused = serde_json::from_str::<Sailed>(&bad)
+        .unwrap_err()
+        .to_string();
+    assert!(refused.contains("fixed fancy"), "{refused}");
+    let report = summarise(
+        &voyages,
+        &departure,
+        &fleet,
+        whole.backend.clone(),
+        vec![back, sail(&[1])],
+    )
+    .unwrap();
+    assert_eq!(untimed(&report), untimed(&whole));
+    assert!(matches!(
+        summarise(
+            &voyages,
+            &departure,
+            &fleet,
+            String::new(),
+            vec![Sailed::default()]
+        ),
+        Err(detune::Error::Cancelled)
+    ));
+}
+
+/// `adapt --mpi` asks for --voyages, and a build without the `mpi` feature says how to get it.
+#[test]
+fn adapt_mpi_needs_voyages_and_the_mpi_feature() {
+    let out = detune(&["adapt", "--mpi"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--voyages"));
+    #[cfg(not(feature = "mpi"))]
+    assert_refused_naming(
+        &detune(&["adapt", "--voyages", "2", "--mpi"]),
+        "adapt --mpi without the feature",
+        &["--mpi", "--features mpi"],
+    );
 }

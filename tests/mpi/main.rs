@@ -1,13 +1,16 @@
 //! `tune --mpi` on one machine (feature `mpi`; `.ci/run` installs Open MPI): the same tune over
 //! 1, 2 and 3 ranks equals the tune in one process, byte for byte less timings and backend
 //! names; a resume with another number of ranks continues it; a rank that fails ends the job
-//! with its message; bad input is refused by rank 0 alone.
+//! with its message; bad input is refused by rank 0 alone. `adapt --voyages --mpi` in
+//! [`voyages`].
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
+
+mod voyages;
 
 const DETUNE: &str = env!("CARGO_BIN_EXE_detune");
 

@@ -2,6 +2,7 @@
 //! what was known at departure and an oracle's offline-tuned gains (docs/model.md §8).
 
 use super::print_stdout;
+use super::voyages::SailElsewhere;
 use crate::app::cli::AdaptArgs;
 use crate::app::config::{default_run_dir, experiment_or, overlay_de, parse_gains_flag, threads};
 use crate::app::run_folder::RunFolder;
@@ -13,6 +14,11 @@ use crate::report::adapt::{adapt_table, write_adapt_figures, write_adapt_files};
 
 /// Runs `detune adapt`.
 pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
+    adapt_with(args, None)
+}
+
+/// Runs `detune adapt`, its voyages (`--voyages`) sailed through `elsewhere` when given.
+pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Result<()> {
     let (sc, tables) = experiment_or(&args.scenario, "paper-circle-changing")?;
     let mut settings = AdaptSettings::default();
     if let Some(v) = args.retune_every {
@@ -60,7 +66,15 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
         e => e,
     })?;
     if let Some(count) = args.voyages {
-        return super::voyages::adapt_voyages(args, &sc, tables, &settings, &offline_de, count);
+        return super::voyages::adapt_voyages(
+            args,
+            &sc,
+            tables,
+            &settings,
+            &offline_de,
+            count,
+            elsewhere,
+        );
     }
     // Before the run folder and the offline tune, so a missing GPU is reported at once.
     let mut horizon = Backend::from(args.backend).horizon(&sc, settings.threads)?;

@@ -24,6 +24,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Compare(args) if args.mpi => crate::app::cluster::tune(&args, true),
         Command::Tune(args) => tune::tune_command(&args, false),
         Command::Compare(args) => tune::tune_command(&args, true),
+        Command::Adapt(args) if args.mpi => crate::app::cluster::adapt(&args),
         Command::Adapt(args) => adapt::adapt_command(&args),
         Command::Bench(args) => bench::bench_command(&args),
     };

@@ -1,6 +1,8 @@
 //! `detune adapt --voyages N`: the four controllers over N drawn voyages, their statistics and
 //! paired differences (docs/model.md §8.8).
 
+use std::path::Path;
+
 use super::print_stdout;
 use crate::app::cli::AdaptArgs;
 use crate::app::config::{default_run_dir, FileTables};
@@ -8,12 +10,24 @@ use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
 use crate::experiment::adapt::AdaptSettings;
-use crate::experiment::voyages::run_voyages;
+use crate::experiment::voyages::{run_voyages, VoyagesInputs, VoyagesReport};
 use crate::numerics::error::{Error, Result};
 use crate::report::voyages::{voyages_table, write_voyages_files};
 use crate::scenario::Scenario;
 
-/// Runs `count` voyages drawn around `sc` with the file's `[ensemble]` and `[voyages]` tables.
+/// Sails a run's voyages somewhere other than in this process (over the ranks of an MPI job),
+/// given the scenario, the inputs and the run folder.
+pub type SailElsewhere<'a> =
+    &'a mut dyn FnMut(&Scenario, &VoyagesInputs, &Path) -> Result<VoyagesReport>;
+
+/// Where the voyages sail: in this process on these horizons, or elsewhere.
+enum Place<'a> {
+    Here(crate::eval::VoyageHorizons),
+    Elsewhere(SailElsewhere<'a>),
+}
+
+/// Runs `count` voyages drawn around `sc` with the file's `[ensemble]` and `[voyages]` tables,
+/// in this process or through `elsewhere`.
 pub fn adapt_voyages(
     args: &AdaptArgs,
     sc: &Scenario,
@@ -21,6 +35,7 @@ pub fn adapt_voyages(
     settings: &AdaptSettings,
     offline_de: &DeSettings,
     count: usize,
+    elsewhere: Option<SailElsewhere<'_>>,
 ) -> Result<()> {
     let mut voyages = tables.voyages.unwrap_or_default();
     voyages.count = count;
@@ -35,9 +50,24 @@ pub fn adapt_voyages(
         }
         None => Vec::new(),
     };
+    let inputs = VoyagesInputs {
+        voyages,
+        departure,
+        settings: settings.clone(),
+        offline_de: offline_de.clone(),
+        backend: Backend::from(args.backend),
+        fixed,
+    };
     // The backend opens (a GPU compiles its kernel for every voyage) before the run folder
     // exists, so a backend that cannot start leaves nothing behind.
-    let horizons = Backend::from(args.backend).voyages(&voyages.draw(sc, &departure)?)?;
+    let place = match elsewhere {
+        None => Place::Here(
+            inputs
+                .backend
+                .voyages(&inputs.voyages.draw(sc, &inputs.departure)?)?,
+        ),
+        Some(sail) => Place::Elsewhere(sail),
+    };
     let dir = args
         .out
         .clone()
@@ -48,7 +78,7 @@ pub fn adapt_voyages(
         "adapt: {count} voyages of {} (seed {}), each: departure and oracle tunes NP {} x G {}, \
          re-tunes every {} s over {} s NP {} x G {}, model mismatch {}",
         sc.spec.name,
-        voyages.seed,
+        inputs.voyages.seed,
         offline_de.pop,
         offline_de.generations,
         settings.retune_every_s,
@@ -57,16 +87,20 @@ pub fn adapt_voyages(
         settings.de.generations,
         settings.model_mismatch
     );
-    let report = match run_voyages(
-        sc,
-        &voyages,
-        &departure,
-        settings,
-        offline_de,
-        &horizons,
-        &fixed,
-        &|line| eprintln!("  {line}"),
-    ) {
+    let sailed = match place {
+        Place::Elsewhere(sail) => sail(sc, &inputs, folder.path()),
+        Place::Here(horizons) => run_voyages(
+            sc,
+            &inputs.voyages,
+            &inputs.departure,
+            settings,
+            offline_de,
+            &horizons,
+            &inputs.fixed,
+            &|line| eprintln!("  {line}"),
+        ),
+    };
+    let report = match sailed {
         Ok(report) => report,
         Err(Error::Cancelled) => {
             let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));

@@ -7,7 +7,7 @@ use detune::de::DeSettings;
 use detune::eval::gpu::{GpuHorizonEvaluator, GpuVoyageHorizons};
 use detune::eval::VoyageHorizons;
 use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
-use detune::experiment::voyages::run_voyages;
+use detune::experiment::voyages::{run_voyages, Fleet};
 use detune::scenario::ensemble::EnsembleSpec;
 use detune::scenario::voyages::VoyagesSpec;
 
@@ -74,6 +74,33 @@ fn batched_gpu_voyages_equal_each_voyage_alone() {
     }
     assert!(evaluations_alone.iter().all(|&c| c == evaluations_alone[0]));
     assert_eq!(shared.batches(), evaluations_alone[0]);
+
+    // A rank's share of the voyages (`adapt --voyages --mpi`) batched on its own: its horizons
+    // are numbered by place in the share, and each voyage's outcome is the whole run's.
+    let chosen = [2, 0];
+    let ours: Vec<_> = chosen.iter().map(|&i| drawn[i].clone()).collect();
+    let share_horizons = VoyageHorizons::Batched(Arc::new(
+        GpuVoyageHorizons::with_device(device.clone(), &ours).unwrap(),
+    ));
+    let fleet = Fleet {
+        settings: &settings,
+        offline_de: &offline,
+        fixed: &[fixed; 3],
+    };
+    let share = fleet
+        .sail(&drawn, &chosen, &share_horizons, &|_| {})
+        .unwrap();
+    assert_eq!(share.outcomes.len(), 2);
+    for o in &share.outcomes {
+        let whole = &report.outcomes[o.index];
+        for (a, b) in o.runs.iter().zip(&whole.runs) {
+            assert_eq!(
+                a.cost, b.cost,
+                "voyage {} of the share: {}",
+                o.index, a.label
+            );
+        }
+    }
 }
 
 /// `detune adapt --voyages 2 --backend gpu` runs end to end and names the batched backend.

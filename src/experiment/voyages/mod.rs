@@ -7,13 +7,16 @@
 //! generation of all of them is one dispatch ([`VoyageHorizons`]), so a re-tune's wall time is
 //! that of the shared batch.
 
+#[cfg(feature = "mpi")]
+pub mod cluster;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use super::adapt::{compare_adaptive, AdaptSettings, FixedGains, Showing};
+use super::adapt::{compare_adaptive, AdaptSettings, FixedGains, Showing, SHOWINGS};
 use crate::de::DeSettings;
-use crate::eval::{Horizon, VoyageHorizons};
+use crate::eval::{Backend, Horizon, VoyageHorizons};
 use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::{EnsembleSpec, Spread};
@@ -21,15 +24,10 @@ use crate::scenario::voyages::VoyagesSpec;
 use crate::scenario::Scenario;
 
 /// The controllers in the order every voyage reports them.
-pub const CONTROLLERS: [&str; 4] = [
-    "fixed baseline",
-    "departure-tuned",
-    "oracle offline-tuned",
-    "adaptive (receding horizon)",
-];
+pub const CONTROLLERS: [&str; 4] = [SHOWINGS[0].0, SHOWINGS[1].0, SHOWINGS[2].0, SHOWINGS[3].0];
 
 /// One voyage's outcome.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct VoyageOutcome {
     /// Its index (its draws depend on it and the seeds alone).
     pub index: usize,
@@ -113,14 +111,30 @@ pub struct VoyagesReport {
     pub interrupted: bool,
 }
 
+/// The inputs of one run of voyages, checked, beside the scenario they are drawn around.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct VoyagesInputs {
+    /// How the voyages are drawn.
+    pub voyages: VoyagesSpec,
+    /// The departure seas' distributions.
+    pub departure: EnsembleSpec,
+    /// The re-tuning settings.
+    pub settings: AdaptSettings,
+    /// The fixed tunes' DE budget.
+    pub offline_de: DeSettings,
+    /// The backend of the re-tunes.
+    pub backend: Backend,
+    /// Voyage i's departure and oracle gains from an earlier run, where given.
+    pub fixed: Vec<FixedGains>,
+}
+
 /// Runs every voyage of `voyages` drawn around `sc` (departure seas from `departure`) with
 /// the horizons from `horizons` (made by [`crate::eval::Backend::voyages`] for these voyages):
 /// on the CPU `settings.threads` voyages at a time (0: one per core), batched on a GPU all at
-/// once; voyage i
-/// uses the DE seed `settings.de.seed + i` for its re-tunes, its fixed tunes (`offline_de`'s
-/// budget) and its model error. `fixed[i]`, where given, holds voyage i's departure and oracle
-/// gains from an earlier run of the same voyages, so a sweep of the re-tuning settings tunes
-/// them once. `log` hears of each voyage as it ends.
+/// once; voyage i uses the DE seed `settings.de.seed + i` for its re-tunes, its fixed tunes
+/// (`offline_de`'s budget) and its model error. `fixed[i]`, where given, holds voyage i's
+/// departure and oracle gains from an earlier run of the same voyages, so a sweep of the
+/// re-tuning settings tunes them once. `log` hears of each voyage as it ends.
 #[allow(clippy::too_many_arguments, reason = "the voyages' inputs, spelt out")]
 pub fn run_voyages(
     sc: &Scenario,
@@ -132,74 +146,156 @@ pub fn run_voyages(
     fixed: &[FixedGains],
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<VoyagesReport> {
-    settings.validate(sc)?;
     let drawn = voyages.draw(sc, departure)?;
-    // Plain threads, each taking the next voyage: a voyage's own evaluators block its thread
-    // while they run (a rayon worker would instead steal another voyage meanwhile, and its
-    // re-tunes' wall times would count that voyage too).
-    let threads = match settings.threads {
-        _ if horizons.batched() => drawn.len(),
-        0 => std::thread::available_parallelism().map_or(1, usize::from),
-        t => t,
-    }
-    .min(drawn.len());
-    // A batched horizon waits for every voyage holding one, so all are handed out before any
-    // voyage sails (else an early voyage could dispatch alone), and a voyage that will not
-    // sail gives its back.
-    let handed: Vec<std::sync::Mutex<Option<Box<dyn Horizon>>>> = if horizons.batched() {
-        drawn
+    let all: Vec<usize> = (0..drawn.len()).collect();
+    let fleet = Fleet {
+        settings,
+        offline_de,
+        fixed,
+    };
+    let sailed = fleet.sail(&drawn, &all, horizons, log)?;
+    summarise(
+        voyages,
+        departure,
+        &fleet,
+        horizons.describe(),
+        vec![sailed],
+    )
+}
+
+/// What the voyages of one run share: the re-tuning settings, the fixed tunes' budget and any
+/// fixed gains given.
+pub struct Fleet<'a> {
+    /// The re-tuning settings (the DE seed is the first voyage's).
+    pub settings: &'a AdaptSettings,
+    /// The fixed tunes' DE budget.
+    pub offline_de: &'a DeSettings,
+    /// Voyage i's departure and oracle gains, where given.
+    pub fixed: &'a [FixedGains],
+}
+
+/// The voyages one share of a run sailed (all of them in one process, a rank's share over
+/// MPI).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Sailed {
+    /// The voyages that finished, in the order sailed.
+    pub outcomes: Vec<VoyageOutcome>,
+    /// Set when a stop request cut one of the share's voyages short (or kept it in port).
+    pub interrupted: bool,
+}
+
+impl Fleet<'_> {
+    /// Sails the voyages `chosen` of `drawn` (indices into it), with the horizons from
+    /// `horizons`, made for those voyages in that order.
+    pub fn sail(
+        &self,
+        drawn: &[Scenario],
+        chosen: &[usize],
+        horizons: &VoyageHorizons,
+        log: &(dyn Fn(&str) + Sync),
+    ) -> Result<Sailed> {
+        let Fleet {
+            settings,
+            offline_de,
+            fixed,
+        } = *self;
+        settings.validate(
+            drawn
+                .first()
+                .ok_or_else(|| Error::Invalid("there are no voyages to sail".into()))?,
+        )?;
+        let ours: Vec<(usize, &Scenario)> = chosen
             .iter()
-            .enumerate()
-            .map(|(i, v)| Ok(std::sync::Mutex::new(Some(horizons.voyage(i, v)?))))
-            .collect::<Result<_>>()?
-    } else {
-        Vec::new()
-    };
-    let take = |i: usize| {
-        handed
-            .get(i)
-            .and_then(|m| m.lock().unwrap_or_else(|p| p.into_inner()).take())
-    };
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<Option<VoyageOutcome>>>>> =
-        drawn.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..threads {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                let Some(voyage) = drawn.get(i) else {
-                    break;
-                };
-                let horizon = take(i).map_or_else(|| horizons.voyage(i, voyage), Ok);
-                let outcome = match horizon {
-                    _ if crate::numerics::cancel::requested() => Ok(None),
-                    Ok(horizon) => {
-                        let given = fixed.get(i).copied().unwrap_or_default();
-                        one_voyage(i, voyage, settings, offline_de, horizon, given)
-                    }
-                    Err(e) => Err(e),
-                };
-                if let Ok(Some(o)) = &outcome {
-                    let j: Vec<String> =
-                        o.runs.iter().map(|r| format!("{:.2}", r.cost.j)).collect();
-                    log(&format!("voyage {i}: J {}", j.join(" / ")));
-                }
-                let failed = outcome.is_err();
-                *slots[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(outcome);
-                if failed {
-                    // No new voyage starts once one has failed, nor holds up the batch.
-                    next.store(drawn.len(), std::sync::atomic::Ordering::SeqCst);
-                    (0..drawn.len()).for_each(|j| drop(take(j)));
-                }
-            });
+            .map(|&i| {
+                drawn.get(i).map(|v| (i, v)).ok_or_else(|| {
+                    Error::Invalid(format!("voyage {i} of {} does not exist", drawn.len()))
+                })
+            })
+            .collect::<Result<_>>()?;
+        // Plain threads, each taking the next voyage: a voyage's own evaluators block its
+        // thread while they run (a rayon worker would instead steal another voyage meanwhile,
+        // and its re-tunes' wall times would count that voyage too).
+        let threads = match settings.threads {
+            _ if horizons.batched() => ours.len(),
+            0 => std::thread::available_parallelism().map_or(1, usize::from),
+            t => t,
         }
-    });
-    let outcomes: Vec<Option<VoyageOutcome>> = slots
-        .into_iter()
-        .filter_map(|m| m.into_inner().unwrap_or_else(|p| p.into_inner()))
-        .collect::<Result<_>>()?;
-    let interrupted = outcomes.iter().any(Option::is_none);
-    let outcomes: Vec<VoyageOutcome> = outcomes.into_iter().flatten().collect();
+        .min(ours.len());
+        // A batched horizon waits for every voyage holding one, so all are handed out before
+        // any voyage sails (else an early voyage could dispatch alone), and a voyage that will
+        // not sail gives its back. Horizons are numbered by place in `chosen`.
+        let handed: Vec<std::sync::Mutex<Option<Box<dyn Horizon>>>> = if horizons.batched() {
+            ours.iter()
+                .enumerate()
+                .map(|(p, (_, v))| Ok(std::sync::Mutex::new(Some(horizons.voyage(p, v)?))))
+                .collect::<Result<_>>()?
+        } else {
+            Vec::new()
+        };
+        let take = |p: usize| {
+            handed
+                .get(p)
+                .and_then(|m| m.lock().unwrap_or_else(|e| e.into_inner()).take())
+        };
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let slots: Vec<std::sync::Mutex<Option<Result<Option<VoyageOutcome>>>>> =
+            ours.iter().map(|_| std::sync::Mutex::new(None)).collect();
+        std::thread::scope(|scope| {
+            for _ in 0..threads {
+                scope.spawn(|| loop {
+                    let p = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(&(i, voyage)) = ours.get(p) else {
+                        break;
+                    };
+                    let horizon = take(p).map_or_else(|| horizons.voyage(p, voyage), Ok);
+                    let outcome = match horizon {
+                        _ if crate::numerics::cancel::requested() => Ok(None),
+                        Ok(horizon) => {
+                            let given = fixed.get(i).copied().unwrap_or_default();
+                            one_voyage(i, voyage, settings, offline_de, horizon, given)
+                        }
+                        Err(e) => Err(e),
+                    };
+                    if let Ok(Some(o)) = &outcome {
+                        let j: Vec<String> =
+                            o.runs.iter().map(|r| format!("{:.2}", r.cost.j)).collect();
+                        log(&format!("voyage {i}: J {}", j.join(" / ")));
+                    }
+                    let failed = outcome.is_err();
+                    *slots[p].lock().unwrap_or_else(|e| e.into_inner()) = Some(outcome);
+                    if failed {
+                        // No new voyage starts once one has failed, nor holds up the batch.
+                        next.store(ours.len(), std::sync::atomic::Ordering::SeqCst);
+                        (0..ours.len()).for_each(|q| drop(take(q)));
+                    }
+                });
+            }
+        });
+        let outcomes: Vec<Option<VoyageOutcome>> = slots
+            .into_iter()
+            .filter_map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner()))
+            .collect::<Result<_>>()?;
+        Ok(Sailed {
+            interrupted: outcomes.iter().any(Option::is_none),
+            outcomes: outcomes.into_iter().flatten().collect(),
+        })
+    }
+}
+
+/// The report of the voyages `shares` sailed, each controller's statistics and the paired
+/// differences over them, with the voyages in index order whatever share sailed them; `backend`
+/// says where the re-tunes ran. A stop request that left no voyage finished is
+/// [`Error::Cancelled`].
+pub fn summarise(
+    voyages: &VoyagesSpec,
+    departure: &EnsembleSpec,
+    fleet: &Fleet<'_>,
+    backend: String,
+    shares: Vec<Sailed>,
+) -> Result<VoyagesReport> {
+    let interrupted = shares.iter().any(|s| s.interrupted);
+    let mut outcomes: Vec<VoyageOutcome> = shares.into_iter().flat_map(|s| s.outcomes).collect();
+    outcomes.sort_by_key(|o| o.index);
     if outcomes.is_empty() {
         return Err(Error::Cancelled);
     }
@@ -214,9 +310,9 @@ pub fn run_voyages(
     Ok(VoyagesReport {
         voyages: voyages.clone(),
         departure: departure.clone(),
-        settings: settings.clone(),
-        offline_de: offline_de.clone(),
-        backend: horizons.describe(),
+        settings: fleet.settings.clone(),
+        offline_de: fleet.offline_de.clone(),
+        backend,
         paired: vec![pair(3, 1), pair(3, 2), pair(3, 0), pair(1, 2)],
         controllers,
         outcomes,
