@@ -4,8 +4,9 @@ A :class:`Scenario` is a validated scenario (a built-in name or a TOML file, wit
 line's overrides). An :class:`Evaluator` scores an ``(N, 6)`` array of ISMC gains k0..k5 on a
 backend (``auto``, ``cpu``, ``cpu-f32``, ``cpu-scalar``, ``gpu``) and returns one numpy array
 per result key of ``detune simulate --json``. :func:`simulate` records one run's time series;
-:func:`tune` runs detune's own differential evolution. The optimiser adapters are in
-:mod:`detune.adapters`.
+:func:`tune` runs detune's own differential evolution. :func:`adapt` re-tunes a voyage online
+against the baseline, departure-tuned and oracle gains, and :func:`voyages` does so over drawn
+voyages with paired statistics. The optimiser adapters are in :mod:`detune.adapters`.
 
 Bad input raises ``ValueError`` naming the argument or the file field and its allowed range;
 Ctrl-C during a call raises ``KeyboardInterrupt`` within a block of steps.
@@ -24,9 +25,11 @@ from ._detune import (
     Evaluator,
     Scenario,
     __version__,
+    adapt,
     bench_gains,
     random_gains,
     tune_raw,
+    voyages,
 )
 
 __all__ = [
@@ -35,10 +38,12 @@ __all__ = [
     "Evaluator",
     "Scenario",
     "TuneResult",
+    "adapt",
     "bench_gains",
     "random_gains",
     "simulate",
     "tune",
+    "voyages",
     "__version__",
 ]
 

@@ -87,5 +87,40 @@ def tune_raw(
     callback: Optional[Callable[[Dict[str, Any]], Any]] = None,
 ) -> Dict[str, Any]: ...
 
+def adapt(
+    scenario: Scenario,
+    *,
+    retune_every: Optional[float] = None,
+    horizon: Optional[float] = None,
+    pop: Optional[int] = None,
+    generations: Optional[int] = None,
+    seed: Optional[int] = None,
+    model_mismatch: Optional[float] = None,
+    bumpless: bool = True,
+    departure_gains: Optional[npt.ArrayLike] = None,
+    offline_gains: Optional[npt.ArrayLike] = None,
+    offline_generations: Optional[int] = None,
+    backend: str = "cpu",
+    threads: Optional[int] = None,
+) -> Dict[str, Any]: ...
+
+def voyages(
+    scenario: Scenario,
+    count: int,
+    *,
+    voyage_seed: Optional[int] = None,
+    retune_every: Optional[float] = None,
+    horizon: Optional[float] = None,
+    pop: Optional[int] = None,
+    generations: Optional[int] = None,
+    seed: Optional[int] = None,
+    model_mismatch: Optional[float] = None,
+    bumpless: bool = True,
+    offline_generations: Optional[int] = None,
+    fixed_from: Optional[Union[str, PathLike[str]]] = None,
+    backend: str = "cpu",
+    threads: Optional[int] = None,
+) -> Dict[str, Any]: ...
+
 def random_gains(scenario: Scenario, n: int, seed: int = 0) -> npt.NDArray[np.float64]: ...
 def bench_gains(scenario: Scenario, pop: int) -> npt.NDArray[np.float64]: ...

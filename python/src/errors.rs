@@ -32,6 +32,16 @@ const FLAG_ARGUMENTS: &[(&str, &str)] = &[
     ("--ensemble", "ensemble"),
     ("--ensemble-seed", "ensemble_seed"),
     ("--ensemble-statistic", "ensemble_statistic"),
+    ("--retune-every", "retune_every"),
+    ("--horizon", "horizon"),
+    ("--model-mismatch", "model_mismatch"),
+    ("--no-bumpless", "bumpless=False"),
+    ("--departure-gains", "departure_gains"),
+    ("--offline-gains", "offline_gains"),
+    ("--offline-generations", "offline_generations"),
+    ("--voyages", "count"),
+    ("--voyage-seed", "voyage_seed"),
+    ("--fixed-from", "fixed_from"),
 ];
 
 /// `message` with every flag of [`FLAG_ARGUMENTS`] replaced by its argument; other text (a

@@ -2,6 +2,7 @@
 //! detune's scenario, evaluator and experiment layers (the package's `__init__.py` adds the
 //! result type and the optimiser adapters).
 
+mod adapt;
 mod blocking;
 mod errors;
 mod evaluator;
@@ -17,6 +18,8 @@ fn _detune(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<evaluator::PyEvaluator>()?;
     m.add_function(wrap_pyfunction!(tune::tune_raw, m)?)?;
+    m.add_function(wrap_pyfunction!(adapt::adapt, m)?)?;
+    m.add_function(wrap_pyfunction!(adapt::voyages, m)?)?;
     m.add_function(wrap_pyfunction!(sampling::random_gains, m)?)?;
     m.add_function(wrap_pyfunction!(sampling::bench_gains, m)?)?;
     m.add("GENES", detune::eval::GENES)?;

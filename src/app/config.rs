@@ -5,11 +5,13 @@ use std::path::PathBuf;
 
 use crate::app::cli::{DeFlags, EnsembleFlags, ManeuverCommon, ScenarioArgs, TuneArgs};
 use crate::de::{DeSettings, Init, Strategy};
+use crate::experiment::adapt::AdaptSettings;
 use crate::experiment::spec::ExperimentSpec;
 use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::{EnsembleSpec, Statistic};
 use crate::scenario::load_ship;
+use crate::scenario::voyages::VoyagesSpec;
 use crate::scenario::{validate_gains, Scenario};
 
 /// The built-in scenario of every command but `adapt`.
@@ -361,4 +363,81 @@ pub fn rate_source(common: &ManeuverCommon) -> &'static str {
     } else {
         "self-propulsion"
     }
+}
+
+/// The re-tuning choices of `detune adapt` (and of Python's `detune.adapt`), each `None` for
+/// its default.
+#[derive(Debug, Clone, Default)]
+pub struct RetuneChoices {
+    /// Re-tune every this many seconds of simulated time.
+    pub retune_every: Option<f64>,
+    /// Horizon of each candidate's run [s].
+    pub horizon: Option<f64>,
+    /// DE settings of every re-tune.
+    pub de: DeFlags,
+    /// How far the optimiser's model is perturbed (fraction).
+    pub model_mismatch: Option<f64>,
+    /// CPU threads.
+    pub threads: Option<usize>,
+    /// Rescale the integrator at each switch so that σ2 stays continuous.
+    pub bumpless: bool,
+    /// Generations of the departure and oracle tunes.
+    pub offline_generations: Option<usize>,
+}
+
+impl RetuneChoices {
+    /// The re-tuning settings and the fixed tunes' DE budget for `sc`, checked (the fixed
+    /// tunes' generations named `--offline-generations`).
+    pub fn settle(&self, sc: &Scenario) -> Result<(AdaptSettings, DeSettings)> {
+        let mut settings = AdaptSettings::default();
+        if let Some(v) = self.retune_every {
+            settings.retune_every_s = v;
+        }
+        if let Some(v) = self.horizon {
+            settings.horizon_s = v;
+        }
+        settings.de = overlay_de(settings.de, &self.de)?;
+        if let Some(v) = self.model_mismatch {
+            settings.model_mismatch = v;
+        }
+        settings.threads = threads(self.threads)?;
+        settings.bumpless = self.bumpless;
+        settings.validate(sc)?;
+        let mut offline_de = DeSettings {
+            seed: settings.de.seed,
+            ..DeSettings::default()
+        };
+        if let Some(g) = self.offline_generations {
+            offline_de.generations = g;
+        }
+        offline_de.validate().map_err(|e| match e {
+            Error::Field {
+                field,
+                value,
+                allowed,
+            } if field == "--generations" => Error::Field {
+                field: "--offline-generations".into(),
+                value,
+                allowed,
+            },
+            e => e,
+        })?;
+        Ok((settings, offline_de))
+    }
+}
+
+/// The voyages of `adapt --voyages count`: the file's `[voyages]` table (or the defaults) with
+/// its count, and its seed replaced by `seed` when given, checked.
+pub fn voyages_spec(
+    table: Option<VoyagesSpec>,
+    count: usize,
+    seed: Option<u64>,
+) -> Result<VoyagesSpec> {
+    let mut voyages = table.unwrap_or_default();
+    voyages.count = count;
+    if let Some(seed) = seed {
+        voyages.seed = seed;
+    }
+    voyages.validate()?;
+    Ok(voyages)
 }

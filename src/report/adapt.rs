@@ -42,10 +42,9 @@ pub struct AdaptSummary<'a> {
     interrupted_at_s: Option<f64>,
 }
 
-/// Writes the data files of `c` into `dir` (`summary.json`, `gains.csv`, the four
-/// trajectories) and returns the summary's JSON.
-pub fn write_adapt_files(
-    dir: &Path,
+/// The summary of `c` as `summary.json` holds it (what `adapt --json` prints and Python's
+/// `detune.adapt` returns).
+pub fn adapt_summary_json(
     sc: &Scenario,
     settings: &AdaptSettings,
     c: &AdaptComparison,
@@ -68,7 +67,19 @@ pub fn write_adapt_files(
         min_real_time_factor: rtf.iter().copied().fold(f64::INFINITY, f64::min),
         interrupted_at_s: result.interrupted_at_s,
     };
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))?;
+    serde_json::to_string_pretty(&summary).map_err(|e| Error::Runtime(e.to_string()))
+}
+
+/// Writes the data files of `c` into `dir` (`summary.json`, `gains.csv`, the four
+/// trajectories) and returns the summary's JSON.
+pub fn write_adapt_files(
+    dir: &Path,
+    sc: &Scenario,
+    settings: &AdaptSettings,
+    c: &AdaptComparison,
+) -> Result<String> {
+    let result = &c.adaptive;
+    let json = adapt_summary_json(sc, settings, c)?;
     write_atomic(&dir.join("summary.json"), json.as_bytes())?;
     write_table(
         &dir.join("gains.csv"),

@@ -23,10 +23,15 @@ const HEADER: [&str; 10] = [
     "gain_changes",
 ];
 
+/// `report` as `voyages.json` holds it.
+pub fn voyages_json(report: &VoyagesReport) -> Result<String> {
+    serde_json::to_string_pretty(report)
+        .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))
+}
+
 /// Writes `voyages.json` and `voyages.csv` into `dir`; returns the JSON.
 pub fn write_voyages_files(dir: &Path, report: &VoyagesReport) -> Result<String> {
-    let json = serde_json::to_string_pretty(report)
-        .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))?;
+    let json = voyages_json(report)?;
     write_atomic(&dir.join("voyages.json"), json.as_bytes())?;
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
     let rows = report.outcomes.iter().flat_map(|o| {

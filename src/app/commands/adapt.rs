@@ -4,11 +4,10 @@
 use super::print_stdout;
 use super::voyages::SailElsewhere;
 use crate::app::cli::AdaptArgs;
-use crate::app::config::{default_run_dir, experiment_or, overlay_de, parse_gains_flag, threads};
+use crate::app::config::{default_run_dir, experiment_or, parse_gains_flag, RetuneChoices};
 use crate::app::run_folder::RunFolder;
-use crate::de::DeSettings;
 use crate::eval::Backend;
-use crate::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
+use crate::experiment::adapt::{compare_adaptive, FixedGains};
 use crate::numerics::error::Result;
 use crate::report::adapt::{adapt_table, write_adapt_figures, write_adapt_files};
 
@@ -20,20 +19,16 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
 /// Runs `detune adapt`, its voyages (`--voyages`) sailed through `elsewhere` when given.
 pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Result<()> {
     let (sc, tables) = experiment_or(&args.scenario, "paper-circle-changing")?;
-    let mut settings = AdaptSettings::default();
-    if let Some(v) = args.retune_every {
-        settings.retune_every_s = v;
+    let (settings, offline_de) = RetuneChoices {
+        retune_every: args.retune_every,
+        horizon: args.horizon,
+        de: args.de.clone(),
+        model_mismatch: args.model_mismatch,
+        threads: args.threads,
+        bumpless: !args.no_bumpless,
+        offline_generations: args.offline_generations,
     }
-    if let Some(v) = args.horizon {
-        settings.horizon_s = v;
-    }
-    settings.de = overlay_de(settings.de, &args.de)?;
-    if let Some(v) = args.model_mismatch {
-        settings.model_mismatch = v;
-    }
-    settings.threads = threads(args.threads)?;
-    settings.bumpless = !args.no_bumpless;
-    settings.validate(&sc)?;
+    .settle(&sc)?;
     let fixed = FixedGains {
         departure: args
             .departure_gains
@@ -46,25 +41,6 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
             .map(|t| parse_gains_flag("--offline-gains", t))
             .transpose()?,
     };
-    let mut offline_de = DeSettings {
-        seed: settings.de.seed,
-        ..DeSettings::default()
-    };
-    if let Some(g) = args.offline_generations {
-        offline_de.generations = g;
-    }
-    offline_de.validate().map_err(|e| match e {
-        crate::Error::Field {
-            field,
-            value,
-            allowed,
-        } if field == "--generations" => crate::Error::Field {
-            field: "--offline-generations".into(),
-            value,
-            allowed,
-        },
-        e => e,
-    })?;
     if let Some(count) = args.voyages {
         return super::voyages::adapt_voyages(
             args,

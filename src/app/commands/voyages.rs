@@ -5,7 +5,7 @@ use std::path::Path;
 
 use super::print_stdout;
 use crate::app::cli::AdaptArgs;
-use crate::app::config::{default_run_dir, FileTables};
+use crate::app::config::{default_run_dir, voyages_spec, FileTables};
 use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
@@ -37,12 +37,7 @@ pub fn adapt_voyages(
     count: usize,
     elsewhere: Option<SailElsewhere<'_>>,
 ) -> Result<()> {
-    let mut voyages = tables.voyages.unwrap_or_default();
-    voyages.count = count;
-    if let Some(seed) = args.voyage_seed {
-        voyages.seed = seed;
-    }
-    voyages.validate()?;
+    let voyages = voyages_spec(tables.voyages, count, args.voyage_seed)?;
     let departure = tables.ensemble.unwrap_or_default();
     let fixed = match &args.fixed_from {
         Some(from) => {

@@ -1,0 +1,210 @@
+//! `detune.adapt` and `detune.voyages`: online re-tuning along a voyage against the three fixed
+//! controllers, and the same over drawn voyages with paired statistics, with the command
+//! line's options and its results (`adapt --json`, `adapt --voyages N --json`).
+
+use std::path::PathBuf;
+
+use detune::app::cli::DeFlags;
+use detune::app::config::{voyages_spec, RetuneChoices};
+use detune::app::fixed_gains::fixed_from;
+use detune::experiment::adapt::{compare_adaptive, FixedGains};
+use detune::experiment::voyages::run_voyages;
+use detune::model::control::Gains;
+use detune::report::adapt::adapt_summary_json;
+use detune::report::csv::trajectory_columns;
+use detune::report::voyages::voyages_json;
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::blocking::run_released;
+use crate::evaluator::backend_argument;
+use crate::gains::gains_rows;
+use crate::scenario::PyScenario;
+
+/// The re-tuning keywords, each `None` for the command line's default.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the keyword arguments of the CLI's adapt flags"
+)]
+fn choices(
+    retune_every: Option<f64>,
+    horizon: Option<f64>,
+    pop: Option<usize>,
+    generations: Option<usize>,
+    seed: Option<u64>,
+    model_mismatch: Option<f64>,
+    bumpless: bool,
+    offline_generations: Option<usize>,
+    threads: Option<usize>,
+) -> RetuneChoices {
+    RetuneChoices {
+        retune_every,
+        horizon,
+        de: DeFlags {
+            pop,
+            generations,
+            seed,
+            ..DeFlags::default()
+        },
+        model_mismatch,
+        threads,
+        bumpless,
+        offline_generations,
+    }
+}
+
+/// A gain vector given as a keyword, checked, or `None`.
+fn gains_argument(gains: Option<&Bound<'_, PyAny>>, argument: &str) -> PyResult<Option<Gains>> {
+    gains
+        .map(|g| {
+            let (_, genes) = gains_rows(g, argument, true)?;
+            Gains::from_genome(&genes)
+                .ok_or_else(|| crate::errors::value_error(argument, "expected six gains k0..k5"))
+        })
+        .transpose()
+}
+
+/// Re-tunes the scenario's voyage online and compares it with the baseline, departure-tuned
+/// and oracle gains; returns `{"summary": ..., "trajectories": {...}}`.
+#[pyfunction]
+#[pyo3(signature = (scenario, *, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, departure_gains = None, offline_gains = None, offline_generations = None, backend = "cpu", threads = None))]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the keyword arguments of the CLI's adapt flags"
+)]
+pub(crate) fn adapt<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    retune_every: Option<f64>,
+    horizon: Option<f64>,
+    pop: Option<usize>,
+    generations: Option<usize>,
+    seed: Option<u64>,
+    model_mismatch: Option<f64>,
+    bumpless: bool,
+    departure_gains: Option<&Bound<'py, PyAny>>,
+    offline_gains: Option<&Bound<'py, PyAny>>,
+    offline_generations: Option<usize>,
+    backend: &str,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sc = &scenario.scenario;
+    let (settings, offline_de) = choices(
+        retune_every,
+        horizon,
+        pop,
+        generations,
+        seed,
+        model_mismatch,
+        bumpless,
+        offline_generations,
+        threads,
+    )
+    .settle(sc)
+    .map_err(crate::errors::to_py)?;
+    let fixed = FixedGains {
+        departure: gains_argument(departure_gains, "departure_gains")?,
+        oracle: gains_argument(offline_gains, "offline_gains")?,
+    };
+    let backend = backend_argument(backend)?;
+    let settings = &settings;
+    let (summary, comparison) = run_released(py, move || {
+        let mut horizon = backend.horizon(sc, settings.threads)?;
+        let c = compare_adaptive(
+            sc,
+            settings,
+            &mut *horizon,
+            fixed,
+            &offline_de,
+            &|_| {},
+            |_| {},
+        )?;
+        Ok((adapt_summary_json(sc, settings, &c)?, c))
+    })?;
+    let out = PyDict::new(py);
+    let json = py.import("json")?;
+    out.set_item("summary", json.call_method1("loads", (summary,))?)?;
+    let trajectories = PyDict::new(py);
+    for (name, trajectory) in [
+        ("adaptive", &comparison.adaptive.trajectory),
+        ("baseline", &comparison.baseline_trajectory),
+        ("departure", &comparison.departure_trajectory),
+        ("oracle", &comparison.oracle_trajectory),
+    ] {
+        let columns = PyDict::new(py);
+        for (column, values) in trajectory_columns(trajectory) {
+            columns.set_item(column, PyArray1::from_vec(py, values))?;
+        }
+        trajectories.set_item(name, columns)?;
+    }
+    out.set_item("trajectories", trajectories)?;
+    Ok(out)
+}
+
+/// The four controllers over `count` voyages drawn around the scenario (its file's
+/// `[ensemble]` and `[voyages]` tables, or the defaults); returns the report `voyages.json`
+/// holds.
+#[pyfunction]
+#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, offline_generations = None, fixed_from = None, backend = "cpu", threads = None))]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the keyword arguments of the CLI's adapt --voyages flags"
+)]
+pub(crate) fn voyages<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    count: usize,
+    voyage_seed: Option<u64>,
+    retune_every: Option<f64>,
+    horizon: Option<f64>,
+    pop: Option<usize>,
+    generations: Option<usize>,
+    seed: Option<u64>,
+    model_mismatch: Option<f64>,
+    bumpless: bool,
+    offline_generations: Option<usize>,
+    fixed_from: Option<PathBuf>,
+    backend: &str,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let sc = &scenario.scenario;
+    let to_py = crate::errors::to_py;
+    let (settings, offline_de) = choices(
+        retune_every,
+        horizon,
+        pop,
+        generations,
+        seed,
+        model_mismatch,
+        bumpless,
+        offline_generations,
+        threads,
+    )
+    .settle(sc)
+    .map_err(to_py)?;
+    let voyages = voyages_spec(scenario.voyages.clone(), count, voyage_seed).map_err(to_py)?;
+    let departure = scenario.ensemble.clone().unwrap_or_default();
+    let fixed = match &fixed_from {
+        Some(dir) => {
+            self::fixed_from(dir, &voyages, &departure, &settings, &offline_de).map_err(to_py)?
+        }
+        None => Vec::new(),
+    };
+    let backend = backend_argument(backend)?;
+    let report = run_released(py, || {
+        let horizons = backend.voyages(&voyages.draw(sc, &departure)?)?;
+        let report = run_voyages(
+            sc,
+            &voyages,
+            &departure,
+            &settings,
+            &offline_de,
+            &horizons,
+            &fixed,
+            &|_| {},
+        )?;
+        voyages_json(&report)
+    })?;
+    py.import("json")?.call_method1("loads", (report,))
+}

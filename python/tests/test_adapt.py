@@ -1,0 +1,94 @@
+"""`detune.adapt` and `detune.voyages` are `detune adapt` and `detune adapt --voyages`: the
+command line's summary for the same options, the four trajectories, and bad input named by
+the Python argument."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import detune
+
+from conftest import cli_json
+
+# A 200 s voyage re-tuned every 100 s over 60 s (NP 6 x 2 generations), fixed tunes of 2
+# generations, on one thread.
+SHORT = dict(retune_every=100.0, horizon=60.0, pop=6, generations=2, offline_generations=2,
+             threads=1)
+SHORT_FLAGS = ["--scenario", "paper-circle", "--duration", "200", "--retune-every", "100",
+               "--horizon", "60", "--pop", "6", "--generations", "2",
+               "--offline-generations", "2", "--threads", "1", "--no-plots", "--json"]
+RETUNE_TIMES = ("wall_s", "real_time_factor")
+
+
+@pytest.fixture(scope="module")
+def voyage() -> detune.Scenario:
+    return detune.Scenario("paper-circle", duration=200.0)
+
+
+def untimed(summary):
+    """A summary without what depends on the machine's speed."""
+    out = {k: v for k, v in summary.items()
+           if k not in ("mean_real_time_factor", "min_real_time_factor")}
+    out["retunes"] = [{k: v for k, v in r.items() if k not in RETUNE_TIMES}
+                      for r in summary["retunes"]]
+    return out
+
+
+def test_adapt_is_the_command_lines_adapt(tmp_path, voyage):
+    cli = cli_json("adapt", *SHORT_FLAGS, "--seed", "4", "--out", str(tmp_path / "run"))
+    r = detune.adapt(voyage, seed=4, **SHORT)
+    assert untimed(r["summary"]) == untimed(cli)
+    assert [run["label"] for run in r["summary"]["runs"]] == [
+        "fixed baseline", "departure-tuned", "oracle offline-tuned",
+        "adaptive (receding horizon)"]
+    assert sorted(r["trajectories"]) == ["adaptive", "baseline", "departure", "oracle"]
+    steps = voyage.steps + 1
+    for name, columns in r["trajectories"].items():
+        assert columns["t_s"].shape == (steps,), name
+        assert np.all(np.isfinite(columns["y_m"])), name
+
+
+def test_given_fixed_gains_are_used_instead_of_tuning(voyage):
+    gains = voyage.baseline_gains
+    r = detune.adapt(voyage, departure_gains=gains, offline_gains=gains, **SHORT)
+    assert r["summary"]["departure_gains"] == gains.tolist()
+    assert r["summary"]["oracle_gains"] == gains.tolist()
+    runs = r["summary"]["runs"]
+    assert runs[0]["J"] == runs[1]["J"] == runs[2]["J"]
+
+
+def test_voyages_is_the_command_lines_adapt_voyages(tmp_path, voyage):
+    cli = cli_json("adapt", "--voyages", "2", "--voyage-seed", "3", *SHORT_FLAGS,
+                   "--out", str(tmp_path / "run"))
+    r = detune.voyages(voyage, 2, voyage_seed=3, **SHORT)
+    for report in (r, cli):
+        for o in report["outcomes"]:
+            del o["mean_retune_s"], o["max_retune_s"]
+    assert r == cli
+    assert len(r["outcomes"]) == 2 and len(r["paired"]) == 4
+    # An earlier run's fixed gains are taken from its folder, as --fixed-from takes them.
+    again = detune.voyages(voyage, 2, voyage_seed=3, fixed_from=tmp_path / "run",
+                           **{**SHORT, "horizon": 80.0})
+    for a, b in zip(r["outcomes"], again["outcomes"]):
+        assert a["departure_gains"] == b["departure_gains"]
+        assert a["oracle_gains"] == b["oracle_gains"]
+
+
+@pytest.mark.parametrize("call, argument", [
+    (lambda s: detune.adapt(s, horizon=-1.0), "horizon = -1"),
+    (lambda s: detune.adapt(s, retune_every=0.0), "retune_every = 0"),
+    (lambda s: detune.adapt(s, model_mismatch=float("nan")), "model_mismatch = NaN"),
+    (lambda s: detune.adapt(s, offline_generations=0), "offline_generations = 0"),
+    (lambda s: detune.adapt(s, departure_gains=[1.0, 2.0]), "departure_gains"),
+    (lambda s: detune.adapt(s, offline_gains=[np.nan] * 6), "offline_gains"),
+    (lambda s: detune.adapt(s, backend="tpu"), "tpu"),
+    (lambda s: detune.voyages(s, 0), "count = 0"),
+    (lambda s: detune.voyages(s, 2, fixed_from="/nonexistent"), "fixed_from"),
+])
+def test_bad_input_names_the_argument(voyage, call, argument):
+    with pytest.raises(ValueError) as raised:
+        call(voyage)
+    message = str(raised.value)
+    assert argument in message, message
+    assert "--" not in message.split(":")[0], message
