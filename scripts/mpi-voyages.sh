@@ -2,7 +2,8 @@
 # `adapt --voyages N --mpi` against one process on the same cores: K ranks of T threads, and one
 # process of K*T threads, alternating REPS times, on N voyages of DURATION s with the default
 # re-tuning and fixed tunes of OFFLINE_G generations. Prints each wall time, the medians'
-# ratio, and whether the two reports agree (voyages.json less timings and the backend's name).
+# ratio, and whether the two reports agree (voyages.json less timings, the backend's name and
+# the thread count asked for).
 #
 #   scripts/mpi-voyages.sh [K=2] [T=1] [N=8] [DURATION=300] [OFFLINE_G=5] [REPS=3]
 #   (a release build with --features mpi)
@@ -35,6 +36,7 @@ work, reps = sys.argv[1], int(sys.argv[2])
 def report(path):
     v = json.load(open(path))
     v.pop("backend")
+    v["settings"].pop("threads")  # K*T in one process, T on each rank
     for o in v["outcomes"]:
         o.pop("mean_retune_s"); o.pop("max_retune_s")
     return v
