@@ -135,9 +135,9 @@ pub fn lead_voyages(
 }
 
 /// On a worker: sails this rank's share of the job the leader hands out. Returns how many
-/// voyages it finished and in what time, or `None` when the leader had no job (it says why) or another rank could not
-/// start (the leader names it). This rank's own failure has gone to the leader already; it is
-/// returned to be printed under this rank too.
+/// voyages it finished and in what time, or `None` when the leader had no job (it says why)
+/// or another rank could not start (the leader names it). This rank's own failure has gone to
+/// the leader already; it is returned to be printed under this rank too.
 pub fn serve_voyages(mpi: &Mpi, log: &(dyn Fn(&str) + Sync)) -> Result<Option<String>> {
     let Some(text) = receive_shares(mpi)? else {
         return Ok(None);
