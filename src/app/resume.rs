@@ -125,11 +125,25 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
     })
 }
 
+/// What a robust run's checkpoint named as its backend before it recorded its members' kind.
+const LEGACY_ENSEMBLE_KIND: &str = "ensemble";
+
 /// A resumed run must score on the backend kind its checkpoint's results came from (the last
-/// word of its digest): another precision would mix two models in one population.
-pub fn check_backend(state: &TuneState, describe: &str) -> Result<()> {
+/// word of its digest): another precision would mix two models in one population. A robust
+/// run checkpointed before its digest named the members' kind continues on the backend
+/// `describe` names, which its digest records from now on.
+pub fn check_backend(state: &mut TuneState, describe: &str) -> Result<()> {
     let was = tuned_kind(state);
     let now = kind_of(describe);
+    if was == LEGACY_ENSEMBLE_KIND {
+        eprintln!(
+            "note: this robust run's checkpoint does not say which backend scored it (it \
+             predates that record); it continues on {now}, and its checkpoints record that"
+        );
+        let kept = state.digest.len() - was.len();
+        state.digest = format!("{}{now}", &state.digest[..kept]);
+        return Ok(());
+    }
     if was == now {
         return Ok(());
     }

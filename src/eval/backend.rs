@@ -249,10 +249,20 @@ impl FromStr for Backend {
     }
 }
 
-/// The backend kind of an evaluator's description (`cpu-f64`, `cpu-f32`, `gpu`), the first
-/// word of [`Evaluator::describe`]: what checkpoint digests and file names record.
+/// The backend kind of an evaluator's description (`cpu-f64`, `cpu-f32`, `cpu-scalar`,
+/// `gpu`): the first word of [`Evaluator::describe`] that names one, so an ensemble ("ensemble
+/// of 16 on cpu-f32 …") gives its members' kind; what checkpoint digests record. A description
+/// that names none gives its first word.
 pub fn kind_of(describe: &str) -> &str {
-    describe.split_whitespace().next().unwrap_or(describe)
+    let mut words = describe.split_whitespace();
+    let first = describe.split_whitespace().next().unwrap_or(describe);
+    words
+        .find(|w| {
+            Backend::ALL
+                .iter()
+                .any(|b| *b != Backend::Auto && b.name() == *w)
+        })
+        .unwrap_or(first)
 }
 
 /// One validation for every backend: an evaluator described as `describe` that computes in
@@ -365,5 +375,21 @@ mod gpu {
     /// A build without the GPU backend has no adapter to report.
     pub(super) fn real_adapter() -> std::result::Result<(), Option<String>> {
         Err(None)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::kind_of;
+
+    #[test]
+    fn an_ensembles_kind_is_its_members() {
+        assert_eq!(kind_of("cpu-f32 lanes (2 threads)"), "cpu-f32");
+        assert_eq!(kind_of("ensemble of 16 on gpu (llvmpipe, Vulkan)"), "gpu");
+        assert_eq!(
+            kind_of("ensemble of 3 on cpu-f64 (1 threads) on 3 MPI ranks"),
+            "cpu-f64"
+        );
+        assert_eq!(kind_of("something else"), "something");
     }
 }

@@ -379,6 +379,18 @@ fn run_folders_of_the_previous_format_resume() {
             "{case}: {}",
             String::from_utf8_lossy(&resumed.stderr)
         );
+        if case == "ensemble" {
+            // Its digest said "ensemble" for any backend: it continues on the one asked for,
+            // says so, and records it.
+            let e = String::from_utf8_lossy(&resumed.stderr);
+            assert!(e.contains("predates that record"), "{e}");
+            let saved: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(folder.join("checkpoint.json")).unwrap(),
+            )
+            .unwrap();
+            let digest = saved["digest"].as_str().unwrap();
+            assert!(digest.ends_with(" backend cpu-f64"), "{digest}");
+        }
         let straight_dir = dir.join("straight");
         let mut straight = vec![
             "tune",
@@ -496,6 +508,67 @@ fn resume_without_a_backend_keeps_the_runs_backend() {
         serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap())
             .unwrap();
     assert_eq!(saved["generation"].as_u64(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A robust run's checkpoint records the precision its members were scored in, as a plain
+/// run's does: resuming it on another precision is refused naming both, and a resume without
+/// `--backend` keeps the run's (an ensemble's checkpoint named only "ensemble" before, so any
+/// backend continued it).
+#[test]
+fn a_robust_run_resumes_only_on_its_own_precision() {
+    let dir = temp_dir("resume-robust-backend");
+    let run = dir.join("run");
+    let run_arg = run.to_str().unwrap();
+    let out = detune(&[
+        "tune",
+        "--duration",
+        "60",
+        "--pop",
+        "8",
+        "--generations",
+        "1",
+        "--ensemble",
+        "2",
+        "--backend",
+        "cpu",
+        "--no-plots",
+        "--out",
+        run_arg,
+    ]);
+    crate::common::assert_exit(&out, 0);
+    let saved = |key: &str| -> serde_json::Value {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap())
+                .unwrap();
+        v[key].clone()
+    };
+    let digest = saved("digest");
+    assert!(
+        digest.as_str().unwrap().ends_with(" cpu-f64"),
+        "the digest names the members' backend: {digest}"
+    );
+    let resume = |backend: Option<&str>| {
+        let mut args = vec![
+            "tune",
+            "--resume",
+            run_arg,
+            "--generations",
+            "2",
+            "--no-plots",
+        ];
+        if let Some(b) = backend {
+            args.extend(["--backend", b]);
+        }
+        detune(&args)
+    };
+    let refused = resume(Some("cpu-f32"));
+    crate::common::assert_exit(&refused, 2);
+    let e = String::from_utf8_lossy(&refused.stderr);
+    assert!(e.contains("cpu-f64") && e.contains("cpu-f32"), "{e}");
+    assert_eq!(saved("generation").as_u64(), Some(1));
+    crate::common::assert_exit(&resume(None), 0);
+    assert_eq!(saved("generation").as_u64(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -38,7 +38,7 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
             return Err(Error::field("--out-of-sample", n, "1 to 4096 members"));
         }
     }
-    let (sc, settings, ensemble, resume, backend) = match &args.resume {
+    let (sc, settings, ensemble, mut resume, backend) = match &args.resume {
         Some(dir) => {
             let r = resume_from(dir, args)?;
             (r.scenario, r.de, r.ensemble, Some(r.state), r.backend)
@@ -63,7 +63,7 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
         threads: threads(args.threads)?,
     };
     let parts = inputs.parts()?;
-    if let Some(state) = &resume {
+    if let Some(state) = &mut resume {
         check_backend(state, &parts.describe())?;
     }
     let optimizer = start(&inputs, &parts.describe(), resume)?;
