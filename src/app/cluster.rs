@@ -91,7 +91,7 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
 pub fn adapt(args: &AdaptArgs) -> Result<()> {
     use crate::app::commands::adapt::adapt_with;
     use crate::eval::cluster::{Mpi, LEADER};
-    use crate::experiment::voyages::cluster::{lead_voyages, serve_voyages};
+    use crate::experiment::voyages::cluster::{lead_voyages, serve_voyages, too_few_voyages};
 
     let mpi = Mpi::init()?;
     #[cfg(feature = "gpu")]
@@ -111,6 +111,11 @@ pub fn adapt(args: &AdaptArgs) -> Result<()> {
             Ok(None) => Ok(()),
             Err(e) => Err(Error::Runtime(format!("rank {}: {e}", mpi.rank()))),
         };
+    }
+    // Refused before the run folder exists; the workers are released without a job.
+    if let Some(count) = args.voyages.filter(|&n| n >= 1 && n < mpi.size()) {
+        mpi.release_workers();
+        return Err(too_few_voyages(count, mpi.size()));
     }
     let mut ranks = None;
     let mut run_dir = None;

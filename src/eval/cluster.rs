@@ -586,9 +586,11 @@ pub fn receive_shares(mpi: &Mpi) -> Result<Option<String>> {
 
 /// Every rank's word that it is ready (`Ok` with how it describes itself) or why not, on every
 /// rank, so that all ranks go on or none does: the descriptions in rank order, or the first
-/// failure as the error, naming its rank.
+/// failure as the error, naming its rank. A rank ready first waits for the others (one may be
+/// compiling its GPU kernel) in a napping barrier.
 pub fn all_ready(mine: &std::result::Result<String, String>) -> Result<Vec<String>> {
     let world = SimpleCommunicator::world();
+    wait_napping(world.immediate_barrier());
     let size = usize::try_from(world.size()).unwrap_or(1);
     let mut all = vec![0u8; REPORT_BYTES * size];
     world.all_gather_into(&encode_report(mine)[..], &mut all[..]);

@@ -115,6 +115,8 @@ fn fewer_voyages_than_ranks_are_refused_and_leave_no_folder() {
         stderr.contains("--voyages = 2 is out of range") && stderr.contains("3 ranks"),
         "{stderr}"
     );
+    // Refused before any work or banner: nothing was drawn or tuned.
+    assert!(!stderr.contains("adapt: 2 voyages"), "{stderr}");
     assert!(!out.exists(), "the refused run left {}", out.display());
     let _ = std::fs::remove_dir_all(&dir);
 }

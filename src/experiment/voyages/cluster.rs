@@ -58,6 +58,15 @@ struct ShareOut<'a> {
     sail_s: f64,
 }
 
+/// The refusal of a job of `count` voyages over more ranks.
+pub fn too_few_voyages(count: usize, ranks: usize) -> Error {
+    Error::field(
+        "--voyages",
+        count,
+        format!("at least the job's {ranks} ranks (voyage i sails on rank i mod {ranks})"),
+    )
+}
+
 /// The voyages of `count` that `rank` of `ranks` sails.
 pub fn share_of(rank: usize, ranks: usize, count: usize) -> Vec<usize> {
     (rank..count).step_by(ranks.max(1)).collect()
@@ -74,15 +83,7 @@ pub fn lead_voyages(
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<(VoyagesReport, RankVoyages)> {
     let handed = if job.voyages.count < mpi.size() {
-        Err(Error::field(
-            "--voyages",
-            job.voyages.count,
-            format!(
-                "at least the job's {} ranks (voyage i sails on rank i mod {})",
-                mpi.size(),
-                mpi.size()
-            ),
-        ))
+        Err(too_few_voyages(job.voyages.count, mpi.size()))
     } else {
         ScenarioText::of(sc).map(|scenario| Handed {
             scenario,
