@@ -39,3 +39,16 @@ def test_a_gpu_ensemble_gives_member_arrays(short):
     gpu = gpu_evaluator(short, ensemble=2)
     r = gpu.evaluate(random_gains(short, 3, seed=1))
     assert r["member_J"].shape == (2, 3)
+
+
+def test_voyages_batch_their_horizons_on_the_gpu():
+    gpu_evaluator(detune.Scenario("paper-circle", duration=200.0))  # skips without an adapter
+    voyage = detune.Scenario("paper-circle", duration=200.0)
+    short = dict(retune_every=100.0, horizon=60.0, pop=6, generations=2,
+                 offline_generations=2, threads=1)
+    v = detune.voyages(voyage, 2, backend="gpu", **short)
+    assert v["backend"].startswith("gpu horizons of every voyage in one batch"), v["backend"]
+    assert len(v["outcomes"]) == 2
+    a = detune.adapt(voyage, backend="gpu", **short)
+    assert a["summary"]["backend"].startswith("gpu horizon"), a["summary"]["backend"]
+    assert a["trajectories"]["adaptive"]["t_s"].shape == (voyage.steps + 1,)
