@@ -467,15 +467,9 @@ fn de_cpu_evaluator_thread_count_does_not_change_the_run() {
     assert_eq!(one.evaluations, 72);
 }
 
-/// `tune --resume DIR` without `--backend` continues on the backend the run was tuned on, not on
-/// the one `auto` would pick now: an f32 run resumes on cpu-f32 where auto means cpu-f64 (or a
-/// GPU), and its checkpoint then holds the extended run.
-#[test]
-fn resume_without_a_backend_keeps_the_runs_backend() {
-    let dir = temp_dir("resume-backend");
-    let run = dir.join("run");
-    let run_arg = run.to_str().unwrap();
-    let out = detune(&[
+/// One generation of a 60 s tune of NP 8 into `run`, with `extra` flags.
+fn one_generation(run: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
         "tune",
         "--duration",
         "60",
@@ -483,31 +477,54 @@ fn resume_without_a_backend_keeps_the_runs_backend() {
         "8",
         "--generations",
         "1",
-        "--backend",
-        "cpu-f32",
         "--no-plots",
         "--out",
-        run_arg,
-    ]);
-    crate::common::assert_exit(&out, 0);
-    let resumed = detune(&[
+        run.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    detune(&args)
+}
+
+/// `run` resumed to generation 2, on `backend` when given.
+fn resume_to_two(run: &Path, backend: Option<&str>) -> Output {
+    let mut args = vec![
         "tune",
         "--resume",
-        run_arg,
+        run.to_str().unwrap(),
         "--generations",
         "2",
         "--no-plots",
-    ]);
+    ];
+    if let Some(b) = backend {
+        args.extend(["--backend", b]);
+    }
+    detune(&args)
+}
+
+/// The value of `key` in `run`'s checkpoint.
+fn checkpoint_value(run: &Path, key: &str) -> serde_json::Value {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap())
+            .unwrap();
+    v[key].clone()
+}
+
+/// `tune --resume DIR` without `--backend` continues on the backend the run was tuned on, not on
+/// the one `auto` would pick now: an f32 run resumes on cpu-f32 where auto means cpu-f64 (or a
+/// GPU), and its checkpoint then holds the extended run.
+#[test]
+fn resume_without_a_backend_keeps_the_runs_backend() {
+    let dir = temp_dir("resume-backend");
+    let run = dir.join("run");
+    crate::common::assert_exit(&one_generation(&run, &["--backend", "cpu-f32"]), 0);
+    let resumed = resume_to_two(&run, None);
     crate::common::assert_exit(&resumed, 0);
     let e = String::from_utf8_lossy(&resumed.stderr);
     assert!(
         e.contains("cpu-f32"),
         "the resumed run names its backend: {e}"
     );
-    let saved: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap())
-            .unwrap();
-    assert_eq!(saved["generation"].as_u64(), Some(2));
+    assert_eq!(checkpoint_value(&run, "generation").as_u64(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -519,56 +536,20 @@ fn resume_without_a_backend_keeps_the_runs_backend() {
 fn a_robust_run_resumes_only_on_its_own_precision() {
     let dir = temp_dir("resume-robust-backend");
     let run = dir.join("run");
-    let run_arg = run.to_str().unwrap();
-    let out = detune(&[
-        "tune",
-        "--duration",
-        "60",
-        "--pop",
-        "8",
-        "--generations",
-        "1",
-        "--ensemble",
-        "2",
-        "--backend",
-        "cpu",
-        "--no-plots",
-        "--out",
-        run_arg,
-    ]);
-    crate::common::assert_exit(&out, 0);
-    let saved = |key: &str| -> serde_json::Value {
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap())
-                .unwrap();
-        v[key].clone()
-    };
-    let digest = saved("digest");
+    let robust = ["--ensemble", "2", "--backend", "cpu"];
+    crate::common::assert_exit(&one_generation(&run, &robust), 0);
+    let digest = checkpoint_value(&run, "digest");
     assert!(
         digest.as_str().unwrap().ends_with(" cpu-f64"),
         "the digest names the members' backend: {digest}"
     );
-    let resume = |backend: Option<&str>| {
-        let mut args = vec![
-            "tune",
-            "--resume",
-            run_arg,
-            "--generations",
-            "2",
-            "--no-plots",
-        ];
-        if let Some(b) = backend {
-            args.extend(["--backend", b]);
-        }
-        detune(&args)
-    };
-    let refused = resume(Some("cpu-f32"));
+    let refused = resume_to_two(&run, Some("cpu-f32"));
     crate::common::assert_exit(&refused, 2);
     let e = String::from_utf8_lossy(&refused.stderr);
     assert!(e.contains("cpu-f64") && e.contains("cpu-f32"), "{e}");
-    assert_eq!(saved("generation").as_u64(), Some(1));
-    crate::common::assert_exit(&resume(None), 0);
-    assert_eq!(saved("generation").as_u64(), Some(2));
+    assert_eq!(checkpoint_value(&run, "generation").as_u64(), Some(1));
+    crate::common::assert_exit(&resume_to_two(&run, None), 0);
+    assert_eq!(checkpoint_value(&run, "generation").as_u64(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
