@@ -163,6 +163,36 @@ fn rank_evaluations(dir: &Path) -> Vec<u64> {
         .collect()
 }
 
+/// Waits up to two minutes for `done`, failing with `otherwise`.
+fn wait_until(otherwise: &str, done: impl Fn() -> bool) {
+    let started = Instant::now();
+    while !done() {
+        assert!(started.elapsed() < Duration::from_secs(120), "{otherwise}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// Sends SIGTERM to the `ranks` processes whose command line matches `pattern`, other than
+/// `mpirun` itself, as Slurm signals every task (`--signal=TERM@120`, `scancel`); mpirun,
+/// when it is signalled, tears the job down on its own terms.
+fn terminate_ranks(pattern: &str, mpirun: &std::process::Child, ranks: usize) {
+    let found = Command::new("pgrep")
+        .args(["-f", pattern])
+        .output()
+        .expect("pgrep");
+    let pids: Vec<String> = String::from_utf8_lossy(&found.stdout)
+        .split_whitespace()
+        .filter(|pid| *pid != mpirun.id().to_string())
+        .map(str::to_string)
+        .collect();
+    assert_eq!(pids.len(), ranks, "the ranks: {pids:?}");
+    Command::new("kill")
+        .arg("-TERM")
+        .args(&pids)
+        .status()
+        .expect("kill");
+}
+
 #[test]
 fn a_tune_over_one_two_and_three_ranks_equals_one_process() {
     let dir = temp_dir("plain");
@@ -342,31 +372,15 @@ fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
         .stderr(std::process::Stdio::piped());
     let child = cmd.spawn().expect("mpirun");
     // Wait for the first checkpoint, then interrupt the whole job through mpirun.
-    let started = Instant::now();
-    while !out.join("checkpoint.json").exists() {
-        assert!(
-            started.elapsed() < Duration::from_secs(120),
-            "no checkpoint came"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    // Slurm delivers SIGTERM to every task itself (`--signal=TERM@120`, `scancel`); mpirun,
-    // when it is signalled, tears the job down on its own terms. So signal the ranks.
-    let ranks = Command::new("pgrep")
-        .args(["-f", &format!("{DETUNE} tune --mpi .*{}", out.display())])
-        .output()
-        .expect("pgrep");
-    let pids: Vec<String> = String::from_utf8_lossy(&ranks.stdout)
-        .split_whitespace()
-        .filter(|pid| *pid != child.id().to_string())
-        .map(str::to_string)
-        .collect();
-    assert_eq!(pids.len(), 2, "the two ranks: {pids:?}");
-    Command::new("kill")
-        .arg("-TERM")
-        .args(&pids)
-        .status()
-        .expect("kill");
+    wait_until("no checkpoint came", || {
+        out.join("checkpoint.json").exists()
+    });
+    // Signal the ranks, as Slurm does.
+    terminate_ranks(
+        &format!("{DETUNE} tune --mpi .*{}", out.display()),
+        &child,
+        2,
+    );
     let stopped = Instant::now();
     let done = child.wait_with_output().expect("wait for mpirun");
     let stderr = String::from_utf8_lossy(&done.stderr);

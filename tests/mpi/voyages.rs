@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use super::{detune, mpirun, ok, temp_dir, DETUNE};
+use super::{detune, mpirun, ok, temp_dir, terminate_ranks, wait_until, DETUNE};
 
 /// Short voyages (200 s, a re-tune every 100 s of NP 6 x 2 generations, fixed tunes of 2
 /// generations) on one thread each, into `out`.
@@ -159,35 +159,12 @@ fn a_signal_to_the_ranks_writes_the_voyages_finished() {
         .spawn()
         .expect("mpirun");
     // Wait until each rank has finished a voyage, then stop the ranks as Slurm does.
-    let started = Instant::now();
-    let sailed = |text: &str, first: usize| {
-        (first..first + 2).all(|i| text.contains(&format!("  voyage {i}: J")))
-    };
-    while !sailed(&std::fs::read_to_string(&log).unwrap_or_default(), 0) {
-        assert!(
-            started.elapsed() < Duration::from_secs(120),
-            "no voyage ended"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    let ranks = Command::new("pgrep")
-        .args([
-            "-f",
-            &format!("{DETUNE} adapt --voyages 200 .*{}", out.display()),
-        ])
-        .output()
-        .expect("pgrep");
-    let pids: Vec<String> = String::from_utf8_lossy(&ranks.stdout)
-        .split_whitespace()
-        .filter(|pid| *pid != child.id().to_string())
-        .map(str::to_string)
-        .collect();
-    assert_eq!(pids.len(), 2, "the two ranks: {pids:?}");
-    Command::new("kill")
-        .arg("-TERM")
-        .args(&pids)
-        .status()
-        .expect("kill");
+    wait_until("no voyage ended", || {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        (0..2).all(|i| text.contains(&format!("  voyage {i}: J")))
+    });
+    let pattern = format!("{DETUNE} adapt --voyages 200 .*{}", out.display());
+    terminate_ranks(&pattern, &child, 2);
     let done = child.wait_with_output().expect("wait for mpirun");
     let stderr = std::fs::read_to_string(&log).unwrap();
     assert!(!done.status.success(), "{stderr}");
