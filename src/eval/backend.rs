@@ -254,15 +254,17 @@ impl FromStr for Backend {
 /// of 16 on cpu-f32 …") gives its members' kind; what checkpoint digests record. A description
 /// that names none gives its first word.
 pub fn kind_of(describe: &str) -> &str {
+    let names_a_kind = |w: &&str| {
+        Backend::ALL
+            .iter()
+            .any(|b| *b != Backend::Auto && b.name() == *w)
+    };
     let mut words = describe.split_whitespace();
-    let first = describe.split_whitespace().next().unwrap_or(describe);
     words
-        .find(|w| {
-            Backend::ALL
-                .iter()
-                .any(|b| *b != Backend::Auto && b.name() == *w)
-        })
-        .unwrap_or(first)
+        .clone()
+        .find(names_a_kind)
+        .or_else(|| words.next())
+        .unwrap_or(describe)
 }
 
 /// One validation for every backend: an evaluator described as `describe` that computes in

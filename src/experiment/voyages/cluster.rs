@@ -102,8 +102,13 @@ pub fn lead_voyages(
     let texts = gather_texts(&encode(&mine, sail_s))?;
     // The leader's own error first, as it is.
     mine?;
+    let backend = format!(
+        "{}; the voyages over {} MPI ranks",
+        backends[LEADER],
+        mpi.size()
+    );
     let mut ranks = RankVoyages {
-        backends: backends.clone(),
+        backends,
         ..RankVoyages::default()
     };
     let mut shares = Vec::with_capacity(texts.len());
@@ -126,11 +131,6 @@ pub fn lead_voyages(
         offline_de: &job.offline_de,
         fixed: &job.fixed,
     };
-    let backend = format!(
-        "{}; the voyages over {} MPI ranks",
-        backends[LEADER],
-        mpi.size()
-    );
     let report = summarise(&job.voyages, &job.departure, &fleet, backend, shares)?;
     Ok((report, ranks))
 }
