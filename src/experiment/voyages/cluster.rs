@@ -102,8 +102,9 @@ pub fn lead_voyages(
     let texts = gather_texts(&encode(&mine, sail_s))?;
     // The leader's own error first, as it is.
     mine?;
+    let plural = if mpi.size() == 1 { "" } else { "s" };
     let backend = format!(
-        "{}; the voyages over {} MPI ranks",
+        "{}; the voyages over {} MPI rank{plural}",
         backends[LEADER],
         mpi.size()
     );
