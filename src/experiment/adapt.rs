@@ -20,6 +20,7 @@
 //!
 //! [`CostAccumulator::restart_at`]: crate::model::cost::CostAccumulator::restart_at
 
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
@@ -249,11 +250,13 @@ fn warm_start(
 }
 
 /// Runs the voyage of `sc` with gains re-tuned every T_r seconds, the horizons on the CPU in
-/// `f64` with `settings.threads` threads; `progress` hears of every re-tune.
+/// `f64` with `settings.threads` threads; `progress` hears of every re-tune, and its `Break`
+/// ends the voyage at the next re-tune boundary (the re-tune it was shown flies its interval),
+/// as a stop request does.
 pub fn adapt(
     sc: &Scenario,
     settings: &AdaptSettings,
-    progress: impl FnMut(&RetuneRecord),
+    progress: impl FnMut(&RetuneRecord) -> ControlFlow<()>,
 ) -> Result<AdaptResult> {
     settings.validate(sc)?;
     let mut horizon = HorizonEvaluator::<f64>::for_scenario(sc, settings.threads)?;
@@ -266,7 +269,7 @@ pub fn adapt_on(
     sc: &Scenario,
     settings: &AdaptSettings,
     horizon: &mut dyn Horizon,
-    mut progress: impl FnMut(&RetuneRecord),
+    mut progress: impl FnMut(&RetuneRecord) -> ControlFlow<()>,
 ) -> Result<AdaptResult> {
     settings.validate(sc)?;
     let voyage = Voyage::<f64>::new(sc)?;
@@ -287,9 +290,11 @@ pub fn adapt_on(
     let mut warm: Option<Vec<Vec<f64>>> = None;
     let mut interrupted_at_s = None;
     let mut in_force: Option<Gains> = None;
+    let mut stopping = false;
     while run.going(p0) {
-        // A stop request ends the voyage at a re-tune boundary, with what it has so far.
-        if crate::numerics::cancel::requested() {
+        // A stop request, or the caller's, ends the voyage at a re-tune boundary, with what it
+        // has so far.
+        if stopping || crate::numerics::cancel::requested() {
             interrupted_at_s = Some(run.step as f64 * dt);
             break;
         }
@@ -348,7 +353,7 @@ pub fn adapt_on(
             real_time_factor: settings.retune_every_s / wall.max(1e-9),
             evaluations: result.evaluations,
         };
-        progress(&record);
+        stopping = progress(&record).is_break();
         retunes.push(record);
         run.switch_gains(gains.0[2]);
         in_force = Some(gains);
@@ -562,7 +567,9 @@ fn tune_fixed(sc: &Scenario, de: &DeSettings, threads: usize) -> Result<Gains> {
 /// a captain could have had); and gains tuned with the same budget on the optimiser's model of
 /// the whole voyage, its sea changes foreseen (an oracle). Both tunes use the adaptive voyage's
 /// model, mismatch included, so no controller knows the plant better than another. Gains given
-/// in `fixed` are used instead of tuning. `log` hears what is being done.
+/// in `fixed` are used instead of tuning. `log` hears what is being done; `progress` hears of
+/// every re-tune and may end the adaptive voyage early, as in [`adapt`] (the fixed controllers
+/// still sail the whole voyage).
 pub fn compare_adaptive(
     sc: &Scenario,
     settings: &AdaptSettings,
@@ -570,7 +577,7 @@ pub fn compare_adaptive(
     fixed: FixedGains,
     offline_de: &DeSettings,
     log: &dyn Fn(&str),
-    progress: impl FnMut(&RetuneRecord),
+    progress: impl FnMut(&RetuneRecord) -> ControlFlow<()>,
 ) -> Result<AdaptComparison> {
     let budget = format!("(NP {} x G {})", offline_de.pop, offline_de.generations);
     settings.validate(sc)?;

@@ -1,5 +1,7 @@
 //! Online re-tuning: exact snapshots across sea changes, the horizon cost, and reproducibility.
 
+use std::ops::ControlFlow;
+
 use detune::eval::HorizonEvaluator;
 use detune::eval::{Counted, Evaluator};
 use detune::experiment::adapt::{adapt, AdaptSettings};
@@ -88,8 +90,8 @@ fn adapt_is_reproducible_and_applies_its_gains() {
         threads: 2,
         ..Default::default()
     };
-    let a = adapt(&sc, &settings, |_| {}).unwrap();
-    let b = adapt(&sc, &settings, |_| {}).unwrap();
+    let a = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
+    let b = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
     assert_eq!(a.retunes.len(), 3);
     assert_eq!(a.summary, b.summary);
     for (x, y) in a.retunes.iter().zip(&b.retunes) {
@@ -122,6 +124,48 @@ fn adapt_is_reproducible_and_applies_its_gains() {
     }
     .validate(&sc)
     .is_err());
+}
+
+/// A progress hook that asks to stop ends the voyage at the next re-tune boundary: the re-tune
+/// it was shown flies its interval, the voyage so far equals the whole voyage's start, and the
+/// stop is this run's alone (no process-wide request is left behind).
+#[test]
+fn a_progress_hook_stops_the_voyage_at_the_next_retune() {
+    let sc = builtin("paper-circle-changing", Some(900.0));
+    let settings = AdaptSettings {
+        retune_every_s: 300.0,
+        horizon_s: 60.0,
+        de: detune::de::DeSettings {
+            pop: 6,
+            generations: 2,
+            ..Default::default()
+        },
+        threads: 1,
+        ..Default::default()
+    };
+    let whole = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
+    assert_eq!(whole.interrupted_at_s, None);
+    let mut shown = 0;
+    let stopped = adapt(&sc, &settings, |_| {
+        shown += 1;
+        if shown == 2 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    assert!(!detune::numerics::cancel::requested());
+    assert_eq!(shown, 2);
+    assert_eq!(stopped.retunes.len(), 2);
+    assert_eq!(stopped.interrupted_at_s, Some(600.0));
+    for (a, b) in stopped.retunes.iter().zip(&whole.retunes) {
+        assert_eq!(a.gains, b.gains);
+    }
+    let last = stopped.trajectory.rows.last().unwrap();
+    assert!((last.t - 600.0).abs() < 0.1 + 1e-9, "{}", last.t);
+    let sailed = stopped.trajectory.rows.len();
+    assert_eq!(stopped.trajectory.rows[..], whole.trajectory.rows[..sailed]);
 }
 
 /// The optimiser's `f64` model and snapshot reach an `f32` backend rounded exactly as the `f32`

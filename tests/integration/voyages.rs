@@ -1,10 +1,13 @@
 //! `adapt --voyages`: voyages drawn from their seed, run as one parallel loop with the same
 //! results as one by one, and the CLI's refusals.
 
+use std::ops::ControlFlow;
+use std::sync::Mutex;
+
 use detune::de::DeSettings;
 use detune::eval::Backend;
 use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
-use detune::experiment::voyages::{run_voyages, summarise, Fleet, Sailed};
+use detune::experiment::voyages::{run_voyages, summarise, Fleet, Sailed, VoyageOutcome};
 use detune::scenario::ensemble::EnsembleSpec;
 use detune::scenario::voyages::VoyagesSpec;
 
@@ -92,7 +95,7 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
             &offline,
             &horizons,
             &[],
-            &|_| {},
+            &|_| ControlFlow::Continue(()),
         )
         .unwrap()
     };
@@ -114,7 +117,7 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
             FixedGains::default(),
             &de,
             &|_| {},
-            |_| {},
+            |_| ControlFlow::Continue(()),
         )
         .unwrap();
         assert_eq!(outcome.departure_gains, alone.departure_gains, "voyage {i}");
@@ -305,10 +308,60 @@ fn adapt_voyages_stopped_before_any_voyage_leaves_no_folder() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// An outcome hook hears every voyage once, as it finishes, and its `Break` stops this run
+/// alone: one voyage at a time, the first voyage is reported as in the whole run, the rest stay
+/// in port, the report says it was interrupted, and no process-wide stop is left behind.
+#[test]
+fn an_outcome_hook_hears_each_voyage_and_can_stop_the_run() {
+    let base = builtin("paper-circle", Some(200.0));
+    let voyages = spec(3, 9);
+    let departure = EnsembleSpec::default();
+    let (settings, offline) = short_retuning(1);
+    let drawn = voyages.draw(&base, &departure).unwrap();
+    let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
+    let heard = Mutex::new(Vec::new());
+    let run = |stop_after: usize| {
+        heard.lock().unwrap().clear();
+        run_voyages(
+            &base,
+            &voyages,
+            &departure,
+            &settings,
+            &offline,
+            &horizons,
+            &[],
+            &|o: &VoyageOutcome| {
+                let mut heard = heard.lock().unwrap();
+                heard.push(o.index);
+                if heard.len() == stop_after {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            },
+        )
+        .unwrap()
+    };
+    let whole = run(0);
+    assert!(!whole.interrupted);
+    assert_eq!(*heard.lock().unwrap(), [0, 1, 2]);
+    let stopped = run(1);
+    assert!(!detune::numerics::cancel::requested());
+    assert_eq!(*heard.lock().unwrap(), [0]);
+    assert!(stopped.interrupted);
+    assert_eq!(untimed(&stopped.outcomes), untimed(&whole.outcomes[..1]));
+    // Stopping at the last voyage stops nothing.
+    assert!(!run(3).interrupted);
+}
+
 /// A report as JSON without the re-tunes' wall times.
-fn untimed(report: &impl serde::Serialize) -> serde_json::Value {
+fn untimed(report: &(impl serde::Serialize + ?Sized)) -> serde_json::Value {
     let mut v = serde_json::to_value(report).unwrap();
-    for o in v["outcomes"].as_array_mut().unwrap() {
+    let outcomes = match v.get_mut("outcomes") {
+        Some(outcomes) => outcomes,
+        None => &mut v,
+    };
+    for o in outcomes.as_array_mut().unwrap() {
         let o = o.as_object_mut().unwrap();
         o.remove("mean_retune_s");
         o.remove("max_retune_s");
@@ -327,7 +380,7 @@ fn shares_of_the_voyages_sail_and_summarise_as_the_whole_run() {
     let (settings, offline) = short_retuning(2);
     let drawn = voyages.draw(&base, &departure).unwrap();
     let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
-    let quiet = |_: &str| {};
+    let quiet = |_: &VoyageOutcome| ControlFlow::Continue(());
     let whole = run_voyages(
         &base,
         &voyages,

@@ -1,6 +1,8 @@
 //! `detune adapt`: online re-tuning along a voyage, against the fixed baseline, gains tuned on
 //! what was known at departure and an oracle's offline-tuned gains (docs/model.md §8).
 
+use std::ops::ControlFlow;
+
 use super::print_stdout;
 use super::voyages::SailElsewhere;
 use crate::app::cli::AdaptArgs;
@@ -94,6 +96,7 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
                     .collect::<Vec<_>>()
                     .join(" ")
             );
+            ControlFlow::Continue(())
         },
     )?;
     let json = write_adapt_files(dir, &sc, &settings, &comparison)?;

@@ -10,7 +10,7 @@ use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
 use crate::experiment::adapt::AdaptSettings;
-use crate::experiment::voyages::{run_voyages, VoyagesInputs, VoyagesReport};
+use crate::experiment::voyages::{logging, run_voyages, VoyagesInputs, VoyagesReport};
 use crate::numerics::error::{Error, Result};
 use crate::report::voyages::{voyages_table, write_voyages_files};
 use crate::scenario::Scenario;
@@ -92,7 +92,7 @@ pub fn adapt_voyages(
             offline_de,
             &horizons,
             &inputs.fixed,
-            &|line| eprintln!("  {line}"),
+            &logging(&|line| eprintln!("  {line}")),
         ),
     };
     let report = match sailed {

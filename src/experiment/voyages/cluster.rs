@@ -223,7 +223,7 @@ fn take_part(
         fixed: &job.fixed,
     };
     let started = Instant::now();
-    let sailed = fleet.sail(&drawn, &chosen, &horizons, log);
+    let sailed = fleet.sail(&drawn, &chosen, &horizons, &super::logging(log));
     Ok((backends, sailed, started.elapsed().as_secs_f64()))
 }
 

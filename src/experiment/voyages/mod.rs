@@ -10,6 +10,10 @@
 #[cfg(feature = "mpi")]
 pub mod cluster;
 
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -47,6 +51,33 @@ pub struct VoyageOutcome {
     pub mean_retune_s: f64,
     /// Slowest re-tune, on one thread [s].
     pub max_retune_s: f64,
+}
+
+impl VoyageOutcome {
+    /// The voyage's J of each controller, in [`CONTROLLERS`] order, on one line.
+    pub fn line(&self) -> String {
+        let j: Vec<String> = self
+            .runs
+            .iter()
+            .map(|r| format!("{:.2}", r.cost.j))
+            .collect();
+        format!("voyage {}: J {}", self.index, j.join(" / "))
+    }
+}
+
+/// What hears of each voyage as it finishes, on the thread that sailed it. Its `Break` stops
+/// this run alone, as a stop request stops every run: no voyage starts after it, and those in
+/// flight end at their next re-tune boundary and are left out (the report says `interrupted`).
+pub type OutcomeHook<'a> = dyn Fn(&VoyageOutcome) -> ControlFlow<()> + Sync + 'a;
+
+/// A hook that writes each voyage's [`VoyageOutcome::line`] to `log` and never stops the run.
+pub fn logging<'a>(
+    log: &'a (dyn Fn(&str) + Sync),
+) -> impl Fn(&VoyageOutcome) -> ControlFlow<()> + Sync + 'a {
+    move |outcome| {
+        log(&outcome.line());
+        ControlFlow::Continue(())
+    }
 }
 
 /// One controller over every voyage.
@@ -134,7 +165,8 @@ pub struct VoyagesInputs {
 /// once; voyage i uses the DE seed `settings.de.seed + i` for its re-tunes, its fixed tunes
 /// (`offline_de`'s budget) and its model error. `fixed[i]`, where given, holds voyage i's
 /// departure and oracle gains from an earlier run of the same voyages, so a sweep of the
-/// re-tuning settings tunes them once. `log` hears of each voyage as it ends.
+/// re-tuning settings tunes them once. `on_outcome` hears of each voyage as it ends and may
+/// stop the run.
 #[allow(clippy::too_many_arguments, reason = "the voyages' inputs, spelt out")]
 pub fn run_voyages(
     sc: &Scenario,
@@ -144,7 +176,7 @@ pub fn run_voyages(
     offline_de: &DeSettings,
     horizons: &VoyageHorizons,
     fixed: &[FixedGains],
-    log: &(dyn Fn(&str) + Sync),
+    on_outcome: &OutcomeHook<'_>,
 ) -> Result<VoyagesReport> {
     let drawn = voyages.draw(sc, departure)?;
     let all: Vec<usize> = (0..drawn.len()).collect();
@@ -153,7 +185,7 @@ pub fn run_voyages(
         offline_de,
         fixed,
     };
-    let sailed = fleet.sail(&drawn, &all, horizons, log)?;
+    let sailed = fleet.sail(&drawn, &all, horizons, on_outcome)?;
     summarise(
         voyages,
         departure,
@@ -186,13 +218,14 @@ pub struct Sailed {
 
 impl Fleet<'_> {
     /// Sails the voyages `chosen` of `drawn` (indices into it), with the horizons from
-    /// `horizons`, made for those voyages in that order.
+    /// `horizons`, made for those voyages in that order; `on_outcome` hears of each as it
+    /// finishes and may stop the rest.
     pub fn sail(
         &self,
         drawn: &[Scenario],
         chosen: &[usize],
         horizons: &VoyageHorizons,
-        log: &(dyn Fn(&str) + Sync),
+        on_outcome: &OutcomeHook<'_>,
     ) -> Result<Sailed> {
         let Fleet {
             settings,
@@ -224,10 +257,10 @@ impl Fleet<'_> {
         // A batched horizon waits for every voyage holding one, so all are handed out before
         // any voyage sails (else an early voyage could dispatch alone), and a voyage that will
         // not sail gives its back. Horizons are numbered by place in `chosen`.
-        let handed: Vec<std::sync::Mutex<Option<Box<dyn Horizon>>>> = if horizons.batched() {
+        let handed: Vec<Mutex<Option<Box<dyn Horizon>>>> = if horizons.batched() {
             ours.iter()
                 .enumerate()
-                .map(|(p, (_, v))| Ok(std::sync::Mutex::new(Some(horizons.voyage(p, v)?))))
+                .map(|(p, (_, v))| Ok(Mutex::new(Some(horizons.voyage(p, v)?))))
                 .collect::<Result<_>>()?
         } else {
             Vec::new()
@@ -237,35 +270,39 @@ impl Fleet<'_> {
                 .get(p)
                 .and_then(|m| m.lock().unwrap_or_else(|e| e.into_inner()).take())
         };
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let slots: Vec<std::sync::Mutex<Option<Result<Option<VoyageOutcome>>>>> =
-            ours.iter().map(|_| std::sync::Mutex::new(None)).collect();
+        let next = AtomicUsize::new(0);
+        // The hook's stop, for this run only.
+        let stop = AtomicBool::new(false);
+        let stopped = || stop.load(Ordering::SeqCst) || crate::numerics::cancel::requested();
+        let slots: Vec<Mutex<Option<Result<Option<VoyageOutcome>>>>> =
+            ours.iter().map(|_| Mutex::new(None)).collect();
         std::thread::scope(|scope| {
             for _ in 0..threads {
                 scope.spawn(|| loop {
-                    let p = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let p = next.fetch_add(1, Ordering::SeqCst);
                     let Some(&(i, voyage)) = ours.get(p) else {
                         break;
                     };
                     let horizon = take(p).map_or_else(|| horizons.voyage(p, voyage), Ok);
                     let outcome = match horizon {
-                        _ if crate::numerics::cancel::requested() => Ok(None),
+                        _ if stopped() => Ok(None),
                         Ok(horizon) => {
                             let given = fixed.get(i).copied().unwrap_or_default();
-                            one_voyage(i, voyage, settings, offline_de, horizon, given)
+                            let going = || !stop.load(Ordering::SeqCst);
+                            one_voyage(i, voyage, settings, offline_de, horizon, given, &going)
                         }
                         Err(e) => Err(e),
                     };
                     if let Ok(Some(o)) = &outcome {
-                        let j: Vec<String> =
-                            o.runs.iter().map(|r| format!("{:.2}", r.cost.j)).collect();
-                        log(&format!("voyage {i}: J {}", j.join(" / ")));
+                        if on_outcome(o).is_break() {
+                            stop.store(true, Ordering::SeqCst);
+                        }
                     }
                     let failed = outcome.is_err();
                     *slots[p].lock().unwrap_or_else(|e| e.into_inner()) = Some(outcome);
                     if failed {
                         // No new voyage starts once one has failed, nor holds up the batch.
-                        next.store(ours.len(), std::sync::atomic::Ordering::SeqCst);
+                        next.store(ours.len(), Ordering::SeqCst);
                         (0..ours.len()).for_each(|q| drop(take(q)));
                     }
                 });
@@ -320,7 +357,8 @@ pub fn summarise(
     })
 }
 
-/// One voyage on one thread, or `None` when a stop request cut it short.
+/// One voyage on one thread, or `None` when a stop request, or `going` turning false, cut it
+/// short.
 fn one_voyage(
     index: usize,
     voyage: &Scenario,
@@ -328,6 +366,7 @@ fn one_voyage(
     offline_de: &DeSettings,
     mut horizon: Box<dyn Horizon>,
     fixed: FixedGains,
+    going: &dyn Fn() -> bool,
 ) -> Result<Option<VoyageOutcome>> {
     let mut own = settings.clone();
     own.de.seed = settings.de.seed.wrapping_add(index as u64);
@@ -343,7 +382,13 @@ fn one_voyage(
         fixed,
         &fixed_de,
         &|_| {},
-        |_| {},
+        |_| {
+            if going() {
+                ControlFlow::Continue(())
+            } else {
+                ControlFlow::Break(())
+            }
+        },
     ) {
         Ok(c) => c,
         Err(Error::Cancelled) => return Ok(None),

@@ -1,6 +1,7 @@
 //! `adapt --voyages` on the GPU: every voyage's generation in one batch, each voyage's outcome
 //! the one it gets alone.
 
+use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use detune::de::DeSettings;
@@ -49,7 +50,7 @@ fn batched_gpu_voyages_equal_each_voyage_alone() {
         &offline,
         &horizons,
         &[fixed; 3],
-        &|_| {},
+        &|_| ControlFlow::Continue(()),
     )
     .unwrap();
     assert_eq!(report.outcomes.len(), 3);
@@ -59,8 +60,10 @@ fn batched_gpu_voyages_equal_each_voyage_alone() {
         own.de.seed += i as u64;
         own.threads = 1;
         let mut alone = GpuHorizonEvaluator::with_device(device.clone(), voyage).unwrap();
-        let c =
-            compare_adaptive(voyage, &own, &mut alone, fixed, &offline, &|_| {}, |_| {}).unwrap();
+        let c = compare_adaptive(voyage, &own, &mut alone, fixed, &offline, &|_| {}, |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
         for (a, b) in outcome.runs.iter().zip(&c.runs) {
             assert_eq!(a.cost, b.cost, "voyage {i}: {}", a.label);
         }
@@ -88,7 +91,9 @@ fn batched_gpu_voyages_equal_each_voyage_alone() {
         fixed: &[fixed; 3],
     };
     let share = fleet
-        .sail(&drawn, &chosen, &share_horizons, &|_| {})
+        .sail(&drawn, &chosen, &share_horizons, &|_| {
+            ControlFlow::Continue(())
+        })
         .unwrap();
     assert_eq!(share.outcomes.len(), 2);
     for o in &share.outcomes {
@@ -180,7 +185,7 @@ fn voyages_batched_against_one_by_one() {
             &offline,
             horizons,
             &fixed,
-            &|_| {},
+            &|_| ControlFlow::Continue(()),
         )
         .unwrap();
         (started.elapsed().as_secs_f64(), report)
