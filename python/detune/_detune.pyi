@@ -102,6 +102,7 @@ def adapt(
     offline_generations: Optional[int] = None,
     backend: str = "cpu",
     threads: Optional[int] = None,
+    callback: Optional[Callable[[Dict[str, Any]], Any]] = None,
 ) -> Dict[str, Any]: ...
 
 def voyages(
@@ -120,6 +121,7 @@ def voyages(
     fixed_from: Optional[Union[str, PathLike[str]]] = None,
     backend: str = "cpu",
     threads: Optional[int] = None,
+    callback: Optional[Callable[[Dict[str, Any]], Any]] = None,
 ) -> Dict[str, Any]: ...
 
 def random_gains(scenario: Scenario, n: int, seed: int = 0) -> npt.NDArray[np.float64]: ...

@@ -2,13 +2,15 @@
 //! controllers, and the same over drawn voyages with paired statistics, with the command
 //! line's options and its results (`adapt --json`, `adapt --voyages N --json`).
 
+use std::ops::ControlFlow;
 use std::path::PathBuf;
+use std::sync::Mutex;
 
 use detune::app::cli::DeFlags;
 use detune::app::config::{voyages_spec, RetuneChoices};
 use detune::app::fixed_gains::fixed_from;
-use detune::experiment::adapt::{compare_adaptive, FixedGains};
-use detune::experiment::voyages::run_voyages;
+use detune::experiment::adapt::{compare_adaptive, FixedGains, RetuneRecord};
+use detune::experiment::voyages::{run_voyages, VoyageOutcome};
 use detune::model::control::Gains;
 use detune::report::adapt::adapt_summary_json;
 use detune::report::csv::trajectory_columns;
@@ -17,7 +19,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::blocking::run_released;
+use crate::blocking::{callback_argument, run_with_progress, tell, Reporter};
 use crate::evaluator::backend_argument;
 use crate::gains::gains_rows;
 use crate::scenario::PyScenario;
@@ -54,6 +56,15 @@ fn choices(
     }
 }
 
+/// The work's side of a callback: `Break` when the caller asked to stop.
+fn heard<M>(reporter: &Reporter<M>, news: M) -> ControlFlow<()> {
+    if reporter.report(news) {
+        ControlFlow::Break(())
+    } else {
+        ControlFlow::Continue(())
+    }
+}
+
 /// A gain vector given as a keyword, checked, or `None`.
 fn gains_argument(gains: Option<&Bound<'_, PyAny>>, argument: &str) -> PyResult<Option<Gains>> {
     gains
@@ -66,9 +77,11 @@ fn gains_argument(gains: Option<&Bound<'_, PyAny>>, argument: &str) -> PyResult<
 }
 
 /// Re-tunes the scenario's voyage online and compares it with the baseline, departure-tuned
-/// and oracle gains; returns `{"summary": ..., "trajectories": {...}}`.
+/// and oracle gains; returns `{"summary": ..., "trajectories": {...}}`. `callback` hears of
+/// every re-tune (as `summary["retunes"]` lists them); a truthy answer ends the voyage at the
+/// next re-tune.
 #[pyfunction]
-#[pyo3(signature = (scenario, *, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, departure_gains = None, offline_gains = None, offline_generations = None, backend = "cpu", threads = None))]
+#[pyo3(signature = (scenario, *, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, departure_gains = None, offline_gains = None, offline_generations = None, backend = "cpu", threads = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's adapt flags"
@@ -88,6 +101,7 @@ pub(crate) fn adapt<'py>(
     offline_generations: Option<usize>,
     backend: &str,
     threads: Option<usize>,
+    callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = &scenario.scenario;
     let (settings, offline_de) = choices(
@@ -108,20 +122,25 @@ pub(crate) fn adapt<'py>(
         oracle: gains_argument(offline_gains, "offline_gains")?,
     };
     let backend = backend_argument(backend)?;
+    let callback = callback_argument(callback)?;
     let settings = &settings;
-    let (summary, comparison) = run_released(py, move || {
-        let mut horizon = backend.horizon(sc, settings.threads)?;
-        let c = compare_adaptive(
-            sc,
-            settings,
-            &mut *horizon,
-            fixed,
-            &offline_de,
-            &|_| {},
-            |_| {},
-        )?;
-        Ok((adapt_summary_json(sc, settings, &c)?, c))
-    })?;
+    let (summary, comparison) = run_with_progress(
+        py,
+        move |reporter: Reporter<RetuneRecord>| {
+            let mut horizon = backend.horizon(sc, settings.threads)?;
+            let c = compare_adaptive(
+                sc,
+                settings,
+                &mut *horizon,
+                fixed,
+                &offline_de,
+                &|_| {},
+                |r| heard(&reporter, r.clone()),
+            )?;
+            Ok((adapt_summary_json(sc, settings, &c)?, c))
+        },
+        |py, record| tell(py, callback.as_ref(), record),
+    )?;
     let out = PyDict::new(py);
     let json = py.import("json")?;
     out.set_item("summary", json.call_method1("loads", (summary,))?)?;
@@ -144,9 +163,11 @@ pub(crate) fn adapt<'py>(
 
 /// The four controllers over `count` voyages drawn around the scenario (its file's
 /// `[ensemble]` and `[voyages]` tables, or the defaults); returns the report `voyages.json`
-/// holds.
+/// holds. `callback` hears of every voyage as it finishes (as the report's `outcomes` list
+/// them); a truthy answer keeps the voyages not started in port and ends those sailing at
+/// their next re-tune, and the report holds those finished (`interrupted`).
 #[pyfunction]
-#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, offline_generations = None, fixed_from = None, backend = "cpu", threads = None))]
+#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, offline_generations = None, fixed_from = None, backend = "cpu", threads = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's adapt --voyages flags"
@@ -167,6 +188,7 @@ pub(crate) fn voyages<'py>(
     fixed_from: Option<PathBuf>,
     backend: &str,
     threads: Option<usize>,
+    callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let sc = &scenario.scenario;
     let to_py = crate::errors::to_py;
@@ -192,19 +214,31 @@ pub(crate) fn voyages<'py>(
         None => Vec::new(),
     };
     let backend = backend_argument(backend)?;
-    let report = run_released(py, || {
-        let horizons = backend.voyages(&voyages.draw(sc, &departure)?)?;
-        let report = run_voyages(
-            sc,
-            &voyages,
-            &departure,
-            &settings,
-            &offline_de,
-            &horizons,
-            &fixed,
-            &|_| {},
-        )?;
-        voyages_json(&report)
-    })?;
+    let callback = callback_argument(callback)?;
+    let report = run_with_progress(
+        py,
+        |reporter: Reporter<VoyageOutcome>| {
+            let horizons = backend.voyages(&voyages.draw(sc, &departure)?)?;
+            // The voyages finish on threads of their own; each waits for its own answer.
+            let reporter = Mutex::new(reporter);
+            let report = run_voyages(
+                sc,
+                &voyages,
+                &departure,
+                &settings,
+                &offline_de,
+                &horizons,
+                &fixed,
+                &|o| {
+                    heard(
+                        &reporter.lock().unwrap_or_else(|e| e.into_inner()),
+                        o.clone(),
+                    )
+                },
+            )?;
+            voyages_json(&report)
+        },
+        |py, outcome| tell(py, callback.as_ref(), outcome),
+    )?;
     py.import("json")?.call_method1("loads", (report,))
 }

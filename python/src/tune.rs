@@ -12,20 +12,20 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::blocking::{run_with_progress, Reporter};
+use crate::blocking::{callback_argument, run_with_progress, Reporter};
 use crate::errors::to_py;
 use crate::evaluator::{backend_argument, ensemble_argument, result_arrays};
 use crate::scenario::PyScenario;
 
 /// Hands every generation to the caller and stops when it asks (or on an interrupt).
 struct Forward {
-    reporter: Reporter,
+    reporter: Reporter<GenerationStats>,
     stop: bool,
 }
 
 impl Observer for Forward {
     fn generation(&mut self, stats: &GenerationStats) {
-        self.stop |= self.reporter.generation(stats);
+        self.stop |= self.reporter.report(stats.clone());
     }
 
     fn stop_requested(&mut self) -> bool {
@@ -148,11 +148,7 @@ pub(crate) fn tune_raw<'py>(
         out_of_sample: None,
     };
     let ensemble = ensemble_argument(scenario, ensemble, sea)?;
-    if let Some(cb) = &callback {
-        if !cb.is_callable() {
-            return Err(crate::errors::value_error("callback", "is not callable"));
-        }
-    }
+    let callback = callback_argument(callback)?;
     let sc = &scenario.scenario;
     detune::experiment::ismc_bounds(&sc.spec.controller).map_err(to_py)?;
     let inputs = TuneInputs {

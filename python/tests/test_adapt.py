@@ -85,6 +85,8 @@ def test_voyages_is_the_command_lines_adapt_voyages(tmp_path, voyage):
     (lambda s: detune.adapt(s, backend="tpu"), "tpu"),
     (lambda s: detune.voyages(s, 0), "count = 0"),
     (lambda s: detune.voyages(s, 2, fixed_from="/nonexistent"), "fixed_from"),
+    (lambda s: detune.adapt(s, callback=3), "callback"),
+    (lambda s: detune.voyages(s, 2, callback="stop"), "callback"),
 ])
 def test_bad_input_names_the_argument(voyage, call, argument):
     with pytest.raises(ValueError) as raised:
@@ -92,3 +94,61 @@ def test_bad_input_names_the_argument(voyage, call, argument):
     message = str(raised.value)
     assert argument in message, message
     assert "--" not in message.split(":")[0], message
+
+
+def test_adapts_callback_hears_every_retune_and_can_end_the_voyage(voyage):
+    heard = []
+    whole = detune.adapt(voyage, seed=4, callback=heard.append, **SHORT)
+    assert heard == whole["summary"]["retunes"]
+    assert "interrupted_at_s" not in whole["summary"]
+
+    shown = []
+
+    def stop_at_once(record):
+        shown.append(record)
+        return True
+
+    stopped = detune.adapt(voyage, seed=4, callback=stop_at_once, **SHORT)
+    summary = stopped["summary"]
+    # The re-tune shown flies its 100 s; the voyage ends at the next re-tune's time.
+    assert len(shown) == 1 and summary["retunes"] == shown
+    assert summary["interrupted_at_s"] == 100.0
+    assert untimed(summary)["retunes"] == untimed(whole["summary"])["retunes"][:1]
+    assert stopped["trajectories"]["adaptive"]["t_s"][-1] == pytest.approx(100.0)
+    # The fixed controllers still sail the whole voyage.
+    assert stopped["trajectories"]["baseline"]["t_s"].shape == (voyage.steps + 1,)
+    # The stop was that run's alone: the next run sails to the end.
+    assert "interrupted_at_s" not in detune.adapt(voyage, seed=4, **SHORT)["summary"]
+
+
+def test_voyages_callback_hears_each_voyage_and_can_stop_the_rest(voyage):
+    heard = []
+    whole = detune.voyages(voyage, 3, voyage_seed=3, callback=heard.append, **SHORT)
+    assert not whole["interrupted"]
+    assert heard == whole["outcomes"]
+
+    def first_only(outcome):
+        return True
+
+    stopped = detune.voyages(voyage, 3, voyage_seed=3, callback=first_only, **SHORT)
+    assert stopped["interrupted"]
+    assert [o["index"] for o in stopped["outcomes"]] == [0]
+    assert stopped["outcomes"][0]["runs"] == whole["outcomes"][0]["runs"]
+
+
+def test_a_callbacks_exception_stops_the_run_and_is_raised(voyage):
+    heard = []
+
+    def failing(outcome):
+        heard.append(outcome["index"])
+        raise RuntimeError("enough")
+
+    with pytest.raises(RuntimeError, match="enough"):
+        detune.voyages(voyage, 3, voyage_seed=3, callback=failing, **SHORT)
+    assert heard == [0]
+    with pytest.raises(RuntimeError, match="enough"):
+        detune.adapt(voyage, callback=failing_retune, **SHORT)
+
+
+def failing_retune(record):
+    raise RuntimeError("enough")
