@@ -5,9 +5,10 @@
 # 64 lanes until it saturates, plain and robust-tuning batches, with the CPU backends of the same
 # machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
 # into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
-# workgroups.txt, statistics.txt, bench-cpu.txt, voyages.txt, summary.txt. DETUNE_CHECK_POPS,
-# DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and
-# DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
+# workgroups.txt (with rows-stderr.txt), statistics.txt, bench-cpu.txt, voyages.txt and
+# summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP,
+# DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and DETUNE_CHECK_DURATION shrink it for a dry run
+# on lavapipe.
 #
 # Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 160 +
 # 11 × 15 + 25 + 65 + 45 s = 590 s) keep the worst case under 10 minutes, and one slow stage
@@ -53,11 +54,23 @@ log "gpu sweep rc=$?"
 
 # One GPU row at the sweep size under a kernel setting (VAR=VALUE; only the running window sum
 # changes results, at rounding level), labelled and appended to workgroups.txt; 15 s at most
-# (a 65 536-lane, 3000-step generation takes well under a second on an H100).
+# (a 65 536-lane, 3000-step generation takes well under a second on an H100; a kernel setting
+# the driver has not compiled before adds its compile time). A setting that gives no row says
+# why in summary.txt, and its stderr is kept in rows-stderr.txt.
 gpu_row() {
   env "$2" timeout 15 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
-    --ensemble none 2>/dev/null | grep -E "^gpu " | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
+    --ensemble none > "$out/row.txt" 2> "$out/row-stderr.txt"
+  local rc=$?
+  { echo "== $1 ($2): rc $rc"; cat "$out/row-stderr.txt"; } >> "$out/rows-stderr.txt"
+  if grep -qE "^gpu " "$out/row.txt"; then
+    grep -E "^gpu " "$out/row.txt" | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
+  else
+    local why="rc $rc"
+    [ "$rc" = 124 ] && why="past 15 s"
+    log "$1: no row ($why): $(grep -v '^\s*$' "$out/row-stderr.txt" | tail -1)"
+  fi
+  rm -f "$out/row.txt" "$out/row-stderr.txt"
 }
 
 # 3. Workgroup size by measurement: the same 65 536 lanes at 32 to 512 invocations per group.
