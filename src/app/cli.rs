@@ -286,9 +286,10 @@ pub struct ManeuverCommon {
 /// `detune maneuver turning`.
 #[derive(Debug, Args)]
 pub struct TurningArgs {
-    /// Rudder angle [deg]; positive turns to starboard.
+    /// Rudder angle [deg]; positive turns to starboard. Default 35, the IMO turning test's
+    /// (MSC.137(76)), to starboard.
     #[arg(long, allow_negative_numbers = true)]
-    pub rudder: f64,
+    pub rudder: Option<f64>,
     /// Common options.
     #[command(flatten)]
     pub common: ManeuverCommon,
@@ -297,8 +298,9 @@ pub struct TurningArgs {
 /// `detune maneuver zigzag`.
 #[derive(Debug, Args)]
 pub struct ZigzagArgs {
-    /// Rudder angle and heading threshold A [deg]; A > 0 starts to starboard.
-    #[arg(long, allow_negative_numbers = true)]
+    /// Rudder angle and heading threshold A [deg]; A > 0 starts to starboard. Default 10, the
+    /// IMO 10/10 test (20 gives the 20/20 test).
+    #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
     pub angle: f64,
     /// Common options.
     #[command(flatten)]

@@ -546,6 +546,22 @@ fn compare_and_maneuvers_run_from_the_command_line() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The manoeuvres run with nothing but their name: the IMO turning test (35 deg to starboard)
+/// and the 10/10 zig-zag, the same runs as with those values given.
+#[test]
+fn the_manoeuvres_default_to_the_imo_tests() {
+    for (bare, given) in [
+        (["maneuver", "turning"], ["--rudder", "35"]),
+        (["maneuver", "zigzag"], ["--angle", "10"]),
+    ] {
+        let defaulted = crate::common::json_stdout(&detune(&[bare[0], bare[1], "--json"]));
+        let explicit =
+            crate::common::json_stdout(&detune(&[bare[0], bare[1], given[0], given[1], "--json"]));
+        assert_eq!(defaulted, explicit, "{}", bare[1]);
+        assert_eq!(defaulted["rudder_deg"].as_f64(), given[1].parse().ok());
+    }
+}
+
 /// The default build has no MPI: `--mpi` is refused before any work and says how to get it.
 #[test]
 #[cfg(not(feature = "mpi"))]

@@ -18,7 +18,10 @@ pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
     let (common, json, series, table) = match cmd {
         ManeuverCommand::Turning(a) => {
             let ship = crate::scenario::load_ship(&a.common.ship, None)?;
-            let mut opts = TurningOptions::for_ship(&ship).with_rudder(a.rudder);
+            let mut opts = TurningOptions::for_ship(&ship);
+            if let Some(rudder) = a.rudder {
+                opts = opts.with_rudder(rudder);
+            }
             apply_common(
                 &a.common,
                 CommonSettings {
