@@ -125,10 +125,10 @@ pub enum BackendChoice {
 #[derive(Debug, Clone, Default, Args)]
 pub struct DeFlags {
     /// Population size NP (tune: default 60; adapt: per re-tune, default 60).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub pop: Option<usize>,
     /// Generations G (tune: default 50, the paper's; adapt: per re-tune, default 10).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub generations: Option<usize>,
     /// Differential weight F (default 0.35, the paper's).
     #[arg(long, allow_negative_numbers = true)]
@@ -140,7 +140,7 @@ pub struct DeFlags {
     #[arg(long)]
     pub strategy: Option<String>,
     /// Seed of the optimiser's random generator (default 0).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<u64>, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Initial population: random (paper), lhs, sobol.
     #[arg(long)]
@@ -151,7 +151,7 @@ pub struct DeFlags {
     pub no_baseline: bool,
     /// Stop when the best J has not improved (relatively, by --stagnation-tol) for this many
     /// generations.
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub stagnation: Option<usize>,
     /// Relative improvement that counts for --stagnation (default 1e-6).
     #[arg(long, allow_negative_numbers = true)]
@@ -186,7 +186,7 @@ pub struct TuneArgs {
     #[arg(long, value_enum, default_value = "auto")]
     pub backend: BackendChoice,
     /// CPU threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// Run folder (default: a new folder under runs/): new or empty, or a detune run folder
     /// with --force.
@@ -226,16 +226,16 @@ pub struct TuneArgs {
 pub struct EnsembleFlags {
     /// Robust tuning: score every candidate over N seas drawn from the scenario's `[ensemble]`
     /// distributions (defaults around the paper's sea); reports out-of-sample results.
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub ensemble: Option<usize>,
     /// Seed of the ensemble draws (default 0).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<u64>, allow_negative_numbers = true)]
     pub ensemble_seed: Option<u64>,
     /// Aggregate of J over the ensemble: mean, worst, worst-decile (default mean).
     #[arg(long)]
     pub ensemble_statistic: Option<String>,
     /// Members of the fresh out-of-sample ensemble (default max(4 N, 32)).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub out_of_sample: Option<usize>,
 }
 
@@ -341,17 +341,17 @@ pub struct AdaptArgs {
     #[arg(long, value_name = "K0,K1,K2,K3,K4,K5")]
     pub offline_gains: Option<String>,
     /// Generations of the departure and oracle tunes (default 50, NP 60).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub offline_generations: Option<usize>,
     /// Run N voyages instead of the scenario's own: departure seas drawn from the file's
     /// `[ensemble]` table, sea changes from its `[voyages]` table (defaults in docs/model.md
     /// §8.8), each with the four controllers, its own DE seeds and model error; reports the
     /// statistics and the paired differences (`voyages.json`, `voyages.csv`).
-    #[arg(long, conflicts_with_all = ["departure_gains", "offline_gains"])]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true, conflicts_with_all = ["departure_gains", "offline_gains"])]
     pub voyages: Option<usize>,
     /// Seed of the voyages' draws: the departure seas and the changes (default: the file's, or
     /// 0).
-    #[arg(long, requires = "voyages")]
+    #[arg(long, value_parser = whole::<u64>, allow_negative_numbers = true, requires = "voyages")]
     pub voyage_seed: Option<u64>,
     /// With --voyages: take each voyage's departure and oracle gains from the `voyages.json`
     /// of an earlier run of the same voyages (same draws, model mismatch, DE seed and fixed
@@ -372,7 +372,7 @@ pub struct AdaptArgs {
     #[arg(long, value_enum, default_value = "cpu")]
     pub backend: BackendChoice,
     /// CPU threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// Run folder (default: a new folder under runs/): new or empty, or a detune run folder
     /// with --force.
@@ -404,17 +404,17 @@ pub struct BenchArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// CPU threads (default: all cores); a one-thread row is measured too, for the scaling.
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// Timed generations per row after one warm-up (default 5, or 3 when a generation takes
     /// longer than 2 s).
-    #[arg(long)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub reps: Option<usize>,
     /// Robust-tuning rows: ensemble sizes (seas per candidate), comma-separated, or `none`.
     #[arg(long, default_value = "64")]
     pub ensemble: String,
     /// Population of the robust-tuning rows.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true, default_value_t = 64)]
     pub ensemble_pop: usize,
     /// Print the report as JSON on stdout (progress still goes to stderr).
     #[arg(long)]
@@ -427,4 +427,21 @@ pub struct BenchArgs {
     /// How --mpi sizes each rank's block: `equal` or `measured` (as `tune --mpi-weights`).
     #[arg(long, default_value = "equal", requires = "mpi")]
     pub mpi_weights: String,
+}
+
+/// A whole-number flag's value. clap's own parser reads `--pop -3` as an unknown flag `-3` and
+/// answers `1.5` with "invalid digit found in string"; this one says what the flag takes, and
+/// the flag's own range is checked where its value is used. For the unsigned types of the
+/// flags (`u64`, `usize`).
+fn whole<T: TryFrom<u128>>(text: &str) -> Result<T, String> {
+    let text = text.trim();
+    let text = text.strip_prefix('+').unwrap_or(text);
+    let bits = 8 * std::mem::size_of::<T>().min(8);
+    let too_large = || format!("at most {}", u128::from(u64::MAX) >> (64 - bits));
+    if !text.is_empty() && text.bytes().all(|b| b.is_ascii_digit()) {
+        let n: u128 = text.parse().map_err(|_| too_large())?;
+        T::try_from(n).map_err(|_| too_large())
+    } else {
+        Err("expected a whole number ≥ 0".into())
+    }
 }

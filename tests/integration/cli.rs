@@ -546,6 +546,24 @@ fn compare_and_maneuvers_run_from_the_command_line() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A whole-number flag given a negative, fractional or too large value is refused naming the
+/// flag and what it takes (clap alone took `-3` for an unknown flag).
+#[test]
+fn whole_number_flags_say_what_they_take() {
+    for (args, what) in [
+        (&["tune", "--pop", "-3"][..], "--pop"),
+        (&["tune", "--generations", "1.5"][..], "--generations"),
+        (&["adapt", "--voyages", "-1"][..], "--voyages"),
+        (&["tune", "--threads", "two"][..], "--threads"),
+    ] {
+        assert_usage_error(args, &[what, "expected a whole number ≥ 0"]);
+    }
+    assert_usage_error(
+        &["tune", "--seed", "18446744073709551616"],
+        &["--seed", "at most 18446744073709551615"],
+    );
+}
+
 /// The manoeuvres run with nothing but their name: the IMO turning test (35 deg to starboard)
 /// and the 10/10 zig-zag, the same runs as with those values given.
 #[test]
