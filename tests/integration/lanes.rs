@@ -392,10 +392,18 @@ const DOC_FMA: f64 = 383.0;
 
 /// `detune bench --json` reports the machine, the build and one row per backend × population
 /// with the fields of the issue; bad flags and the GPU backend of a build without one are
-/// usage errors that name the flag.
+/// usage errors that name the flag. The commit is the binary's, named from outside any
+/// checkout too (the run here starts in the temporary folder).
 #[test]
 fn bench_reports_rows_and_rejects_bad_flags() {
-    let out = detune(&[
+    let bench = |args: &[&str]| {
+        std::process::Command::new(crate::common::detune_bin())
+            .args(args)
+            .current_dir(std::env::temp_dir())
+            .output()
+            .expect("run detune")
+    };
+    let out = bench(&[
         "bench",
         "--backend",
         "cpu",
@@ -426,6 +434,16 @@ fn bench_reports_rows_and_rejects_bad_flags() {
         assert!(!v[key].is_null(), "missing {key}");
     }
     assert!(v["device"]["cores"].as_u64().unwrap() >= 1);
+    let commit = v["commit"].as_str().unwrap();
+    if std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(".git")
+        .is_dir()
+    {
+        assert!(
+            commit.len() == 40 && commit.bytes().all(|b| b.is_ascii_hexdigit()),
+            "{commit}"
+        );
+    }
     let rows = v["rows"].as_array().unwrap();
     // 2 backends × 2 populations, a one-thread row per backend at NP 16, and one robust-tuning
     // row (NP 8 × 3 seas) per backend.

@@ -18,8 +18,13 @@ pub fn device() -> Device {
     Device { cpu, cores }
 }
 
-/// `git rev-parse HEAD` in the working directory, or "unknown".
+/// The commit the binary was built from (build.rs), else `git rev-parse HEAD` in the working
+/// directory, else "unknown".
 pub fn commit() -> String {
+    let built = env!("DETUNE_BUILD_COMMIT");
+    if !built.is_empty() {
+        return built.to_string();
+    }
     std::process::Command::new("git")
         .args(["rev-parse", "HEAD"])
         .output()
