@@ -32,6 +32,8 @@ done
 export WGPU_BACKEND=vulkan
 # The test binary was built elsewhere: point it at this checkout and the carried binary.
 export DETUNE_REPO=$PWD DETUNE_BIN=$PWD/$bin/detune
+# The copy here has no git history: bench names the carried binary's commit from this.
+export DETUNE_COMMIT=$(cat "$bin/commit" 2>/dev/null)
 { nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv 2>&1
   nproc; } > "$out/gpu.txt"
 log "gpu: $(head -2 "$out/gpu.txt" | tail -1); VK_DRIVER_FILES=${VK_DRIVER_FILES:-unset}"

@@ -392,8 +392,8 @@ const DOC_FMA: f64 = 383.0;
 
 /// `detune bench --json` reports the machine, the build and one row per backend × population
 /// with the fields of the issue; bad flags and the GPU backend of a build without one are
-/// usage errors that name the flag. The commit is the binary's, named from outside any
-/// checkout too (the run here starts in the temporary folder).
+/// usage errors that name the flag. The commit is the binary's checkout's, named from outside
+/// any checkout too (the run here starts in the temporary folder).
 #[test]
 fn bench_reports_rows_and_rejects_bad_flags() {
     let bench = |args: &[&str]| {

@@ -18,21 +18,38 @@ pub fn device() -> Device {
     Device { cpu, cores }
 }
 
-/// The commit the binary was built from (build.rs), else `git rev-parse HEAD` in the working
-/// directory, else "unknown".
+/// The commit of the binary: `DETUNE_COMMIT` where set (a binary carried to a machine without
+/// its checkout: scripts/device-check.sh sets it), else `git rev-parse HEAD` in the folder the
+/// binary is in (target/release of its checkout, wherever it is run from), else in the working
+/// directory, else "unknown". Not embedded at build time: that would rebuild the crate at every
+/// commit.
 pub fn commit() -> String {
-    let built = env!("DETUNE_BUILD_COMMIT");
-    if !built.is_empty() {
-        return built.to_string();
-    }
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
+    if let Some(given) = std::env::var("DETUNE_COMMIT")
         .ok()
-        .filter(|o| o.status.success())
-        .and_then(|o| String::from_utf8(o.stdout).ok())
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
+        .filter(|c| !c.trim().is_empty())
+    {
+        return given.trim().to_string();
+    }
+    let binary_dir = std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent().map(std::path::Path::to_path_buf));
+    let head_in = |dir: Option<&std::path::Path>| {
+        let mut git = std::process::Command::new("git");
+        if let Some(dir) = dir {
+            git.current_dir(dir);
+        }
+        git.args(["rev-parse", "HEAD"])
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .and_then(|o| String::from_utf8(o.stdout).ok())
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+    };
+    binary_dir
+        .as_deref()
+        .and_then(|d| head_in(Some(d)))
+        .or_else(|| head_in(None))
         .unwrap_or_else(|| "unknown".into())
 }
 

@@ -82,7 +82,7 @@ pub struct BenchReport {
     pub device: Device,
     /// The GPU the `gpu` rows ran on, when they ran.
     pub gpu: Option<GpuInfo>,
-    /// The commit the binary was built from, or "unknown".
+    /// The commit of the binary (`host::commit`), or "unknown".
     pub commit: String,
     /// Cargo profile: `debug` (debug assertions on) or `release`.
     pub profile: &'static str,
