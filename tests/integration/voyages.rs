@@ -71,37 +71,79 @@ pub(crate) fn short_retuning(threads: usize) -> (AdaptSettings, DeSettings) {
     (settings, offline)
 }
 
+/// Three short voyages (seed 9) around a 200 s circle with [`short_retuning`] on `threads`
+/// threads, drawn, with their CPU f64 horizons: what the library's voyage tests sail.
+struct ThreeVoyages {
+    base: detune::scenario::Scenario,
+    voyages: VoyagesSpec,
+    departure: EnsembleSpec,
+    settings: AdaptSettings,
+    offline: DeSettings,
+    drawn: Vec<detune::scenario::Scenario>,
+    horizons: detune::eval::VoyageHorizons,
+}
+
+impl ThreeVoyages {
+    fn new(threads: usize) -> ThreeVoyages {
+        let base = builtin("paper-circle", Some(200.0));
+        let voyages = spec(3, 9);
+        let departure = EnsembleSpec::default();
+        let (settings, offline) = short_retuning(threads);
+        let drawn = voyages.draw(&base, &departure).unwrap();
+        let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
+        ThreeVoyages {
+            base,
+            voyages,
+            departure,
+            settings,
+            offline,
+            drawn,
+            horizons,
+        }
+    }
+
+    /// `run_voyages` over them with `settings`, `on_outcome` hearing each voyage.
+    fn run(
+        &self,
+        settings: &AdaptSettings,
+        on_outcome: &(dyn Fn(&VoyageOutcome) -> ControlFlow<()> + Sync),
+    ) -> detune::experiment::voyages::VoyagesReport {
+        run_voyages(
+            &self.base,
+            &self.voyages,
+            &self.departure,
+            settings,
+            &self.offline,
+            &self.horizons,
+            &[],
+            on_outcome,
+        )
+        .unwrap()
+    }
+}
+
 /// The voyages of one parallel loop equal the same voyages run one by one, bit for bit, and
 /// the thread count changes nothing.
 #[test]
 fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
-    let base = builtin("paper-circle", Some(200.0));
-    let voyages = spec(3, 9);
-    let departure = EnsembleSpec::default();
-    let (settings, offline) = short_retuning(2);
-    let drawn = voyages.draw(&base, &departure).unwrap();
-    let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
-    assert!(!horizons.batched());
+    let three = ThreeVoyages::new(2);
+    let ThreeVoyages {
+        settings,
+        offline,
+        drawn,
+        ..
+    } = &three;
+    assert!(!three.horizons.batched());
     let run = |threads| {
         let s = AdaptSettings {
             threads,
             ..settings.clone()
         };
-        run_voyages(
-            &base,
-            &voyages,
-            &departure,
-            &s,
-            &offline,
-            &horizons,
-            &[],
-            &|_| ControlFlow::Continue(()),
-        )
-        .unwrap()
+        three.run(&s, &|_| ControlFlow::Continue(()))
     };
     let batch = run(2);
     assert_eq!(batch.outcomes.len(), 3);
-    for (i, (outcome, voyage)) in batch.outcomes.iter().zip(&drawn).enumerate() {
+    for (i, (outcome, voyage)) in batch.outcomes.iter().zip(drawn).enumerate() {
         let mut own = settings.clone();
         own.de.seed += i as u64;
         own.threads = 1;
@@ -313,34 +355,19 @@ fn adapt_voyages_stopped_before_any_voyage_leaves_no_folder() {
 /// in port, the report says it was interrupted, and no process-wide stop is left behind.
 #[test]
 fn an_outcome_hook_hears_each_voyage_and_can_stop_the_run() {
-    let base = builtin("paper-circle", Some(200.0));
-    let voyages = spec(3, 9);
-    let departure = EnsembleSpec::default();
-    let (settings, offline) = short_retuning(1);
-    let drawn = voyages.draw(&base, &departure).unwrap();
-    let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
+    let three = ThreeVoyages::new(1);
     let heard = Mutex::new(Vec::new());
     let run = |stop_after: usize| {
         heard.lock().unwrap().clear();
-        run_voyages(
-            &base,
-            &voyages,
-            &departure,
-            &settings,
-            &offline,
-            &horizons,
-            &[],
-            &|o: &VoyageOutcome| {
-                let mut heard = heard.lock().unwrap();
-                heard.push(o.index);
-                if heard.len() == stop_after {
-                    ControlFlow::Break(())
-                } else {
-                    ControlFlow::Continue(())
-                }
-            },
-        )
-        .unwrap()
+        three.run(&three.settings, &|o: &VoyageOutcome| {
+            let mut heard = heard.lock().unwrap();
+            heard.push(o.index);
+            if heard.len() == stop_after {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        })
     };
     let whole = run(0);
     assert!(!whole.interrupted);
@@ -374,33 +401,26 @@ fn untimed(report: &(impl serde::Serialize + ?Sized)) -> serde_json::Value {
 /// whole run's report; an outcome naming no known controller is refused, naming it.
 #[test]
 fn shares_of_the_voyages_sail_and_summarise_as_the_whole_run() {
-    let base = builtin("paper-circle", Some(200.0));
-    let voyages = spec(3, 9);
-    let departure = EnsembleSpec::default();
-    let (settings, offline) = short_retuning(2);
-    let drawn = voyages.draw(&base, &departure).unwrap();
-    let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
+    let three = ThreeVoyages::new(2);
+    let ThreeVoyages {
+        voyages,
+        departure,
+        settings,
+        offline,
+        drawn,
+        ..
+    } = &three;
     let quiet = |_: &VoyageOutcome| ControlFlow::Continue(());
-    let whole = run_voyages(
-        &base,
-        &voyages,
-        &departure,
-        &settings,
-        &offline,
-        &horizons,
-        &[],
-        &quiet,
-    )
-    .unwrap();
+    let whole = three.run(settings, &quiet);
     let fleet = Fleet {
-        settings: &settings,
-        offline_de: &offline,
+        settings,
+        offline_de: offline,
         fixed: &[],
     };
     let sail = |chosen: &[usize]| {
         let ours: Vec<_> = chosen.iter().map(|&i| drawn[i].clone()).collect();
         let horizons = Backend::CpuF64.voyages(&ours).unwrap();
-        fleet.sail(&drawn, chosen, &horizons, &quiet).unwrap()
+        fleet.sail(drawn, chosen, &horizons, &quiet).unwrap()
     };
     let share = sail(&[2, 0]);
     assert!(!share.interrupted);
@@ -415,8 +435,8 @@ fn shares_of_the_voyages_sail_and_summarise_as_the_whole_run() {
         .to_string();
     assert!(refused.contains("fixed fancy"), "{refused}");
     let report = summarise(
-        &voyages,
-        &departure,
+        voyages,
+        departure,
         &fleet,
         whole.backend.clone(),
         vec![back, sail(&[1])],
@@ -425,8 +445,8 @@ fn shares_of_the_voyages_sail_and_summarise_as_the_whole_run() {
     assert_eq!(untimed(&report), untimed(&whole));
     assert!(matches!(
         summarise(
-            &voyages,
-            &departure,
+            voyages,
+            departure,
             &fleet,
             String::new(),
             vec![Sailed::default()]
