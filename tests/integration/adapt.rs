@@ -73,10 +73,9 @@ fn horizon_cost_is_the_mean_over_the_horizon() {
     assert_eq!(got.steps_run, h);
 }
 
-/// Same seed, same re-tunes and the same closed loop; gains stay in the box, and the applied
-/// gains change at the re-tune times.
-#[test]
-fn adapt_is_reproducible_and_applies_its_gains() {
+/// A 900 s voyage whose sea changes, re-tuned every 300 s (three re-tunes) by NP 6 x 2
+/// generations over 60 s with a 10 % model error, on `threads` threads.
+fn three_retunes(threads: usize) -> (detune::scenario::Scenario, AdaptSettings) {
     let sc = builtin("paper-circle-changing", Some(900.0));
     let settings = AdaptSettings {
         retune_every_s: 300.0,
@@ -87,9 +86,17 @@ fn adapt_is_reproducible_and_applies_its_gains() {
             ..Default::default()
         },
         model_mismatch: 0.1,
-        threads: 2,
+        threads,
         ..Default::default()
     };
+    (sc, settings)
+}
+
+/// Same seed, same re-tunes and the same closed loop; gains stay in the box, and the applied
+/// gains change at the re-tune times.
+#[test]
+fn adapt_is_reproducible_and_applies_its_gains() {
+    let (sc, settings) = three_retunes(2);
     let a = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
     let b = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
     assert_eq!(a.retunes.len(), 3);
@@ -131,18 +138,7 @@ fn adapt_is_reproducible_and_applies_its_gains() {
 /// stop is this run's alone (no process-wide request is left behind).
 #[test]
 fn a_progress_hook_stops_the_voyage_at_the_next_retune() {
-    let sc = builtin("paper-circle-changing", Some(900.0));
-    let settings = AdaptSettings {
-        retune_every_s: 300.0,
-        horizon_s: 60.0,
-        de: detune::de::DeSettings {
-            pop: 6,
-            generations: 2,
-            ..Default::default()
-        },
-        threads: 1,
-        ..Default::default()
-    };
+    let (sc, settings) = three_retunes(1);
     let whole = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
     assert_eq!(whole.interrupted_at_s, None);
     let mut shown = 0;
