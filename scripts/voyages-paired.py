@@ -6,7 +6,8 @@
 CONTROLLER is the index in each voyage's `runs` (default 3, the adaptive voyage). Prints the
 mean and median of J(A) - J(B) voyage by voyage, a 95 % percentile bootstrap interval of the
 mean (2 000 resamples of the voyages, Python's generator seeded with 0) and how many voyages
-each run wins. Negative: A is better.
+each run wins. Negative: A is better. Then each run's re-tune wall times: the mean over voyages
+of each voyage's mean re-tune, and the slowest re-tune of any voyage (one core's time).
 """
 import json
 import random
@@ -34,6 +35,11 @@ def main():
     print(f"{n} voyages: mean {sum(d) / n:+.2f} [{means[50]:+.2f}, {means[1950]:+.2f}], "
           f"median {median:+.2f}; A better on {sum(x < 0 for x in d)}, "
           f"B better on {sum(x > 0 for x in d)}")
+    for name, path in zip("AB", sys.argv[1:3]):
+        outcomes = json.load(open(path))["outcomes"]
+        mean = sum(o["mean_retune_s"] for o in outcomes) / len(outcomes)
+        slowest = max(o["max_retune_s"] for o in outcomes)
+        print(f"{name}: re-tunes {mean:.2f} s on average, slowest {slowest:.2f} s")
 
 
 main()
