@@ -9,7 +9,7 @@ use std::sync::Mutex;
 use detune::app::cli::DeFlags;
 use detune::app::config::{voyages_spec, RetuneChoices};
 use detune::app::fixed_gains::fixed_from;
-use detune::experiment::adapt::{compare_adaptive, FixedGains, RetuneRecord};
+use detune::experiment::adapt::{compare_adaptive, FixedGains, RetuneRecord, Watch};
 use detune::experiment::voyages::{run_voyages, VoyageOutcome};
 use detune::model::control::Gains;
 use detune::report::adapt::adapt_summary_json;
@@ -134,7 +134,7 @@ pub(crate) fn adapt<'py>(
                 &mut *horizon,
                 fixed,
                 &offline_de,
-                &|_| {},
+                Watch::QUIET,
                 |r| heard(&reporter, r.clone()),
             )?;
             Ok((adapt_summary_json(sc, settings, &c)?, c))

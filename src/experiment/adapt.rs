@@ -27,7 +27,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::de::{Bounds, DeSettings, NoObserver, Optimizer};
+use crate::de::{Bounds, DeSettings, GenerationStats, NoObserver, Observer, Optimizer, StopReason};
 use crate::eval::{Counted, Horizon, HorizonEvaluator, GENES};
 use crate::model::control::Gains;
 use crate::model::cost::CostSummary;
@@ -546,20 +546,91 @@ pub struct AdaptComparison {
 /// (the adaptive voyage's, mismatch included) with the sea at departure held for the whole
 /// voyage, on the f64 CPU reference. A sea change of `sc` does not reach it.
 pub fn tune_departure(sc: &Scenario, settings: &AdaptSettings, de: &DeSettings) -> Result<Gains> {
+    departure_tune(sc, settings, de, &|| true)
+}
+
+fn departure_tune(
+    sc: &Scenario,
+    settings: &AdaptSettings,
+    de: &DeSettings,
+    going: &dyn Fn() -> bool,
+) -> Result<Gains> {
     let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
-    tune_fixed(&departure_scenario(&model), de, settings.threads)
+    tune_fixed(&departure_scenario(&model), de, settings.threads, going)
 }
 
 /// Gains tuned with `de` on the optimiser's model of the whole voyage of `sc`, its sea changes
 /// foreseen: an oracle no ship has.
 pub fn tune_oracle(sc: &Scenario, settings: &AdaptSettings, de: &DeSettings) -> Result<Gains> {
-    let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
-    tune_fixed(&model, de, settings.threads)
+    oracle_tune(sc, settings, de, &|| true)
 }
 
-fn tune_fixed(sc: &Scenario, de: &DeSettings, threads: usize) -> Result<Gains> {
+fn oracle_tune(
+    sc: &Scenario,
+    settings: &AdaptSettings,
+    de: &DeSettings,
+    going: &dyn Fn() -> bool,
+) -> Result<Gains> {
+    let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
+    tune_fixed(&model, de, settings.threads, going)
+}
+
+/// The best gains of `de` on `sc`, on the f64 CPU reference; abandoned ([`Error::Cancelled`])
+/// once `going`, polled before every generation, answers `false`.
+fn tune_fixed(
+    sc: &Scenario,
+    de: &DeSettings,
+    threads: usize,
+    going: &dyn Fn() -> bool,
+) -> Result<Gains> {
+    struct While<'a>(&'a dyn Fn() -> bool);
+    impl Observer for While<'_> {
+        fn generation(&mut self, _: &GenerationStats) {}
+        fn stop_requested(&mut self) -> bool {
+            !(self.0)()
+        }
+    }
     let mut cpu = crate::eval::CpuEvaluator::<f64>::new(sc, threads)?;
-    super::tune_gains(sc, de, &mut cpu)
+    let start = super::Start::Fresh {
+        digest: String::new(),
+    };
+    let run = super::optimise(
+        super::optimizer(sc, de, start)?,
+        &mut cpu,
+        &mut While(going),
+        None,
+    )?;
+    if run.stop == StopReason::Requested {
+        return Err(Error::Cancelled);
+    }
+    super::tune::gains_of(&run.best_genome)
+}
+
+/// What [`compare_adaptive`] tells its caller while it works, and how the caller abandons it
+/// before the re-tunes begin (the re-tunes answer to its `progress` hook instead).
+#[derive(Clone, Copy)]
+pub struct Watch<'a> {
+    /// Hears what is being done: each fixed tune as it starts, then the re-tuning settings.
+    pub log: &'a dyn Fn(&str),
+    /// Polled before every generation of the fixed tunes; `false` abandons the comparison
+    /// with [`Error::Cancelled`].
+    pub going: &'a dyn Fn() -> bool,
+}
+
+impl Watch<'_> {
+    /// Hears nothing and never stops.
+    pub const QUIET: Watch<'static> = Watch {
+        log: &|_| {},
+        going: &|| true,
+    };
+
+    /// Prints with `log` and never stops.
+    pub fn logging(log: &dyn Fn(&str)) -> Watch<'_> {
+        Watch {
+            log,
+            going: &|| true,
+        }
+    }
 }
 
 /// Runs the adaptive voyage on `horizon` and three fixed controllers beside it: the baseline;
@@ -567,18 +638,19 @@ fn tune_fixed(sc: &Scenario, de: &DeSettings, threads: usize) -> Result<Gains> {
 /// a captain could have had); and gains tuned with the same budget on the optimiser's model of
 /// the whole voyage, its sea changes foreseen (an oracle). Both tunes use the adaptive voyage's
 /// model, mismatch included, so no controller knows the plant better than another. Gains given
-/// in `fixed` are used instead of tuning. `log` hears what is being done; `progress` hears of
-/// every re-tune and may end the adaptive voyage early, as in [`adapt`] (the fixed controllers
-/// still sail the whole voyage).
+/// in `fixed` are used instead of tuning. `watch` hears what is being done and may abandon the
+/// fixed tunes; `progress` hears of every re-tune and may end the adaptive voyage early, as in
+/// [`adapt`] (the fixed controllers still sail the whole voyage).
 pub fn compare_adaptive(
     sc: &Scenario,
     settings: &AdaptSettings,
     horizon: &mut dyn Horizon,
     fixed: FixedGains,
     offline_de: &DeSettings,
-    log: &dyn Fn(&str),
+    watch: Watch<'_>,
     progress: impl FnMut(&RetuneRecord) -> ControlFlow<()>,
 ) -> Result<AdaptComparison> {
+    let log = watch.log;
     let budget = format!("(NP {} x G {})", offline_de.pop, offline_de.generations);
     settings.validate(sc)?;
     let voyage = Voyage::<f64>::new(sc)?;
@@ -590,7 +662,7 @@ pub fn compare_adaptive(
                 "adapt: departure tune on the sea known at departure, held for the whole voyage \
                  {budget}"
             ));
-            tune_departure(sc, settings, offline_de)?
+            departure_tune(sc, settings, offline_de, watch.going)?
         }
     };
     let oracle_gains = match fixed.oracle {
@@ -599,7 +671,7 @@ pub fn compare_adaptive(
             log(&format!(
                 "adapt: oracle tune on the whole voyage, its sea changes foreseen {budget}"
             ));
-            tune_oracle(sc, settings, offline_de)?
+            oracle_tune(sc, settings, offline_de, watch.going)?
         }
     };
     log(&format!(

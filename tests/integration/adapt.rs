@@ -572,3 +572,54 @@ fn adapt_bumpless_is_reported_and_changes_the_voyage() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The caller's `going` is polled before every generation of the fixed tunes, and its first
+/// `false` abandons the comparison there: no further generation, no re-tune.
+#[test]
+fn a_watch_abandons_the_fixed_tunes_between_generations() {
+    use std::cell::Cell;
+
+    use detune::eval::backend::Backend;
+    use detune::experiment::adapt::{compare_adaptive, FixedGains, Watch};
+    use detune::numerics::error::Error;
+    let sc = changing_voyage("[changes.current]\nspeed_ms = 0.5\ntowards_deg = 0.0");
+    let settings = AdaptSettings {
+        threads: 2,
+        ..AdaptSettings::default()
+    };
+    let de = detune::de::DeSettings {
+        pop: 8,
+        generations: 6,
+        ..detune::de::DeSettings::default()
+    };
+    let compare = |fixed: FixedGains, allowed: usize| {
+        let polls = Cell::new(0);
+        let going = || {
+            polls.set(polls.get() + 1);
+            polls.get() <= allowed
+        };
+        let watch = Watch {
+            log: &|_| {},
+            going: &going,
+        };
+        let mut horizon = Backend::CpuF64.horizon(&sc, 2).unwrap();
+        let retunes = Cell::new(0);
+        let result = compare_adaptive(&sc, &settings, &mut *horizon, fixed, &de, watch, |_| {
+            retunes.set(retunes.get() + 1);
+            ControlFlow::Continue(())
+        });
+        assert!(matches!(result, Err(Error::Cancelled)), "{result:?}");
+        assert_eq!(retunes.get(), 0);
+        polls.get()
+    };
+    // Two generations of the departure tune, then the stop.
+    assert_eq!(compare(FixedGains::default(), 2), 3);
+    // The departure tune's six generations, the oracle's first, then the stop.
+    assert_eq!(compare(FixedGains::default(), 7), 8);
+    // Given departure gains, the oracle's tune is the first polled.
+    let given = FixedGains {
+        departure: Some(sc.spec.controller.baseline_gains),
+        oracle: None,
+    };
+    assert_eq!(compare(given, 0), 1);
+}

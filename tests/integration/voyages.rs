@@ -6,7 +6,7 @@ use std::sync::Mutex;
 
 use detune::de::DeSettings;
 use detune::eval::Backend;
-use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
+use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains, Watch};
 use detune::experiment::voyages::{run_voyages, summarise, Fleet, Sailed, VoyageOutcome};
 use detune::scenario::ensemble::EnsembleSpec;
 use detune::scenario::voyages::VoyagesSpec;
@@ -158,7 +158,7 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
             &mut *horizon,
             FixedGains::default(),
             &de,
-            &|_| {},
+            Watch::QUIET,
             |_| ControlFlow::Continue(()),
         )
         .unwrap();

@@ -9,7 +9,7 @@ use crate::app::cli::AdaptArgs;
 use crate::app::config::{default_run_dir, experiment_or, parse_gains_flag, RetuneChoices};
 use crate::app::run_folder::RunFolder;
 use crate::eval::Backend;
-use crate::experiment::adapt::{compare_adaptive, FixedGains};
+use crate::experiment::adapt::{compare_adaptive, FixedGains, Watch};
 use crate::numerics::error::Result;
 use crate::report::adapt::{adapt_table, write_adapt_figures, write_adapt_files};
 
@@ -77,7 +77,7 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         &mut *horizon,
         fixed,
         &offline_de,
-        &|line| eprintln!("{line}"),
+        Watch::logging(&|line| eprintln!("{line}")),
         |r| {
             eprintln!(
                 "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",

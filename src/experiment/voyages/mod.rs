@@ -18,7 +18,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::adapt::{compare_adaptive, AdaptSettings, FixedGains, Showing, SHOWINGS};
+use super::adapt::{compare_adaptive, AdaptSettings, FixedGains, Showing, Watch, SHOWINGS};
 use crate::de::DeSettings;
 use crate::eval::{Backend, Horizon, VoyageHorizons};
 use crate::model::control::Gains;
@@ -357,8 +357,8 @@ pub fn summarise(
     })
 }
 
-/// One voyage on one thread, or `None` when a stop request, or `going` turning false, cut it
-/// short.
+/// One voyage on one thread, or `None` when a stop request, or `going` turning false (polled
+/// before every generation of its fixed tunes and at every re-tune), cut it short.
 fn one_voyage(
     index: usize,
     voyage: &Scenario,
@@ -381,7 +381,10 @@ fn one_voyage(
         &mut *horizon,
         fixed,
         &fixed_de,
-        &|_| {},
+        Watch {
+            log: &|_| {},
+            going,
+        },
         |_| {
             if going() {
                 ControlFlow::Continue(())

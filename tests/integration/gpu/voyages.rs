@@ -7,7 +7,7 @@ use std::sync::Arc;
 use detune::de::DeSettings;
 use detune::eval::gpu::{GpuHorizonEvaluator, GpuVoyageHorizons};
 use detune::eval::VoyageHorizons;
-use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains};
+use detune::experiment::adapt::{compare_adaptive, AdaptSettings, FixedGains, Watch};
 use detune::experiment::voyages::{run_voyages, Fleet};
 use detune::scenario::ensemble::EnsembleSpec;
 use detune::scenario::voyages::VoyagesSpec;
@@ -60,9 +60,15 @@ fn batched_gpu_voyages_equal_each_voyage_alone() {
         own.de.seed += i as u64;
         own.threads = 1;
         let mut alone = GpuHorizonEvaluator::with_device(device.clone(), voyage).unwrap();
-        let c = compare_adaptive(voyage, &own, &mut alone, fixed, &offline, &|_| {}, |_| {
-            ControlFlow::Continue(())
-        })
+        let c = compare_adaptive(
+            voyage,
+            &own,
+            &mut alone,
+            fixed,
+            &offline,
+            Watch::QUIET,
+            |_| ControlFlow::Continue(()),
+        )
         .unwrap();
         for (a, b) in outcome.runs.iter().zip(&c.runs) {
             assert_eq!(a.cost, b.cost, "voyage {i}: {}", a.label);
