@@ -124,10 +124,10 @@ pub enum BackendChoice {
 /// The DE flags of `tune`, `compare` and `adapt`, laid over the file's `[de]` table.
 #[derive(Debug, Clone, Default, Args)]
 pub struct DeFlags {
-    /// Population size NP (tune: default 60; adapt: per re-tune, default 60).
+    /// Population size NP (tune: default 60; adapt: per re-tune, default 30).
     #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub pop: Option<usize>,
-    /// Generations G (tune: default 50, the paper's; adapt: per re-tune, default 10).
+    /// Generations G (tune: default 50, the paper's; adapt: per re-tune, default 15).
     #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub generations: Option<usize>,
     /// Differential weight F (default 0.35, the paper's).
@@ -313,7 +313,7 @@ pub struct AdaptArgs {
     /// The scenario.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Re-tune every S seconds of simulated time (default 50).
+    /// Re-tune every S seconds of simulated time (default 25).
     #[arg(long, allow_negative_numbers = true)]
     pub retune_every: Option<f64>,
     /// Horizon of each candidate's run [s] (default 600).

@@ -40,11 +40,11 @@ use crate::sim::{Run, SimParams, Trajectory};
 /// Settings of a receding-horizon run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AdaptSettings {
-    /// Re-tune every T_r seconds of simulated time [s]; default 50 (docs/model.md §8).
+    /// Re-tune every T_r seconds of simulated time [s]; default 25 (docs/model.md §8.7).
     pub retune_every_s: f64,
     /// Horizon H of each candidate's run [s]; default 600 (docs/model.md §8.7).
     pub horizon_s: f64,
-    /// DE per re-tune (NP, G, F, CR, strategy, seed); default NP 60, G 10 (docs/model.md §8.7),
+    /// DE per re-tune (NP, G, F, CR, strategy, seed); default NP 30, G 15 (docs/model.md §8.7),
     /// the paper's F and CR.
     pub de: DeSettings,
     /// Relative perturbation of the optimiser's model (hull derivatives, wind and current
@@ -65,11 +65,11 @@ impl Default for AdaptSettings {
     fn default() -> Self {
         AdaptSettings {
             // Chosen by the sweep over training voyages (docs/adapt.md, docs/model.md §8.7).
-            retune_every_s: 50.0,
+            retune_every_s: 25.0,
             horizon_s: 600.0,
             de: DeSettings {
-                pop: 60,
-                generations: 10,
+                pop: 30,
+                generations: 15,
                 ..DeSettings::default()
             },
             model_mismatch: 0.1,
