@@ -120,10 +120,12 @@ timeout 65 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION
   --pop "${DETUNE_CHECK_CPU_POPS:-1024,16384}" --ensemble 64 > "$out/bench-cpu.txt" 2>&1
 log "cpu rows rc=$?"
 
-# 5. adapt --voyages: 64 voyages' re-tunes batched in one dispatch per generation against the
-# same voyages one by one (docs/adapt.md); the batched time is printed first.
+# 5. adapt --voyages: 32 voyages' re-tunes batched in one dispatch per generation against the
+# same voyages one by one (docs/adapt.md); the batched time is printed first. 32, not 64, since
+# the defaults of 2026-12-22 (T_r 25 s, G 15) make about three times as many dispatches per
+# voyage as those this stage's 45 s were sized for.
 log "voyages batched"
-DETUNE_VOYAGES=${DETUNE_CHECK_VOYAGES:-64} timeout 45 "$bin/integration" \
+DETUNE_VOYAGES=${DETUNE_CHECK_VOYAGES:-32} timeout 45 "$bin/integration" \
   voyages_batched_against_one_by_one --ignored --nocapture > "$out/voyages.txt" 2>&1
 log "voyages rc=$? ($(grep -E 'voyages (batched|of)' "$out/voyages.txt" | tail -1))"
 grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"
