@@ -41,6 +41,7 @@ fn choices(
     threads: Option<usize>,
 ) -> RetuneChoices {
     RetuneChoices {
+        anchor_departure: false,
         retune_every,
         horizon,
         de: DeFlags {
@@ -81,7 +82,7 @@ fn gains_argument(gains: Option<&Bound<'_, PyAny>>, argument: &str) -> PyResult<
 /// every re-tune (as `summary["retunes"]` lists them); a truthy answer ends the voyage at the
 /// next re-tune.
 #[pyfunction]
-#[pyo3(signature = (scenario, *, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, departure_gains = None, offline_gains = None, offline_generations = None, backend = "cpu", threads = None, callback = None))]
+#[pyo3(signature = (scenario, *, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = false, departure_gains = None, offline_gains = None, offline_generations = None, backend = "cpu", threads = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's adapt flags"
@@ -96,6 +97,7 @@ pub(crate) fn adapt<'py>(
     seed: Option<u64>,
     model_mismatch: Option<f64>,
     bumpless: bool,
+    anchor_departure: bool,
     departure_gains: Option<&Bound<'py, PyAny>>,
     offline_gains: Option<&Bound<'py, PyAny>>,
     offline_generations: Option<usize>,
@@ -104,17 +106,20 @@ pub(crate) fn adapt<'py>(
     callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = &scenario.scenario;
-    let (settings, offline_de) = choices(
-        retune_every,
-        horizon,
-        pop,
-        generations,
-        seed,
-        model_mismatch,
-        bumpless,
-        offline_generations,
-        threads,
-    )
+    let (settings, offline_de) = RetuneChoices {
+        anchor_departure,
+        ..choices(
+            retune_every,
+            horizon,
+            pop,
+            generations,
+            seed,
+            model_mismatch,
+            bumpless,
+            offline_generations,
+            threads,
+        )
+    }
     .settle(sc)
     .map_err(crate::errors::to_py)?;
     let fixed = FixedGains {
@@ -167,7 +172,7 @@ pub(crate) fn adapt<'py>(
 /// them); a truthy answer keeps the voyages not started in port and ends those sailing at
 /// their next re-tune, and the report holds those finished (`interrupted`).
 #[pyfunction]
-#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, offline_generations = None, fixed_from = None, backend = "cpu", threads = None, callback = None))]
+#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = false, offline_generations = None, fixed_from = None, backend = "cpu", threads = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's adapt --voyages flags"
@@ -184,6 +189,7 @@ pub(crate) fn voyages<'py>(
     seed: Option<u64>,
     model_mismatch: Option<f64>,
     bumpless: bool,
+    anchor_departure: bool,
     offline_generations: Option<usize>,
     fixed_from: Option<PathBuf>,
     backend: &str,
@@ -192,17 +198,20 @@ pub(crate) fn voyages<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let sc = &scenario.scenario;
     let to_py = crate::errors::to_py;
-    let (settings, offline_de) = choices(
-        retune_every,
-        horizon,
-        pop,
-        generations,
-        seed,
-        model_mismatch,
-        bumpless,
-        offline_generations,
-        threads,
-    )
+    let (settings, offline_de) = RetuneChoices {
+        anchor_departure,
+        ..choices(
+            retune_every,
+            horizon,
+            pop,
+            generations,
+            seed,
+            model_mismatch,
+            bumpless,
+            offline_generations,
+            threads,
+        )
+    }
     .settle(sc)
     .map_err(to_py)?;
     let voyages = voyages_spec(scenario.voyages.clone(), count, voyage_seed).map_err(to_py)?;

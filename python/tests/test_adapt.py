@@ -49,6 +49,16 @@ def test_adapt_is_the_command_lines_adapt(tmp_path, voyage):
         assert np.all(np.isfinite(columns["y_m"])), name
 
 
+def test_anchor_departure_is_the_command_lines(tmp_path, voyage):
+    cli = cli_json("adapt", *SHORT_FLAGS, "--seed", "4", "--anchor-departure",
+                   "--out", str(tmp_path / "run"))
+    r = detune.adapt(voyage, seed=4, anchor_departure=True, **SHORT)
+    assert untimed(r["summary"]) == untimed(cli)
+    assert r["summary"]["settings"]["anchor_departure"] is True
+    free = detune.adapt(voyage, seed=4, **SHORT)
+    assert free["summary"]["settings"]["anchor_departure"] is False
+
+
 def test_given_fixed_gains_are_used_instead_of_tuning(voyage):
     gains = voyage.baseline_gains
     r = detune.adapt(voyage, departure_gains=gains, offline_gains=gains, **SHORT)

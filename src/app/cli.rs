@@ -332,6 +332,10 @@ pub struct AdaptArgs {
     /// σ2 stays continuous, in the plant and in every candidate's horizon).
     #[arg(long)]
     pub no_bumpless: bool,
+    /// Put the departure-tuned gains back into every re-tune's population (in place of one
+    /// member other than the best), so each re-tune weighs them against its own candidates.
+    #[arg(long)]
+    pub anchor_departure: bool,
     /// Departure-tuned gains to compare with (default: tune them now on the sea known at
     /// departure, held for the whole voyage).
     #[arg(long, value_name = "K0,K1,K2,K3,K4,K5")]

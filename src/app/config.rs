@@ -381,6 +381,8 @@ pub struct RetuneChoices {
     pub threads: Option<usize>,
     /// Rescale the integrator at each switch so that σ2 stays continuous.
     pub bumpless: bool,
+    /// Put the departure-tuned gains into every re-tune's population.
+    pub anchor_departure: bool,
     /// Generations of the departure and oracle tunes.
     pub offline_generations: Option<usize>,
 }
@@ -402,6 +404,7 @@ impl RetuneChoices {
         }
         settings.threads = threads(self.threads)?;
         settings.bumpless = self.bumpless;
+        settings.anchor_departure = self.anchor_departure;
         settings.validate(sc)?;
         let mut offline_de = DeSettings {
             seed: settings.de.seed,

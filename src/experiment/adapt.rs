@@ -59,6 +59,11 @@ pub struct AdaptSettings {
     /// alike (docs/model.md §8.6).
     #[serde(default)]
     pub bumpless: bool,
+    /// Put the departure-tuned gains back into every warm-started re-tune population, in place
+    /// of one member other than the best, so that each re-tune weighs them against its own
+    /// candidates (docs/model.md §8.4). Off by default; [`compare_adaptive`] supplies the gains.
+    #[serde(default)]
+    pub anchor_departure: bool,
 }
 
 impl Default for AdaptSettings {
@@ -76,6 +81,7 @@ impl Default for AdaptSettings {
             perturbation: 0.1,
             threads: 0,
             bumpless: true,
+            anchor_departure: false,
         }
     }
 }
@@ -223,8 +229,29 @@ fn mismatch_seed(de_seed: u64) -> u64 {
 }
 
 /// The previous population with its best member kept and the others perturbed in log scale,
-/// clamped into the box and repaired (k3 ≤ k4).
+/// clamped into the box and repaired (k3 ≤ k4); with an `anchor`, those gains take the place
+/// of the last member (the first when the last is the best).
 fn warm_start(
+    pop: &[f64],
+    best: usize,
+    bounds: &Bounds,
+    spread: f64,
+    anchor: Option<&Gains>,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Vec<f64>> {
+    let mut next = perturbed(pop, best, bounds, spread, rng);
+    if let Some(anchor) = anchor {
+        let slot = if best + 1 == next.len() {
+            0
+        } else {
+            next.len() - 1
+        };
+        next[slot] = anchor.as_genome().to_vec();
+    }
+    next
+}
+
+fn perturbed(
     pop: &[f64],
     best: usize,
     bounds: &Bounds,
@@ -252,15 +279,17 @@ fn warm_start(
 /// Runs the voyage of `sc` with gains re-tuned every T_r seconds, the horizons on the CPU in
 /// `f64` with `settings.threads` threads; `progress` hears of every re-tune, and its `Break`
 /// ends the voyage at the next re-tune boundary (the re-tune it was shown flies its interval),
-/// as a stop request does.
+/// as a stop request does. `departure` is the departure-tuned gains that
+/// `settings.anchor_departure` puts into every re-tune; anchoring without them is refused.
 pub fn adapt(
     sc: &Scenario,
     settings: &AdaptSettings,
+    departure: Option<&Gains>,
     progress: impl FnMut(&RetuneRecord) -> ControlFlow<()>,
 ) -> Result<AdaptResult> {
     settings.validate(sc)?;
     let mut horizon = HorizonEvaluator::<f64>::for_scenario(sc, settings.threads)?;
-    adapt_on(sc, settings, &mut horizon, progress)
+    adapt_on(sc, settings, &mut horizon, departure, progress)
 }
 
 /// [`adapt`] with the horizons scored by `horizon` (CPU or GPU), which is pointed at each
@@ -269,9 +298,21 @@ pub fn adapt_on(
     sc: &Scenario,
     settings: &AdaptSettings,
     horizon: &mut dyn Horizon,
+    departure: Option<&Gains>,
     mut progress: impl FnMut(&RetuneRecord) -> ControlFlow<()>,
 ) -> Result<AdaptResult> {
     settings.validate(sc)?;
+    let anchor = match (settings.anchor_departure, departure) {
+        (false, _) => None,
+        (true, Some(gains)) => Some(gains),
+        (true, None) => {
+            return Err(Error::Invalid(
+                "--anchor-departure needs the departure-tuned gains: give them, or run the \
+                 comparison that tunes them"
+                    .into(),
+            ))
+        }
+    };
     let voyage = Voyage::<f64>::new(sc)?;
     let p0 = voyage.first();
     let dt = sc.spec.simulation.dt_s;
@@ -341,6 +382,7 @@ pub fn adapt_on(
             best_index,
             &bounds,
             settings.perturbation,
+            anchor,
             &mut warm_rng,
         ));
         let wall = started.elapsed().as_secs_f64();
@@ -683,7 +725,7 @@ pub fn compare_adaptive(
         settings.model_mismatch,
         horizon.describe()
     ));
-    let adaptive = adapt_on(sc, settings, horizon, progress)?;
+    let adaptive = adapt_on(sc, settings, horizon, Some(&departure_gains), progress)?;
     let fly = |gains: &Gains| {
         let mut traj = Trajectory::default();
         let cost = voyage.simulate(gains, &mut traj);
@@ -733,4 +775,35 @@ pub fn compare_adaptive(
         switches,
         first_change_s,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The anchor takes the last member's place, or the first's when the last is the best,
+    /// and the best member is kept as it was.
+    #[test]
+    fn an_anchor_replaces_one_member_other_than_the_best() {
+        let bounds = Bounds::new(vec![1e-4; GENES], vec![1e3; GENES], None).unwrap();
+        let pop: Vec<f64> = (0..4 * GENES).map(|i| 1.0 + i as f64).collect();
+        let anchor = Gains([0.5, 0.6, 0.7, 0.8, 0.9, 1.0]);
+        for best in [1, 3] {
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            let next = warm_start(&pop, best, &bounds, 0.1, Some(&anchor), &mut rng);
+            let slot = if best == 3 { 0 } else { 3 };
+            assert_eq!(next.len(), 4);
+            assert_eq!(next[slot], anchor.as_genome());
+            assert_eq!(next[best], pop[best * GENES..(best + 1) * GENES]);
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            let free = warm_start(&pop, best, &bounds, 0.1, None, &mut rng);
+            assert!(free.iter().all(|row| row != anchor.as_genome()));
+            for i in (0..4).filter(|&i| i != slot) {
+                assert_eq!(
+                    next[i], free[i],
+                    "member {i} is the same without the anchor"
+                );
+            }
+        }
+    }
 }

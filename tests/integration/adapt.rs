@@ -97,8 +97,8 @@ fn three_retunes(threads: usize) -> (detune::scenario::Scenario, AdaptSettings) 
 #[test]
 fn adapt_is_reproducible_and_applies_its_gains() {
     let (sc, settings) = three_retunes(2);
-    let a = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
-    let b = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
+    let a = adapt(&sc, &settings, None, |_| ControlFlow::Continue(())).unwrap();
+    let b = adapt(&sc, &settings, None, |_| ControlFlow::Continue(())).unwrap();
     assert_eq!(a.retunes.len(), 3);
     assert_eq!(a.summary, b.summary);
     for (x, y) in a.retunes.iter().zip(&b.retunes) {
@@ -139,10 +139,10 @@ fn adapt_is_reproducible_and_applies_its_gains() {
 #[test]
 fn a_progress_hook_stops_the_voyage_at_the_next_retune() {
     let (sc, settings) = three_retunes(1);
-    let whole = adapt(&sc, &settings, |_| ControlFlow::Continue(())).unwrap();
+    let whole = adapt(&sc, &settings, None, |_| ControlFlow::Continue(())).unwrap();
     assert_eq!(whole.interrupted_at_s, None);
     let mut shown = 0;
-    let stopped = adapt(&sc, &settings, |_| {
+    let stopped = adapt(&sc, &settings, None, |_| {
         shown += 1;
         if shown == 2 {
             ControlFlow::Break(())
@@ -622,4 +622,62 @@ fn a_watch_abandons_the_fixed_tunes_between_generations() {
         oracle: None,
     };
     assert_eq!(compare(given, 0), 1);
+}
+
+/// Anchoring needs the departure gains: `adapt` without them refuses it, naming the flag; a
+/// comparison supplies them, and the anchor changes the adaptive voyage.
+#[test]
+fn anchoring_puts_the_departure_gains_into_the_retunes() {
+    use detune::eval::backend::Backend;
+    use detune::experiment::adapt::{compare_adaptive, FixedGains, Watch};
+    let sc = changing_voyage("[changes.current]\nspeed_ms = 2.5\ntowards_deg = 90.0");
+    let mut settings = AdaptSettings {
+        retune_every_s: 50.0,
+        horizon_s: 60.0,
+        threads: 2,
+        anchor_departure: true,
+        ..AdaptSettings::default()
+    };
+    settings.de.pop = 6;
+    settings.de.generations = 2;
+    let refused = adapt(&sc, &settings, None, |_| ControlFlow::Continue(())).unwrap_err();
+    assert!(
+        refused.to_string().contains("--anchor-departure"),
+        "{refused}"
+    );
+    let departure = sc.spec.controller.baseline_gains;
+    let fixed = FixedGains {
+        departure: Some(departure),
+        oracle: Some(departure),
+    };
+    let de = detune::de::DeSettings::default();
+    let adaptive = |settings: &AdaptSettings| {
+        let mut horizon = Backend::CpuF64.horizon(&sc, 2).unwrap();
+        compare_adaptive(
+            &sc,
+            settings,
+            &mut *horizon,
+            fixed,
+            &de,
+            Watch::QUIET,
+            |_| ControlFlow::Continue(()),
+        )
+        .unwrap()
+        .adaptive
+    };
+    let anchored = adaptive(&settings);
+    let free = adaptive(&AdaptSettings {
+        anchor_departure: false,
+        ..settings.clone()
+    });
+    assert_eq!(anchored.retunes.len(), free.retunes.len());
+    assert_eq!(
+        anchored.retunes[0].gains, free.retunes[0].gains,
+        "the first re-tune has no anchor"
+    );
+    assert_ne!(anchored.summary, free.summary);
+    let with_departure = adapt(&sc, &settings, Some(&departure), |_| {
+        ControlFlow::Continue(())
+    });
+    assert_eq!(with_departure.unwrap().summary, anchored.summary);
 }
