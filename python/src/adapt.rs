@@ -37,11 +37,12 @@ fn choices(
     seed: Option<u64>,
     model_mismatch: Option<f64>,
     bumpless: bool,
+    anchor_departure: bool,
     offline_generations: Option<usize>,
     threads: Option<usize>,
 ) -> RetuneChoices {
     RetuneChoices {
-        anchor_departure: false,
+        anchor_departure,
         retune_every,
         horizon,
         de: DeFlags {
@@ -106,20 +107,18 @@ pub(crate) fn adapt<'py>(
     callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = &scenario.scenario;
-    let (settings, offline_de) = RetuneChoices {
+    let (settings, offline_de) = choices(
+        retune_every,
+        horizon,
+        pop,
+        generations,
+        seed,
+        model_mismatch,
+        bumpless,
         anchor_departure,
-        ..choices(
-            retune_every,
-            horizon,
-            pop,
-            generations,
-            seed,
-            model_mismatch,
-            bumpless,
-            offline_generations,
-            threads,
-        )
-    }
+        offline_generations,
+        threads,
+    )
     .settle(sc)
     .map_err(crate::errors::to_py)?;
     let fixed = FixedGains {
@@ -198,20 +197,18 @@ pub(crate) fn voyages<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let sc = &scenario.scenario;
     let to_py = crate::errors::to_py;
-    let (settings, offline_de) = RetuneChoices {
+    let (settings, offline_de) = choices(
+        retune_every,
+        horizon,
+        pop,
+        generations,
+        seed,
+        model_mismatch,
+        bumpless,
         anchor_departure,
-        ..choices(
-            retune_every,
-            horizon,
-            pop,
-            generations,
-            seed,
-            model_mismatch,
-            bumpless,
-            offline_generations,
-            threads,
-        )
-    }
+        offline_generations,
+        threads,
+    )
     .settle(sc)
     .map_err(to_py)?;
     let voyages = voyages_spec(scenario.voyages.clone(), count, voyage_seed).map_err(to_py)?;

@@ -588,33 +588,38 @@ pub struct AdaptComparison {
 /// (the adaptive voyage's, mismatch included) with the sea at departure held for the whole
 /// voyage, on the f64 CPU reference. A sea change of `sc` does not reach it.
 pub fn tune_departure(sc: &Scenario, settings: &AdaptSettings, de: &DeSettings) -> Result<Gains> {
-    departure_tune(sc, settings, de, &|| true)
-}
-
-fn departure_tune(
-    sc: &Scenario,
-    settings: &AdaptSettings,
-    de: &DeSettings,
-    going: &dyn Fn() -> bool,
-) -> Result<Gains> {
-    let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
-    tune_fixed(&departure_scenario(&model), de, settings.threads, going)
+    tune_on_model(sc, settings, de, Foresight::DepartureHeld, &|| true)
 }
 
 /// Gains tuned with `de` on the optimiser's model of the whole voyage of `sc`, its sea changes
 /// foreseen: an oracle no ship has.
 pub fn tune_oracle(sc: &Scenario, settings: &AdaptSettings, de: &DeSettings) -> Result<Gains> {
-    oracle_tune(sc, settings, de, &|| true)
+    tune_on_model(sc, settings, de, Foresight::WholeVoyage, &|| true)
 }
 
-fn oracle_tune(
+/// What a fixed tune knows of the voyage's sea.
+#[derive(Clone, Copy)]
+enum Foresight {
+    /// The sea at departure, held for the whole voyage.
+    DepartureHeld,
+    /// The whole voyage, its sea changes included.
+    WholeVoyage,
+}
+
+/// A fixed tune on the optimiser's model of `sc` (the re-tunes' model, mismatch included).
+fn tune_on_model(
     sc: &Scenario,
     settings: &AdaptSettings,
     de: &DeSettings,
+    foresight: Foresight,
     going: &dyn Fn() -> bool,
 ) -> Result<Gains> {
     let model = model_scenario(sc, settings.model_mismatch, mismatch_seed(settings.de.seed));
-    tune_fixed(&model, de, settings.threads, going)
+    let tuned_on = match foresight {
+        Foresight::DepartureHeld => departure_scenario(&model),
+        Foresight::WholeVoyage => model,
+    };
+    tune_fixed(&tuned_on, de, settings.threads, going)
 }
 
 /// The best gains of `de` on `sc`, on the f64 CPU reference; abandoned ([`Error::Cancelled`])
@@ -704,7 +709,13 @@ pub fn compare_adaptive(
                 "adapt: departure tune on the sea known at departure, held for the whole voyage \
                  {budget}"
             ));
-            departure_tune(sc, settings, offline_de, watch.going)?
+            tune_on_model(
+                sc,
+                settings,
+                offline_de,
+                Foresight::DepartureHeld,
+                watch.going,
+            )?
         }
     };
     let oracle_gains = match fixed.oracle {
@@ -713,7 +724,13 @@ pub fn compare_adaptive(
             log(&format!(
                 "adapt: oracle tune on the whole voyage, its sea changes foreseen {budget}"
             ));
-            oracle_tune(sc, settings, offline_de, watch.going)?
+            tune_on_model(
+                sc,
+                settings,
+                offline_de,
+                Foresight::WholeVoyage,
+                watch.going,
+            )?
         }
     };
     log(&format!(
