@@ -174,3 +174,22 @@ def test_no_nan_reaches_a_result_from_a_runaway(short, cpu):
     assert not r["feasible"][0]
     assert np.isfinite(r["J"]).all() and np.isfinite(r["violation"]).all()
     assert r["violation"][0] > 0
+
+
+@pytest.mark.parametrize(
+    "call, argument",
+    [
+        (lambda sc: detune.tune(sc, baseline="no"), "baseline"),
+        (lambda sc: detune.tune(sc, pop="many"), "pop"),
+        (lambda sc: detune.adapt(sc, bumpless="yes"), "bumpless"),
+        (lambda sc: detune.adapt(sc, anchor_departure=1), "anchor_departure"),
+        (lambda sc: detune.voyages(sc, 2, anchor_departure="yes"), "anchor_departure"),
+        (lambda sc: detune.Evaluator(sc, threads="two"), "threads"),
+    ],
+)
+def test_a_wrong_type_is_a_type_error_whose_traceback_names_the_argument(short, call, argument):
+    # The conversion's own message ("'str' object is not an instance of 'bool'") does not name
+    # the keyword; the note the binding attaches does, and a traceback prints it under the error.
+    with pytest.raises(TypeError) as raised:
+        call(short)
+    assert f"while processing '{argument}'" in getattr(raised.value, "__notes__", [])
