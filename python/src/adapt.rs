@@ -83,7 +83,7 @@ fn gains_argument(gains: Option<&Bound<'_, PyAny>>, argument: &str) -> PyResult<
 /// every re-tune (as `summary["retunes"]` lists them); a truthy answer ends the voyage at the
 /// next re-tune.
 #[pyfunction]
-#[pyo3(signature = (scenario, *, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = false, departure_gains = None, offline_gains = None, offline_generations = None, backend = "cpu", threads = None, callback = None))]
+#[pyo3(signature = (scenario, *, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = true, departure_gains = None, offline_gains = None, offline_generations = None, backend = "cpu", threads = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's adapt flags"
@@ -171,7 +171,7 @@ pub(crate) fn adapt<'py>(
 /// them); a truthy answer keeps the voyages not started in port and ends those sailing at
 /// their next re-tune, and the report holds those finished (`interrupted`).
 #[pyfunction]
-#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = false, offline_generations = None, fixed_from = None, backend = "cpu", threads = None, callback = None))]
+#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = true, offline_generations = None, fixed_from = None, backend = "cpu", threads = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's adapt --voyages flags"

@@ -36,7 +36,7 @@ const FLAG_ARGUMENTS: &[(&str, &str)] = &[
     ("--horizon", "horizon"),
     ("--model-mismatch", "model_mismatch"),
     ("--no-bumpless", "bumpless=False"),
-    ("--anchor-departure", "anchor_departure=True"),
+    ("--no-anchor-departure", "anchor_departure=False"),
     ("--departure-gains", "departure_gains"),
     ("--offline-gains", "offline_gains"),
     ("--offline-generations", "offline_generations"),

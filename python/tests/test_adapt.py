@@ -50,12 +50,14 @@ def test_adapt_is_the_command_lines_adapt(tmp_path, voyage):
 
 
 def test_anchor_departure_is_the_command_lines(tmp_path, voyage):
-    cli = cli_json("adapt", *SHORT_FLAGS, "--seed", "4", "--anchor-departure",
-                   "--out", str(tmp_path / "run"))
-    r = detune.adapt(voyage, seed=4, anchor_departure=True, **SHORT)
+    cli = cli_json("adapt", *SHORT_FLAGS, "--seed", "4", "--out", str(tmp_path / "run"))
+    r = detune.adapt(voyage, seed=4, **SHORT)
     assert untimed(r["summary"]) == untimed(cli)
     assert r["summary"]["settings"]["anchor_departure"] is True
-    free = detune.adapt(voyage, seed=4, **SHORT)
+    cli_free = cli_json("adapt", *SHORT_FLAGS, "--seed", "4", "--no-anchor-departure",
+                        "--out", str(tmp_path / "free"))
+    free = detune.adapt(voyage, seed=4, anchor_departure=False, **SHORT)
+    assert untimed(free["summary"]) == untimed(cli_free)
     assert free["summary"]["settings"]["anchor_departure"] is False
 
 

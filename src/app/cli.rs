@@ -332,9 +332,14 @@ pub struct AdaptArgs {
     /// σ2 stays continuous, in the plant and in every candidate's horizon).
     #[arg(long)]
     pub no_bumpless: bool,
-    /// Put the departure-tuned gains back into every re-tune's population (in place of one
-    /// member other than the best), so each re-tune weighs them against its own candidates.
-    #[arg(long)]
+    /// Leave the departure-tuned gains out of the re-tunes' populations: by default they take
+    /// the place of one member other than the best in every re-tune, so that each re-tune
+    /// weighs them against its own candidates.
+    #[arg(long, conflicts_with = "anchor_departure")]
+    pub no_anchor_departure: bool,
+    /// Anchor the departure-tuned gains: the default since 2026-12-24, accepted so that the
+    /// commands of earlier results still run.
+    #[arg(long, hide = true)]
     pub anchor_departure: bool,
     /// Departure-tuned gains to compare with (default: tune them now on the sea known at
     /// departure, held for the whole voyage).

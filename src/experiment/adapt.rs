@@ -61,7 +61,9 @@ pub struct AdaptSettings {
     pub bumpless: bool,
     /// Put the departure-tuned gains back into every warm-started re-tune population, in place
     /// of one member other than the best, so that each re-tune weighs them against its own
-    /// candidates (docs/model.md §8.4). Off by default; [`compare_adaptive`] supplies the gains.
+    /// candidates (docs/model.md §8.4). On by default (docs/model.md §8.7); [`compare_adaptive`]
+    /// supplies the gains, and [`adapt`] without them refuses it. Absent from the settings of
+    /// runs made before it existed, which were unanchored.
     #[serde(default)]
     pub anchor_departure: bool,
 }
@@ -81,7 +83,8 @@ impl Default for AdaptSettings {
             perturbation: 0.1,
             threads: 0,
             bumpless: true,
-            anchor_departure: false,
+            // Chosen on 64 fresh voyages (docs/adapt.md §Anchoring).
+            anchor_departure: true,
         }
     }
 }
@@ -307,8 +310,8 @@ pub fn adapt_on(
         (true, Some(gains)) => Some(gains),
         (true, None) => {
             return Err(Error::Invalid(
-                "--anchor-departure needs the departure-tuned gains: give them, or run the \
-                 comparison that tunes them"
+                "anchoring (the default) needs the departure-tuned gains: give them, run the \
+                 comparison that tunes them, or leave them out with --no-anchor-departure"
                     .into(),
             ))
         }

@@ -87,6 +87,8 @@ fn three_retunes(threads: usize) -> (detune::scenario::Scenario, AdaptSettings) 
         },
         model_mismatch: 0.1,
         threads,
+        // `adapt` alone has no departure-tuned gains to anchor.
+        anchor_departure: false,
         ..Default::default()
     };
     (sc, settings)
@@ -624,8 +626,9 @@ fn a_watch_abandons_the_fixed_tunes_between_generations() {
     assert_eq!(compare(given, 0), 1);
 }
 
-/// Anchoring needs the departure gains: `adapt` without them refuses it, naming the flag; a
-/// comparison supplies them, and the anchor changes the adaptive voyage.
+/// Anchoring is the default and needs the departure gains: `adapt` without them refuses it,
+/// naming the flag that turns it off; a comparison supplies them, and the anchor changes the
+/// adaptive voyage.
 #[test]
 fn anchoring_puts_the_departure_gains_into_the_retunes() {
     use detune::eval::backend::Backend;
@@ -635,14 +638,14 @@ fn anchoring_puts_the_departure_gains_into_the_retunes() {
         retune_every_s: 50.0,
         horizon_s: 60.0,
         threads: 2,
-        anchor_departure: true,
         ..AdaptSettings::default()
     };
+    assert!(settings.anchor_departure);
     settings.de.pop = 6;
     settings.de.generations = 2;
     let refused = adapt(&sc, &settings, None, |_| ControlFlow::Continue(())).unwrap_err();
     assert!(
-        refused.to_string().contains("--anchor-departure"),
+        refused.to_string().contains("--no-anchor-departure"),
         "{refused}"
     );
     let departure = sc.spec.controller.baseline_gains;

@@ -255,6 +255,10 @@ fn bad_adapt_and_bench_flags_are_usage_errors() {
     assert_usage_error(&["adapt", "--pop", "2"], &["--pop"]);
     assert_usage_error(&["adapt", "--offline-gains", "1,2"], &["--offline-gains"]);
     assert_usage_error(&["adapt", "--backend", "tpu"], &["tpu"]);
+    assert_usage_error(
+        &["adapt", "--anchor-departure", "--no-anchor-departure"],
+        &["--anchor-departure", "--no-anchor-departure"],
+    );
     assert_usage_error(&["bench", "--pop", "0"], &["--pop"]);
     assert_usage_error(&["bench", "--backend", "tpu"], &["tpu"]);
 }

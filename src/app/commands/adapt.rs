@@ -28,7 +28,7 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         model_mismatch: args.model_mismatch,
         threads: args.threads,
         bumpless: !args.no_bumpless,
-        anchor_departure: args.anchor_departure,
+        anchor_departure: !args.no_anchor_departure,
         offline_generations: args.offline_generations,
     }
     .settle(&sc)?;
