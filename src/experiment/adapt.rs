@@ -90,6 +90,17 @@ impl Default for AdaptSettings {
 }
 
 impl AdaptSettings {
+    /// How gains are switched and whether the departure gains are anchored, in words for the
+    /// line that opens a run: the two choices that are not numbers.
+    pub fn switching_in_words(&self) -> &'static str {
+        match (self.bumpless, self.anchor_departure) {
+            (true, true) => "bumpless switches, departure gains anchored",
+            (true, false) => "bumpless switches, no anchor",
+            (false, true) => "kicked switches, departure gains anchored",
+            (false, false) => "kicked switches, no anchor",
+        }
+    }
+
     /// Checks ranges against the scenario's step and length.
     pub fn validate(&self, sc: &Scenario) -> Result<()> {
         let dt = sc.spec.simulation.dt_s;
@@ -737,12 +748,13 @@ pub fn compare_adaptive(
         }
     };
     log(&format!(
-        "adapt: re-tune every {} s over {} s, NP {} x G {}, model mismatch {}, horizons on {}",
+        "adapt: re-tune every {} s over {} s, NP {} x G {}, model mismatch {}, {}, horizons on {}",
         settings.retune_every_s,
         settings.horizon_s,
         settings.de.pop,
         settings.de.generations,
         settings.model_mismatch,
+        settings.switching_in_words(),
         horizon.describe()
     ));
     let adaptive = adapt_on(sc, settings, horizon, Some(&departure_gains), progress)?;

@@ -557,20 +557,50 @@ fn bumpless_horizons_continue_the_snapshot_as_the_plant_does() {
     );
 }
 
-/// `adapt` switches bumplessly by default and says so in its summary; `--no-bumpless` keeps
-/// the integrator, and its voyage differs.
+/// `adapt` switches bumplessly and anchors the departure gains by default and says so in its
+/// summary and its opening line; `--no-bumpless` keeps the integrator, and its voyage differs;
+/// `--no-anchor-departure` is reported likewise.
 #[test]
 fn adapt_bumpless_is_reported_and_changes_the_voyage() {
+    let opening = |out: &std::process::Output| {
+        String::from_utf8_lossy(&out.stderr)
+            .lines()
+            .find(|l| l.starts_with("adapt: "))
+            .unwrap_or_default()
+            .to_owned()
+    };
     let (kicked, dir) = short_adapt_with("cpu", &["--no-bumpless"]);
     let a = crate::common::json_stdout(&kicked);
     assert_eq!(a["settings"]["bumpless"], false);
+    assert!(
+        opening(&kicked).contains("kicked switches, departure gains anchored"),
+        "{}",
+        opening(&kicked)
+    );
     let _ = std::fs::remove_dir_all(&dir);
     let (smooth, dir) = short_adapt("cpu");
     let b = crate::common::json_stdout(&smooth);
     assert_eq!(b["settings"]["bumpless"], true);
+    assert_eq!(b["settings"]["anchor_departure"], true);
+    assert!(
+        opening(&smooth).contains("bumpless switches, departure gains anchored"),
+        "{}",
+        opening(&smooth)
+    );
     assert_ne!(
         a["runs"][3]["J"], b["runs"][3]["J"],
         "the switch changed nothing"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let (free, dir) = short_adapt_with("cpu", &["--no-anchor-departure"]);
+    assert_eq!(
+        crate::common::json_stdout(&free)["settings"]["anchor_departure"],
+        false
+    );
+    assert!(
+        opening(&free).contains("bumpless switches, no anchor"),
+        "{}",
+        opening(&free)
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -71,7 +71,7 @@ pub fn adapt_voyages(
     crate::app::signals::install()?;
     eprintln!(
         "adapt: {count} voyages of {} (seed {}), each: departure and oracle tunes NP {} x G {}, \
-         re-tunes every {} s over {} s NP {} x G {}, model mismatch {}",
+         re-tunes every {} s over {} s NP {} x G {}, model mismatch {}, {}",
         sc.spec.name,
         inputs.voyages.seed,
         offline_de.pop,
@@ -80,7 +80,8 @@ pub fn adapt_voyages(
         settings.horizon_s,
         settings.de.pop,
         settings.de.generations,
-        settings.model_mismatch
+        settings.model_mismatch,
+        settings.switching_in_words()
     );
     let sailed = match place {
         Place::Elsewhere(sail) => sail(sc, &inputs, folder.path()),
