@@ -3,12 +3,12 @@
 
     scripts/voyage-balance.py VOYAGES.json [--ranks 2,4,8]
 
-Voyage i sails on rank i mod K. Every voyage of a run re-tunes as often (one duration, one
-T_r), so its re-tuning work is its mean re-tune wall time times that count. From a run's
-`voyages.json` this prints the spread of the voyages' mean re-tune time and, for
-each K, the busiest rank's share of that time over the mean share (1 is perfect balance; the
-last rank to finish sets the wall time). The departure and oracle tunes are not in it: a run
-given `--fixed-from` skips them, and their wall times are not recorded.
+Voyage i sails on rank i mod K. From a run's `voyages.json` this prints the spread of the
+voyages' work and, for each K, the busiest rank's share of it over the mean share (1 is perfect
+balance; the last rank to finish sets the wall time). The work is each voyage's whole wall time
+(`sail_s`: fixed tunes unless given, re-tunes, closed loops) where the report records it (since
+2026-12-24), else its mean re-tune wall time (every voyage of a run re-tunes as often), which
+leaves the fixed tunes out.
 """
 
 import argparse
@@ -23,9 +23,11 @@ def main() -> None:
     args = parser.parse_args()
     outcomes = json.load(open(args.path))["outcomes"]
     outcomes.sort(key=lambda o: o["index"])
-    work = [o["mean_retune_s"] for o in outcomes]
+    whole = all(o.get("sail_s", 0) > 0 for o in outcomes)
+    work = [o["sail_s"] if whole else o["mean_retune_s"] for o in outcomes]
+    what = "whole voyage (sail_s)" if whole else "mean re-tune (no sail_s recorded)"
     mean = statistics.mean(work)
-    print(f"{len(work)} voyages: mean re-tune {mean:.3f} s, sd {statistics.stdev(work):.3f} s "
+    print(f"{len(work)} voyages, {what}: mean {mean:.3f} s, sd {statistics.stdev(work):.3f} s "
           f"(cv {statistics.stdev(work) / mean:.3f}), range {min(work):.3f}-{max(work):.3f} s")
     for ranks in (int(k) for k in args.ranks.split(",")):
         shares = [sum(work[i] for i in range(r, len(work), ranks)) for r in range(ranks)]

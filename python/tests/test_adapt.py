@@ -76,7 +76,7 @@ def test_voyages_is_the_command_lines_adapt_voyages(tmp_path, voyage):
     r = detune.voyages(voyage, 2, voyage_seed=3, **SHORT)
     for report in (r, cli):
         for o in report["outcomes"]:
-            del o["mean_retune_s"], o["max_retune_s"]
+            del o["mean_retune_s"], o["max_retune_s"], o["sail_s"]
     assert r == cli
     assert len(r["outcomes"]) == 2 and len(r["paired"]) == 4
     # An earlier run's fixed gains are taken from its folder, as --fixed-from takes them.

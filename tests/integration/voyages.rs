@@ -271,6 +271,12 @@ fn adapt_voyages_writes_its_report() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("voyages.json")).unwrap()).unwrap();
     assert_eq!(v["outcomes"].as_array().unwrap().len(), 2);
+    // Each voyage's whole wall time holds its re-tunes (and here its fixed tunes).
+    for o in v["outcomes"].as_array().unwrap() {
+        let sail = o["sail_s"].as_f64().unwrap();
+        let retunes = o["mean_retune_s"].as_f64().unwrap() * 2.0;
+        assert!(sail > 0.0 && sail >= retunes, "{o}");
+    }
     assert_eq!(v["controllers"].as_array().unwrap().len(), 4);
     let csv = std::fs::read_to_string(dir.join("voyages.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 4);
@@ -392,6 +398,7 @@ fn untimed(report: &(impl serde::Serialize + ?Sized)) -> serde_json::Value {
         let o = o.as_object_mut().unwrap();
         o.remove("mean_retune_s");
         o.remove("max_retune_s");
+        o.remove("sail_s");
     }
     v
 }

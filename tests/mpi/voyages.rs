@@ -50,6 +50,7 @@ fn report(dir: &Path) -> Value {
         let outcome = outcome.as_object_mut().unwrap();
         outcome.remove("mean_retune_s");
         outcome.remove("max_retune_s");
+        outcome.remove("sail_s");
     }
     v
 }

@@ -51,6 +51,11 @@ pub struct VoyageOutcome {
     pub mean_retune_s: f64,
     /// Slowest re-tune, on one thread [s].
     pub max_retune_s: f64,
+    /// Wall time of the whole voyage on its thread: fixed tunes (unless given), re-tunes and
+    /// the four closed loops [s]; what sharing voyages over ranks balances. Absent (0) from
+    /// reports written before it was recorded.
+    #[serde(default)]
+    pub sail_s: f64,
 }
 
 impl VoyageOutcome {
@@ -375,6 +380,7 @@ fn one_voyage(
         seed: own.de.seed,
         ..offline_de.clone()
     };
+    let started = std::time::Instant::now();
     let c = match compare_adaptive(
         voyage,
         &own,
@@ -410,6 +416,7 @@ fn one_voyage(
         gain_changes: c.switches.iter().filter(|s| s.gains_changed).count(),
         mean_retune_s: walls.iter().sum::<f64>() / walls.len().max(1) as f64,
         max_retune_s: walls.iter().copied().fold(0.0, f64::max),
+        sail_s: started.elapsed().as_secs_f64(),
         runs: c.runs,
     }))
 }
