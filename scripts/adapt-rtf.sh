@@ -3,7 +3,7 @@
 # H = 600 s (the default) and 300 s, horizons on cpu (f64), cpu-f32 and gpu, one run after
 # another, the departure and oracle gains taken from GAINS (default: the committed default
 # voyage's) so that only the re-tunes run. Writes each run's printed output to OUT/BACKEND-HH.log
-# and one line per run (the four J and the real-time factors) to OUT/summary.txt. The first
+# and one line per run (the adaptive J and the real-time factors) to OUT/summary.txt. The first
 # re-tune on a GPU includes the kernel's compile when the driver's cache is cold: the worst
 # factor after it is printed too. WGPU_BACKEND=vulkan picks lavapipe on a machine without a GPU.
 #
@@ -12,11 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -eq 1 ] || { sed -n 2,10p "$0" >&2; exit 2; }
 out=$1
-gains=${GAINS:-docs/results/adapt-default/summary.json}
-bin=${DETUNE_BIN:-target/release/detune}
-[ -x "$bin" ] || cargo build --release
-joined() { python3 -c "import json,sys; print(','.join(repr(g) for g in json.load(open(sys.argv[1]))[sys.argv[2]]))" "$gains" "$1"; }
-departure=$(joined departure_gains) oracle=$(joined oracle_gains)
+. scripts/fixed-gains.sh
 mkdir -p "$out"
 { echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores; $(date -u +%FT%TZ); commit $(git rev-parse --short HEAD); binary $bin"
   echo "each: $bin adapt --backend B --horizon H --departure-gains <$gains> --offline-gains <$gains> --no-plots"; } | tee "$out/summary.txt"

@@ -15,11 +15,7 @@ cd "$(dirname "$0")/.."
 [ $# -ge 3 ] || { sed -n 2,12p "$0" >&2; exit 2; }
 n=$1 out=$2
 shift 2
-gains=${GAINS:-docs/results/adapt-default/summary.json}
-bin=${DETUNE_BIN:-target/release/detune}
-[ -x "$bin" ] || cargo build --release
-joined() { python3 -c "import json,sys; print(','.join(repr(g) for g in json.load(open(sys.argv[1]))[sys.argv[2]]))" "$gains" "$1"; }
-departure=$(joined departure_gains) oracle=$(joined oracle_gains)
+. scripts/fixed-gains.sh
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores; $(date -u +%FT%TZ); commit $(git rev-parse --short HEAD)"
 names=()
 for config in "$@"; do

@@ -92,13 +92,14 @@ impl Default for AdaptSettings {
 impl AdaptSettings {
     /// How gains are switched and whether the departure gains are anchored, in words for the
     /// line that opens a run: the two choices that are not numbers.
-    pub fn switching_in_words(&self) -> &'static str {
-        match (self.bumpless, self.anchor_departure) {
-            (true, true) => "bumpless switches, departure gains anchored",
-            (true, false) => "bumpless switches, no anchor",
-            (false, true) => "kicked switches, departure gains anchored",
-            (false, false) => "kicked switches, no anchor",
-        }
+    pub fn switching_in_words(&self) -> String {
+        let switches = if self.bumpless { "bumpless" } else { "kicked" };
+        let anchor = if self.anchor_departure {
+            "departure gains anchored"
+        } else {
+            "no anchor"
+        };
+        format!("{switches} switches, {anchor}")
     }
 
     /// Checks ranges against the scenario's step and length.
