@@ -43,11 +43,19 @@ pub struct FileTables {
 /// (`de.pop`), before any work. (`[ensemble]` is checked when the file is read.)
 pub fn scenario_with_checked_tables(args: &ScenarioArgs) -> Result<Scenario> {
     let (sc, tables) = experiment_or(args, DEFAULT_SCENARIO)?;
-    if let Some(de) = &tables.de {
-        de.validate()
-            .map_err(|e| name_as_written(e, &DeFlags::default()))?;
-    }
+    check_de_table(&tables)?;
     Ok(sc)
+}
+
+/// Refuses the file's `[de]` table, by its fields (`de.pop`), where `tune` would refuse it:
+/// for the commands that do not read it.
+pub fn check_de_table(tables: &FileTables) -> Result<()> {
+    match &tables.de {
+        Some(de) => de
+            .validate()
+            .map_err(|e| name_as_written(e, &DeFlags::default())),
+        None => Ok(()),
+    }
 }
 
 /// As [`scenario_or`], with the file's `[de]` and `[ensemble]` tables.

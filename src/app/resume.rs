@@ -20,8 +20,10 @@ use crate::numerics::fs::write_atomic;
 use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::Scenario;
 
-/// The copy of a file-given ship in a run folder.
-pub const SHIP_COPY: &str = "ship.toml";
+pub use crate::experiment::tune::SHIP_COPY;
+
+/// The run's experiment file in a run folder.
+pub const CONFIG: &str = "config.toml";
 
 /// What a resumed tune runs with.
 #[derive(Debug)]
@@ -40,22 +42,33 @@ pub struct Resumed {
     pub backend: BackendChoice,
 }
 
-/// Keeps a copy of the ship of `sc` in `dir` when it came from a file, so a resume finds it
-/// wherever it runs.
-pub fn keep_ship(dir: &Path, sc: &Scenario) -> Result<()> {
-    if PRESET_NAMES.contains(&sc.spec.ship.as_str()) {
-        return Ok(());
+/// Writes the run's experiment into `dir` as `config.toml`, which `--scenario` reads back from
+/// any directory: a ship that came from a file is copied beside it as `ship.toml`, and a fresh
+/// run's file names that copy (the path it was given by is relative to wherever the run was
+/// started). A resumed run's file keeps the name it had, which an older checkpoint's digest
+/// may hold ([`crate::experiment::tune::run_digest`]).
+pub fn keep_experiment(
+    dir: &Path,
+    sc: &Scenario,
+    mut experiment: ExperimentSpec,
+    fresh: bool,
+) -> Result<()> {
+    if !PRESET_NAMES.contains(&sc.spec.ship.as_str()) {
+        let text = toml::to_string(&sc.ship)
+            .map_err(|e| Error::Runtime(format!("cannot write the ship as TOML: {e}")))?;
+        write_atomic(&dir.join(SHIP_COPY), text.as_bytes())?;
+        if fresh {
+            experiment.scenario.ship = SHIP_COPY.to_string();
+        }
     }
-    let text = toml::to_string(&sc.ship)
-        .map_err(|e| Error::Runtime(format!("cannot write the ship as TOML: {e}")))?;
-    write_atomic(&dir.join(SHIP_COPY), text.as_bytes())
+    write_atomic(&dir.join(CONFIG), experiment.to_toml()?.as_bytes())
 }
 
 /// Loads the run in `dir` and checks the flags of `args` against it.
 pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
     let shown = dir.display();
     let checkpoint = dir.join(CHECKPOINT);
-    let config = dir.join("config.toml");
+    let config = dir.join(CONFIG);
     if !checkpoint.is_file() || !config.is_file() {
         return Err(Error::field(
             "--resume",

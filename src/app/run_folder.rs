@@ -22,7 +22,7 @@ pub const LOCK: &str = ".detune-lock";
 
 /// The data files detune writes into a run folder (the figures come on top, as PNG and SVG).
 const DATA_FILES: &[&str] = &[
-    "config.toml",
+    crate::app::resume::CONFIG,
     crate::app::resume::SHIP_COPY,
     "checkpoint.json",
     "summary.json",

@@ -22,6 +22,9 @@ use super::{optimise, optimizer, Start};
 /// Name of the checkpoint file in a run folder.
 pub const CHECKPOINT: &str = "checkpoint.json";
 
+/// The copy of a file-given ship in a run folder, which its `config.toml` names.
+pub const SHIP_COPY: &str = "ship.toml";
+
 /// The DE state of a tune, as checkpoints hold it.
 pub type TuneState = DeState<CostSummary>;
 
@@ -99,16 +102,18 @@ pub fn start(
     backend: &str,
     resume: Option<TuneState>,
 ) -> Result<Optimizer<CostSummary>> {
-    let digest = run_digest(
-        &inputs.scenario,
-        crate::eval::backend::kind_of(backend),
-        inputs.ensemble.as_ref(),
-    )?;
+    let kind = crate::eval::backend::kind_of(backend);
+    let digest = run_digest(&inputs.scenario, kind, inputs.ensemble.as_ref())?;
     let start = match resume {
-        Some(state) => Start::Resume {
-            digest,
-            state: Box::new(state),
-        },
+        Some(state) => {
+            // A checkpoint from before the digest left a ship file's name out has it in, and
+            // its folder's config.toml still names that file.
+            let named = named_ship_digest(&inputs.scenario, kind, inputs.ensemble.as_ref())?;
+            Start::Resume {
+                digest: if state.digest == named { named } else { digest },
+                state: Box::new(state),
+            }
+        }
         None => Start::Fresh { digest },
     };
     optimizer(&inputs.scenario, &inputs.de, start)
@@ -137,13 +142,37 @@ pub fn tune(
 /// kind (backends differ in precision, so a resume must use the same one). The scenario part
 /// hashes the TOML of the scenario with the ensemble as its last table, exactly as run folders
 /// written before the experiment file type existed hashed it, so their checkpoints still
-/// resume; a test holds that against a committed run folder.
+/// resume; a test holds that against a committed run folder. A ship from a file is hashed by
+/// its data alone: the scenario part names it by its copy in the run folder ([`SHIP_COPY`])
+/// whatever path it was given by.
 pub fn run_digest(sc: &Scenario, backend: &str, ensemble: Option<&EnsembleSpec>) -> Result<String> {
+    let mut spec = sc.spec.clone();
+    if !crate::model::ship::presets::PRESET_NAMES.contains(&spec.ship.as_str()) {
+        spec.ship = SHIP_COPY.to_string();
+    }
+    digest_of(&spec, sc, backend, ensemble)
+}
+
+/// [`run_digest`] as checkpoints had it before 2026-12-24, a ship file's path included.
+fn named_ship_digest(
+    sc: &Scenario,
+    backend: &str,
+    ensemble: Option<&EnsembleSpec>,
+) -> Result<String> {
+    digest_of(&sc.spec, sc, backend, ensemble)
+}
+
+fn digest_of(
+    spec: &crate::scenario::ScenarioSpec,
+    sc: &Scenario,
+    backend: &str,
+    ensemble: Option<&EnsembleSpec>,
+) -> Result<String> {
     let ship = toml::to_string(&sc.ship)
         .map_err(|e| Error::Runtime(format!("cannot encode ship: {e}")))?;
     Ok(format!(
         "scenario {} ship {} backend {}",
-        fnv1a(crate::scenario::digest_text(&sc.spec, ensemble)?.as_bytes()),
+        fnv1a(crate::scenario::digest_text(spec, ensemble)?.as_bytes()),
         fnv1a(ship.as_bytes()),
         backend
     ))

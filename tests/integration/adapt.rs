@@ -714,3 +714,56 @@ fn anchoring_puts_the_departure_gains_into_the_retunes() {
     });
     assert_eq!(with_departure.unwrap().summary, anchored.summary);
 }
+
+/// A scenario file's `[de]` table is tune's: `adapt` says it does not read it. The run folder's
+/// `config.toml` holds the scenario as sailed (the flag's duration, no `[de]`), and sailing
+/// `--scenario DIR/config.toml` with the same re-tuning flags gives the same voyage.
+#[test]
+fn an_adapt_folder_sails_again_from_its_config() {
+    let dir = crate::common::temp_dir("adapt-config");
+    let shown = crate::common::detune(&["show", "scenario", "paper-circle"]);
+    let file = dir.join("with-de.toml");
+    let text = String::from_utf8(shown.stdout).unwrap() + "\n[de]\npop = 7\n";
+    std::fs::write(&file, text).unwrap();
+    let (first, again) = (dir.join("first"), dir.join("again"));
+    let retuning = &SHORT_VOYAGE[4..];
+    let mut args = vec![
+        "adapt",
+        "--offline-generations",
+        "1",
+        "--json",
+        "--no-plots",
+    ];
+    args.extend(retuning);
+    let mut original = args.clone();
+    original.extend(["--scenario", file.to_str().unwrap(), "--duration", "200"]);
+    original.extend(["--out", first.to_str().unwrap()]);
+    let out = crate::common::detune(&original);
+    crate::common::assert_exit(&out, 0);
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("[de] table is tune's and adapt does not read it"),
+        "{said}"
+    );
+    let config_text = std::fs::read_to_string(first.join("config.toml")).unwrap();
+    assert!(!config_text.contains("[de]"), "{config_text}");
+    assert!(config_text.contains("duration_s = 200"), "{config_text}");
+    let config = first.join("config.toml");
+    args.extend(["--scenario", config.to_str().unwrap()]);
+    args.extend(["--out", again.to_str().unwrap()]);
+    let out = crate::common::detune(&args);
+    crate::common::assert_exit(&out, 0);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("[de]"));
+    let sailed = |d: &std::path::Path| -> (serde_json::Value, Vec<serde_json::Value>) {
+        let text = std::fs::read_to_string(d.join("summary.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let gains = v["retunes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["gains"].clone());
+        (v["runs"].clone(), gains.collect())
+    };
+    assert_eq!(sailed(&first), sailed(&again));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -149,16 +149,26 @@ fn bench_flags_are_checked_before_measuring() {
     );
 }
 
-/// `simulate` runs no optimiser but checks the file's `[de]` table as `tune` would, naming the
-/// file's field.
+/// `simulate` and `adapt` do not read the file's `[de]` table but check it as `tune` would,
+/// naming the file's field (`adapt` before its run folder exists).
 #[test]
-fn simulate_checks_the_files_de_table() {
+fn simulate_and_adapt_check_the_files_de_table() {
     let dir = temp_dir("simulate-de");
     let base = String::from_utf8(detune(&["show", "scenario", "paper-circle"]).stdout).unwrap();
     let file = dir.join("de.toml");
     std::fs::write(&file, format!("{base}\n[de]\npop = 2\n")).unwrap();
     let out = detune(&["simulate", "--scenario", file.to_str().unwrap()]);
     assert_refused_naming(&out, "[de] pop", &["de.pop = 2"]);
+    let run = dir.join("adapt");
+    let out = detune(&[
+        "adapt",
+        "--scenario",
+        file.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert_refused_naming(&out, "adapt's [de] pop", &["de.pop = 2"]);
+    assert!(!run.exists(), "the refused adapt left its folder");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

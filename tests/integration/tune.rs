@@ -338,6 +338,57 @@ fn ensemble_tune_writes_the_out_of_sample_report() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A run folder with a ship from a file, written before the checkpoint's digest left the
+/// file's name out (`tests/data/run-v2-ship-file/`, by commit eb4ed70; its config.toml names
+/// `my-ship.toml`, which is not there): it resumes from another directory, twice, keeping
+/// the name its digest holds, and ends where an uninterrupted 4-generation run ends.
+#[test]
+fn a_ship_file_run_of_the_named_digest_resumes() {
+    let root = crate::common::repo_root().join("tests/data/run-v2-ship-file");
+    let dir = temp_dir("resume-v2-ship");
+    let folder = dir.join("run");
+    std::fs::create_dir_all(&folder).unwrap();
+    for f in ["config.toml", "checkpoint.json", "ship.toml"] {
+        std::fs::copy(root.join(f), folder.join(f)).unwrap();
+    }
+    let elsewhere = temp_dir("resume-v2-ship-elsewhere");
+    let resume = |generations: &str| {
+        std::process::Command::new(crate::common::detune_bin())
+            .current_dir(&elsewhere)
+            .args(["tune", "--resume", folder.to_str().unwrap()])
+            .args(["--generations", generations, "--backend", "cpu"])
+            .args(["--no-plots", "--json"])
+            .output()
+            .unwrap()
+    };
+    crate::common::assert_exit(&resume("3"), 0);
+    let resumed = resume("4");
+    crate::common::assert_exit(&resumed, 0);
+    let config = std::fs::read_to_string(folder.join("config.toml")).unwrap();
+    assert!(config.contains("ship = \"my-ship.toml\""), "{config}");
+    let ship = root.join("ship.toml");
+    let straight_dir = dir.join("straight");
+    let mut straight = vec!["tune", "--ship", ship.to_str().unwrap(), "--duration", "60"];
+    straight.extend(["--pop", "8", "--generations", "4", "--backend", "cpu"]);
+    straight.extend([
+        "--no-plots",
+        "--json",
+        "--out",
+        straight_dir.to_str().unwrap(),
+    ]);
+    let straight = detune(&straight);
+    crate::common::assert_exit(&straight, 0);
+    let (a, b) = (
+        crate::common::json_stdout(&resumed),
+        crate::common::json_stdout(&straight),
+    );
+    for key in ["J", "backend_J", "gains", "evaluations", "generations"] {
+        assert_eq!(a[key], b[key], "{key}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&elsewhere);
+}
+
 /// Run folders written before the experiment layer existed (`tests/data/run-v1/`: a plain and
 /// a robust tune of 2 generations, NP 8, 60 s, by commit a07f1a3) still resume: their
 /// `config.toml` loads, their checkpoint's digest matches, and 2 more generations end exactly
@@ -554,7 +605,7 @@ fn a_robust_run_resumes_only_on_its_own_precision() {
 }
 
 /// `tune --resume DIR` alone continues the run from any directory, with a ship from a file
-/// kept in the folder; a flag that defines the run and contradicts the folder is exit 2 naming
+/// kept in the folder (and `--scenario DIR/config.toml` reads it back there); a flag that defines the run and contradicts the folder is exit 2 naming
 /// the flag and both values; `--generations` extends the run and says so, ending where an
 /// uninterrupted run of that length ends.
 #[test]
@@ -585,6 +636,10 @@ fn resume_takes_every_setting_from_the_folder() {
     let out = detune(&first);
     crate::common::assert_exit(&out, 0);
     std::fs::remove_file(&ship).unwrap();
+    // The folder's config.toml reads back by itself as well: it names the ship's copy beside it.
+    let config = run.join("config.toml");
+    let simulated = detune(&["simulate", "--scenario", config.to_str().unwrap()]);
+    crate::common::assert_exit(&simulated, 0);
 
     for (flag, value) in [
         ("--pop", "9"),

@@ -475,3 +475,35 @@ fn adapt_mpi_needs_voyages_and_the_mpi_feature() {
         &["--mpi", "--features mpi"],
     );
 }
+
+/// An `adapt --voyages` folder holds its experiment as `config.toml`: the scenario as run (here
+/// shortened by a flag, with a ship from a file, copied beside it) and the voyages' tables (here
+/// another seed), so `--scenario DIR/config.toml` with the same re-tuning flags and no
+/// `--duration`, `--ship` or `--voyage-seed` sails the same voyages to the same results.
+#[test]
+fn a_voyages_folder_sails_again_from_its_config() {
+    let dir = crate::common::temp_dir("voyages-config");
+    let (first, again) = (dir.join("first"), dir.join("again"));
+    let ship = crate::common::repo_root().join("examples/kvlcc2.toml");
+    let retuning = &crate::adapt::SHORT_VOYAGE[4..];
+    let mut args = vec!["adapt", "--voyages", "2", "--offline-generations", "1"];
+    args.extend(retuning);
+    let mut original = args.clone();
+    original.extend(["--scenario", "paper-circle", "--duration", "200"]);
+    original.extend(["--ship", ship.to_str().unwrap(), "--voyage-seed", "5"]);
+    original.extend(["--out", first.to_str().unwrap()]);
+    crate::common::assert_exit(&detune(&original), 0);
+    let config = first.join("config.toml");
+    args.extend(["--scenario", config.to_str().unwrap()]);
+    args.extend(["--out", again.to_str().unwrap()]);
+    crate::common::assert_exit(&detune(&args), 0);
+    let report = |d: &std::path::Path| -> serde_json::Value {
+        let text = std::fs::read_to_string(d.join("voyages.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        untimed(&v)
+    };
+    let (a, b) = (report(&first), report(&again));
+    assert_eq!(a["voyages"]["seed"], 5);
+    assert_eq!(a, b, "the voyages sailed again from {}", config.display());
+    let _ = std::fs::remove_dir_all(&dir);
+}

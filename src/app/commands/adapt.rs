@@ -6,10 +6,14 @@ use std::ops::ControlFlow;
 use super::print_stdout;
 use super::voyages::SailElsewhere;
 use crate::app::cli::AdaptArgs;
-use crate::app::config::{default_run_dir, experiment_or, parse_gains_flag, RetuneChoices};
+use crate::app::config::{
+    check_de_table, default_run_dir, experiment_or, parse_gains_flag, RetuneChoices,
+};
+use crate::app::resume::keep_experiment;
 use crate::app::run_folder::RunFolder;
 use crate::eval::Backend;
 use crate::experiment::adapt::{compare_adaptive, FixedGains, Watch};
+use crate::experiment::spec::ExperimentSpec;
 use crate::numerics::error::Result;
 use crate::report::adapt::{adapt_table, write_adapt_figures, write_adapt_files};
 
@@ -21,6 +25,14 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
 /// Runs `detune adapt`, its voyages (`--voyages`) sailed through `elsewhere` when given.
 pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Result<()> {
     let (sc, tables) = experiment_or(&args.scenario, "paper-circle-changing")?;
+    check_de_table(&tables)?;
+    if tables.de.is_some() {
+        eprintln!(
+            "note: the scenario file's [de] table is tune's and adapt does not read it: the \
+             re-tunes take --pop, --generations and the other DE flags, the departure and \
+             oracle tunes NP 60 x --offline-generations"
+        );
+    }
     let (settings, offline_de) = RetuneChoices {
         retune_every: args.retune_every,
         horizon: args.horizon,
@@ -100,6 +112,8 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
             ControlFlow::Continue(())
         },
     )?;
+    let experiment = ExperimentSpec::of(sc.spec.clone(), None, None);
+    keep_experiment(dir, &sc, experiment, true)?;
     let json = write_adapt_files(dir, &sc, &settings, &comparison)?;
     if !args.no_plots {
         write_adapt_figures(dir, &sc, &comparison)?;

@@ -9,14 +9,13 @@ use crate::app::config::{
     de_settings, default_run_dir, ensemble_spec, experiment_or, threads, DEFAULT_SCENARIO,
 };
 use crate::app::progress::Progress;
-use crate::app::resume::{check_backend, keep_ship, resume_from};
+use crate::app::resume::{check_backend, keep_experiment, resume_from};
 use crate::app::run_folder::RunFolder;
 use crate::app::signals::check_interrupted;
 use crate::eval::TuneEvaluator;
 use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::tune::{reference_runs, start, tune, TuneInputs, CHECKPOINT};
 use crate::numerics::error::{Error, Result};
-use crate::numerics::fs::write_atomic;
 use crate::report::figures::write_tune_figures;
 use crate::report::tune::{write_tune_files, TuneSummary};
 
@@ -80,13 +79,12 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
         )?,
     };
     let dir = folder.path().to_path_buf();
-    keep_ship(&dir, sc)?;
     let config = ExperimentSpec::of(
         sc.spec.clone(),
         inputs.ensemble.clone(),
         Some(settings.clone()),
     );
-    write_atomic(&dir.join("config.toml"), config.to_toml()?.as_bytes())?;
+    keep_experiment(&dir, sc, config, args.resume.is_none())?;
     let mut evaluator = distribute("tune", &inputs, &dir, parts)?.into_evaluator()?;
     eprintln!(
         "{command}: {} on {}: NP {} x G {}, {} steps per run, backend {}; run folder {}",

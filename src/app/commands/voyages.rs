@@ -10,6 +10,7 @@ use crate::app::run_folder::RunFolder;
 use crate::de::DeSettings;
 use crate::eval::Backend;
 use crate::experiment::adapt::AdaptSettings;
+use crate::experiment::spec::ExperimentSpec;
 use crate::experiment::voyages::{logging, run_voyages, VoyagesInputs, VoyagesReport};
 use crate::numerics::error::{Error, Result};
 use crate::report::voyages::{voyages_table, write_voyages_files};
@@ -121,6 +122,14 @@ pub fn adapt_voyages(
         }
     };
     let dir = folder.path();
+    // The voyages' own tables with it, so `--scenario DIR/config.toml --voyages N` sails them again.
+    let experiment = ExperimentSpec {
+        scenario: sc.spec.clone(),
+        ensemble: Some(inputs.departure.clone()),
+        de: None,
+        voyages: Some(inputs.voyages.clone()),
+    };
+    crate::app::resume::keep_experiment(dir, sc, experiment, true)?;
     let json = write_voyages_files(dir, &report)?;
     if report.interrupted {
         let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
