@@ -6,21 +6,7 @@ set -euo pipefail
 old=$1 new=$2 out=${3:-$(mktemp -d)}
 mkdir -p "$out"
 cd "$(dirname "$0")/.."
-strip() { # drop what depends on timing, threads or folders
-  python3 - "$1" <<'PY'
-import json, re, sys
-TIMING = re.compile(r"(wall|time_s|evaluation_time|instance_steps|real_time_factor|overhead|run_dir|backend|_s$)")
-KEEP = {"t_s", "dt_s", "duration_s", "at_s", "settling_time_s", "settling_after_change_s",
-        "first_change_s", "retune_every_s", "horizon_s", "track_bound_after_s"}
-def clean(v):
-    if isinstance(v, dict):
-        return {k: clean(x) for k, x in v.items() if k in KEEP or not TIMING.search(k)}
-    if isinstance(v, list):
-        return [clean(x) for x in v]
-    return v
-print(json.dumps(clean(json.load(open(sys.argv[1]))), indent=1, sort_keys=True))
-PY
-}
+strip() { python3 scripts/untimed.py "$1"; } # drop what depends on timing, threads or folders
 run() { # BIN NAME ARGS...
   local bin=$1 name=$2; shift 2
   "$bin" "$@" --out "$out/$name" --no-plots --json > "$out/$name.stdout" 2> "$out/$name.stderr"

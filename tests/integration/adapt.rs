@@ -765,5 +765,25 @@ fn an_adapt_folder_sails_again_from_its_config() {
         (v["runs"].clone(), gains.collect())
     };
     assert_eq!(sailed(&first), sailed(&again));
+    // scripts/rerun-adapt.py builds that command line from the folder and finds the same voyage.
+    let script = crate::common::repo_root().join("scripts/rerun-adapt.py");
+    let rerun = std::process::Command::new("python3")
+        .arg(script)
+        .arg(&first)
+        .arg(dir.join("rerun"))
+        .arg("--binary")
+        .arg(crate::common::detune_bin())
+        .output();
+    match rerun {
+        Ok(out) => {
+            let said = String::from_utf8_lossy(&out.stdout);
+            let why = String::from_utf8_lossy(&out.stderr);
+            assert!(
+                out.status.success() && said.contains("same:"),
+                "{said}{why}"
+            );
+        }
+        Err(_) => crate::common::note("an_adapt_folder_sails_again_from_its_config: no python3"),
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

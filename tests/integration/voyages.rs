@@ -505,5 +505,46 @@ fn a_voyages_folder_sails_again_from_its_config() {
     let (a, b) = (report(&first), report(&again));
     assert_eq!(a["voyages"]["seed"], 5);
     assert_eq!(a, b, "the voyages sailed again from {}", config.display());
+
+    // scripts/rerun-adapt.py builds that command line from the folder and finds the same
+    // results; one J changed in the folder's report, it says which voyage differs.
+    let rerun = |folder: &std::path::Path, out: &str| {
+        std::process::Command::new("python3")
+            .arg(crate::common::repo_root().join("scripts/rerun-adapt.py"))
+            .arg(folder)
+            .arg(dir.join(out))
+            .arg("--binary")
+            .arg(crate::common::detune_bin())
+            .output()
+    };
+    let Ok(same) = rerun(&first, "rerun") else {
+        crate::common::note(
+            "a_voyages_folder_sails_again_from_its_config: no python3, the script is not run",
+        );
+        return;
+    };
+    let said = String::from_utf8_lossy(&same.stdout);
+    assert!(
+        same.status.success() && said.contains("same:"),
+        "{said}{}",
+        String::from_utf8_lossy(&same.stderr)
+    );
+    let edited = dir.join("edited");
+    std::fs::create_dir_all(&edited).unwrap();
+    std::fs::copy(first.join("config.toml"), edited.join("config.toml")).unwrap();
+    std::fs::copy(first.join("ship.toml"), edited.join("ship.toml")).unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(first.join("voyages.json")).unwrap())
+            .unwrap();
+    let j = v["outcomes"][1]["runs"][3]["J"].as_f64().unwrap();
+    v["outcomes"][1]["runs"][3]["J"] = serde_json::json!(j + 1e-9);
+    std::fs::write(edited.join("voyages.json"), v.to_string()).unwrap();
+    let different = rerun(&edited, "rerun-edited").unwrap();
+    let said = String::from_utf8_lossy(&different.stdout);
+    assert_eq!(different.status.code(), Some(1), "{said}");
+    assert!(
+        said.contains("DIFFERENT") && said.contains("voyage 1:"),
+        "{said}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

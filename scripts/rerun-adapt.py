@@ -1,0 +1,144 @@
+#!/usr/bin/env python3
+"""Sails an `adapt` run folder again with today's binary and checks it gives the same results
+(docs/adapt.md §Reproducing a run).
+
+    scripts/rerun-adapt.py DIR [OUT] [--binary PATH] [-- EXTRA DETUNE FLAGS]
+
+DIR is an `adapt --voyages` folder (voyages.json) or a one-voyage `adapt` folder (summary.json).
+The command line is built from that file: every re-tuning setting it records (so a run made
+under earlier defaults is sailed under those, not today's), the voyages' count and seed, and the
+departure and oracle gains it had (`--fixed-from DIR`, or `--departure-gains` and
+`--offline-gains`). The scenario is DIR/config.toml where the folder has one (written since
+2026-12-24); an older folder is sailed on its built-in scenario (the one a voyage names, the
+default for voyages, as every committed one was) unless EXTRA names another `--scenario`, and an
+older run given `--duration` or `--dt` needs them in EXTRA. The horizons run on the CPU in f64
+(`--backend cpu`, what the committed runs used) unless EXTRA says otherwise.
+
+Prints the command, then `same: DIR` when the results (timings left out) are equal, or
+`DIFFERENT: DIR` with what differs; exits 1 then.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from untimed import untimed  # noqa: E402
+
+# The DE settings of the departure and oracle tunes that no flag sets (NP and the operators).
+OFFLINE_FIXED = {"pop": 60, "f": 0.35, "cr": 0.85, "strategy": "rand1bin", "init": "random",
+                 "include_baseline": True, "stagnation_tol": 1e-6}
+# What an older binary did not record read as what it was then (serde's defaults).
+OLD_DEFAULTS = {"bumpless": False, "anchor_departure": False}
+
+
+def refuse(folder, why):
+    sys.exit(f"{folder}: {why}")
+
+
+def retuning_flags(s, folder):
+    """The flags of the re-tuning settings `s` (a report's `settings`)."""
+    de = s["de"]
+    if s.get("perturbation", 0.1) != 0.1:
+        refuse(folder, f"settings.perturbation {s['perturbation']} has no flag (only 0.1)")
+    flags = ["--retune-every", repr(s["retune_every_s"]), "--horizon", repr(s["horizon_s"]),
+             "--pop", str(de["pop"]), "--generations", str(de["generations"]),
+             "--f", repr(de["f"]), "--cr", repr(de["cr"]), "--strategy", de["strategy"],
+             "--seed", str(de["seed"]), "--init", de["init"],
+             "--stagnation-tol", repr(de["stagnation_tol"]),
+             "--model-mismatch", repr(s["model_mismatch"])]
+    if s.get("threads"):
+        flags += ["--threads", str(s["threads"])]
+    if de.get("stagnation") is not None:
+        flags += ["--stagnation", str(de["stagnation"])]
+    if de.get("target_j") is not None:
+        flags += ["--target-j", repr(de["target_j"])]
+    if not de["include_baseline"]:
+        flags.append("--no-baseline")
+    s = {**OLD_DEFAULTS, **s}
+    if not s["bumpless"]:
+        flags.append("--no-bumpless")
+    if not s["anchor_departure"]:
+        flags.append("--no-anchor-departure")
+    return flags
+
+
+def voyages_flags(report, folder):
+    off = report["offline_de"]
+    for key, want in OFFLINE_FIXED.items():
+        if off.get(key) != want:
+            refuse(folder, f"offline_de.{key} {off.get(key)} has no flag (only {want})")
+    v = report["voyages"]
+    return (["adapt", "--voyages", str(v["count"]), "--voyage-seed", str(v["seed"])]
+            + retuning_flags(report["settings"], folder)
+            + ["--offline-generations", str(off["generations"]), "--fixed-from", folder])
+
+
+def voyage_flags(summary, folder):
+    gains = lambda k: ",".join(repr(float(g)) for g in summary[k])  # noqa: E731
+    flags = ["adapt"] + retuning_flags(summary["settings"], folder)
+    flags += ["--departure-gains", gains("departure_gains"),
+              "--offline-gains", gains("oracle_gains")]
+    if not os.path.isfile(os.path.join(folder, "config.toml")):
+        flags += ["--scenario", summary["scenario"]]
+    return flags
+
+
+def comparable(report):
+    """The report without its timings, and without the scenario's name (a config.toml's is
+    the scenario's own)."""
+    report["settings"] = {**OLD_DEFAULTS, **report["settings"]}
+    clean = untimed(report)
+    clean.pop("scenario", None)
+    return clean
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("folder")
+    parser.add_argument("out", nargs="?")
+    parser.add_argument("--binary", default="target/release/detune")
+    parser.add_argument("extra", nargs="*", help="after --: more detune flags")
+    args = parser.parse_args()
+    folder = args.folder
+    voyages = os.path.isfile(os.path.join(folder, "voyages.json"))
+    name = "voyages.json" if voyages else "summary.json"
+    report = json.load(open(os.path.join(folder, name)))
+    if report.get("interrupted") or report.get("interrupted_at_s") is not None:
+        refuse(folder, "an interrupted run: what it did not sail cannot be compared")
+    flags = voyages_flags(report, folder) if voyages else voyage_flags(report, folder)
+    config = os.path.join(folder, "config.toml")
+    if os.path.isfile(config):
+        flags += ["--scenario", config]
+    extra = args.extra if any(a.startswith("--backend") for a in args.extra) \
+        else ["--backend", "cpu"] + args.extra
+    out = args.out or os.path.join(tempfile.mkdtemp(prefix="rerun-"), "run")
+    command = [args.binary] + flags + extra + ["--out", out, "--no-plots", "--json"]
+    print(" ".join(command), flush=True)
+    done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode != 0:
+        sys.exit(f"FAILED (exit {done.returncode}): {folder}\n{done.stderr[-2000:]}")
+    again = json.load(open(os.path.join(out, name)))
+    a, b = comparable(report), comparable(again)
+    if a == b:
+        print(f"same: {folder}")
+        return
+    print(f"DIFFERENT: {folder}")
+    for key in a:
+        if a[key] != b.get(key):
+            print(f"  {key} differs")
+    if voyages:
+        for was, now in zip(a["outcomes"], b["outcomes"]):
+            if was != now:
+                print(f"  voyage {was['index']}: J {[r['J'] for r in was['runs']]} "
+                      f"-> {[r['J'] for r in now['runs']]}")
+    else:
+        print(f"  J {[r['J'] for r in a['runs']]} -> {[r['J'] for r in b['runs']]}")
+    sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
