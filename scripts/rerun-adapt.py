@@ -11,8 +11,9 @@ departure and oracle gains it had (`--fixed-from DIR`, or `--departure-gains` an
 `--offline-gains`). The scenario is DIR/config.toml where the folder has one (written since
 2026-12-24); an older folder is sailed on its built-in scenario (the one a voyage names, the
 default for voyages, as every committed one was) unless EXTRA names another `--scenario`, and an
-older run given `--duration` or `--dt` needs them in EXTRA. The horizons run on the CPU in f64
-(`--backend cpu`, what the committed runs used) unless EXTRA says otherwise.
+older run given `--duration` or `--dt` needs them in EXTRA. The horizons run on the backend the
+file records (the CPU in f64 for a file that records none, as every such committed run was)
+unless EXTRA names another.
 
 Prints the command, then `same: DIR` when the results (timings left out) are equal, or
 `DIFFERENT: DIR` with what differs; exits 1 then.
@@ -86,6 +87,14 @@ def voyage_flags(summary, folder):
     return flags
 
 
+def backend_of(described):
+    """The `--backend` of a report's description of its horizons ("cpu-f64 horizons, ...")."""
+    for prefix, flag in (("cpu-f64", "cpu"), ("cpu-f32", "cpu-f32"), ("gpu", "gpu")):
+        if described.startswith(prefix):
+            return flag
+    sys.exit(f"a backend `{described}` this script does not know: give --backend after --")
+
+
 def comparable(report):
     """The report without its timings, and without the scenario's name (a config.toml's is
     the scenario's own)."""
@@ -114,7 +123,7 @@ def main():
     if os.path.isfile(config):
         flags += ["--scenario", config]
     extra = args.extra if any(a.startswith("--backend") for a in args.extra) \
-        else ["--backend", "cpu"] + args.extra
+        else ["--backend", backend_of(report.get("backend", "cpu-f64"))] + args.extra
     out = args.out or os.path.join(tempfile.mkdtemp(prefix="rerun-"), "run")
     command = [args.binary] + flags + extra + ["--out", out, "--no-plots", "--json"]
     print(" ".join(command), flush=True)
