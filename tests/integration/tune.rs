@@ -378,13 +378,7 @@ fn a_ship_file_run_of_the_named_digest_resumes() {
     ]);
     let straight = detune(&straight);
     crate::common::assert_exit(&straight, 0);
-    let (a, b) = (
-        crate::common::json_stdout(&resumed),
-        crate::common::json_stdout(&straight),
-    );
-    for key in ["J", "backend_J", "gains", "evaluations", "generations"] {
-        assert_eq!(a[key], b[key], "{key}");
-    }
+    assert_same_tune(&resumed, &straight, "tune");
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&elsewhere);
 }
@@ -463,13 +457,7 @@ fn run_folders_of_the_previous_format_resume() {
         straight.extend(extra);
         let straight = detune(&straight);
         assert_eq!(straight.status.code(), Some(0), "{case}");
-        let (a, b) = (
-            crate::common::json_stdout(&resumed),
-            crate::common::json_stdout(&straight),
-        );
-        for key in ["J", "backend_J", "gains", "evaluations", "generations"] {
-            assert_eq!(a[key], b[key], "{case}: {key}");
-        }
+        assert_same_tune(&resumed, &straight, case);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
@@ -685,13 +673,7 @@ fn resume_takes_every_setting_from_the_folder() {
     straight.extend(["--json", "--out", straight_dir.to_str().unwrap()]);
     let straight = detune(&straight);
     assert_eq!(straight.status.code(), Some(0));
-    let (a, b) = (
-        crate::common::json_stdout(&resumed),
-        crate::common::json_stdout(&straight),
-    );
-    for key in ["J", "backend_J", "gains", "evaluations", "generations"] {
-        assert_eq!(a[key], b[key], "{key}");
-    }
+    assert_same_tune(&resumed, &straight, "tune");
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&other_dir);
 }
@@ -915,4 +897,17 @@ fn wide_ensemble_ranges_draw_valid_seas() {
     crate::common::assert_exit(&out, 0);
     assert!(run.join("robust.json").is_file());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A resumed tune ended where the uninterrupted one did: the same J on the reference and on
+/// the backend, gains, evaluations and generations.
+#[track_caller]
+fn assert_same_tune(resumed: &std::process::Output, straight: &std::process::Output, what: &str) {
+    let (a, b) = (
+        crate::common::json_stdout(resumed),
+        crate::common::json_stdout(straight),
+    );
+    for key in ["J", "backend_J", "gains", "evaluations", "generations"] {
+        assert_eq!(a[key], b[key], "{what}: {key}");
+    }
 }
