@@ -30,7 +30,7 @@ pub(crate) struct PyScenario {
     pub(crate) de: Option<DeSettings>,
     /// The file's `[ensemble]` table, if any.
     pub(crate) ensemble: Option<EnsembleSpec>,
-    /// The file's `[voyages]` table, if any: unused here, kept so `to_toml` loses nothing.
+    /// The file's `[voyages]` table, if any: what `voyages` draws from.
     pub(crate) voyages: Option<VoyagesSpec>,
 }
 
