@@ -2,7 +2,7 @@
 """Sails an `adapt` run folder again with today's binary and checks it gives the same results
 (docs/adapt.md §Reproducing a run).
 
-    scripts/rerun-adapt.py DIR [OUT] [--binary PATH] [-- EXTRA DETUNE FLAGS]
+    scripts/rerun-adapt.py DIR [--out OUT] [--binary PATH] [-- EXTRA DETUNE FLAGS]
 
 DIR is an `adapt --voyages` folder (voyages.json) or a one-voyage `adapt` folder (summary.json).
 The command line is built from that file: every re-tuning setting it records (so a run made
@@ -108,14 +108,20 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("folder")
-    parser.add_argument("out", nargs="?")
+    parser.add_argument("--out", help="the new run folder (default: one in a fresh temporary folder)")
     parser.add_argument("--binary", default="target/release/detune")
     parser.add_argument("extra", nargs="*", help="after --: more detune flags")
     args = parser.parse_args()
     folder = args.folder
     voyages = os.path.isfile(os.path.join(folder, "voyages.json"))
     name = "voyages.json" if voyages else "summary.json"
-    report = json.load(open(os.path.join(folder, name)))
+    try:
+        report = json.load(open(os.path.join(folder, name)))
+    except (OSError, ValueError) as e:
+        refuse(folder, f"not an adapt run folder: no readable voyages.json or summary.json ({e})")
+    if not voyages and "retunes" not in report:
+        refuse(folder, "its summary.json is not adapt's (no re-tunes): a tune resumes with "
+               "`detune tune --resume DIR`")
     if report.get("interrupted") or report.get("interrupted_at_s") is not None:
         refuse(folder, "an interrupted run: what it did not sail cannot be compared")
     flags = voyages_flags(report, folder) if voyages else voyage_flags(report, folder)

@@ -770,6 +770,7 @@ fn an_adapt_folder_sails_again_from_its_config() {
     let rerun = std::process::Command::new("python3")
         .arg(script)
         .arg(&first)
+        .arg("--out")
         .arg(dir.join("rerun"))
         .arg("--binary")
         .arg(crate::common::detune_bin())

@@ -512,6 +512,7 @@ fn a_voyages_folder_sails_again_from_its_config() {
         std::process::Command::new("python3")
             .arg(crate::common::repo_root().join("scripts/rerun-adapt.py"))
             .arg(folder)
+            .arg("--out")
             .arg(dir.join(out))
             .arg("--binary")
             .arg(crate::common::detune_bin())
