@@ -77,12 +77,12 @@ def voyages_flags(report, folder):
             + ["--offline-generations", str(off["generations"]), "--fixed-from", folder])
 
 
-def voyage_flags(summary, folder):
+def voyage_flags(summary, folder, extra):
     gains = lambda k: ",".join(repr(float(g)) for g in summary[k])  # noqa: E731
     flags = ["adapt"] + retuning_flags(summary["settings"], folder)
     flags += ["--departure-gains", gains("departure_gains"),
               "--offline-gains", gains("oracle_gains")]
-    if not os.path.isfile(os.path.join(folder, "config.toml")):
+    if not os.path.isfile(os.path.join(folder, "config.toml")) and "--scenario" not in extra:
         flags += ["--scenario", summary["scenario"]]
     return flags
 
@@ -98,7 +98,8 @@ def backend_of(described):
 def comparable(report):
     """The report without its timings, and without the scenario's name (a config.toml's is
     the scenario's own)."""
-    report["settings"] = {**OLD_DEFAULTS, **report["settings"]}
+    # The thread count shapes no result (the tests hold that), so EXTRA may set it.
+    report["settings"] = {**OLD_DEFAULTS, **report["settings"], "threads": None}
     clean = untimed(report)
     clean.pop("scenario", None)
     return clean
@@ -124,9 +125,9 @@ def main():
                "`detune tune --resume DIR`")
     if report.get("interrupted") or report.get("interrupted_at_s") is not None:
         refuse(folder, "an interrupted run: what it did not sail cannot be compared")
-    flags = voyages_flags(report, folder) if voyages else voyage_flags(report, folder)
+    flags = voyages_flags(report, folder) if voyages else voyage_flags(report, folder, args.extra)
     config = os.path.join(folder, "config.toml")
-    if os.path.isfile(config):
+    if os.path.isfile(config) and "--scenario" not in args.extra:
         flags += ["--scenario", config]
     extra = args.extra if any(a.startswith("--backend") for a in args.extra) \
         else ["--backend", backend_of(report.get("backend", "cpu-f64"))] + args.extra
