@@ -58,6 +58,21 @@ fn choices(
     }
 }
 
+/// Warns, as the command line notes, that the scenario file's `[de]` table is tune's and not
+/// read here (a warning, not an error: the same file serves `tune`).
+fn warn_unread_de(py: Python<'_>, scenario: &PyScenario) -> PyResult<()> {
+    if scenario.de.is_none() {
+        return Ok(());
+    }
+    let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    PyErr::warn(
+        py,
+        &category,
+        c"the scenario file's [de] table is tune's and adapt does not read it: the re-tunes take pop, generations and seed, the departure and oracle tunes NP 60 x offline_generations",
+        1,
+    )
+}
+
 /// The work's side of a callback: `Break` when the caller asked to stop.
 fn heard<M>(reporter: &Reporter<M>, news: M) -> ControlFlow<()> {
     if reporter.report(news) {
@@ -106,6 +121,7 @@ pub(crate) fn adapt<'py>(
     threads: Option<usize>,
     callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    warn_unread_de(py, scenario)?;
     let sc = &scenario.scenario;
     let (settings, offline_de) = choices(
         retune_every,
@@ -195,6 +211,7 @@ pub(crate) fn voyages<'py>(
     threads: Option<usize>,
     callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    warn_unread_de(py, scenario)?;
     let sc = &scenario.scenario;
     let to_py = crate::errors::to_py;
     let (settings, offline_de) = choices(

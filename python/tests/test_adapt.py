@@ -164,3 +164,16 @@ def test_a_callbacks_exception_stops_the_run_and_is_raised(voyage):
 
 def failing_retune(record):
     raise RuntimeError("enough")
+
+
+def test_a_files_de_table_is_said_to_be_unread(tmp_path):
+    base = detune.Scenario("paper-circle", duration=200.0).to_toml()
+    path = tmp_path / "with-de.toml"
+    path.write_text(base + "\n[de]\npop = 7\n")
+    with_de = detune.Scenario(str(path))
+    with pytest.warns(UserWarning, match=r"\[de\] table is tune's and adapt does not read it"):
+        r = detune.adapt(with_de, seed=4, **SHORT)
+    plain = detune.adapt(detune.Scenario("paper-circle", duration=200.0), seed=4, **SHORT)
+    assert untimed(r["summary"]) == untimed(plain["summary"])
+    with pytest.warns(UserWarning, match="does not read it"):
+        detune.voyages(with_de, 1, **SHORT)
