@@ -21,6 +21,7 @@ Prints the command, then `same: DIR` when the results (timings left out) are equ
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -77,14 +78,17 @@ def voyages_flags(report, folder):
             + ["--offline-generations", str(off["generations"]), "--fixed-from", folder])
 
 
-def voyage_flags(summary, folder, extra):
+def voyage_flags(summary, folder):
     gains = lambda k: ",".join(repr(float(g)) for g in summary[k])  # noqa: E731
     flags = ["adapt"] + retuning_flags(summary["settings"], folder)
     flags += ["--departure-gains", gains("departure_gains"),
               "--offline-gains", gains("oracle_gains")]
-    if not os.path.isfile(os.path.join(folder, "config.toml")) and "--scenario" not in extra:
-        flags += ["--scenario", summary["scenario"]]
     return flags
+
+
+def names(extra, flag):
+    """Whether the EXTRA flags give `flag` (as `--flag V` or `--flag=V`)."""
+    return any(a == flag or a.startswith(flag + "=") for a in extra)
 
 
 def backend_of(described):
@@ -125,18 +129,34 @@ def main():
                "`detune tune --resume DIR`")
     if report.get("interrupted") or report.get("interrupted_at_s") is not None:
         refuse(folder, "an interrupted run: what it did not sail cannot be compared")
-    flags = voyages_flags(report, folder) if voyages else voyage_flags(report, folder, args.extra)
+    flags = voyages_flags(report, folder) if voyages else voyage_flags(report, folder)
     config = os.path.join(folder, "config.toml")
-    if os.path.isfile(config) and "--scenario" not in args.extra:
-        flags += ["--scenario", config]
-    extra = args.extra if any(a.startswith("--backend") for a in args.extra) \
+    if not names(args.extra, "--scenario"):
+        # A folder from before config.toml: a voyage names its built-in, voyages sailed the default.
+        if os.path.isfile(config):
+            flags += ["--scenario", config]
+        elif not voyages:
+            flags += ["--scenario", report["scenario"]]
+    extra = args.extra if names(args.extra, "--backend") \
         else ["--backend", backend_of(report.get("backend", "cpu-f64"))] + args.extra
     out = args.out or os.path.join(tempfile.mkdtemp(prefix="rerun-"), "run")
     command = [args.binary] + flags + extra + ["--out", out, "--no-plots", "--json"]
     print(" ".join(command), flush=True)
-    done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    if done.returncode != 0:
-        sys.exit(f"FAILED (exit {done.returncode}): {folder}\n{done.stderr[-2000:]}")
+    try:
+        # Its own session, so a terminal's Ctrl-C reaches it once, forwarded below.
+        child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                 text=True, start_new_session=True)
+    except OSError as e:
+        sys.exit(f"--binary {args.binary}: cannot run it ({e})")
+    try:
+        _, stderr = child.communicate()
+    except KeyboardInterrupt:
+        # One stop request: detune writes what it sailed.
+        child.send_signal(signal.SIGINT)
+        child.wait()
+        sys.exit(f"interrupted: {out} holds what detune sailed; nothing compared")
+    if child.returncode != 0:
+        sys.exit(f"FAILED (exit {child.returncode}): {folder}\n{stderr[-2000:]}")
     again = json.load(open(os.path.join(out, name)))
     a, b = comparable(report), comparable(again)
     if a == b:

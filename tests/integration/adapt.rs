@@ -766,25 +766,33 @@ fn an_adapt_folder_sails_again_from_its_config() {
     };
     assert_eq!(sailed(&first), sailed(&again));
     // scripts/rerun-adapt.py builds that command line from the folder and finds the same voyage.
-    let script = crate::common::repo_root().join("scripts/rerun-adapt.py");
-    let rerun = std::process::Command::new("python3")
-        .arg(script)
-        .arg(&first)
+    if let Some(out) = rerun_adapt(&first, &dir.join("rerun")) {
+        let said = String::from_utf8_lossy(&out.stdout);
+        let why = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.success() && said.contains("same:"),
+            "{said}{why}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `scripts/rerun-adapt.py folder --out out` with the tests' binary; `None`, said in the log,
+/// where this machine has no `python3` (CI installs it).
+pub(crate) fn rerun_adapt(
+    folder: &std::path::Path,
+    out: &std::path::Path,
+) -> Option<std::process::Output> {
+    let ran = std::process::Command::new("python3")
+        .arg(crate::common::repo_root().join("scripts/rerun-adapt.py"))
+        .arg(folder)
         .arg("--out")
-        .arg(dir.join("rerun"))
+        .arg(out)
         .arg("--binary")
         .arg(crate::common::detune_bin())
         .output();
-    match rerun {
-        Ok(out) => {
-            let said = String::from_utf8_lossy(&out.stdout);
-            let why = String::from_utf8_lossy(&out.stderr);
-            assert!(
-                out.status.success() && said.contains("same:"),
-                "{said}{why}"
-            );
-        }
-        Err(_) => crate::common::note("an_adapt_folder_sails_again_from_its_config: no python3"),
+    if ran.is_err() {
+        crate::common::note("no python3: scripts/rerun-adapt.py is not run");
     }
-    let _ = std::fs::remove_dir_all(&dir);
+    ran.ok()
 }

@@ -508,20 +508,7 @@ fn a_voyages_folder_sails_again_from_its_config() {
 
     // scripts/rerun-adapt.py builds that command line from the folder and finds the same
     // results; one J changed in the folder's report, it says which voyage differs.
-    let rerun = |folder: &std::path::Path, out: &str| {
-        std::process::Command::new("python3")
-            .arg(crate::common::repo_root().join("scripts/rerun-adapt.py"))
-            .arg(folder)
-            .arg("--out")
-            .arg(dir.join(out))
-            .arg("--binary")
-            .arg(crate::common::detune_bin())
-            .output()
-    };
-    let Ok(same) = rerun(&first, "rerun") else {
-        crate::common::note(
-            "a_voyages_folder_sails_again_from_its_config: no python3, the script is not run",
-        );
+    let Some(same) = crate::adapt::rerun_adapt(&first, &dir.join("rerun")) else {
         return;
     };
     let said = String::from_utf8_lossy(&same.stdout);
@@ -540,7 +527,7 @@ fn a_voyages_folder_sails_again_from_its_config() {
     let j = v["outcomes"][1]["runs"][3]["J"].as_f64().unwrap();
     v["outcomes"][1]["runs"][3]["J"] = serde_json::json!(j + 1e-9);
     std::fs::write(edited.join("voyages.json"), v.to_string()).unwrap();
-    let different = rerun(&edited, "rerun-edited").unwrap();
+    let different = crate::adapt::rerun_adapt(&edited, &dir.join("rerun-edited")).unwrap();
     let said = String::from_utf8_lossy(&different.stdout);
     assert_eq!(different.status.code(), Some(1), "{said}");
     assert!(
