@@ -37,7 +37,7 @@ pub enum Command {
 }
 
 /// Scenario selection shared by every closed-loop command.
-#[derive(Debug, Clone, Args)]
+#[derive(Debug, Clone, Default, Args)]
 pub struct ScenarioArgs {
     /// Built-in scenario name or a scenario TOML file (default: paper-circle; for adapt:
     /// paper-circle-changing).
@@ -309,6 +309,7 @@ pub struct ZigzagArgs {
 
 /// `detune adapt`.
 #[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("of_voyages").args(["voyages", "resume"])))]
 pub struct AdaptArgs {
     /// The scenario.
     #[command(flatten)]
@@ -372,14 +373,21 @@ pub struct AdaptArgs {
     /// adapt --voyages N --mpi ...`, K at most N): voyage i sails on rank i mod K with its own
     /// --backend and --threads, and rank 0 gathers the outcomes and writes the run folder, as
     /// one process would (needs a build with `--features mpi`).
-    #[arg(long, requires = "voyages")]
+    #[arg(long, requires = "of_voyages")]
     pub mpi: bool,
-    /// Evaluator of the re-tunes' horizons: cpu (f64 reference), cpu-f32, gpu (lanes start
-    /// from the snapshot; with --voyages, a generation of every voyage in one dispatch), auto
-    /// (a GPU if one is found that is not CPU-emulated, else cpu). The offline tunes and the
-    /// voyages themselves always run on the CPU in f64.
-    #[arg(long, value_enum, default_value = "cpu")]
-    pub backend: BackendChoice,
+    /// Continue the `adapt --voyages` run in DIR, stopped before all its voyages finished:
+    /// every setting comes from the folder, the voyages it finished are kept and the others
+    /// sailed, so it ends with the report of a run never stopped. Only --threads, --backend
+    /// (of the run's kind), --mpi, --json and --no-plots may be given with it.
+    #[arg(long, value_name = "DIR", conflicts_with_all = RESUME_FIXES)]
+    pub resume: Option<PathBuf>,
+    /// Evaluator of the re-tunes' horizons: cpu (f64 reference; the default), cpu-f32, gpu
+    /// (lanes start from the snapshot; with --voyages, a generation of every voyage in one
+    /// dispatch), auto (a GPU if one is found that is not CPU-emulated, else cpu). The offline
+    /// tunes and the voyages themselves always run on the CPU in f64. With --resume: the
+    /// run's.
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendChoice>,
     /// CPU threads (default: all cores).
     #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub threads: Option<usize>,
@@ -397,6 +405,41 @@ pub struct AdaptArgs {
     #[arg(long)]
     pub no_plots: bool,
 }
+
+/// The flags of `adapt` that define a run of voyages, which `adapt --resume` takes from its
+/// folder instead.
+const RESUME_FIXES: [&str; 30] = [
+    "scenario",
+    "ship",
+    "duration",
+    "dt",
+    "rudder_weight",
+    "retune_every",
+    "horizon",
+    "pop",
+    "generations",
+    "f",
+    "cr",
+    "strategy",
+    "seed",
+    "init",
+    "no_baseline",
+    "stagnation",
+    "stagnation_tol",
+    "target_j",
+    "model_mismatch",
+    "no_bumpless",
+    "no_anchor_departure",
+    "anchor_departure",
+    "departure_gains",
+    "offline_gains",
+    "offline_generations",
+    "voyages",
+    "voyage_seed",
+    "fixed_from",
+    "out",
+    "force",
+];
 
 /// `detune bench`.
 #[derive(Debug, Args)]

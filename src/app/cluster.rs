@@ -94,8 +94,11 @@ pub fn adapt(args: &AdaptArgs) -> Result<()> {
     use crate::experiment::voyages::cluster::{lead_voyages, serve_voyages, too_few_voyages};
 
     let mpi = Mpi::init()?;
+    // A resumed run's backend is in its folder: any but the CPU's may need the adapter.
     #[cfg(feature = "gpu")]
-    if args.backend != crate::app::cli::BackendChoice::Cpu {
+    if args.backend.map_or(args.resume.is_some(), |b| {
+        b != crate::app::cli::BackendChoice::Cpu
+    }) {
         crate::eval::cluster::assign_local_adapter(&mpi);
     }
     let log = |line: &str| crate::app::say_whole(&format!("  {line}"));

@@ -12,6 +12,7 @@ pub mod resume;
 pub mod robust;
 pub mod run_folder;
 pub mod signals;
+pub mod voyages_folder;
 
 /// Writes `text` and a newline to stderr in one write, so that the lines of ranks which share
 /// mpirun's stderr do not interleave within a line (`eprintln!` writes its pieces one by one).

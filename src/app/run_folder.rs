@@ -35,6 +35,7 @@ const DATA_FILES: &[&str] = &[
     "gains.csv",
     "voyages.json",
     "voyages.csv",
+    crate::app::voyages_folder::FIXED_GAINS,
     "robust.json",
     "cluster.json",
     "maneuver.json",

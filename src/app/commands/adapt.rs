@@ -24,6 +24,9 @@ pub fn adapt_command(args: &AdaptArgs) -> Result<()> {
 
 /// Runs `detune adapt`, its voyages (`--voyages`) sailed through `elsewhere` when given.
 pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Result<()> {
+    if let Some(dir) = &args.resume {
+        return super::voyages::resume_voyages(args, dir, elsewhere);
+    }
     let (sc, tables) = experiment_or(&args.scenario, "paper-circle-changing")?;
     check_de_table(&tables)?;
     if tables.de.is_some() {
@@ -68,7 +71,8 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         );
     }
     // Before the run folder and the offline tune, so a missing GPU is reported at once.
-    let mut horizon = Backend::from(args.backend).horizon(&sc, settings.threads)?;
+    let choice = args.backend.unwrap_or(crate::app::cli::BackendChoice::Cpu);
+    let mut horizon = Backend::from(choice).horizon(&sc, settings.threads)?;
     let c = &sc.spec.controller;
     for (field, values) in [
         ("controller.lower", &c.lower),

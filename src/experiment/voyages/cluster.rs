@@ -1,5 +1,6 @@
 //! `adapt --voyages N --mpi` (feature `mpi`): the voyages of one run shared over the ranks of
-//! an MPI job (docs/cluster.md). Voyage i sails on rank i mod K. Its draws and seeds depend on
+//! an MPI job (docs/cluster.md). Voyage i sails on rank i mod K (a resumed run deals out the
+//! voyages left to sail the same way). Its draws and seeds depend on
 //! i alone and it re-tunes on its own horizons, so its outcome is the one it gets in one
 //! process; rank 0 gathers every rank's outcomes and summarises them as one process does.
 //!
@@ -11,7 +12,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::{summarise, Fleet, Sailed, VoyagesInputs, VoyagesReport};
+use super::{summarise, Sailed, VoyagesInputs, VoyagesReport};
 use crate::eval::cluster::{all_ready, gather_texts, hand_out, receive_shares, Mpi, LEADER};
 use crate::numerics::error::{Error, Result};
 use crate::scenario::{Scenario, ScenarioText};
@@ -67,9 +68,16 @@ pub fn too_few_voyages(count: usize, ranks: usize) -> Error {
     )
 }
 
-/// The voyages of `count` that `rank` of `ranks` sails.
-pub fn share_of(rank: usize, ranks: usize, count: usize) -> Vec<usize> {
-    (rank..count).step_by(ranks.max(1)).collect()
+/// The voyages of `to_sail` (a run's voyages still to sail, in index order) that `rank` of
+/// `ranks` sails: every `ranks`-th from its `rank`-th, so a whole run's voyage i sails on rank
+/// i mod `ranks`.
+pub fn share_of(rank: usize, ranks: usize, to_sail: &[usize]) -> Vec<usize> {
+    to_sail
+        .iter()
+        .skip(rank)
+        .step_by(ranks.max(1))
+        .copied()
+        .collect()
 }
 
 /// On the leader: hands out the voyages of `job` drawn around `sc`, sails the leader's share and
@@ -82,8 +90,15 @@ pub fn lead_voyages(
     job: &VoyagesInputs,
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<(VoyagesReport, RankVoyages)> {
-    let handed = if job.voyages.count < mpi.size() {
-        Err(too_few_voyages(job.voyages.count, mpi.size()))
+    let left = job.to_sail().len();
+    let handed = if left < mpi.size() && job.finished.is_empty() {
+        Err(too_few_voyages(left, mpi.size()))
+    } else if left < mpi.size() {
+        Err(Error::Invalid(format!(
+            "--resume: {left} voyages are left to sail, fewer than the job's {} ranks: resume \
+             with `mpirun -n {left}` or fewer",
+            mpi.size()
+        )))
     } else {
         ScenarioText::of(sc).map(|scenario| Handed {
             scenario,
@@ -112,7 +127,7 @@ pub fn lead_voyages(
         backends,
         ..RankVoyages::default()
     };
-    let mut shares = Vec::with_capacity(texts.len());
+    let mut shares = vec![job.finished_share()];
     for (rank, text) in texts.into_iter().enumerate() {
         let share: Share = text
             .map_err(|message| Error::Runtime(format!("rank {rank}: {message}")))
@@ -127,12 +142,7 @@ pub fn lead_voyages(
         ranks.sail_s.push(share.sail_s);
         shares.push(share.sailed);
     }
-    let fleet = Fleet {
-        settings: &job.settings,
-        offline_de: &job.offline_de,
-        fixed: &job.fixed,
-    };
-    let report = summarise(&job.voyages, &job.departure, &fleet, backend, shares)?;
+    let report = summarise(&job.voyages, &job.departure, &job.fleet(), backend, shares)?;
     Ok((report, ranks))
 }
 
@@ -200,7 +210,7 @@ fn take_part(
         let sc = handed.scenario.resolve()?;
         let job = handed.inputs;
         let drawn = job.voyages.draw(&sc, &job.departure)?;
-        let chosen = share_of(mpi.rank(), mpi.size(), drawn.len());
+        let chosen = share_of(mpi.rank(), mpi.size(), &job.to_sail());
         let ours: Vec<_> = chosen.iter().map(|&i| drawn[i].clone()).collect();
         let horizons = job.backend.voyages(&ours)?;
         Ok((job, drawn, chosen, horizons))
@@ -213,17 +223,14 @@ fn take_part(
     let backends = ready.map_err(Refusal::Other)?;
     if mpi.rank() == LEADER {
         for (rank, backend) in backends.iter().enumerate() {
-            let share = share_of(rank, mpi.size(), drawn.len());
+            let share = share_of(rank, mpi.size(), &job.to_sail());
             log(&format!("rank {rank}: {backend}; {}", listed(&share)));
         }
     }
-    let fleet = Fleet {
-        settings: &job.settings,
-        offline_de: &job.offline_de,
-        fixed: &job.fixed,
-    };
     let started = Instant::now();
-    let sailed = fleet.sail(&drawn, &chosen, &horizons, &super::logging(log));
+    let sailed = job
+        .fleet()
+        .sail(&drawn, &chosen, &horizons, &super::logging(log));
     Ok((backends, sailed, started.elapsed().as_secs_f64()))
 }
 

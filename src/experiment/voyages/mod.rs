@@ -162,6 +162,58 @@ pub struct VoyagesInputs {
     pub backend: Backend,
     /// Voyage i's departure and oracle gains from an earlier run, where given.
     pub fixed: Vec<FixedGains>,
+    /// The voyages an interrupted run of these inputs finished (`adapt --resume`): reported
+    /// as they are, not sailed again.
+    #[serde(default)]
+    pub finished: Vec<VoyageOutcome>,
+}
+
+impl VoyagesInputs {
+    /// The voyages still to sail, in index order: every voyage `finished` does not hold.
+    pub fn to_sail(&self) -> Vec<usize> {
+        (0..self.voyages.count)
+            .filter(|i| !self.finished.iter().any(|o| o.index == *i))
+            .collect()
+    }
+
+    /// What the voyages share.
+    pub fn fleet(&self) -> Fleet<'_> {
+        Fleet {
+            settings: &self.settings,
+            offline_de: &self.offline_de,
+            fixed: &self.fixed,
+        }
+    }
+
+    /// The voyages already finished, as the share of an earlier part of the run.
+    pub fn finished_share(&self) -> Sailed {
+        Sailed {
+            outcomes: self.finished.clone(),
+            interrupted: false,
+        }
+    }
+}
+
+/// Sails the voyages of `inputs` still to sail ([`VoyagesInputs::to_sail`]) around `sc`, on
+/// `horizons` made for those voyages in that order, and reports them together with the ones
+/// `inputs.finished` holds: a run resumed ends with the report of a run never stopped (the
+/// wall times aside), as every voyage's outcome depends on its index and the seeds alone.
+pub fn sail_inputs(
+    sc: &Scenario,
+    inputs: &VoyagesInputs,
+    horizons: &VoyageHorizons,
+    on_outcome: &OutcomeHook<'_>,
+) -> Result<VoyagesReport> {
+    let drawn = inputs.voyages.draw(sc, &inputs.departure)?;
+    let fleet = inputs.fleet();
+    let sailed = fleet.sail(&drawn, &inputs.to_sail(), horizons, on_outcome)?;
+    summarise(
+        &inputs.voyages,
+        &inputs.departure,
+        &fleet,
+        horizons.describe(),
+        vec![inputs.finished_share(), sailed],
+    )
 }
 
 /// Runs every voyage of `voyages` drawn around `sc` (departure seas from `departure`) with

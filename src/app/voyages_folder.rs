@@ -1,0 +1,298 @@
+//! A run of `adapt --voyages` in its run folder: sailed into a new folder or continued in its
+//! own (`adapt --resume DIR`), and what the folder keeps so that it can be. It holds every
+//! input of the run: `config.toml` the scenario and the voyages' tables, `voyages.json` the
+//! re-tuning settings, the fixed tunes' budget, the backend and the voyages that finished, and
+//! `fixed-gains.json` the departure and oracle gains a run given `--fixed-from` took. A resumed
+//! run takes only flags that shape no result (`--threads`, `--json`, `--no-plots`, `--mpi`, a
+//! `--backend` of the kind the run used); clap refuses the rest, naming them.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::app::cli::{BackendChoice, ScenarioArgs};
+use crate::app::config::{experiment_or, DEFAULT_SCENARIO};
+use crate::app::resume::CONFIG;
+use crate::app::run_folder::RunFolder;
+use crate::de::DeSettings;
+use crate::eval::backend::kind_of;
+use crate::eval::Backend;
+use crate::experiment::adapt::{AdaptSettings, FixedGains};
+use crate::experiment::spec::ExperimentSpec;
+use crate::experiment::voyages::{
+    logging, sail_inputs, VoyageOutcome, VoyagesInputs, VoyagesReport,
+};
+use crate::numerics::error::{Error, Result};
+use crate::numerics::fs::write_atomic;
+use crate::report::voyages::write_voyages_files;
+use crate::scenario::ensemble::EnsembleSpec;
+use crate::scenario::voyages::VoyagesSpec;
+use crate::scenario::Scenario;
+
+/// The voyages' report in a run folder.
+pub const REPORT: &str = "voyages.json";
+
+/// The departure and oracle gains a run given `--fixed-from` sailed with, one entry per voyage.
+pub const FIXED_GAINS: &str = "fixed-gains.json";
+
+/// What a resumed run of voyages sails with.
+#[derive(Debug)]
+pub struct ResumedVoyages {
+    /// The scenario the voyages are drawn around, from the folder's `config.toml`.
+    pub scenario: Scenario,
+    /// The run's inputs, with the voyages that finished.
+    pub inputs: VoyagesInputs,
+    /// Where the finished voyages' re-tunes ran, as the report says.
+    pub backend_was: String,
+}
+
+/// The part of a `voyages.json` a resumed run reads.
+#[derive(Deserialize)]
+struct Recorded {
+    voyages: VoyagesSpec,
+    departure: EnsembleSpec,
+    settings: AdaptSettings,
+    offline_de: DeSettings,
+    backend: String,
+    outcomes: Vec<VoyageOutcome>,
+}
+
+/// Loads the run of voyages in `dir`; `backend` and `threads` are the flags given with it.
+pub fn voyages_from(
+    dir: &Path,
+    backend: Option<BackendChoice>,
+    threads: Option<usize>,
+) -> Result<ResumedVoyages> {
+    let refuse = |why: String| Error::field("--resume", dir.display(), why);
+    let config = dir.join(CONFIG);
+    if !dir.is_dir() {
+        return Err(refuse("an existing run folder".into()));
+    }
+    if !dir.join(REPORT).is_file() {
+        return Err(refuse(format!(
+            "an `adapt --voyages` run folder, holding {REPORT} (a tune continues with `detune \
+             tune --resume DIR`; one voyage's adapt folder is sailed again whole with \
+             `scripts/rerun-adapt.py DIR`)"
+        )));
+    }
+    if !config.is_file() {
+        return Err(refuse(format!(
+            "a run folder holding {CONFIG} beside {REPORT} (adapt writes it since 2026-12-24; an \
+             older folder is sailed again whole with `scripts/rerun-adapt.py DIR`)"
+        )));
+    }
+    let text = read(&dir.join(REPORT))?;
+    let was: Recorded =
+        serde_json::from_str(&text).map_err(|e| refuse(format!("a readable {REPORT} ({e})")))?;
+    let flags = ScenarioArgs {
+        scenario: Some(config.to_string_lossy().into_owned()),
+        ..ScenarioArgs::default()
+    };
+    let (scenario, tables) = experiment_or(&flags, DEFAULT_SCENARIO)?;
+    if tables.voyages.as_ref() != Some(&was.voyages)
+        || tables.ensemble.as_ref() != Some(&was.departure)
+    {
+        return Err(refuse(format!(
+            "a folder whose {CONFIG} and {REPORT} describe the same voyages (their [voyages] or \
+             [ensemble] tables differ)"
+        )));
+    }
+    check_outcomes(&was, &refuse)?;
+    let fixed = match dir.join(FIXED_GAINS) {
+        path if path.is_file() => serde_json::from_str::<Vec<FixedGains>>(&read(&path)?)
+            .map_err(|e| refuse(format!("a readable {FIXED_GAINS} ({e})")))?,
+        _ => Vec::new(),
+    };
+    let kind = kind_of(&was.backend).to_string();
+    let choice = match (backend, kind.as_str()) {
+        (None | Some(BackendChoice::Auto), "cpu-f64") => BackendChoice::Cpu,
+        (None | Some(BackendChoice::Auto), "cpu-f32") => BackendChoice::CpuF32,
+        (None | Some(BackendChoice::Auto), "gpu") => BackendChoice::Gpu,
+        (None | Some(BackendChoice::Auto), _) => {
+            return Err(refuse(format!(
+                "a report whose backend names its kind (`{}`): give --backend",
+                was.backend
+            )))
+        }
+        (Some(given), _) => given,
+    };
+    let now = Backend::from(choice);
+    if now.name() != kind {
+        return Err(Error::Invalid(format!(
+            "--backend: the run's voyages re-tuned on {kind}; {} would give the voyages left \
+             another precision than those it finished: resume with a {kind} backend",
+            now.name()
+        )));
+    }
+    let mut settings = was.settings;
+    settings.threads = crate::app::config::threads(threads)?;
+    Ok(ResumedVoyages {
+        scenario,
+        inputs: VoyagesInputs {
+            voyages: was.voyages,
+            departure: was.departure,
+            settings,
+            offline_de: was.offline_de,
+            backend: now,
+            fixed,
+            finished: was.outcomes,
+        },
+        backend_was: was.backend,
+    })
+}
+
+/// Every finished voyage must be one of the run's, once, with the DE seed its index gives.
+fn check_outcomes(was: &Recorded, refuse: &dyn Fn(String) -> Error) -> Result<()> {
+    let mut seen = vec![false; was.voyages.count];
+    for o in &was.outcomes {
+        let seed = was.settings.de.seed.wrapping_add(o.index as u64);
+        match seen.get_mut(o.index) {
+            Some(s) if !*s && o.de_seed == seed => *s = true,
+            _ => {
+                return Err(refuse(format!(
+                    "a {REPORT} of this run's voyages: voyage {} is not one of its {} (or comes \
+                     twice, or has another seed)",
+                    o.index, was.voyages.count
+                )))
+            }
+        }
+    }
+    Ok(())
+}
+
+fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+/// Sails a run's voyages somewhere other than in this process (over the ranks of an MPI job),
+/// given the scenario, the inputs and the run folder.
+pub type SailElsewhere<'a> =
+    &'a mut dyn FnMut(&Scenario, &VoyagesInputs, &Path) -> Result<VoyagesReport>;
+
+/// Where the voyages sail: in this process on these horizons, or elsewhere.
+pub(crate) enum Place<'a> {
+    Here(crate::eval::VoyageHorizons),
+    Elsewhere(SailElsewhere<'a>),
+}
+
+/// Sails the voyages of `inputs` still to sail into the run folder `dir`: a new one, or, for
+/// a resumed run, the one whose report says its re-tunes ran on `resumed_from` (`force`
+/// replaces detune's files in a new run's folder). Returns the
+/// report and its JSON as written; a stop request is [`Error::Interrupted`], saying what was
+/// written and how to continue.
+pub fn sail(
+    force: bool,
+    sc: &Scenario,
+    inputs: &VoyagesInputs,
+    dir: &Path,
+    resumed_from: Option<String>,
+    elsewhere: Option<SailElsewhere<'_>>,
+) -> Result<(VoyagesReport, String)> {
+    // The backend opens (a GPU compiles its kernel for every voyage) before the run folder
+    // is touched, so a backend that cannot start leaves nothing behind.
+    let place = match elsewhere {
+        None => {
+            let drawn = inputs.voyages.draw(sc, &inputs.departure)?;
+            let left: Vec<Scenario> = inputs.to_sail().iter().map(|&i| drawn[i].clone()).collect();
+            Place::Here(inputs.backend.voyages(&left)?)
+        }
+        Some(sail) => Place::Elsewhere(sail),
+    };
+    let folder = match resumed_from {
+        None => RunFolder::create(dir, force, true)?,
+        Some(_) => RunFolder::resume(dir)?,
+    };
+    crate::app::signals::install()?;
+    let (s, off) = (&inputs.settings, &inputs.offline_de);
+    eprintln!(
+        "adapt: {} voyages of {} (seed {}), each: departure and oracle tunes NP {} x G {}, \
+         re-tunes every {} s over {} s NP {} x G {}, model mismatch {}, {}",
+        inputs.voyages.count,
+        sc.spec.name,
+        inputs.voyages.seed,
+        off.pop,
+        off.generations,
+        s.retune_every_s,
+        s.horizon_s,
+        s.de.pop,
+        s.de.generations,
+        s.model_mismatch,
+        s.switching_in_words()
+    );
+    let sailed = match place {
+        Place::Elsewhere(sail) => sail(sc, inputs, folder.path()),
+        Place::Here(horizons) => sail_inputs(
+            sc,
+            inputs,
+            &horizons,
+            &logging(&|line| eprintln!("  {line}")),
+        ),
+    };
+    let mut report = match sailed {
+        Ok(report) => report,
+        // Only a new run can have nothing finished: its folder goes.
+        Err(Error::Cancelled) => return Err(stopped_in_port(folder, dir)?),
+        Err(e) => {
+            // A failed new run leaves no empty folder behind either; the error is what matters.
+            if inputs.finished.is_empty() {
+                let _ = folder.discard();
+            }
+            return Err(e);
+        }
+    };
+    let dir = folder.path();
+    match resumed_from {
+        Some(was) if was != report.backend => {
+            report.backend = format!("{was}; resumed on {}", report.backend)
+        }
+        Some(_) => {}
+        None => keep_new_run(dir, sc, inputs)?,
+    }
+    let json = write_voyages_files(dir, &report)?;
+    if report.interrupted {
+        let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
+        let message = format!(
+            "interrupted ({name}): {} of {} voyages finished, written to {}; continue with \
+             `detune adapt --resume {}`",
+            report.outcomes.len(),
+            inputs.voyages.count,
+            dir.display(),
+            dir.display()
+        );
+        return Err(Error::Interrupted { code, message });
+    }
+    Ok((report, json))
+}
+
+/// A new run's inputs beside its report: `config.toml` with the voyages' own tables, so
+/// `--scenario DIR/config.toml --voyages N` sails them again and `--resume` finds them, and
+/// the gains `--fixed-from` gave, which only the folder they came from held.
+fn keep_new_run(dir: &Path, sc: &Scenario, inputs: &VoyagesInputs) -> Result<()> {
+    let experiment = ExperimentSpec {
+        scenario: sc.spec.clone(),
+        ensemble: Some(inputs.departure.clone()),
+        de: None,
+        voyages: Some(inputs.voyages.clone()),
+    };
+    crate::app::resume::keep_experiment(dir, sc, experiment, true)?;
+    if inputs.fixed.is_empty() {
+        return Ok(());
+    }
+    let json = serde_json::to_string_pretty(&inputs.fixed)
+        .map_err(|e| Error::Runtime(format!("cannot encode the fixed gains: {e}")))?;
+    write_atomic(&dir.join(FIXED_GAINS), (json + "\n").as_bytes())
+}
+
+/// A new run stopped before any voyage finished: its folder goes, unless it holds other files.
+fn stopped_in_port(folder: RunFolder, dir: &Path) -> Result<Error> {
+    let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
+    let left = match folder.discard()? {
+        true => "removed",
+        false => "kept: it holds files detune did not write",
+    };
+    let message = format!(
+        "interrupted ({name}) before any voyage finished: nothing to write, {} {left}",
+        dir.display()
+    );
+    Ok(Error::Interrupted { code, message })
+}
