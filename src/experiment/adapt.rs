@@ -291,6 +291,36 @@ fn perturbed(
         .collect()
 }
 
+/// The gains `settings.anchor_departure` puts into every re-tune's population: `departure`,
+/// which anchoring needs and which must then lie within the DE bounds, as every member does.
+pub fn anchored<'g>(
+    sc: &Scenario,
+    settings: &AdaptSettings,
+    departure: Option<&'g Gains>,
+) -> Result<Option<&'g Gains>> {
+    match (settings.anchor_departure, departure) {
+        (false, _) => Ok(None),
+        (true, Some(gains)) => {
+            let bounds = super::ismc_bounds(&sc.spec.controller)?;
+            bounds
+                .check_genome("departure gains", gains.as_genome())
+                .map_err(|e| {
+                    Error::Invalid(format!(
+                        "{e}: anchoring (the default) puts the departure gains into every \
+                         re-tune's population, so they must lie within the DE bounds; give \
+                         gains within them or leave them out with --no-anchor-departure"
+                    ))
+                })?;
+            Ok(Some(gains))
+        }
+        (true, None) => Err(Error::Invalid(
+            "anchoring (the default) needs the departure-tuned gains: give them, run the \
+             comparison that tunes them, or leave them out with --no-anchor-departure"
+                .into(),
+        )),
+    }
+}
+
 /// Runs the voyage of `sc` with gains re-tuned every T_r seconds, the horizons on the CPU in
 /// `f64` with `settings.threads` threads; `progress` hears of every re-tune, and its `Break`
 /// ends the voyage at the next re-tune boundary (the re-tune it was shown flies its interval),
@@ -317,17 +347,7 @@ pub fn adapt_on(
     mut progress: impl FnMut(&RetuneRecord) -> ControlFlow<()>,
 ) -> Result<AdaptResult> {
     settings.validate(sc)?;
-    let anchor = match (settings.anchor_departure, departure) {
-        (false, _) => None,
-        (true, Some(gains)) => Some(gains),
-        (true, None) => {
-            return Err(Error::Invalid(
-                "anchoring (the default) needs the departure-tuned gains: give them, run the \
-                 comparison that tunes them, or leave them out with --no-anchor-departure"
-                    .into(),
-            ))
-        }
-    };
+    let anchor = anchored(sc, settings, departure)?;
     let voyage = Voyage::<f64>::new(sc)?;
     let p0 = voyage.first();
     let dt = sc.spec.simulation.dt_s;
@@ -715,6 +735,10 @@ pub fn compare_adaptive(
     let log = watch.log;
     let budget = format!("(NP {} x G {})", offline_de.pop, offline_de.generations);
     settings.validate(sc)?;
+    if fixed.departure.is_some() {
+        // Given gains are checked before any tune spends minutes.
+        anchored(sc, settings, fixed.departure.as_ref())?;
+    }
     let voyage = Voyage::<f64>::new(sc)?;
     let baseline_gains = sc.spec.controller.baseline_gains;
     let departure_gains = match fixed.departure {

@@ -713,6 +713,41 @@ fn anchoring_puts_the_departure_gains_into_the_retunes() {
         ControlFlow::Continue(())
     });
     assert_eq!(with_departure.unwrap().summary, anchored.summary);
+
+    // An anchor is a member of every population, so it must lie within the DE bounds: gains
+    // outside them are refused before any re-tune, and before any run folder exists.
+    let mut outside = departure;
+    outside.0[0] = sc.spec.controller.upper[0] * 2.0;
+    let refused = adapt(
+        &sc,
+        &settings,
+        Some(&outside),
+        |_| ControlFlow::Continue(()),
+    );
+    let refused = refused.unwrap_err().to_string();
+    assert!(
+        refused.contains("departure gains[0]") && refused.contains("--no-anchor-departure"),
+        "{refused}"
+    );
+    let dir = crate::common::temp_dir("anchor-outside");
+    let run = dir.join("run");
+    let gains = outside.0.map(|g| g.to_string()).join(",");
+    let mut args = vec![
+        "adapt",
+        "--departure-gains",
+        &gains,
+        "--offline-gains",
+        &gains,
+    ];
+    args.extend(SHORT_VOYAGE);
+    args.extend(["--no-plots", "--out", run.to_str().unwrap()]);
+    crate::common::assert_refused_naming(
+        &crate::common::detune(&args),
+        "anchor outside the bounds",
+        &["departure gains[0]", "DE bounds"],
+    );
+    assert!(!run.exists(), "the refused run left {}", run.display());
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A scenario file's `[de]` table is tune's: `adapt` says it does not read it. The run folder's

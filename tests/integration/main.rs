@@ -22,3 +22,4 @@ mod run_folder;
 mod tune;
 mod validation;
 mod voyages;
+mod voyages_resume;
