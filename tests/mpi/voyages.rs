@@ -1,6 +1,7 @@
 //! `adapt --voyages N --mpi`: voyage i sails on rank i mod K, and the run's report equals the
-//! one process's less its timings; a stop request to the ranks writes the voyages finished; a
-//! rank that cannot start ends the job with its message; too few voyages are refused.
+//! one process's less its timings, and a run resumed over the ranks too; a stop request to
+//! the ranks writes the voyages finished; a rank that cannot start ends the job with its
+//! message; too few voyages are refused.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -80,6 +81,7 @@ fn voyages_over_two_and_three_ranks_equal_one_process() {
     ok(&detune(&short_voyages(5, &single, &[])));
     let whole = report(&single);
     assert_eq!(whole["outcomes"].as_array().unwrap().len(), 5);
+    resume_over_ranks(&dir, &single, &whole);
     for (ranks, shares) in [
         (2, vec![vec![0, 2, 4], vec![1, 3]]),
         (3, vec![vec![0, 3], vec![1, 4], vec![2]]),
@@ -103,6 +105,42 @@ fn voyages_over_two_and_three_ranks_equal_one_process() {
         assert_eq!(stderr.matches("--force").count(), 1, "{stderr}");
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `single`'s folder as a run stopped after voyages 0, 2 and 3 leaves it, resumed with
+/// `--mpi`: over three ranks it is refused (two voyages are left), over two each rank sails one
+/// of the voyages left and the report equals `whole`.
+fn resume_over_ranks(dir: &Path, single: &Path, whole: &Value) {
+    let part = dir.join("part");
+    std::fs::create_dir_all(&part).unwrap();
+    for name in ["config.toml", ".detune-run"] {
+        std::fs::copy(single.join(name), part.join(name)).unwrap();
+    }
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(single.join("voyages.json")).unwrap())
+            .unwrap();
+    let outcomes = v["outcomes"].as_array_mut().unwrap();
+    outcomes.retain(|o| ![1, 4].contains(&o["index"].as_u64().unwrap()));
+    v["interrupted"] = Value::Bool(true);
+    std::fs::write(part.join("voyages.json"), v.to_string()).unwrap();
+    let args: Vec<String> = [
+        "adapt",
+        "--resume",
+        part.to_str().unwrap(),
+        "--mpi",
+        "--threads",
+        "1",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let refused = mpirun(&[(3, &[])], &args);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("2 voyages are left to sail"), "{stderr}");
+    ok(&mpirun(&[(2, &[])], &args));
+    assert_eq!(report(&part), *whole, "resumed over 2 ranks: voyages.json");
+    assert_eq!(rank_voyages(&part), [vec![1], vec![4]]);
 }
 
 #[test]
