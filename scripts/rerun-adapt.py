@@ -128,7 +128,9 @@ def main():
         refuse(folder, "its summary.json is not adapt's (no re-tunes): a tune resumes with "
                "`detune tune --resume DIR`")
     if report.get("interrupted") or report.get("interrupted_at_s") is not None:
-        refuse(folder, "an interrupted run: what it did not sail cannot be compared")
+        finish = ("finish it first with `detune adapt --resume DIR`" if voyages
+                  else "a stopped voyage does not resume")
+        refuse(folder, f"an interrupted run: what it did not sail cannot be compared ({finish})")
     flags = voyages_flags(report, folder) if voyages else voyage_flags(report, folder)
     config = os.path.join(folder, "config.toml")
     if not names(args.extra, "--scenario"):
