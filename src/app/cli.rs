@@ -309,7 +309,7 @@ pub struct ZigzagArgs {
 
 /// `detune adapt`.
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("of_voyages").args(["voyages", "resume"])))]
+#[command(group(clap::ArgGroup::new("of_voyages").args(["voyages", "resume"]).multiple(true)))]
 pub struct AdaptArgs {
     /// The scenario.
     #[command(flatten)]
@@ -378,7 +378,8 @@ pub struct AdaptArgs {
     /// Continue the `adapt --voyages` run in DIR, stopped before all its voyages finished:
     /// every setting comes from the folder, the voyages it finished are kept and the others
     /// sailed, so it ends with the report of a run never stopped. Only --threads, --backend
-    /// (of the run's kind), --mpi, --json and --no-plots may be given with it.
+    /// (of the run's kind), --mpi, --json, --no-plots, and --voyages with a larger count (which
+    /// extends the run by the voyages a run of that count adds), may be given with it.
     #[arg(long, value_name = "DIR", conflicts_with_all = RESUME_FIXES)]
     pub resume: Option<PathBuf>,
     /// Evaluator of the re-tunes' horizons: cpu (f64 reference; the default), cpu-f32, gpu
@@ -408,7 +409,7 @@ pub struct AdaptArgs {
 
 /// The flags of `adapt` that define a run of voyages, which `adapt --resume` takes from its
 /// folder instead.
-const RESUME_FIXES: [&str; 30] = [
+const RESUME_FIXES: [&str; 29] = [
     "scenario",
     "ship",
     "duration",
@@ -434,7 +435,6 @@ const RESUME_FIXES: [&str; 30] = [
     "departure_gains",
     "offline_gains",
     "offline_generations",
-    "voyages",
     "voyage_seed",
     "fixed_from",
     "out",

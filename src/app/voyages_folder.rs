@@ -42,8 +42,17 @@ pub struct ResumedVoyages {
     pub scenario: Scenario,
     /// The run's inputs, with the voyages that finished.
     pub inputs: VoyagesInputs,
+    /// What the folder said of the run.
+    pub resumed: Resumed,
+}
+
+/// What a resumed run keeps of the run it continues.
+#[derive(Debug, Clone)]
+pub struct Resumed {
     /// Where the finished voyages' re-tunes ran, as the report says.
     pub backend_was: String,
+    /// The voyage count the run had, where `--voyages` extends it.
+    pub extended_from: Option<usize>,
 }
 
 /// The part of a `voyages.json` a resumed run reads.
@@ -57,11 +66,13 @@ struct Recorded {
     outcomes: Vec<VoyageOutcome>,
 }
 
-/// Loads the run of voyages in `dir`; `backend` and `threads` are the flags given with it.
+/// Loads the run of voyages in `dir`; `backend`, `threads` and `voyages` (a larger count, which
+/// extends the run: voyage i does not depend on the count) are the flags given with it.
 pub fn voyages_from(
     dir: &Path,
     backend: Option<BackendChoice>,
     threads: Option<usize>,
+    voyages: Option<usize>,
 ) -> Result<ResumedVoyages> {
     let refuse = |why: String| Error::field("--resume", dir.display(), why);
     let config = dir.join(CONFIG);
@@ -126,10 +137,23 @@ pub fn voyages_from(
     }
     let mut settings = was.settings;
     settings.threads = crate::app::config::threads(threads)?;
+    let had = was.voyages.count;
+    let mut spec = was.voyages;
+    if let Some(count) = voyages {
+        if count < had {
+            return Err(Error::field(
+                "--voyages",
+                count,
+                format!("at least the run's {had} voyages (a run is extended, never cut short)"),
+            ));
+        }
+        spec.count = count;
+        spec.validate()?;
+    }
     Ok(ResumedVoyages {
         scenario,
         inputs: VoyagesInputs {
-            voyages: was.voyages,
+            voyages: spec,
             departure: was.departure,
             settings,
             offline_de: was.offline_de,
@@ -137,7 +161,10 @@ pub fn voyages_from(
             fixed,
             finished: was.outcomes,
         },
-        backend_was: was.backend,
+        resumed: Resumed {
+            backend_was: was.backend,
+            extended_from: voyages.filter(|&n| n != had).map(|_| had),
+        },
     })
 }
 
@@ -170,22 +197,21 @@ pub type SailElsewhere<'a> =
     &'a mut dyn FnMut(&Scenario, &VoyagesInputs, &Path) -> Result<VoyagesReport>;
 
 /// Where the voyages sail: in this process on these horizons, or elsewhere.
-pub(crate) enum Place<'a> {
+enum Place<'a> {
     Here(crate::eval::VoyageHorizons),
     Elsewhere(SailElsewhere<'a>),
 }
 
-/// Sails the voyages of `inputs` still to sail into the run folder `dir`: a new one, or, for
-/// a resumed run, the one whose report says its re-tunes ran on `resumed_from` (`force`
-/// replaces detune's files in a new run's folder). Returns the
-/// report and its JSON as written; a stop request is [`Error::Interrupted`], saying what was
-/// written and how to continue.
+/// Sails the voyages of `inputs` still to sail into the run folder `dir`: a new one (`force`
+/// replaces detune's files in it), or, for a resumed run, the one whose report says its
+/// re-tunes ran as `resumed` says. Returns the report and its JSON as written; a stop request
+/// is [`Error::Interrupted`], saying what was written and how to continue.
 pub fn sail(
     force: bool,
     sc: &Scenario,
     inputs: &VoyagesInputs,
     dir: &Path,
-    resumed_from: Option<String>,
+    resumed: Option<Resumed>,
     elsewhere: Option<SailElsewhere<'_>>,
 ) -> Result<(VoyagesReport, String)> {
     // The backend opens (a GPU compiles its kernel for every voyage) before the run folder
@@ -198,7 +224,7 @@ pub fn sail(
         }
         Some(sail) => Place::Elsewhere(sail),
     };
-    let folder = match resumed_from {
+    let folder = match resumed {
         None => RunFolder::create(dir, force, true)?,
         Some(_) => RunFolder::resume(dir)?,
     };
@@ -241,12 +267,17 @@ pub fn sail(
         }
     };
     let dir = folder.path();
-    match resumed_from {
-        Some(was) if was != report.backend => {
-            report.backend = format!("{was}; resumed on {}", report.backend)
+    match resumed {
+        None => keep_run(dir, sc, inputs, true)?,
+        Some(was) => {
+            if was.backend_was != report.backend {
+                report.backend = format!("{}; resumed on {}", was.backend_was, report.backend);
+            }
+            if was.extended_from.is_some() {
+                // Its [voyages] table now counts the voyages of the report.
+                keep_run(dir, sc, inputs, false)?;
+            }
         }
-        Some(_) => {}
-        None => keep_new_run(dir, sc, inputs)?,
     }
     let json = write_voyages_files(dir, &report)?;
     if report.interrupted {
@@ -264,17 +295,18 @@ pub fn sail(
     Ok((report, json))
 }
 
-/// A new run's inputs beside its report: `config.toml` with the voyages' own tables, so
+/// A run's inputs beside its report: `config.toml` with the voyages' own tables, so
 /// `--scenario DIR/config.toml --voyages N` sails them again and `--resume` finds them, and
-/// the gains `--fixed-from` gave, which only the folder they came from held.
-fn keep_new_run(dir: &Path, sc: &Scenario, inputs: &VoyagesInputs) -> Result<()> {
+/// the gains `--fixed-from` gave, which only the folder they came from held; `fresh` for a new
+/// run ([`crate::app::resume::keep_experiment`]).
+fn keep_run(dir: &Path, sc: &Scenario, inputs: &VoyagesInputs, fresh: bool) -> Result<()> {
     let experiment = ExperimentSpec {
         scenario: sc.spec.clone(),
         ensemble: Some(inputs.departure.clone()),
         de: None,
         voyages: Some(inputs.voyages.clone()),
     };
-    crate::app::resume::keep_experiment(dir, sc, experiment, true)?;
+    crate::app::resume::keep_experiment(dir, sc, experiment, fresh)?;
     if inputs.fixed.is_empty() {
         return Ok(());
     }

@@ -1,6 +1,6 @@
 //! `adapt --resume DIR`: an `adapt --voyages` run stopped part-way continues from its folder
-//! alone and ends with the report of a run never stopped; every flag that would change the
-//! run is refused, and so is a folder that is not such a run.
+//! alone and ends with the report of a run never stopped, or extends to more voyages; every
+//! flag that would change the run is refused, and so is a folder that is not such a run.
 
 use std::path::Path;
 
@@ -144,6 +144,30 @@ fn a_stopped_run_of_voyages_resumes_to_the_report_of_one_never_stopped() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `--resume DIR --voyages M` extends a run to the voyages a run of M would sail (voyage i
+/// does not depend on the count): two voyages extended to three give the report and the
+/// config.toml of a straight run of three; a smaller count is refused, naming the run's.
+#[test]
+fn a_run_of_voyages_extends_to_a_larger_count() {
+    let dir = temp_dir("voyages-extend");
+    let (three, two) = (dir.join("three"), dir.join("two"));
+    assert_exit(&voyages("3", &three, &[]), 0);
+    assert_exit(&voyages("2", &two, &[]), 0);
+    let out = resume(&two, &["--voyages", "3"]);
+    assert_exit(&out, 0);
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("2 of 3 voyages (extended from 2)"), "{said}");
+    assert_eq!(untimed(&two), untimed(&three));
+    let config = |d: &Path| std::fs::read_to_string(d.join("config.toml")).unwrap();
+    assert_eq!(config(&two), config(&three));
+    assert_refused_naming(
+        &resume(&two, &["--voyages", "2"]),
+        "fewer voyages",
+        &["--voyages", "at least the run's 3"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A run given `--fixed-from` keeps the gains it took in `fixed-gains.json`, and its resume
 /// sails the voyages left with them rather than tuning its own: here the file is edited to
 /// the baseline gains, which the resumed voyage then reports, while the voyage kept is as it
@@ -191,7 +215,10 @@ fn adapt_resume_refuses_what_would_change_the_run() {
     let before = std::fs::read(part.join("voyages.json")).unwrap();
     for (flags, needles) in [
         (vec!["--horizon", "80"], vec!["--resume", "--horizon"]),
-        (vec!["--voyages", "3"], vec!["--resume", "--voyages"]),
+        (
+            vec!["--voyage-seed", "3"],
+            vec!["--resume", "--voyage-seed"],
+        ),
         (vec!["--duration", "300"], vec!["--resume", "--duration"]),
         (vec!["--out", "x"], vec!["--resume", "--out"]),
         (vec!["--backend", "cpu-f32"], vec!["--backend", "cpu-f64"]),

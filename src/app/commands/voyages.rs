@@ -62,8 +62,8 @@ pub fn resume_voyages(
     let ResumedVoyages {
         scenario,
         inputs,
-        backend_was,
-    } = voyages_from(dir, args.backend, args.threads)?;
+        resumed,
+    } = voyages_from(dir, args.backend, args.threads, args.voyages)?;
     let (count, left) = (inputs.voyages.count, inputs.to_sail().len());
     if left == 0 {
         eprintln!(
@@ -71,8 +71,12 @@ pub fn resume_voyages(
             dir.display()
         );
     } else {
+        let extended = match resumed.extended_from {
+            Some(had) => format!(" (extended from {had})"),
+            None => String::new(),
+        };
         eprintln!(
-            "resume: {} of {count} voyages of {} finished, {left} to sail",
+            "resume: {} of {count} voyages{extended} of {} finished, {left} to sail",
             count - left,
             dir.display()
         );
@@ -81,7 +85,7 @@ pub fn resume_voyages(
             &scenario,
             &inputs,
             dir,
-            Some(backend_was),
+            Some(resumed),
             elsewhere,
         )?;
         return print_report(args, dir, &scenario, &report, json);
@@ -92,7 +96,7 @@ pub fn resume_voyages(
         &inputs.voyages,
         &inputs.departure,
         &fleet,
-        backend_was,
+        resumed.backend_was,
         finished,
     )?;
     print_report(args, dir, &scenario, &report, voyages_json(&report)?)
