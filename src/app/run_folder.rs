@@ -127,6 +127,31 @@ impl RunFolder {
         Ok(std::fs::remove_dir(&path).is_ok())
     }
 
+    /// Gives up a run that failed, or was stopped, before it wrote anything: the folder is
+    /// discarded as [`Self::discard`] does, and a stop request becomes [`Error::Interrupted`]
+    /// saying that nothing was written `before` and whether the folder went.
+    pub fn give_up(self, e: Error, before: &str) -> Error {
+        let shown = self.path.display().to_string();
+        let left = match self.discard() {
+            Ok(true) => "removed",
+            Ok(false) => "kept: it holds files detune did not write",
+            Err(_) => "left as it is",
+        };
+        match e {
+            Error::Cancelled => {
+                let (name, code) =
+                    crate::app::signals::received().unwrap_or(("a stop request", 130));
+                Error::Interrupted {
+                    code,
+                    message: format!(
+                        "interrupted ({name}) {before}: nothing to write, {shown} {left}"
+                    ),
+                }
+            }
+            other => other,
+        }
+    }
+
     fn lock(path: &Path, flag: &str) -> Result<Self> {
         let lock_path = path.join(LOCK);
         let mut file = File::options()

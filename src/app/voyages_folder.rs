@@ -256,15 +256,12 @@ pub fn sail(
     };
     let mut report = match sailed {
         Ok(report) => report,
-        // Only a new run can have nothing finished: its folder goes.
-        Err(Error::Cancelled) => return Err(stopped_in_port(folder, dir)?),
-        Err(e) => {
-            // A failed new run leaves no empty folder behind either; the error is what matters.
-            if inputs.finished.is_empty() {
-                let _ = folder.discard();
-            }
-            return Err(e);
+        // A new run with nothing finished leaves no folder behind (only it can be cancelled:
+        // a resumed run's report holds the voyages it had).
+        Err(e) if inputs.finished.is_empty() => {
+            return Err(folder.give_up(e, "before any voyage finished"))
         }
+        Err(e) => return Err(e),
     };
     let dir = folder.path();
     match resumed {
@@ -313,18 +310,4 @@ fn keep_run(dir: &Path, sc: &Scenario, inputs: &VoyagesInputs, fresh: bool) -> R
     let json = serde_json::to_string_pretty(&inputs.fixed)
         .map_err(|e| Error::Runtime(format!("cannot encode the fixed gains: {e}")))?;
     write_atomic(&dir.join(FIXED_GAINS), (json + "\n").as_bytes())
-}
-
-/// A new run stopped before any voyage finished: its folder goes, unless it holds other files.
-fn stopped_in_port(folder: RunFolder, dir: &Path) -> Result<Error> {
-    let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
-    let left = match folder.discard()? {
-        true => "removed",
-        false => "kept: it holds files detune did not write",
-    };
-    let message = format!(
-        "interrupted ({name}) before any voyage finished: nothing to write, {} {left}",
-        dir.display()
-    );
-    Ok(Error::Interrupted { code, message })
 }

@@ -89,7 +89,6 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         .clone()
         .unwrap_or_else(|| default_run_dir("adapt", &sc.spec.name, settings.de.seed));
     let folder = RunFolder::create(&dir, args.force, false)?;
-    let dir = folder.path();
     crate::app::signals::install()?;
     let comparison = compare_adaptive(
         &sc,
@@ -118,7 +117,13 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
             );
             ControlFlow::Continue(())
         },
-    )?;
+    );
+    let comparison = match comparison {
+        Ok(c) => c,
+        // Stopped or failed in the fixed tunes, before the voyage: nothing to keep.
+        Err(e) => return Err(folder.give_up(e, "before the voyage sailed")),
+    };
+    let dir = folder.path();
     let experiment = ExperimentSpec::of(sc.spec.clone(), None, None);
     keep_experiment(dir, &sc, experiment, true)?;
     let json = write_adapt_files(dir, &sc, &settings, &comparison)?;
