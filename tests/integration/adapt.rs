@@ -349,26 +349,9 @@ fn simd_horizons_agree_with_scalar_horizons() {
 /// written, and takes the empty run folder away with it.
 #[test]
 fn adapt_stopped_before_its_voyage_leaves_no_folder() {
-    let dir = crate::common::temp_dir("adapt-stopped");
-    let run = dir.join("run");
     // A departure tune of 1 500 s runs, NP 60 x G 50 on one thread: minutes.
-    let args = ["adapt", "--threads", "1", "--out", run.to_str().unwrap()];
-    let child = crate::common::spawn_detune(&args);
-    assert!(
-        crate::common::wait_for(&run.join(".detune-run"), std::time::Duration::from_secs(60)),
-        "the run folder never appeared"
-    );
-    std::thread::sleep(std::time::Duration::from_millis(300));
-    crate::common::send_signal(&child, "INT");
-    let out = child.wait_with_output().unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{e}");
-    assert!(
-        e.contains("before the voyage sailed: nothing to write") && e.contains("removed"),
-        "{e}"
-    );
-    assert!(!run.exists(), "the empty run folder is still there");
-    let _ = std::fs::remove_dir_all(&dir);
+    let args = ["adapt", "--threads", "1"];
+    crate::common::assert_stopped_in_port("adapt-stopped", &args, "before the voyage sailed");
 }
 
 /// An interrupted `adapt` writes what it has — the re-tunes so far in `gains.csv` and

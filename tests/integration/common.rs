@@ -201,6 +201,31 @@ pub(crate) fn send_signal(child: &std::process::Child, signal: &str) {
     assert!(sent.success(), "kill -{signal} failed");
 }
 
+/// Runs `args` with `--out` a new folder, sends SIGINT once the folder exists (long before any
+/// result), and asserts exit 130, a line saying nothing was written `before`, and no folder
+/// left behind.
+pub(crate) fn assert_stopped_in_port(tag: &str, args: &[&str], before: &str) {
+    let dir = temp_dir(tag);
+    let run = dir.join("run");
+    let mut all = args.to_vec();
+    all.extend(["--out", run.to_str().unwrap()]);
+    let child = spawn_detune(&all);
+    let marker = run.join(".detune-run");
+    assert!(
+        wait_for(&marker, std::time::Duration::from_secs(60)),
+        "the run folder never appeared"
+    );
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    send_signal(&child, "INT");
+    let out = child.wait_with_output().unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{e}");
+    let said = format!("{before}: nothing to write");
+    assert!(e.contains(&said) && e.contains("removed"), "{e}");
+    assert!(!run.exists(), "the empty run folder is still there");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A fresh, empty temporary folder for one test.
 pub(crate) fn temp_dir(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("detune-test-{tag}-{}", std::process::id()));

@@ -326,34 +326,9 @@ fn adapt_voyages_writes_its_report() {
 /// was written, and takes its empty run folder away with it.
 #[test]
 fn adapt_voyages_stopped_before_any_voyage_leaves_no_folder() {
-    let dir = crate::common::temp_dir("voyages-stopped");
-    let run = dir.join("run");
-    let run_text = run.to_str().unwrap();
     // Two departure tunes of 1 500 s runs on one thread each: minutes, far past the signal.
-    let child = crate::common::spawn_detune(&[
-        "adapt",
-        "--voyages",
-        "2",
-        "--backend",
-        "cpu",
-        "--out",
-        run_text,
-    ]);
-    assert!(
-        crate::common::wait_for(&run.join(".detune-run"), std::time::Duration::from_secs(60)),
-        "the run folder never appeared"
-    );
-    std::thread::sleep(std::time::Duration::from_millis(300));
-    crate::common::send_signal(&child, "INT");
-    let out = child.wait_with_output().unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{e}");
-    assert!(
-        e.contains("before any voyage finished: nothing to write") && e.contains("removed"),
-        "{e}"
-    );
-    assert!(!run.exists(), "the empty run folder is still there");
-    let _ = std::fs::remove_dir_all(&dir);
+    let args = ["adapt", "--voyages", "2", "--backend", "cpu"];
+    crate::common::assert_stopped_in_port("voyages-stopped", &args, "before any voyage finished");
 }
 
 /// An outcome hook hears every voyage once, as it finishes, and its `Break` stops this run
