@@ -378,8 +378,9 @@ pub struct AdaptArgs {
     /// Continue the `adapt --voyages` run in DIR, stopped before all its voyages finished:
     /// every setting comes from the folder, the voyages it finished are kept and the others
     /// sailed, so it ends with the report of a run never stopped. Only --threads, --backend
-    /// (of the run's kind), --mpi, --json, --no-plots, and --voyages with a larger count (which
-    /// extends the run by the voyages a run of that count adds), may be given with it.
+    /// (of the run's kind), --mpi, --json, --no-plots, --voyages with a larger count (which
+    /// extends the run by the voyages a run of that count adds), and, for a folder written
+    /// before folders held their config.toml, --scenario, may be given with it.
     #[arg(long, value_name = "DIR", conflicts_with_all = RESUME_FIXES)]
     pub resume: Option<PathBuf>,
     /// Evaluator of the re-tunes' horizons: cpu (f64 reference; the default), cpu-f32, gpu
@@ -409,8 +410,7 @@ pub struct AdaptArgs {
 
 /// The flags of `adapt` that define a run of voyages, which `adapt --resume` takes from its
 /// folder instead.
-const RESUME_FIXES: [&str; 29] = [
-    "scenario",
+const RESUME_FIXES: [&str; 28] = [
     "ship",
     "duration",
     "dt",

@@ -53,6 +53,8 @@ pub struct Resumed {
     pub backend_was: String,
     /// The voyage count the run had, where `--voyages` extends it.
     pub extended_from: Option<usize>,
+    /// Whether the folder held its `config.toml` (else the resumed run writes it).
+    pub config_written: bool,
 }
 
 /// The part of a `voyages.json` a resumed run reads.
@@ -66,13 +68,16 @@ struct Recorded {
     outcomes: Vec<VoyageOutcome>,
 }
 
-/// Loads the run of voyages in `dir`; `backend`, `threads` and `voyages` (a larger count, which
-/// extends the run: voyage i does not depend on the count) are the flags given with it.
+/// Loads the run of voyages in `dir`. Of the flags given with it, `backend` and `threads` say
+/// where it sails, `voyages` (a larger count) extends it, as voyage i does not depend on the
+/// count, and `scenario` names the scenario of a folder written before folders held their
+/// `config.toml`.
 pub fn voyages_from(
     dir: &Path,
     backend: Option<BackendChoice>,
     threads: Option<usize>,
     voyages: Option<usize>,
+    scenario: Option<&str>,
 ) -> Result<ResumedVoyages> {
     let refuse = |why: String| Error::field("--resume", dir.display(), why);
     let config = dir.join(CONFIG);
@@ -86,26 +91,41 @@ pub fn voyages_from(
              `scripts/rerun-adapt.py DIR`)"
         )));
     }
-    if !config.is_file() {
-        return Err(refuse(format!(
-            "a run folder holding {CONFIG} beside {REPORT} (adapt writes it since 2026-12-24; an \
-             older folder is sailed again whole with `scripts/rerun-adapt.py DIR`)"
-        )));
-    }
+    let has_config = config.is_file();
+    let named = match (has_config, scenario) {
+        (true, None) => config.to_string_lossy().into_owned(),
+        (false, Some(name)) => name.to_string(),
+        (true, Some(_)) => {
+            return Err(Error::Invalid(format!(
+                "--scenario: {} holds its {CONFIG}, which names the run's scenario: drop \
+                 --scenario",
+                dir.display()
+            )))
+        }
+        (false, None) => {
+            return Err(refuse(format!(
+                "a run folder holding {CONFIG} beside {REPORT} (adapt writes it since \
+                 2026-12-24): for an older folder name the scenario it sailed with \
+                 --scenario (`adapt --voyages` defaults to paper-circle-changing)"
+            )))
+        }
+    };
     let text = read(&dir.join(REPORT))?;
     let was: Recorded =
         serde_json::from_str(&text).map_err(|e| refuse(format!("a readable {REPORT} ({e})")))?;
     let flags = ScenarioArgs {
-        scenario: Some(config.to_string_lossy().into_owned()),
+        scenario: Some(named),
         ..ScenarioArgs::default()
     };
     let (scenario, tables) = experiment_or(&flags, DEFAULT_SCENARIO)?;
-    if tables.voyages.as_ref() != Some(&was.voyages)
-        || tables.ensemble.as_ref() != Some(&was.departure)
+    // A file given by --scenario need not carry the tables, but those it carries must agree.
+    let agree = |table: Option<bool>| table.unwrap_or(!has_config);
+    if !agree(tables.voyages.as_ref().map(|v| *v == was.voyages))
+        || !agree(tables.ensemble.as_ref().map(|e| *e == was.departure))
     {
         return Err(refuse(format!(
-            "a folder whose {CONFIG} and {REPORT} describe the same voyages (their [voyages] or \
-             [ensemble] tables differ)"
+            "a folder whose scenario file and {REPORT} describe the same voyages (their \
+             [voyages] or [ensemble] tables differ)"
         )));
     }
     check_outcomes(&was, &refuse)?;
@@ -164,6 +184,7 @@ pub fn voyages_from(
         resumed: Resumed {
             backend_was: was.backend,
             extended_from: voyages.filter(|&n| n != had).map(|_| had),
+            config_written: has_config,
         },
     })
 }
@@ -270,7 +291,9 @@ pub fn sail(
             if was.backend_was != report.backend {
                 report.backend = format!("{}; resumed on {}", was.backend_was, report.backend);
             }
-            if was.extended_from.is_some() {
+            if !was.config_written {
+                keep_run(dir, sc, inputs, true)?;
+            } else if was.extended_from.is_some() {
                 // Its [voyages] table now counts the voyages of the report.
                 keep_run(dir, sc, inputs, false)?;
             }

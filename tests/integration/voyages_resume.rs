@@ -203,6 +203,36 @@ fn a_resumed_run_sails_with_the_gains_fixed_from_another() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A folder from before run folders held their `config.toml` resumes with `--scenario` naming
+/// the scenario it sailed (here the run's own file, moved out of it), writes that
+/// `config.toml`, and ends as the run never stopped; without `--scenario` it is refused, naming
+/// the flag, and so is `--scenario` beside a folder's own `config.toml`.
+#[test]
+fn an_older_folder_resumes_with_its_scenario_named() {
+    let dir = temp_dir("voyages-resume-older");
+    let (whole, part) = (dir.join("whole"), dir.join("part"));
+    assert_exit(&voyages("2", &whole, &[]), 0);
+    stopped_copy(&whole, &part, &[0]);
+    let named = dir.join("sailed.toml");
+    std::fs::rename(part.join("config.toml"), &named).unwrap();
+    let named_text = named.to_str().unwrap();
+    assert_refused_naming(
+        &resume(&part, &[]),
+        "no config",
+        &["--resume", "--scenario"],
+    );
+    assert_exit(&resume(&part, &["--scenario", named_text]), 0);
+    assert_eq!(untimed(&part), untimed(&whole));
+    let config = |d: &Path| std::fs::read_to_string(d.join("config.toml")).unwrap();
+    assert_eq!(config(&part), config(&whole));
+    assert_refused_naming(
+        &resume(&part, &["--scenario", named_text]),
+        "config and --scenario",
+        &["--scenario", "drop --scenario"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// With `--resume`, a flag that defines the run, a backend of another precision, a folder
 /// that is not an `adapt --voyages` run, one whose files disagree or whose report is damaged
 /// are each refused with exit 2, naming the flag or the file, and change nothing.

@@ -63,7 +63,13 @@ pub fn resume_voyages(
         scenario,
         inputs,
         resumed,
-    } = voyages_from(dir, args.backend, args.threads, args.voyages)?;
+    } = voyages_from(
+        dir,
+        args.backend,
+        args.threads,
+        args.voyages,
+        args.scenario.scenario.as_deref(),
+    )?;
     let (count, left) = (inputs.voyages.count, inputs.to_sail().len());
     if left == 0 {
         eprintln!(
