@@ -121,6 +121,19 @@ pub enum BackendChoice {
     Gpu,
 }
 
+impl BackendChoice {
+    /// The choice that scores on the backend kind a run recorded (`cpu-f64`, `cpu-f32`,
+    /// `gpu`; [`crate::eval::backend::kind_of`]), so that a resumed run continues on it.
+    pub fn of_kind(kind: &str) -> Option<Self> {
+        match kind {
+            "cpu-f64" => Some(BackendChoice::Cpu),
+            "cpu-f32" => Some(BackendChoice::CpuF32),
+            "gpu" => Some(BackendChoice::Gpu),
+            _ => None,
+        }
+    }
+}
+
 /// The DE flags of `tune`, `compare` and `adapt`, laid over the file's `[de]` table.
 #[derive(Debug, Clone, Default, Args)]
 pub struct DeFlags {

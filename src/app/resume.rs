@@ -123,11 +123,9 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
             members(&ensemble)
         )));
     }
-    let backend = match (args.backend, tuned_kind(&state)) {
-        (BackendChoice::Auto, "cpu-f64") => BackendChoice::Cpu,
-        (BackendChoice::Auto, "cpu-f32") => BackendChoice::CpuF32,
-        (BackendChoice::Auto, "gpu") => BackendChoice::Gpu,
-        (given, _) => given,
+    let backend = match args.backend {
+        BackendChoice::Auto => BackendChoice::of_kind(tuned_kind(&state)).unwrap_or(args.backend),
+        given => given,
     };
     Ok(Resumed {
         scenario,

@@ -2,9 +2,11 @@
 //! own (`adapt --resume DIR`), and what the folder keeps so that it can be. It holds every
 //! input of the run: `config.toml` the scenario and the voyages' tables, `voyages.json` the
 //! re-tuning settings, the fixed tunes' budget, the backend and the voyages that finished, and
-//! `fixed-gains.json` the departure and oracle gains a run given `--fixed-from` took. A resumed
-//! run takes only flags that shape no result (`--threads`, `--json`, `--no-plots`, `--mpi`, a
-//! `--backend` of the kind the run used); clap refuses the rest, naming them.
+//! `fixed-gains.json` the departure and oracle gains a run given `--fixed-from` took (a folder
+//! from before `config.toml` names its scenario with `--scenario`). A resumed run takes only
+//! flags that shape no result (`--threads`, `--json`, `--no-plots`, `--mpi`, a `--backend` of
+//! the kind the run used) and a larger `--voyages`, which extends it; clap refuses the rest,
+//! naming them.
 
 use std::path::Path;
 
@@ -23,7 +25,7 @@ use crate::experiment::voyages::{
     logging, sail_inputs, VoyageOutcome, VoyagesInputs, VoyagesReport,
 };
 use crate::numerics::error::{Error, Result};
-use crate::numerics::fs::write_atomic;
+use crate::numerics::fs::{read_input, write_atomic};
 use crate::report::voyages::write_voyages_files;
 use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::voyages::VoyagesSpec;
@@ -38,7 +40,8 @@ pub const FIXED_GAINS: &str = "fixed-gains.json";
 /// What a resumed run of voyages sails with.
 #[derive(Debug)]
 pub struct ResumedVoyages {
-    /// The scenario the voyages are drawn around, from the folder's `config.toml`.
+    /// The scenario the voyages are drawn around, from the folder's `config.toml` (or the
+    /// `--scenario` an older folder was given).
     pub scenario: Scenario,
     /// The run's inputs, with the voyages that finished.
     pub inputs: VoyagesInputs,
@@ -110,7 +113,7 @@ pub fn voyages_from(
             )))
         }
     };
-    let text = read(&dir.join(REPORT))?;
+    let text = read_input(&dir.join(REPORT))?;
     let was: Recorded =
         serde_json::from_str(&text).map_err(|e| refuse(format!("a readable {REPORT} ({e})")))?;
     let flags = ScenarioArgs {
@@ -130,22 +133,19 @@ pub fn voyages_from(
     }
     check_outcomes(&was, &refuse)?;
     let fixed = match dir.join(FIXED_GAINS) {
-        path if path.is_file() => serde_json::from_str::<Vec<FixedGains>>(&read(&path)?)
+        path if path.is_file() => serde_json::from_str::<Vec<FixedGains>>(&read_input(&path)?)
             .map_err(|e| refuse(format!("a readable {FIXED_GAINS} ({e})")))?,
         _ => Vec::new(),
     };
     let kind = kind_of(&was.backend).to_string();
-    let choice = match (backend, kind.as_str()) {
-        (None | Some(BackendChoice::Auto), "cpu-f64") => BackendChoice::Cpu,
-        (None | Some(BackendChoice::Auto), "cpu-f32") => BackendChoice::CpuF32,
-        (None | Some(BackendChoice::Auto), "gpu") => BackendChoice::Gpu,
-        (None | Some(BackendChoice::Auto), _) => {
-            return Err(refuse(format!(
+    let choice = match backend {
+        None | Some(BackendChoice::Auto) => BackendChoice::of_kind(&kind).ok_or_else(|| {
+            refuse(format!(
                 "a report whose backend names its kind (`{}`): give --backend",
                 was.backend
-            )))
-        }
-        (Some(given), _) => given,
+            ))
+        })?,
+        Some(given) => given,
     };
     let now = Backend::from(choice);
     if now.name() != kind {
@@ -206,10 +206,6 @@ fn check_outcomes(was: &Recorded, refuse: &dyn Fn(String) -> Error) -> Result<()
         }
     }
     Ok(())
-}
-
-fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
 }
 
 /// Sails a run's voyages somewhere other than in this process (over the ranks of an MPI job),

@@ -45,8 +45,12 @@ fn resume(dir: &Path, extra: &[&str]) -> std::process::Output {
     detune(&args)
 }
 
+fn text(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap()
+}
+
 fn read(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("voyages.json")).unwrap()).unwrap()
+    serde_json::from_str(&text(dir, "voyages.json")).unwrap()
 }
 
 /// The report less what differs between two runs of the same voyages: the wall times and the
@@ -131,8 +135,7 @@ fn a_stopped_run_of_voyages_resumes_to_the_report_of_one_never_stopped() {
         "voyage 0 sailed again: {said}"
     );
     assert_eq!(untimed(&part), untimed(&whole));
-    let csv = |d: &Path| std::fs::read_to_string(d.join("voyages.csv")).unwrap();
-    assert_eq!(csv(&part), csv(&whole));
+    assert_eq!(text(&part, "voyages.csv"), text(&whole, "voyages.csv"));
 
     let before = std::fs::read(part.join("voyages.json")).unwrap();
     let again = resume(&part, &["--json"]);
@@ -158,8 +161,7 @@ fn a_run_of_voyages_extends_to_a_larger_count() {
     let said = String::from_utf8_lossy(&out.stderr);
     assert!(said.contains("2 of 3 voyages (extended from 2)"), "{said}");
     assert_eq!(untimed(&two), untimed(&three));
-    let config = |d: &Path| std::fs::read_to_string(d.join("config.toml")).unwrap();
-    assert_eq!(config(&two), config(&three));
+    assert_eq!(text(&two, "config.toml"), text(&three, "config.toml"));
     assert_refused_naming(
         &resume(&two, &["--voyages", "2"]),
         "fewer voyages",
@@ -223,8 +225,7 @@ fn an_older_folder_resumes_with_its_scenario_named() {
     );
     assert_exit(&resume(&part, &["--scenario", named_text]), 0);
     assert_eq!(untimed(&part), untimed(&whole));
-    let config = |d: &Path| std::fs::read_to_string(d.join("config.toml")).unwrap();
-    assert_eq!(config(&part), config(&whole));
+    assert_eq!(text(&part, "config.toml"), text(&whole, "config.toml"));
     assert_refused_naming(
         &resume(&part, &["--scenario", named_text]),
         "config and --scenario",

@@ -81,9 +81,6 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         crate::eval::backend::check_values(&horizon.describe(), field, values)?;
     }
 
-    if fixed.departure.is_some() {
-        crate::experiment::adapt::anchored(&sc, &settings, fixed.departure.as_ref())?;
-    }
     let dir = args
         .out
         .clone()
