@@ -81,7 +81,8 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
     // The run's own error, if any, is the one to report.
     result.and(write_cluster_json(
         &dir,
-        &serde_json::json!({ "jobs": jobs }),
+        serde_json::json!({ "jobs": jobs }),
+        args.resume.is_some(),
     ))
 }
 
@@ -142,16 +143,64 @@ pub fn adapt(args: &AdaptArgs) -> Result<()> {
     }
     result.and(write_cluster_json(
         &dir,
-        &serde_json::json!({ "voyages": ranks }),
+        serde_json::json!({ "voyages": ranks }),
+        args.resume.is_some(),
     ))
 }
 
-/// What each rank did, as `cluster.json` in the run folder `dir`.
+/// What each rank did, as `cluster.json` in the run folder `dir`. A resumed run keeps what the
+/// jobs before it wrote under `earlier`, oldest first: the voyages or generations they finished
+/// are in the report, and so must be the ranks that did them.
 #[cfg(feature = "mpi")]
-fn write_cluster_json(dir: &std::path::Path, what: &serde_json::Value) -> Result<()> {
-    let json = serde_json::to_string_pretty(what)
+fn write_cluster_json(
+    dir: &std::path::Path,
+    mut what: serde_json::Value,
+    resumed: bool,
+) -> Result<()> {
+    let path = dir.join("cluster.json");
+    if resumed {
+        if let Some(earlier) = earlier_jobs(&path) {
+            what["earlier"] = serde_json::Value::Array(earlier);
+        }
+    }
+    let json = serde_json::to_string_pretty(&what)
         .map_err(|e| Error::Runtime(format!("cannot encode JSON: {e}")))?;
-    crate::numerics::fs::write_atomic(&dir.join("cluster.json"), (json + "\n").as_bytes())
+    crate::numerics::fs::write_atomic(&path, (json + "\n").as_bytes())
+}
+
+/// The jobs an existing `cluster.json` records, its own `earlier` ones first; `None` where
+/// there is none (a run stopped before it wrote one, or resumed in one process), and a note
+/// where it cannot be read, since the run's own output matters more than that record.
+#[cfg(feature = "mpi")]
+fn earlier_jobs(path: &std::path::Path) -> Option<Vec<serde_json::Value>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return None,
+        Err(e) => {
+            eprintln!(
+                "note: {} cannot be read ({e}); the earlier jobs' ranks are not kept",
+                path.display()
+            );
+            return None;
+        }
+    };
+    match serde_json::from_str::<serde_json::Value>(&text) {
+        Ok(serde_json::Value::Object(mut job)) => {
+            let mut earlier = match job.remove("earlier") {
+                Some(serde_json::Value::Array(jobs)) => jobs,
+                _ => Vec::new(),
+            };
+            earlier.push(serde_json::Value::Object(job));
+            Some(earlier)
+        }
+        _ => {
+            eprintln!(
+                "note: {} is not a cluster.json detune wrote; the earlier jobs' ranks are not kept",
+                path.display()
+            );
+            None
+        }
+    }
 }
 
 /// Runs `bench --mpi` on this rank: the leader measures, the others serve.

@@ -300,7 +300,25 @@ fn a_run_of_two_ranks_resumes_on_three_as_one_process_runs_it() {
     .iter()
     .map(|s| s.to_string())
     .collect();
+    let first_job = std::fs::read_to_string(split.join("cluster.json")).unwrap();
     ok(&mpirun(&[(3, &[])], &resume));
+    // cluster.json describes the resumed job's three ranks and keeps the first job's two.
+    assert_eq!(
+        cluster_jobs(&split)[0]["backends"]
+            .as_array()
+            .unwrap()
+            .len(),
+        3
+    );
+    let record: Value =
+        serde_json::from_str(&std::fs::read_to_string(split.join("cluster.json")).unwrap())
+            .unwrap();
+    let first: Value = serde_json::from_str(&first_job).unwrap();
+    assert_eq!(
+        record["earlier"],
+        Value::Array(vec![first]),
+        "cluster.json's earlier jobs"
+    );
     assert_eq!(checkpoint(&whole), checkpoint(&split), "checkpoint.json");
     assert_eq!(history(&whole), history(&split), "history.csv");
     let (mut a, mut b) = (summary(&whole), summary(&split));

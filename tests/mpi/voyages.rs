@@ -123,6 +123,12 @@ fn resume_over_ranks(dir: &Path, single: &Path, whole: &Value) {
     outcomes.retain(|o| ![1, 4].contains(&o["index"].as_u64().unwrap()));
     v["interrupted"] = Value::Bool(true);
     std::fs::write(part.join("voyages.json"), v.to_string()).unwrap();
+    // The job that sailed voyages 0, 2 and 3, and one before it that stopped with none.
+    let earlier = serde_json::json!({
+        "voyages": { "backends": ["cpu-f64", "cpu-f64"], "voyages": [[0, 2], [3]], "sail_s": [2.0, 1.0] },
+        "earlier": [{ "voyages": { "backends": ["cpu-f64"], "voyages": [[]], "sail_s": [0.5] } }],
+    });
+    std::fs::write(part.join("cluster.json"), earlier.to_string()).unwrap();
     let args: Vec<String> = [
         "adapt",
         "--resume",
@@ -141,6 +147,13 @@ fn resume_over_ranks(dir: &Path, single: &Path, whole: &Value) {
     ok(&mpirun(&[(2, &[])], &args));
     assert_eq!(report(&part), *whole, "resumed over 2 ranks: voyages.json");
     assert_eq!(rank_voyages(&part), [vec![1], vec![4]]);
+    let record: Value =
+        serde_json::from_str(&std::fs::read_to_string(part.join("cluster.json")).unwrap()).unwrap();
+    assert_eq!(
+        record["earlier"],
+        serde_json::json!([earlier["earlier"][0], { "voyages": earlier["voyages"] }]),
+        "cluster.json keeps the earlier jobs, oldest first"
+    );
 }
 
 #[test]
