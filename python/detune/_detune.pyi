@@ -121,6 +121,7 @@ def voyages(
     anchor_departure: bool = True,
     offline_generations: Optional[int] = None,
     fixed_from: Optional[Union[str, PathLike[str]]] = None,
+    finished: Optional[Union[Dict[str, Any], str, PathLike[str]]] = None,
     backend: str = "cpu",
     threads: Optional[int] = None,
     callback: Optional[Callable[[Dict[str, Any]], Any]] = None,

@@ -10,8 +10,10 @@ use detune::app::cli::DeFlags;
 use detune::app::config::{voyages_spec, RetuneChoices};
 use detune::app::fixed_gains::fixed_from;
 use detune::experiment::adapt::{compare_adaptive, FixedGains, RetuneRecord, Watch};
-use detune::experiment::voyages::{run_voyages, VoyageOutcome};
+use detune::experiment::voyages::finished::{resumed_backend, Recorded};
+use detune::experiment::voyages::{sail_inputs, VoyageOutcome, VoyagesInputs};
 use detune::model::control::Gains;
+use detune::numerics::fs::read_input;
 use detune::report::adapt::adapt_summary_json;
 use detune::report::csv::trajectory_columns;
 use detune::report::voyages::voyages_json;
@@ -20,6 +22,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::blocking::{callback_argument, run_with_progress, tell, Reporter};
+use crate::errors::value_error;
 use crate::evaluator::backend_argument;
 use crate::gains::gains_rows;
 use crate::scenario::PyScenario;
@@ -185,9 +188,12 @@ pub(crate) fn adapt<'py>(
 /// `[ensemble]` and `[voyages]` tables, or the defaults); returns the report `voyages.json`
 /// holds. `callback` hears of every voyage as it finishes (as the report's `outcomes` list
 /// them); a truthy answer keeps the voyages not started in port and ends those sailing at
-/// their next re-tune, and the report holds those finished (`interrupted`).
+/// their next re-tune, and the report holds those finished (`interrupted`). `finished`, a report
+/// of an earlier call (or the path of a `voyages.json`) with the same settings and at most
+/// `count` voyages, continues that run: its voyages are kept and only the others sail, so a
+/// stopped run is finished, or a finished one extended, with the report of one straight run.
 #[pyfunction]
-#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = true, offline_generations = None, fixed_from = None, backend = "cpu", threads = None, callback = None))]
+#[pyo3(signature = (scenario, count, *, voyage_seed = None, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = true, offline_generations = None, fixed_from = None, finished = None, backend = "cpu", threads = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's adapt --voyages flags"
@@ -207,6 +213,7 @@ pub(crate) fn voyages<'py>(
     anchor_departure: bool,
     offline_generations: Option<usize>,
     fixed_from: Option<PathBuf>,
+    finished: Option<&Bound<'py, PyAny>>,
     backend: &str,
     threads: Option<usize>,
     callback: Option<Bound<'py, PyAny>>,
@@ -236,32 +243,78 @@ pub(crate) fn voyages<'py>(
         }
         None => Vec::new(),
     };
-    let backend = backend_argument(backend)?;
+    let inputs = VoyagesInputs {
+        voyages,
+        departure,
+        settings,
+        offline_de,
+        backend: backend_argument(backend)?,
+        fixed,
+        finished: Vec::new(),
+    };
+    let (inputs, backend_was) = match finished_argument(py, finished)? {
+        Some(was) => {
+            let backend_was = was.backend.clone();
+            let inputs = inputs
+                .continuing(was)
+                .map_err(|why| value_error("finished", why))?;
+            (inputs, Some(backend_was))
+        }
+        None => (inputs, None),
+    };
     let callback = callback_argument(callback)?;
     let report = run_with_progress(
         py,
         |reporter: Reporter<VoyageOutcome>| {
-            let horizons = backend.voyages(&voyages.draw(sc, &departure)?)?;
-            // The voyages finish on threads of their own; each waits for its own answer.
-            let reporter = Mutex::new(reporter);
-            let report = run_voyages(
-                sc,
-                &voyages,
-                &departure,
-                &settings,
-                &offline_de,
-                &horizons,
-                &fixed,
-                &|o| {
-                    heard(
-                        &reporter.lock().unwrap_or_else(|e| e.into_inner()),
-                        o.clone(),
-                    )
-                },
-            )?;
+            let mut report = match &backend_was {
+                Some(was) if inputs.to_sail().is_empty() => inputs.finished_report(was.clone())?,
+                _ => {
+                    let horizons = inputs.backend.voyages(&inputs.left_to_sail(sc)?)?;
+                    // The voyages finish on threads of their own; each waits for its own answer.
+                    let reporter = Mutex::new(reporter);
+                    sail_inputs(sc, &inputs, &horizons, &|o| {
+                        heard(
+                            &reporter.lock().unwrap_or_else(|e| e.into_inner()),
+                            o.clone(),
+                        )
+                    })?
+                }
+            };
+            if let Some(was) = &backend_was {
+                report.backend = resumed_backend(was, report.backend);
+            }
             voyages_json(&report)
         },
         |py, outcome| tell(py, callback.as_ref(), outcome),
     )?;
     py.import("json")?.call_method1("loads", (report,))
+}
+
+/// The report a `finished` keyword gives: a dict as `voyages` returns it, or the path of a
+/// `voyages.json` (an `adapt --voyages` run folder's report).
+fn finished_argument(
+    py: Python<'_>,
+    finished: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<Recorded>> {
+    let Some(given) = finished else {
+        return Ok(None);
+    };
+    let text: String = if given.is_instance_of::<PyDict>() {
+        py.import("json")?
+            .call_method1("dumps", (given,))?
+            .extract()?
+    } else if let Ok(path) = given.extract::<PathBuf>() {
+        read_input(&path).map_err(|e| match e {
+            e if e.is_usage() => value_error("finished", e),
+            e => crate::errors::to_py(e),
+        })?
+    } else {
+        return Err(value_error(
+            "finished",
+            "a report as voyages() returns it, or the path of a voyages.json",
+        ));
+    };
+    Recorded::parse(&text, "report")
+        .map(Some)
+        .map_err(|why| value_error("finished", why))
 }

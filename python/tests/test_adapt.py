@@ -148,6 +148,86 @@ def test_voyages_callback_hears_each_voyage_and_can_stop_the_rest(voyage):
     assert stopped["outcomes"][0]["runs"] == whole["outcomes"][0]["runs"]
 
 
+def without_times(report):
+    """A voyages report without the wall times, which differ between any two runs."""
+    out = dict(report)
+    out["outcomes"] = [{k: v for k, v in o.items()
+                        if k not in ("mean_retune_s", "max_retune_s", "sail_s")}
+                       for o in report["outcomes"]]
+    return out
+
+
+def test_finished_continues_a_stopped_run_and_extends_a_finished_one(tmp_path, voyage):
+    whole = detune.voyages(voyage, 3, voyage_seed=3, **SHORT)
+    stopped = detune.voyages(voyage, 3, voyage_seed=3, callback=lambda o: True, **SHORT)
+    assert [o["index"] for o in stopped["outcomes"]] == [0]
+    heard = []
+    resumed = detune.voyages(voyage, 3, voyage_seed=3, finished=stopped,
+                             callback=heard.append, **SHORT)
+    assert [o["index"] for o in heard] == [1, 2]
+    assert not resumed["interrupted"]
+    assert without_times(resumed) == without_times(whole)
+    # The voyage that had finished is reported as it was, its wall times included.
+    assert resumed["outcomes"][0] == stopped["outcomes"][0]
+    # A run of two voyages (here the command line's folder) extended to three is the run of
+    # three.
+    cli_json("adapt", "--voyages", "2", "--voyage-seed", "3", *SHORT_FLAGS,
+             "--out", str(tmp_path / "run"))
+    extended = detune.voyages(voyage, 3, voyage_seed=3,
+                              finished=tmp_path / "run" / "voyages.json", **SHORT)
+    assert without_times(extended) == without_times(whole)
+    # With nothing left to sail, the report is the one given.
+    heard.clear()
+    again = detune.voyages(voyage, 3, voyage_seed=3, finished=whole, callback=heard.append,
+                           **SHORT)
+    assert heard == [] and again == whole
+
+
+@pytest.mark.parametrize("change, why", [
+    (dict(horizon=80.0), "its settings.horizon_s is 60.0, this run's 80.0"),
+    (dict(voyage_seed=4), "its voyages.seed is 3, this run's 4"),
+    (dict(offline_generations=3), "its offline_de.generations is 2, this run's 3"),
+    (dict(count=1), "at most this run's 1 voyages"),
+    (dict(backend="cpu-f32"), "re-tuned on cpu-f64"),
+])
+def test_finished_from_another_run_is_refused_naming_the_setting(voyage, stopped_run, change,
+                                                                 why):
+    args = {**SHORT, "voyage_seed": 3, "count": 2, **change}
+    count = args.pop("count")
+    with pytest.raises(ValueError) as raised:
+        detune.voyages(voyage, count, finished=stopped_run, **args)
+    message = str(raised.value)
+    assert message.startswith("finished: ") and why in message, message
+
+
+def test_finished_that_is_no_report_is_refused(voyage, stopped_run, tmp_path):
+    for bad in (3, {"outcomes": []}, {**stopped_run, "outcomes": stopped_run["outcomes"] * 2}):
+        with pytest.raises(ValueError, match="^finished: "):
+            detune.voyages(voyage, 2, voyage_seed=3, finished=bad, **SHORT)
+    with pytest.raises(ValueError, match="^finished: cannot read .*nothing-here"):
+        detune.voyages(voyage, 2, voyage_seed=3, finished=tmp_path / "nothing-here", **SHORT)
+
+
+def test_finished_must_have_sailed_with_the_fixed_gains_given(tmp_path, voyage, stopped_run):
+    cli_json("adapt", "--voyages", "2", "--voyage-seed", "3", *SHORT_FLAGS,
+             "--out", str(tmp_path / "run"))
+    # The folder's gains are those the stopped run tuned (the same seeds).
+    r = detune.voyages(voyage, 2, voyage_seed=3, finished=stopped_run,
+                       fixed_from=tmp_path / "run", **SHORT)
+    assert [o["index"] for o in r["outcomes"]] == [0, 1]
+    edited = {**stopped_run, "outcomes": [dict(o) for o in stopped_run["outcomes"]]}
+    edited["outcomes"][0]["oracle_gains"] = [g * 1.5 for g in edited["outcomes"][0]["oracle_gains"]]
+    with pytest.raises(ValueError, match="voyage 0 finished with other departure or oracle"):
+        detune.voyages(voyage, 2, voyage_seed=3, finished=edited, fixed_from=tmp_path / "run",
+                       **SHORT)
+
+
+@pytest.fixture(scope="module")
+def stopped_run(voyage):
+    """Two voyages of seed 3 stopped after the first."""
+    return detune.voyages(voyage, 2, voyage_seed=3, callback=lambda o: True, **SHORT)
+
+
 def test_a_callbacks_exception_stops_the_run_and_is_raised(voyage):
     heard = []
 

@@ -10,25 +10,19 @@
 
 use std::path::Path;
 
-use serde::Deserialize;
-
 use crate::app::cli::{BackendChoice, ScenarioArgs};
 use crate::app::config::{experiment_or, DEFAULT_SCENARIO};
 use crate::app::resume::CONFIG;
 use crate::app::run_folder::RunFolder;
-use crate::de::DeSettings;
 use crate::eval::backend::kind_of;
 use crate::eval::Backend;
-use crate::experiment::adapt::{AdaptSettings, FixedGains};
+use crate::experiment::adapt::FixedGains;
 use crate::experiment::spec::ExperimentSpec;
-use crate::experiment::voyages::{
-    logging, sail_inputs, VoyageOutcome, VoyagesInputs, VoyagesReport,
-};
+use crate::experiment::voyages::finished::{resumed_backend, Recorded};
+use crate::experiment::voyages::{logging, sail_inputs, VoyagesInputs, VoyagesReport};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::{read_input, write_atomic};
 use crate::report::voyages::write_voyages_files;
-use crate::scenario::ensemble::EnsembleSpec;
-use crate::scenario::voyages::VoyagesSpec;
 use crate::scenario::Scenario;
 
 /// The voyages' report in a run folder.
@@ -58,17 +52,6 @@ pub struct Resumed {
     pub extended_from: Option<usize>,
     /// Whether the folder held its `config.toml` (else the resumed run writes it).
     pub config_written: bool,
-}
-
-/// The part of a `voyages.json` a resumed run reads.
-#[derive(Deserialize)]
-struct Recorded {
-    voyages: VoyagesSpec,
-    departure: EnsembleSpec,
-    settings: AdaptSettings,
-    offline_de: DeSettings,
-    backend: String,
-    outcomes: Vec<VoyageOutcome>,
 }
 
 /// Loads the run of voyages in `dir`. Of the flags given with it, `backend` and `threads` say
@@ -114,8 +97,7 @@ pub fn voyages_from(
         }
     };
     let text = read_input(&dir.join(REPORT))?;
-    let was: Recorded =
-        serde_json::from_str(&text).map_err(|e| refuse(format!("a readable {REPORT} ({e})")))?;
+    let was = Recorded::parse(&text, REPORT).map_err(refuse)?;
     let flags = ScenarioArgs {
         scenario: Some(named),
         ..ScenarioArgs::default()
@@ -131,7 +113,6 @@ pub fn voyages_from(
              [voyages] or [ensemble] tables differ)"
         )));
     }
-    check_outcomes(&was, &refuse)?;
     let fixed = match dir.join(FIXED_GAINS) {
         path if path.is_file() => serde_json::from_str::<Vec<FixedGains>>(&read_input(&path)?)
             .map_err(|e| refuse(format!("a readable {FIXED_GAINS} ({e})")))?,
@@ -189,25 +170,6 @@ pub fn voyages_from(
     })
 }
 
-/// Every finished voyage must be one of the run's, once, with the DE seed its index gives.
-fn check_outcomes(was: &Recorded, refuse: &dyn Fn(String) -> Error) -> Result<()> {
-    let mut seen = vec![false; was.voyages.count];
-    for o in &was.outcomes {
-        let seed = was.settings.de.seed.wrapping_add(o.index as u64);
-        match seen.get_mut(o.index) {
-            Some(s) if !*s && o.de_seed == seed => *s = true,
-            _ => {
-                return Err(refuse(format!(
-                    "a {REPORT} of this run's voyages: voyage {} is not one of its {} (or comes \
-                     twice, or has another seed)",
-                    o.index, was.voyages.count
-                )))
-            }
-        }
-    }
-    Ok(())
-}
-
 /// Sails a run's voyages somewhere other than in this process (over the ranks of an MPI job),
 /// given the scenario, the inputs and the run folder.
 pub type SailElsewhere<'a> =
@@ -234,11 +196,7 @@ pub fn sail(
     // The backend opens (a GPU compiles its kernel for every voyage) before the run folder
     // is touched, so a backend that cannot start leaves nothing behind.
     let place = match elsewhere {
-        None => {
-            let drawn = inputs.voyages.draw(sc, &inputs.departure)?;
-            let left: Vec<Scenario> = inputs.to_sail().iter().map(|&i| drawn[i].clone()).collect();
-            Place::Here(inputs.backend.voyages(&left)?)
-        }
+        None => Place::Here(inputs.backend.voyages(&inputs.left_to_sail(sc)?)?),
         Some(sail) => Place::Elsewhere(sail),
     };
     let folder = match resumed {
@@ -284,9 +242,7 @@ pub fn sail(
     match resumed {
         None => keep_run(dir, sc, inputs, true)?,
         Some(was) => {
-            if was.backend_was != report.backend {
-                report.backend = format!("{}; resumed on {}", was.backend_was, report.backend);
-            }
+            report.backend = resumed_backend(&was.backend_was, report.backend);
             if !was.config_written {
                 keep_run(dir, sc, inputs, true)?;
             } else if was.extended_from.is_some() {

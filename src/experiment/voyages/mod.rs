@@ -9,6 +9,7 @@
 
 #[cfg(feature = "mpi")]
 pub mod cluster;
+pub mod finished;
 
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
