@@ -21,7 +21,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::blocking::{callback_argument, run_with_progress, tell, Reporter};
+use crate::blocking::{callback_argument, run_keeping_partial, run_with_progress, tell, Reporter};
 use crate::errors::value_error;
 use crate::evaluator::backend_argument;
 use crate::gains::gains_rows;
@@ -263,7 +263,7 @@ pub(crate) fn voyages<'py>(
         None => (inputs, None),
     };
     let callback = callback_argument(callback)?;
-    let report = run_with_progress(
+    let sailed = run_keeping_partial(
         py,
         |reporter: Reporter<VoyageOutcome>| {
             let mut report = match &backend_was {
@@ -286,8 +286,18 @@ pub(crate) fn voyages<'py>(
             voyages_json(&report)
         },
         |py, outcome| tell(py, callback.as_ref(), outcome),
-    )?;
-    py.import("json")?.call_method1("loads", (report,))
+    );
+    let loads = |text: String| py.import("json")?.call_method1("loads", (text,));
+    match sailed {
+        Ok(report) => loads(report),
+        // Ctrl-C drops the voyages sailing; those that had finished go with the interrupt, for
+        // `finished=` to continue from.
+        Err((interrupt, Some(partial))) => {
+            interrupt.value(py).setattr("report", loads(partial)?)?;
+            Err(interrupt)
+        }
+        Err((e, None)) => Err(e),
+    }
 }
 
 /// The report a `finished` keyword gives: a dict as `voyages` returns it, or the path of a

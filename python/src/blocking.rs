@@ -13,6 +13,7 @@ use std::time::Duration;
 
 use detune::numerics::cancel;
 use detune::numerics::error::Result;
+use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 
 use crate::errors::to_py;
@@ -40,7 +41,24 @@ impl<M> Reporter<M> {
 
 /// Runs `work` without the GIL; `on_news` is called, with the GIL, for everything `work`
 /// reports, and its `true` (or its exception) stops the run.
-pub(crate) fn run_with_progress<T, M, W, P>(py: Python<'_>, work: W, mut on_news: P) -> PyResult<T>
+pub(crate) fn run_with_progress<T, M, W, P>(py: Python<'_>, work: W, on_news: P) -> PyResult<T>
+where
+    T: Send,
+    M: Send,
+    W: FnOnce(Reporter<M>) -> Result<T> + Send,
+    P: FnMut(Python<'_>, &M) -> PyResult<bool>,
+{
+    run_keeping_partial(py, work, on_news).map_err(|(e, _)| e)
+}
+
+/// [`run_with_progress`], where an interrupt's `KeyboardInterrupt` comes with what the work
+/// returned after giving up, when it returned a result (a run of voyages keeps those that had
+/// finished).
+pub(crate) fn run_keeping_partial<T, M, W, P>(
+    py: Python<'_>,
+    work: W,
+    mut on_news: P,
+) -> std::result::Result<T, (PyErr, Option<T>)>
 where
     T: Send,
     M: Send,
@@ -67,7 +85,13 @@ where
                         true
                     } else {
                         on_news(py, &news).unwrap_or_else(|e| {
-                            callback_error = Some(e);
+                            // Ctrl-C while the callback ran is Ctrl-C all the same.
+                            if e.is_instance_of::<PyKeyboardInterrupt>(py) {
+                                cancel::abandon();
+                                interrupt = Some(e);
+                            } else {
+                                callback_error = Some(e);
+                            }
                             true
                         })
                     };
@@ -94,12 +118,12 @@ where
             Err(panic) => std::panic::resume_unwind(panic),
         };
         if let Some(e) = interrupt {
-            return Err(e);
+            return Err((e, outcome.ok()));
         }
         if let Some(e) = callback_error {
-            return Err(e);
+            return Err((e, None));
         }
-        outcome.map_err(to_py)
+        outcome.map_err(|e| (to_py(e), None))
     })
 }
 

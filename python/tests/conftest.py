@@ -64,3 +64,12 @@ def short() -> detune.Scenario:
 @pytest.fixture(scope="session")
 def cpu(short: detune.Scenario) -> detune.Evaluator:
     return detune.Evaluator(short, backend="cpu", threads=2)
+
+
+def without_times(report: Dict[str, Any]) -> Dict[str, Any]:
+    """A voyages report without the wall times, which differ between any two runs."""
+    out = dict(report)
+    out["outcomes"] = [{k: v for k, v in o.items()
+                        if k not in ("mean_retune_s", "max_retune_s", "sail_s")}
+                       for o in report["outcomes"]]
+    return out

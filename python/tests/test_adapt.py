@@ -9,7 +9,7 @@ import pytest
 
 import detune
 
-from conftest import cli_json
+from conftest import cli_json, without_times
 
 # A 200 s voyage re-tuned every 100 s over 60 s (NP 6 x 2 generations), fixed tunes of 2
 # generations, on one thread.
@@ -146,15 +146,6 @@ def test_voyages_callback_hears_each_voyage_and_can_stop_the_rest(voyage):
     assert stopped["interrupted"]
     assert [o["index"] for o in stopped["outcomes"]] == [0]
     assert stopped["outcomes"][0]["runs"] == whole["outcomes"][0]["runs"]
-
-
-def without_times(report):
-    """A voyages report without the wall times, which differ between any two runs."""
-    out = dict(report)
-    out["outcomes"] = [{k: v for k, v in o.items()
-                        if k not in ("mean_retune_s", "max_retune_s", "sail_s")}
-                       for o in report["outcomes"]]
-    return out
 
 
 def test_finished_continues_a_stopped_run_and_extends_a_finished_one(tmp_path, voyage):

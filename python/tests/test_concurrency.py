@@ -3,6 +3,7 @@ KeyboardInterrupt within a block of steps (then the next call runs normally)."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -15,7 +16,7 @@ import numpy as np
 
 import detune
 
-from conftest import random_gains
+from conftest import random_gains, without_times
 
 
 class InsideEvaluate:
@@ -135,3 +136,46 @@ def test_ctrl_c_interrupts_tune():
     assert "interrupted after" in out, out
     assert "afterwards J" in out
     print(out)
+
+
+VOYAGES_INTERRUPTED = textwrap.dedent(
+    """
+    import json, signal
+    import detune
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    sc = detune.Scenario("paper-circle", duration=200.0)
+    short = dict(voyage_seed=3, retune_every=100.0, horizon=60.0, pop=6, generations=2,
+                 offline_generations=2, threads=1)
+    try:
+        detune.voyages(sc, 6, callback=lambda o: print("voyage", o["index"], flush=True),
+                       **short)
+        print("finished", flush=True)
+    except KeyboardInterrupt as e:
+        print("partial", json.dumps(e.report), flush=True)
+        print("resumed", json.dumps(detune.voyages(sc, 6, finished=e.report, **short)),
+              flush=True)
+    """
+)
+
+
+def test_ctrl_c_in_voyages_keeps_the_finished_ones_for_finished():
+    child = subprocess.Popen(
+        [sys.executable, "-c", VOYAGES_INTERRUPTED], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True,
+    )
+    assert child.stdout is not None
+    assert child.stdout.readline().split() == ["voyage", "0"]
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=120)
+    assert child.returncode == 0, err
+    lines = {line.split(" ", 1)[0]: line.split(" ", 1)[1] for line in out.splitlines()
+             if line.startswith(("partial", "resumed"))}
+    assert "finished" not in out and set(lines) == {"partial", "resumed"}, out
+    partial, resumed = json.loads(lines["partial"]), json.loads(lines["resumed"])
+    kept = [o["index"] for o in partial["outcomes"]]
+    assert partial["interrupted"] and 0 in kept and len(kept) < 6, kept
+    whole = detune.voyages(detune.Scenario("paper-circle", duration=200.0), 6, voyage_seed=3,
+                           retune_every=100.0, horizon=60.0, pop=6, generations=2,
+                           offline_generations=2, threads=1)
+    assert without_times(resumed) == without_times(whole)
+
