@@ -9,7 +9,9 @@ use std::sync::Mutex;
 use detune::app::cli::DeFlags;
 use detune::app::config::{voyages_spec, RetuneChoices};
 use detune::app::fixed_gains::fixed_from;
-use detune::experiment::adapt::{compare_adaptive, FixedGains, RetuneRecord, Watch};
+use detune::experiment::adapt::{
+    compare_adaptive, AdaptComparison, FixedGains, RetuneRecord, Watch,
+};
 use detune::experiment::voyages::finished::{resumed_backend, Recorded};
 use detune::experiment::voyages::{sail_inputs, VoyageOutcome, VoyagesInputs};
 use detune::model::control::Gains;
@@ -21,7 +23,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::blocking::{callback_argument, run_keeping_partial, run_with_progress, tell, Reporter};
+use crate::blocking::{callback_argument, run_keeping_partial, tell, Reporter};
 use crate::errors::value_error;
 use crate::evaluator::backend_argument;
 use crate::gains::gains_rows;
@@ -123,7 +125,7 @@ pub(crate) fn adapt<'py>(
     backend: &str,
     threads: Option<usize>,
     callback: Option<Bound<'py, PyAny>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<Bound<'py, PyAny>> {
     warn_unread_de(py, scenario)?;
     let sc = &scenario.scenario;
     let (settings, offline_de) = choices(
@@ -147,7 +149,7 @@ pub(crate) fn adapt<'py>(
     let backend = backend_argument(backend)?;
     let callback = callback_argument(callback)?;
     let settings = &settings;
-    let (summary, comparison) = run_with_progress(
+    let ran = run_keeping_partial(
         py,
         move |reporter: Reporter<RetuneRecord>| {
             let mut horizon = backend.horizon(sc, settings.threads)?;
@@ -163,7 +165,26 @@ pub(crate) fn adapt<'py>(
             Ok((adapt_summary_json(sc, settings, &c)?, c))
         },
         |py, record| tell(py, callback.as_ref(), record),
-    )?;
+    );
+    match ran {
+        Ok((summary, comparison)) => adapt_result(py, &summary, &comparison),
+        // Ctrl-C during the re-tunes ends the adaptive voyage there (the fixed controllers
+        // still sail the whole voyage), and what it gives goes with the interrupt.
+        Err((interrupt, Some((summary, comparison)))) => {
+            let partial = adapt_result(py, &summary, &comparison)?;
+            interrupt.value(py).setattr("report", partial)?;
+            Err(interrupt)
+        }
+        Err((e, None)) => Err(e),
+    }
+}
+
+/// `adapt`'s dict: the summary and the four trajectories.
+fn adapt_result<'py>(
+    py: Python<'py>,
+    summary: &str,
+    comparison: &AdaptComparison,
+) -> PyResult<Bound<'py, PyAny>> {
     let out = PyDict::new(py);
     let json = py.import("json")?;
     out.set_item("summary", json.call_method1("loads", (summary,))?)?;
@@ -181,7 +202,7 @@ pub(crate) fn adapt<'py>(
         trajectories.set_item(name, columns)?;
     }
     out.set_item("trajectories", trajectories)?;
-    Ok(out)
+    Ok(out.into_any())
 }
 
 /// The four controllers over `count` voyages drawn around the scenario (its file's

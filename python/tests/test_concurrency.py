@@ -179,3 +179,41 @@ def test_ctrl_c_in_voyages_keeps_the_finished_ones_for_finished():
                            offline_generations=2, threads=1)
     assert without_times(resumed) == without_times(whole)
 
+
+
+ADAPT_INTERRUPTED = textwrap.dedent(
+    """
+    import signal
+    import detune
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    sc = detune.Scenario("paper-circle", duration=600.0)
+    try:
+        detune.adapt(sc, retune_every=50.0, horizon=60.0, pop=6, generations=2,
+                     offline_generations=2, threads=1,
+                     callback=lambda r: print("retune", r["t_s"], flush=True))
+        print("finished", flush=True)
+    except KeyboardInterrupt as e:
+        s, t = e.report["summary"], e.report["trajectories"]
+        print("partial", s["interrupted_at_s"], len(s["retunes"]), t["adaptive"]["t_s"][-1],
+              t["baseline"]["t_s"][-1], flush=True)
+    """
+)
+
+
+def test_ctrl_c_in_adapt_ends_the_voyage_there_and_keeps_what_it_gives():
+    child = subprocess.Popen(
+        [sys.executable, "-c", ADAPT_INTERRUPTED], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True,
+    )
+    assert child.stdout is not None
+    assert child.stdout.readline().split() == ["retune", "0.0"]
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=120)
+    assert child.returncode == 0, err
+    partial = [line.split()[1:] for line in out.splitlines() if line.startswith("partial")]
+    assert "finished" not in out and len(partial) == 1, out
+    stopped_at, retunes, adaptive_end, baseline_end = map(float, partial[0])
+    # The adaptive voyage ends at the re-tune the interrupt reached; the fixed controllers
+    # sail the whole 600 s.
+    assert 0 < stopped_at < 600 and retunes >= 1, out
+    assert adaptive_end <= stopped_at and baseline_end >= 599.9, out
