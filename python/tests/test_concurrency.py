@@ -11,6 +11,7 @@ import sys
 import textwrap
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -217,3 +218,33 @@ def test_ctrl_c_in_adapt_ends_the_voyage_there_and_keeps_what_it_gives():
     # sail the whole 600 s.
     assert 0 < stopped_at < 600 and retunes >= 1, out
     assert adaptive_end <= stopped_at and baseline_end >= 599.9, out
+
+
+def test_the_voyages_in_stages_example_survives_ctrl_c_and_grows(tmp_path):
+    example = Path(__file__).parent.parent / "examples" / "voyages_in_stages.py"
+    report = tmp_path / "voyages.json"
+    common = [sys.executable, str(example), "--scenario", "paper-circle", "--duration", "200",
+              "--voyage-seed", "3", "--retune-every", "100", "--horizon", "60", "--pop", "6",
+              "--generations", "2", "--offline-generations", "2", "--threads", "1",
+              "--report", str(report)]
+    # A background job (a CI runner's) starts with SIGINT ignored, and Python then never
+    # raises KeyboardInterrupt: the child gets it back, as an interactive shell gives it.
+    child = subprocess.Popen(common + ["--voyages", "6"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert child.stdout is not None
+    assert child.stdout.readline().strip() == "voyage 0 finished"
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=120)
+    assert child.returncode == 130, out + err
+    kept = len(json.loads(report.read_text())["outcomes"])
+    assert 1 <= kept < 6 and "run again to continue" in out, out
+    for count in (6, 7):
+        done = subprocess.run(common + ["--voyages", str(count)], capture_output=True,
+                              text=True, timeout=300, check=False)
+        assert done.returncode == 0, done.stderr
+        assert "better on" in done.stdout and f"of {count}" in done.stdout, done.stdout
+    whole = detune.voyages(detune.Scenario("paper-circle", duration=200.0), 7, voyage_seed=3,
+                           retune_every=100.0, horizon=60.0, pop=6, generations=2,
+                           offline_generations=2, threads=1)
+    assert without_times(json.loads(report.read_text())) == without_times(whole)
