@@ -113,25 +113,34 @@ def tune(
     robust tune. ``callback`` is called after the initial population and after every
     generation with a dict of that generation's statistics; a truthy return stops the run
     (``stop`` is then ``"stopped on request"``), an exception stops it and is re-raised.
+    Ctrl-C raises ``KeyboardInterrupt`` with the generations that had finished as its
+    ``report``, a ``TuneResult`` (``stop`` says which generation was abandoned).
     """
-    raw = tune_raw(
-        scenario,
-        pop=pop,
-        generations=generations,
-        f=f,
-        cr=cr,
-        strategy=strategy,
-        seed=seed,
-        init=init,
-        baseline=baseline,
-        stagnation=stagnation,
-        stagnation_tol=stagnation_tol,
-        target_j=target_j,
-        ensemble=ensemble,
-        ensemble_seed=ensemble_seed,
-        ensemble_statistic=ensemble_statistic,
-        backend=backend,
-        threads=threads,
-        callback=callback,
-    )
+    try:
+        raw = tune_raw(
+            scenario,
+            pop=pop,
+            generations=generations,
+            f=f,
+            cr=cr,
+            strategy=strategy,
+            seed=seed,
+            init=init,
+            baseline=baseline,
+            stagnation=stagnation,
+            stagnation_tol=stagnation_tol,
+            target_j=target_j,
+            ensemble=ensemble,
+            ensemble_seed=ensemble_seed,
+            ensemble_statistic=ensemble_statistic,
+            backend=backend,
+            threads=threads,
+            callback=callback,
+        )
+    except KeyboardInterrupt as e:
+        # The run so far (the generations that finished), as the result it would have been.
+        so_far = getattr(e, "report", None)
+        if isinstance(so_far, dict):
+            setattr(e, "report", TuneResult(**so_far))
+        raise
     return TuneResult(**raw)

@@ -2,29 +2,40 @@
 //! line's options, a per-generation callback that can stop the run, and the reference re-runs
 //! of the best and the baseline gains.
 
+use std::sync::Mutex;
+use std::time::Instant;
+
 use detune::app::cli::{DeFlags, EnsembleFlags};
 use detune::app::config::{overlay_de, threads};
 use detune::de::{GenerationStats, Observer};
-use detune::experiment::tune::{reference_runs, start, tune, TuneInputs};
+use detune::experiment::tune::{reference_runs, start, tune, ReferenceRuns, TuneInputs, Tuned};
 use detune::model::cost::CostSummary;
 use detune::numerics::cancel;
 use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::blocking::{callback_argument, run_with_progress, Reporter};
+use crate::blocking::{callback_argument, run_keeping_partial, Reporter};
 use crate::errors::to_py;
 use crate::evaluator::{backend_argument, ensemble_argument, result_arrays};
 use crate::scenario::PyScenario;
 
-/// Hands every generation to the caller and stops when it asks (or on an interrupt).
-struct Forward {
+/// Hands every generation to the caller and stops when it asks (or on an interrupt). Each
+/// goes to `seen` too, so that an interrupt that abandons the generation in flight still has
+/// the run so far.
+struct Forward<'a> {
     reporter: Reporter<GenerationStats>,
     stop: bool,
+    seen: &'a Mutex<Vec<GenerationStats>>,
 }
 
-impl Observer for Forward {
+impl Observer for Forward<'_> {
     fn generation(&mut self, stats: &GenerationStats) {
+        self.seen
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(stats.clone());
         self.stop |= self.reporter.report(stats.clone());
     }
 
@@ -159,14 +170,19 @@ pub(crate) fn tune_raw<'py>(
         threads: self::threads(threads).map_err(to_py)?,
     };
     let inputs = &inputs;
-    let (tuned, reference) = run_with_progress(
+    let seen = Mutex::new(Vec::new());
+    let backend = Mutex::new(String::new());
+    let started = Instant::now();
+    let ran = run_keeping_partial(
         py,
-        move |reporter| {
+        |reporter| {
             let mut evaluator = inputs.evaluator()?;
+            *backend.lock().unwrap_or_else(|e| e.into_inner()) = evaluator.describe();
             let optimizer = start(inputs, &evaluator.describe(), None)?;
             let mut observer = Forward {
                 reporter,
                 stop: false,
+                seen: &seen,
             };
             let tuned = tune(inputs, optimizer, evaluator.as_mut(), &mut observer, None)?;
             let reference = reference_runs(&inputs.scenario, &tuned.result.best_genome)?;
@@ -176,10 +192,82 @@ pub(crate) fn tune_raw<'py>(
             Some(cb) => cb.call1((stats_dict(py, stats)?,))?.is_truthy(),
             None => Ok(false),
         },
-    )?;
-    let r = &tuned.result;
+    );
+    let finished = |tuned: &Tuned, reference: &ReferenceRuns| {
+        let r = &tuned.result;
+        let outcome = Outcome {
+            best_genome: &r.best_genome,
+            tuned_j: r.best.j,
+            history: &r.history,
+            stop: r.stop.to_string(),
+            generations: r.generations,
+            evaluations: r.evaluations,
+            backend: &tuned.backend,
+            wall_s: tuned.wall_s,
+        };
+        result_dict(py, &outcome, reference)
+    };
+    match ran {
+        Ok((tuned, reference)) => finished(&tuned, &reference),
+        // Ctrl-C between generations stops the run there, with its result.
+        Err((interrupt, Some((tuned, reference)))) => {
+            interrupt
+                .value(py)
+                .setattr("report", finished(&tuned, &reference)?)?;
+            Err(interrupt)
+        }
+        // Ctrl-C abandons the generation in flight: the run so far is the last one heard of
+        // (DE's selection never loses its best member, so that generation's best is the run's).
+        Err((interrupt, None)) if interrupt.is_instance_of::<PyKeyboardInterrupt>(py) => {
+            let history = seen.into_inner().unwrap_or_else(|e| e.into_inner());
+            let Some(last) = history.last() else {
+                return Err(interrupt);
+            };
+            let reference = reference_runs(&inputs.scenario, &last.best_genome).map_err(to_py)?;
+            let backend = backend.into_inner().unwrap_or_else(|e| e.into_inner());
+            let outcome = Outcome {
+                best_genome: &last.best_genome,
+                tuned_j: last.best_j,
+                history: &history,
+                stop: format!(
+                    "interrupted: generation {} was abandoned",
+                    last.generation + 1
+                ),
+                generations: last.generation,
+                evaluations: last.evaluations,
+                backend: &backend,
+                wall_s: started.elapsed().as_secs_f64(),
+            };
+            interrupt
+                .value(py)
+                .setattr("report", result_dict(py, &outcome, &reference)?)?;
+            Err(interrupt)
+        }
+        Err((e, _)) => Err(e),
+    }
+}
+
+/// What a tune found, beside the reference runs of its best and the baseline gains.
+struct Outcome<'a> {
+    best_genome: &'a [f64],
+    /// The best J as the tuning backend scored it (an ensemble statistic for a robust tune).
+    tuned_j: f64,
+    history: &'a [GenerationStats],
+    stop: String,
+    generations: usize,
+    evaluations: u64,
+    backend: &'a str,
+    wall_s: f64,
+}
+
+/// The dict `detune.tune` wraps as a `TuneResult`.
+fn result_dict<'py>(
+    py: Python<'py>,
+    r: &Outcome<'_>,
+    reference: &ReferenceRuns,
+) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
-    out.set_item("best_gains", PyArray1::from_slice(py, &r.best_genome))?;
+    out.set_item("best_gains", PyArray1::from_slice(py, r.best_genome))?;
     out.set_item("J", reference.best.j)?;
     out.set_item("feasible", reference.best.feasible)?;
     out.set_item("best", summary_dict(py, &reference.best)?)?;
@@ -188,12 +276,12 @@ pub(crate) fn tune_raw<'py>(
         PyArray1::from_slice(py, reference.baseline_gains.as_genome()),
     )?;
     out.set_item("baseline", summary_dict(py, &reference.baseline)?)?;
-    out.set_item("tuned_J", r.best.j)?;
-    out.set_item("history", history_dict(py, &r.history)?)?;
-    out.set_item("stop", r.stop.to_string())?;
+    out.set_item("tuned_J", r.tuned_j)?;
+    out.set_item("history", history_dict(py, r.history)?)?;
+    out.set_item("stop", &r.stop)?;
     out.set_item("generations", r.generations)?;
     out.set_item("evaluations", r.evaluations)?;
-    out.set_item("backend", tuned.backend.clone())?;
-    out.set_item("wall_s", tuned.wall_s)?;
+    out.set_item("backend", r.backend)?;
+    out.set_item("wall_s", r.wall_s)?;
     Ok(out)
 }

@@ -248,3 +248,47 @@ def test_the_voyages_in_stages_example_survives_ctrl_c_and_grows(tmp_path):
                            retune_every=100.0, horizon=60.0, pop=6, generations=2,
                            offline_generations=2, threads=1)
     assert without_times(json.loads(report.read_text())) == without_times(whole)
+
+
+TUNE_INTERRUPTED = textwrap.dedent(
+    """
+    import math, signal
+    import detune
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    sc = detune.Scenario("paper-circle", duration=600.0)
+    try:
+        detune.tune(sc, pop=64, generations=200, backend="cpu", threads=1,
+                    callback=lambda s: print("generation", s["generation"], s["best_J"],
+                                             flush=True))
+        print("finished", flush=True)
+    except KeyboardInterrupt as e:
+        r = e.report
+        print("partial", type(r).__name__, r.generations, len(r.history["best_J"]), r.tuned_J,
+              math.isfinite(r.J), len(r.best_gains), flush=True)
+        print("stop", r.stop, flush=True)
+    """
+)
+
+
+def test_ctrl_c_in_tune_keeps_the_generations_that_finished():
+    child = subprocess.Popen(
+        [sys.executable, "-c", TUNE_INTERRUPTED], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True,
+    )
+    assert child.stdout is not None
+    heard = [child.stdout.readline().split() for _ in range(2)]
+    assert [h[:2] for h in heard] == [["generation", "0"], ["generation", "1"]], heard
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=120)
+    assert child.returncode == 0, err
+    lines = {line.split(" ", 1)[0]: line.split(" ", 1)[1] for line in out.splitlines()
+             if line.startswith(("partial", "stop", "generation"))}
+    assert "finished" not in out and "partial" in lines, out
+    kind, generations, entries, tuned_j, finite, genes = lines["partial"].split()
+    last_heard = [line.split() for line in out.splitlines() if line.startswith("generation")]
+    last = last_heard[-1] if last_heard else heard[-1]
+    # The result is the last generation the callback heard of, and its J is that generation's.
+    assert kind == "TuneResult" and generations == last[1], out
+    assert int(entries) == int(generations) + 1 and float(tuned_j) == float(last[2]), out
+    assert finite == "True" and genes == "6", out
+    assert lines["stop"].startswith(("interrupted: generation", "stopped on request")), out
