@@ -12,6 +12,7 @@ import textwrap
 import threading
 import time
 from pathlib import Path
+from typing import List, Tuple
 
 import numpy as np
 
@@ -141,9 +142,8 @@ def test_ctrl_c_interrupts_tune():
 
 VOYAGES_INTERRUPTED = textwrap.dedent(
     """
-    import json, signal
+    import json
     import detune
-    signal.signal(signal.SIGINT, signal.default_int_handler)
     sc = detune.Scenario("paper-circle", duration=200.0)
     short = dict(voyage_seed=3, retune_every=100.0, horizon=60.0, pop=6, generations=2,
                  offline_generations=2, threads=1)
@@ -159,16 +159,23 @@ VOYAGES_INTERRUPTED = textwrap.dedent(
 )
 
 
-def test_ctrl_c_in_voyages_keeps_the_finished_ones_for_finished():
-    child = subprocess.Popen(
-        [sys.executable, "-c", VOYAGES_INTERRUPTED], stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True,
-    )
+def interrupted_child(args: List[str], heard: int = 1) -> Tuple[List[str], str]:
+    """Runs `args` (a Python process), sends it SIGINT once it has printed `heard` lines, and
+    returns those lines and the rest of its output. A background job (a CI runner's) starts
+    with SIGINT ignored, and Python then never raises KeyboardInterrupt: the child gets it
+    back, as an interactive shell gives it."""
+    child = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert child.stdout is not None
-    assert child.stdout.readline().split() == ["voyage", "0"]
+    first = [child.stdout.readline().strip() for _ in range(heard)]
     child.send_signal(signal.SIGINT)
     out, err = child.communicate(timeout=120)
-    assert child.returncode == 0, err
+    return first, f"{out}\nrc {child.returncode}\n{err}"
+
+
+def test_ctrl_c_in_voyages_keeps_the_finished_ones_for_finished():
+    first, out = interrupted_child([sys.executable, "-c", VOYAGES_INTERRUPTED])
+    assert first == ["voyage 0"] and "\nrc 0\n" in out, out
     lines = {line.split(" ", 1)[0]: line.split(" ", 1)[1] for line in out.splitlines()
              if line.startswith(("partial", "resumed"))}
     assert "finished" not in out and set(lines) == {"partial", "resumed"}, out
@@ -184,9 +191,7 @@ def test_ctrl_c_in_voyages_keeps_the_finished_ones_for_finished():
 
 ADAPT_INTERRUPTED = textwrap.dedent(
     """
-    import signal
     import detune
-    signal.signal(signal.SIGINT, signal.default_int_handler)
     sc = detune.Scenario("paper-circle", duration=600.0)
     try:
         detune.adapt(sc, retune_every=50.0, horizon=60.0, pop=6, generations=2,
@@ -202,15 +207,8 @@ ADAPT_INTERRUPTED = textwrap.dedent(
 
 
 def test_ctrl_c_in_adapt_ends_the_voyage_there_and_keeps_what_it_gives():
-    child = subprocess.Popen(
-        [sys.executable, "-c", ADAPT_INTERRUPTED], stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True,
-    )
-    assert child.stdout is not None
-    assert child.stdout.readline().split() == ["retune", "0.0"]
-    child.send_signal(signal.SIGINT)
-    out, err = child.communicate(timeout=120)
-    assert child.returncode == 0, err
+    first, out = interrupted_child([sys.executable, "-c", ADAPT_INTERRUPTED])
+    assert first == ["retune 0.0"] and "\nrc 0\n" in out, out
     partial = [line.split()[1:] for line in out.splitlines() if line.startswith("partial")]
     assert "finished" not in out and len(partial) == 1, out
     stopped_at, retunes, adaptive_end, baseline_end = map(float, partial[0])
@@ -227,16 +225,8 @@ def test_the_voyages_in_stages_example_survives_ctrl_c_and_grows(tmp_path):
               "--voyage-seed", "3", "--retune-every", "100", "--horizon", "60", "--pop", "6",
               "--generations", "2", "--offline-generations", "2", "--threads", "1",
               "--report", str(report)]
-    # A background job (a CI runner's) starts with SIGINT ignored, and Python then never
-    # raises KeyboardInterrupt: the child gets it back, as an interactive shell gives it.
-    child = subprocess.Popen(common + ["--voyages", "6"], stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True,
-                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    assert child.stdout is not None
-    assert child.stdout.readline().strip() == "voyage 0 finished"
-    child.send_signal(signal.SIGINT)
-    out, err = child.communicate(timeout=120)
-    assert child.returncode == 130, out + err
+    first, out = interrupted_child(common + ["--voyages", "6"])
+    assert first == ["voyage 0 finished"] and "\nrc 130\n" in out, out
     kept = len(json.loads(report.read_text())["outcomes"])
     assert 1 <= kept < 6 and "run again to continue" in out, out
     for count in (6, 7):
@@ -252,9 +242,8 @@ def test_the_voyages_in_stages_example_survives_ctrl_c_and_grows(tmp_path):
 
 TUNE_INTERRUPTED = textwrap.dedent(
     """
-    import math, signal
+    import math
     import detune
-    signal.signal(signal.SIGINT, signal.default_int_handler)
     sc = detune.Scenario("paper-circle", duration=600.0)
     try:
         detune.tune(sc, pop=64, generations=200, backend="cpu", threads=1,
@@ -271,16 +260,10 @@ TUNE_INTERRUPTED = textwrap.dedent(
 
 
 def test_ctrl_c_in_tune_keeps_the_generations_that_finished():
-    child = subprocess.Popen(
-        [sys.executable, "-c", TUNE_INTERRUPTED], stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True,
-    )
-    assert child.stdout is not None
-    heard = [child.stdout.readline().split() for _ in range(2)]
+    first, out = interrupted_child([sys.executable, "-c", TUNE_INTERRUPTED], heard=2)
+    heard = [line.split() for line in first]
     assert [h[:2] for h in heard] == [["generation", "0"], ["generation", "1"]], heard
-    child.send_signal(signal.SIGINT)
-    out, err = child.communicate(timeout=120)
-    assert child.returncode == 0, err
+    assert "\nrc 0\n" in out, out
     lines = {line.split(" ", 1)[0]: line.split(" ", 1)[1] for line in out.splitlines()
              if line.startswith(("partial", "stop", "generation"))}
     assert "finished" not in out and "partial" in lines, out
