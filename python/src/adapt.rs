@@ -12,8 +12,8 @@ use detune::app::fixed_gains::fixed_from;
 use detune::experiment::adapt::{
     compare_adaptive, AdaptComparison, FixedGains, RetuneRecord, Watch,
 };
-use detune::experiment::voyages::finished::{resumed_backend, Recorded};
-use detune::experiment::voyages::{sail_inputs, VoyageOutcome, VoyagesInputs};
+use detune::experiment::voyages::finished::resumed_backend;
+use detune::experiment::voyages::{sail_inputs, VoyageOutcome, VoyagesInputs, VoyagesRecord};
 use detune::model::control::Gains;
 use detune::numerics::fs::read_input;
 use detune::report::adapt::adapt_summary_json;
@@ -302,7 +302,7 @@ pub(crate) fn voyages<'py>(
                 }
             };
             if let Some(was) = &backend_was {
-                report.backend = resumed_backend(was, report.backend);
+                report.record.backend = resumed_backend(was, report.record.backend);
             }
             voyages_json(&report)
         },
@@ -326,7 +326,7 @@ pub(crate) fn voyages<'py>(
 fn finished_argument(
     py: Python<'_>,
     finished: Option<&Bound<'_, PyAny>>,
-) -> PyResult<Option<Recorded>> {
+) -> PyResult<Option<VoyagesRecord>> {
     let Some(given) = finished else {
         return Ok(None);
     };
@@ -345,7 +345,7 @@ fn finished_argument(
             "a report as voyages() returns it, or the path of a voyages.json",
         ));
     };
-    Recorded::parse(&text, "report")
+    VoyagesRecord::parse(&text, "report")
         .map(Some)
         .map_err(|why| value_error("finished", why))
 }

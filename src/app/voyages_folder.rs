@@ -18,8 +18,10 @@ use crate::eval::backend::kind_of;
 use crate::eval::Backend;
 use crate::experiment::adapt::FixedGains;
 use crate::experiment::spec::ExperimentSpec;
-use crate::experiment::voyages::finished::{resumed_backend, Recorded};
-use crate::experiment::voyages::{logging, sail_inputs, VoyagesInputs, VoyagesReport};
+use crate::experiment::voyages::finished::resumed_backend;
+use crate::experiment::voyages::{
+    logging, sail_inputs, VoyagesInputs, VoyagesRecord, VoyagesReport,
+};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::{read_input, write_atomic};
 use crate::report::voyages::write_voyages_files;
@@ -97,7 +99,7 @@ pub fn voyages_from(
         }
     };
     let text = read_input(&dir.join(REPORT))?;
-    let was = Recorded::parse(&text, REPORT).map_err(refuse)?;
+    let was = VoyagesRecord::parse(&text, REPORT).map_err(refuse)?;
     let flags = ScenarioArgs {
         scenario: Some(named),
         ..ScenarioArgs::default()
@@ -242,7 +244,7 @@ pub fn sail(
     match resumed {
         None => keep_run(dir, sc, inputs, true)?,
         Some(was) => {
-            report.backend = resumed_backend(&was.backend_was, report.backend);
+            report.record.backend = resumed_backend(&was.backend_was, report.record.backend);
             if !was.config_written {
                 keep_run(dir, sc, inputs, true)?;
             } else if was.extended_from.is_some() {
@@ -257,7 +259,7 @@ pub fn sail(
         let message = format!(
             "interrupted ({name}): {} of {} voyages finished, written to {}; continue with \
              `detune adapt --resume {}`",
-            report.outcomes.len(),
+            report.record.outcomes.len(),
             inputs.voyages.count,
             dir.display(),
             dir.display()

@@ -34,7 +34,7 @@ pub fn write_voyages_files(dir: &Path, report: &VoyagesReport) -> Result<String>
     let json = voyages_json(report)?;
     write_atomic(&dir.join("voyages.json"), json.as_bytes())?;
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
-    let rows = report.outcomes.iter().flat_map(|o| {
+    let rows = report.record.outcomes.iter().flat_map(|o| {
         o.runs.iter().map(move |r| {
             let c = &r.cost;
             [
@@ -57,11 +57,11 @@ pub fn write_voyages_files(dir: &Path, report: &VoyagesReport) -> Result<String>
 
 /// The printed table: each controller over the voyages, then the paired differences.
 pub fn voyages_table(dir: &Path, scenario: &str, report: &VoyagesReport) -> String {
-    let n = report.outcomes.len();
+    let n = report.record.outcomes.len();
     let mut text = format!(
         "{scenario}: {n} voyages (departure seas from [ensemble], sea changes from [voyages], \
          seed {}{})\n",
-        report.voyages.seed,
+        report.record.voyages.seed,
         if report.interrupted {
             "; interrupted, the finished voyages only"
         } else {
@@ -99,7 +99,10 @@ pub fn voyages_table(dir: &Path, scenario: &str, report: &VoyagesReport) -> Stri
             p.controller, p.versus, p.mean, p.ci95[0], p.ci95[1], p.median, p.wins, p.losses
         ));
     }
-    text.push_str(&format!("re-tunes' horizons on {}\n", report.backend));
+    text.push_str(&format!(
+        "re-tunes' horizons on {}\n",
+        report.record.backend
+    ));
     text.push_str(&format!("run folder: {}\n", dir.display()));
     text
 }

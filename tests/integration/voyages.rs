@@ -142,8 +142,8 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
         three.run(&s, &|_| ControlFlow::Continue(()))
     };
     let batch = run(2);
-    assert_eq!(batch.outcomes.len(), 3);
-    for (i, (outcome, voyage)) in batch.outcomes.iter().zip(drawn).enumerate() {
+    assert_eq!(batch.record.outcomes.len(), 3);
+    for (i, (outcome, voyage)) in batch.record.outcomes.iter().zip(drawn).enumerate() {
         let mut own = settings.clone();
         own.de.seed += i as u64;
         own.threads = 1;
@@ -170,7 +170,8 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
     }
     let one_thread = run(1);
     let costs = |r: &detune::experiment::voyages::VoyagesReport| -> Vec<_> {
-        r.outcomes
+        r.record
+            .outcomes
             .iter()
             .flat_map(|o| o.runs.iter().map(|s| s.cost))
             .collect()
@@ -178,6 +179,7 @@ fn a_batch_of_voyages_equals_the_voyages_one_by_one() {
     assert_eq!(costs(&batch), costs(&one_thread));
     // The paired statistics come from those costs: adaptive less departure, voyage by voyage.
     let d: Vec<f64> = batch
+        .record
         .outcomes
         .iter()
         .map(|o| o.runs[3].cost.j - o.runs[1].cost.j)
@@ -357,7 +359,10 @@ fn an_outcome_hook_hears_each_voyage_and_can_stop_the_run() {
     assert!(!detune::numerics::cancel::requested());
     assert_eq!(*heard.lock().unwrap(), [0]);
     assert!(stopped.interrupted);
-    assert_eq!(untimed(&stopped.outcomes), untimed(&whole.outcomes[..1]));
+    assert_eq!(
+        untimed(&stopped.record.outcomes),
+        untimed(&whole.record.outcomes[..1])
+    );
     // Stopping at the last voyage stops nothing.
     assert!(!run(3).interrupted);
 }
@@ -420,7 +425,7 @@ fn shares_of_the_voyages_sail_and_summarise_as_the_whole_run() {
         voyages,
         departure,
         &fleet,
-        whole.backend.clone(),
+        whole.record.backend.clone(),
         vec![back, sail(&[1])],
     )
     .unwrap();

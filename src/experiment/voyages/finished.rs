@@ -4,42 +4,21 @@
 //! that of one run never stopped, the wall times aside (docs/model.md §8.8). `adapt --resume
 //! DIR` reads the report from its folder; Python's `voyages(finished=…)` from a notebook.
 
-use serde::Deserialize;
 use serde_json::Value;
 
-use super::{summarise, VoyageOutcome, VoyagesInputs, VoyagesReport};
-use crate::de::DeSettings;
+use super::{summarise, VoyagesInputs, VoyagesRecord, VoyagesReport};
 use crate::eval::backend::kind_of;
 use crate::eval::Backend;
 use crate::experiment::adapt::AdaptSettings;
-use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::voyages::VoyagesSpec;
 use crate::scenario::Scenario;
 
-/// The part of a voyages report (`voyages.json`, [`super::VoyagesReport`] as JSON) that a
-/// continuation reads: what defines the voyages, and those that finished.
-#[derive(Debug, Clone, Deserialize)]
-pub struct Recorded {
-    /// How the voyages were drawn.
-    pub voyages: VoyagesSpec,
-    /// The departure seas' distributions.
-    pub departure: EnsembleSpec,
-    /// The re-tuning settings.
-    pub settings: AdaptSettings,
-    /// The fixed tunes' DE budget.
-    pub offline_de: DeSettings,
-    /// Where the re-tunes' horizons ran, as the backend described itself.
-    pub backend: String,
-    /// The voyages that finished.
-    pub outcomes: Vec<VoyageOutcome>,
-}
-
-impl Recorded {
+impl VoyagesRecord {
     /// Reads the JSON text of the report `what` names (`voyages.json`, "the report"), checking
-    /// its outcomes ([`Recorded::check_outcomes`]); the error is the reason, for the caller to
+    /// its outcomes ([`VoyagesRecord::check_outcomes`]); the error is the reason, for the caller to
     /// name its field or file with.
     pub fn parse(text: &str, what: &str) -> Result<Self, String> {
-        let was: Recorded =
+        let was: VoyagesRecord =
             serde_json::from_str(text).map_err(|e| format!("a readable {what} ({e})"))?;
         was.check_outcomes(what)?;
         Ok(was)
@@ -77,7 +56,7 @@ impl VoyagesInputs {
     /// budget, on the same kind of backend, so that no voyage of the report was sailed another
     /// way; `Backend::Auto` takes the recorded kind. The error is the reason, naming the first
     /// setting that differs.
-    pub fn continuing(mut self, was: Recorded) -> Result<Self, String> {
+    pub fn continuing(mut self, was: VoyagesRecord) -> Result<Self, String> {
         if was.voyages.count > self.voyages.count {
             return Err(format!(
                 "a run of at most this run's {} voyages (it has {}: a run is extended, never \

@@ -124,9 +124,10 @@ pub struct Paired {
     pub losses: usize,
 }
 
-/// What `adapt --voyages` reports.
-#[derive(Debug, Clone, Serialize)]
-pub struct VoyagesReport {
+/// What defines a run of voyages, and the voyages it finished: the head of its report, and all
+/// that a continuation of the run reads back from it ([`finished`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct VoyagesRecord {
     /// How the voyages were drawn.
     pub voyages: VoyagesSpec,
     /// The departure seas' distributions.
@@ -135,10 +136,18 @@ pub struct VoyagesReport {
     pub settings: AdaptSettings,
     /// The fixed tunes' DE budget.
     pub offline_de: DeSettings,
-    /// Where the re-tunes' horizons ran.
+    /// Where the re-tunes' horizons ran, as the backend described itself.
     pub backend: String,
     /// Every voyage that finished, in index order.
     pub outcomes: Vec<VoyageOutcome>,
+}
+
+/// What `adapt --voyages` reports: the run and its voyages, then the statistics over them.
+#[derive(Debug, Clone, Serialize)]
+pub struct VoyagesReport {
+    /// The run and the voyages that finished (its fields are the report's first).
+    #[serde(flatten)]
+    pub record: VoyagesRecord,
     /// Each controller over the voyages, in [`CONTROLLERS`] order.
     pub controllers: Vec<ControllerStats>,
     /// The adaptive voyage against each fixed controller, and the departure-tuned gains
@@ -403,14 +412,16 @@ pub fn summarise(
         paired(CONTROLLERS[a], CONTROLLERS[b], &d, voyages.seed)
     };
     Ok(VoyagesReport {
-        voyages: voyages.clone(),
-        departure: departure.clone(),
-        settings: fleet.settings.clone(),
-        offline_de: fleet.offline_de.clone(),
-        backend,
         paired: vec![pair(3, 1), pair(3, 2), pair(3, 0), pair(1, 2)],
         controllers,
-        outcomes,
+        record: VoyagesRecord {
+            voyages: voyages.clone(),
+            departure: departure.clone(),
+            settings: fleet.settings.clone(),
+            offline_de: fleet.offline_de.clone(),
+            backend,
+            outcomes,
+        },
         interrupted,
     })
 }

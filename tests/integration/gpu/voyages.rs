@@ -53,9 +53,9 @@ fn batched_gpu_voyages_equal_each_voyage_alone() {
         &|_| ControlFlow::Continue(()),
     )
     .unwrap();
-    assert_eq!(report.outcomes.len(), 3);
+    assert_eq!(report.record.outcomes.len(), 3);
     let mut evaluations_alone = Vec::new();
-    for (i, (outcome, voyage)) in report.outcomes.iter().zip(&drawn).enumerate() {
+    for (i, (outcome, voyage)) in report.record.outcomes.iter().zip(&drawn).enumerate() {
         let mut own = settings.clone();
         own.de.seed += i as u64;
         own.threads = 1;
@@ -103,7 +103,7 @@ fn batched_gpu_voyages_equal_each_voyage_alone() {
         .unwrap();
     assert_eq!(share.outcomes.len(), 2);
     for o in &share.outcomes {
-        let whole = &report.outcomes[o.index];
+        let whole = &report.record.outcomes[o.index];
         for (a, b) in o.runs.iter().zip(&whole.runs) {
             assert_eq!(
                 a.cost, b.cost,
@@ -204,7 +204,7 @@ fn voyages_batched_against_one_by_one() {
     // Said at once, so a run cut short by a timeout still has it.
     crate::common::note(&format!("{count} voyages batched: {batched_s:.2} s"));
     let (alone_s, b) = timed(&one_by_one, 1);
-    for (x, y) in a.outcomes.iter().zip(&b.outcomes) {
+    for (x, y) in a.record.outcomes.iter().zip(&b.record.outcomes) {
         for (p, q) in x.runs.iter().zip(&y.runs) {
             assert_eq!(p.cost, q.cost, "voyage {}: {}", x.index, p.label);
         }
