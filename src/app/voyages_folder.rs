@@ -24,7 +24,7 @@ use crate::experiment::voyages::{
 };
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::{read_input, write_atomic};
-use crate::report::voyages::write_voyages_files;
+use crate::report::voyages::{write_voyages_figure, write_voyages_files};
 use crate::scenario::Scenario;
 
 /// The voyages' report in a run folder.
@@ -186,9 +186,11 @@ enum Place<'a> {
 /// Sails the voyages of `inputs` still to sail into the run folder `dir`: a new one (`force`
 /// replaces detune's files in it), or, for a resumed run, the one whose report says its
 /// re-tunes ran as `resumed` says. Returns the report and its JSON as written; a stop request
-/// is [`Error::Interrupted`], saying what was written and how to continue.
+/// is [`Error::Interrupted`], saying what was written and how to continue. `plots` draws
+/// `voyages.png` beside the report.
 pub fn sail(
     force: bool,
+    plots: bool,
     sc: &Scenario,
     inputs: &VoyagesInputs,
     dir: &Path,
@@ -254,6 +256,9 @@ pub fn sail(
         }
     }
     let json = write_voyages_files(dir, &report)?;
+    if plots {
+        write_voyages_figure(dir, &sc.spec.name, &report)?;
+    }
     if report.interrupted {
         let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
         let message = format!(

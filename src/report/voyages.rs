@@ -4,10 +4,16 @@
 
 use std::path::Path;
 
-use crate::experiment::voyages::VoyagesReport;
+use crate::experiment::voyages::{VoyagesReport, CONTROLLERS};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::report::csv::write_table;
+use crate::report::plot::{write_voyages, PairedVoyages};
+
+/// Where each controller stands in a voyage's runs ([`CONTROLLERS`] order).
+const DEPARTURE: usize = 1;
+const ORACLE: usize = 2;
+const ADAPTIVE: usize = 3;
 
 /// The columns of `voyages.csv`.
 const HEADER: [&str; 10] = [
@@ -53,6 +59,46 @@ pub fn write_voyages_files(dir: &Path, report: &VoyagesReport) -> Result<String>
     });
     write_table(&dir.join("voyages.csv"), HEADER, rows)?;
     Ok(json)
+}
+
+/// Writes `voyages.png` and `voyages.svg`: the adaptive J against the departure-tuned and the
+/// oracle gains' on every voyage, and the sorted paired differences (the report's first two
+/// pairs).
+pub fn write_voyages_figure(dir: &Path, scenario: &str, report: &VoyagesReport) -> Result<()> {
+    let j = |c: usize| -> Vec<f64> {
+        report
+            .record
+            .outcomes
+            .iter()
+            .map(|o| o.runs[c].cost.j)
+            .collect()
+    };
+    let adaptive = j(ADAPTIVE);
+    let fixed: Vec<(usize, Vec<f64>)> = [DEPARTURE, ORACLE].iter().map(|&c| (c, j(c))).collect();
+    let pairs: Vec<PairedVoyages<'_>> = fixed
+        .iter()
+        .map(|(c, fixed_j)| {
+            let paired = report
+                .paired
+                .iter()
+                .find(|p| p.controller == CONTROLLERS[ADAPTIVE] && p.versus == CONTROLLERS[*c])
+                .ok_or_else(|| {
+                    Error::Runtime(format!(
+                        "the report has no paired differences against {}",
+                        CONTROLLERS[*c]
+                    ))
+                })?;
+            Ok(PairedVoyages {
+                versus: CONTROLLERS[*c],
+                fixed_j,
+                adaptive_j: &adaptive,
+                mean: paired.mean,
+                ci95: paired.ci95,
+                wins: paired.wins,
+            })
+        })
+        .collect::<Result<_>>()?;
+    write_voyages(dir, scenario, &pairs)
 }
 
 /// The printed table: each controller over the voyages, then the paired differences.

@@ -282,6 +282,10 @@ fn adapt_voyages_writes_its_report() {
     assert_eq!(v["controllers"].as_array().unwrap().len(), 4);
     let csv = std::fs::read_to_string(dir.join("voyages.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 4);
+    // The figure of the paired differences, which --no-plots leaves out.
+    let svg = std::fs::read_to_string(dir.join("voyages.svg")).unwrap();
+    assert!(svg.contains("vs departure-tuned: mean"), "{svg}");
+    assert!(std::fs::metadata(dir.join("voyages.png")).unwrap().len() > 0);
 
     // Another horizon over the same voyages reuses their departure and oracle gains; a run of
     // other voyages (another model error) is refused.

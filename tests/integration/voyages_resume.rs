@@ -49,6 +49,19 @@ fn text(dir: &Path, name: &str) -> String {
     std::fs::read_to_string(dir.join(name)).unwrap()
 }
 
+/// Every file of `dir` (the lock aside, which each run makes afresh) with its bytes.
+fn contents(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().is_some_and(|n| n != ".detune-lock"))
+        .map(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            (name, std::fs::read(&p).unwrap())
+        })
+        .collect()
+}
+
 fn read(dir: &Path) -> Value {
     serde_json::from_str(&text(dir, "voyages.json")).unwrap()
 }
@@ -125,7 +138,7 @@ fn a_stopped_run_of_voyages_resumes_to_the_report_of_one_never_stopped() {
     let finished = indices(&part);
     assert!(finished.contains(&0) && finished.len() < 3, "{finished:?}");
 
-    let out = resume(&part, &[]);
+    let out = resume(&part, &["--no-plots"]);
     assert_exit(&out, 0);
     let said = String::from_utf8_lossy(&out.stderr);
     let line = format!("resume: {} of 3 voyages", finished.len());
@@ -137,13 +150,26 @@ fn a_stopped_run_of_voyages_resumes_to_the_report_of_one_never_stopped() {
     assert_eq!(untimed(&part), untimed(&whole));
     assert_eq!(text(&part, "voyages.csv"), text(&whole, "voyages.csv"));
 
-    let before = std::fs::read(part.join("voyages.json")).unwrap();
+    // A finished folder is reported again: it gains the figure it was sailed without (the
+    // runs here take --no-plots), and no file it holds changes, then or later.
+    let before = contents(&part);
+    assert!(!part.join("voyages.png").exists());
     let again = resume(&part, &["--json"]);
     assert_exit(&again, 0);
     assert!(String::from_utf8_lossy(&again.stderr).contains("all 3 voyages"));
     let printed: Value = serde_json::from_slice(&again.stdout).unwrap();
     assert_eq!(printed, read(&part));
-    assert_eq!(std::fs::read(part.join("voyages.json")).unwrap(), before);
+    let mut after = contents(&part);
+    for figure in ["voyages.png", "voyages.svg"] {
+        assert!(
+            after.remove(figure).is_some_and(|bytes| !bytes.is_empty()),
+            "{figure}"
+        );
+    }
+    assert_eq!(after, before);
+    let drawn = contents(&part);
+    assert_exit(&resume(&part, &[]), 0);
+    assert_eq!(contents(&part), drawn);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

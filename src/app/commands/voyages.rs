@@ -6,14 +6,16 @@ use std::path::Path;
 use super::print_stdout;
 use crate::app::cli::{AdaptArgs, BackendChoice};
 use crate::app::config::{default_run_dir, voyages_spec, FileTables};
+use crate::app::run_folder::RunFolder;
 pub use crate::app::voyages_folder::SailElsewhere;
 use crate::app::voyages_folder::{sail, voyages_from, ResumedVoyages};
 use crate::de::DeSettings;
 use crate::eval::Backend;
 use crate::experiment::adapt::AdaptSettings;
-use crate::experiment::voyages::{summarise, VoyagesInputs, VoyagesReport};
+use crate::experiment::voyages::{VoyagesInputs, VoyagesReport};
 use crate::numerics::error::Result;
-use crate::report::voyages::{voyages_json, voyages_table};
+use crate::report::plot::VOYAGES;
+use crate::report::voyages::{voyages_json, voyages_table, write_voyages_figure};
 use crate::scenario::Scenario;
 
 /// Runs `count` voyages drawn around `sc` with the file's `[ensemble]` and `[voyages]` tables,
@@ -48,7 +50,8 @@ pub fn adapt_voyages(
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir("adapt-voyages", &sc.spec.name, settings.de.seed));
-    let (report, json) = sail(args.force, sc, &inputs, &dir, None, elsewhere)?;
+    let plots = !args.no_plots;
+    let (report, json) = sail(args.force, plots, sc, &inputs, &dir, None, elsewhere)?;
     print_report(args, &dir, sc, &report, json)
 }
 
@@ -88,6 +91,7 @@ pub fn resume_voyages(
         );
         let (report, json) = sail(
             args.force,
+            !args.no_plots,
             &scenario,
             &inputs,
             dir,
@@ -96,15 +100,12 @@ pub fn resume_voyages(
         )?;
         return print_report(args, dir, &scenario, &report, json);
     }
-    let fleet = inputs.fleet();
-    let finished = vec![inputs.finished_share()];
-    let report = summarise(
-        &inputs.voyages,
-        &inputs.departure,
-        &fleet,
-        resumed.backend_was,
-        finished,
-    )?;
+    let report = inputs.finished_report(resumed.backend_was)?;
+    // A folder from before the figure existed gets it; no other file is touched.
+    if !args.no_plots && !dir.join(format!("{VOYAGES}.png")).is_file() {
+        let _held = RunFolder::resume(dir)?;
+        write_voyages_figure(dir, &scenario.spec.name, &report)?;
+    }
     print_report(args, dir, &scenario, &report, voyages_json(&report)?)
 }
 

@@ -72,3 +72,21 @@ pub enum GainAxis {
     /// Simulation time t [s] (online re-tuning).
     Time,
 }
+
+/// The adaptive controller against one fixed controller over a run of voyages, voyage by
+/// voyage, with the paired statistics of the report.
+#[derive(Debug, Clone, Copy)]
+pub struct PairedVoyages<'a> {
+    /// The fixed controller's name (`departure-tuned`, ...).
+    pub versus: &'a str,
+    /// Its J on each voyage.
+    pub fixed_j: &'a [f64],
+    /// The adaptive J on the same voyages, in the same order.
+    pub adaptive_j: &'a [f64],
+    /// Mean of adaptive − fixed, and its 95 % bootstrap interval.
+    pub mean: f64,
+    /// The interval of the mean.
+    pub ci95: [f64; 2],
+    /// Voyages where the adaptive J is lower.
+    pub wins: usize,
+}

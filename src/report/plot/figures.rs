@@ -241,6 +241,80 @@ impl Figure for GainsFigure {
     }
 }
 
+/// The adaptive J against the fixed controllers' over drawn voyages: on the left each voyage
+/// as a dot (fixed J across, adaptive J up, below the diagonal the adaptive gains did better),
+/// on the right each comparison's differences sorted, with their mean.
+pub(super) struct VoyagesFigure {
+    pub(super) title: String,
+    pub(super) legend: Vec<LegendEntry>,
+    /// One dot series per fixed controller.
+    pub(super) dots: Vec<(Marker, Vec<(f64, f64)>)>,
+    /// The J range of both axes of the left panel (an equal scale, so the diagonal is one).
+    pub(super) j_range: Range<f64>,
+    /// Adaptive − fixed against rank, one curve per fixed controller.
+    pub(super) sorted: Vec<Curve>,
+    /// Each comparison's mean difference, drawn across the right panel in its pen.
+    pub(super) means: Vec<(super::style::Pen, f64)>,
+    pub(super) rank_range: Range<f64>,
+    pub(super) difference_range: Range<f64>,
+}
+
+impl Figure for VoyagesFigure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, th: Theme) -> Drawn {
+        let body = frame(root, th, &self.title, &self.legend)?;
+        let (w, _) = body.dim_in_pixel();
+        let (left, right) = body.split_horizontally(w / 2);
+        let spec = |x_desc, y_desc, x_integer| AxesSpec {
+            x_desc,
+            y_desc,
+            x_labels: true,
+            compact: false,
+            y_log: false,
+            x_integer,
+            same_step: false,
+        };
+        let j = self.j_range.clone();
+        let mut chart = axes(
+            &left,
+            th,
+            &spec("J of the fixed gains", "J of the adaptive gains", false),
+            j.clone(),
+            j.clone(),
+        )?;
+        draw_curve(
+            &mut chart,
+            th,
+            ZERO_PEN,
+            &[(j.start, j.start), (j.end, j.end)],
+        )?;
+        for (marker, points) in &self.dots {
+            for p in points {
+                draw_marker(chart.plotting_area(), th, *marker, *p)?;
+            }
+        }
+        let ranks = self.rank_range.clone();
+        let mut chart = axes(
+            &right,
+            th,
+            &spec(
+                "Voyages, ordered by the difference",
+                "J adaptive − J fixed",
+                true,
+            ),
+            ranks.clone(),
+            self.difference_range.clone(),
+        )?;
+        draw_hline(&mut chart, th, ZERO_PEN, &ranks, 0.0)?;
+        for c in &self.sorted {
+            draw_curve(&mut chart, th, c.pen, &c.points)?;
+        }
+        for &(pen, mean) in &self.means {
+            draw_hline(&mut chart, th, pen, &ranks, mean)?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,6 +7,7 @@
 //! | `errors.*`      | Fig. 6 | cross-track error y_e [m] and heading error φ_e [deg] vs t [s] |
 //! | `rudder.*`      | Fig. 7 | rudder angle δ [deg] vs t [s] with the ±δ_max limits           |
 //! | `gains.*`       | Fig. 8 | k0..k5 vs DE generation (offline) or vs t [s] (online)         |
+//! | `voyages.*`     | —      | adaptive vs fixed J per voyage; sorted paired differences      |
 //!
 //! Every function takes a list of labelled series so that the hand-tuned baseline and the
 //! DE-tuned controller are overlaid in one figure. Series `i` gets colour `i` of the Okabe–Ito
@@ -40,8 +41,12 @@ use std::path::Path;
 use crate::model::path::PathSpec;
 use crate::numerics::error::{Error, Result};
 
-pub use data::{FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, Series};
-use figures::{ErrorsFigure, FitnessFigure, GainsFigure, Panel, RudderFigure, TrajectoryFigure};
+pub use data::{
+    FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, PairedVoyages, Series,
+};
+use figures::{
+    ErrorsFigure, FitnessFigure, GainsFigure, Panel, RudderFigure, TrajectoryFigure, VoyagesFigure,
+};
 use prepare::{
     bounds_of, exact_span, finite, has_finite, include_zero, min_max_decimate, no_data, padded,
     reference_path, series_legend, thin, time_curves, with_no_data, Curve, DataRange, GAIN_LABELS,
@@ -62,6 +67,8 @@ pub const ERRORS: &str = "errors";
 pub const RUDDER: &str = "rudder";
 /// File stem of the gains figure (Fig. 8).
 pub const GAINS: &str = "gains";
+/// File stem of the voyages figure (`adapt --voyages`).
+pub const VOYAGES: &str = "voyages";
 
 /// Writes `fitness.png` / `fitness.svg` (Fig. 4): best J per generation as a solid line, mean J
 /// dotted in the same colour. The J axis is logarithmic when every drawn value is positive and
@@ -318,6 +325,88 @@ pub fn write_gains(
         panels,
     };
     write_figure(dir, GAINS, &fig)
+}
+
+/// Writes `voyages.png` / `voyages.svg`: the adaptive gains against each fixed controller of
+/// `pairs` over a run of voyages. Left, one dot per voyage (the fixed J across, the adaptive J
+/// up, equal scales: below the diagonal the adaptive gains did better); right, each
+/// comparison's differences adaptive − fixed in ascending order, with their mean dashed, so
+/// both how many voyages favour re-tuning and how heavy the tail is can be seen. Pair `i` takes
+/// palette colour `i + 1`, the colour of the fixed controller it names in the other figures
+/// when `pairs` lists them in the report's order (departure-tuned, then the oracle).
+pub fn write_voyages(dir: &Path, scenario: &str, pairs: &[PairedVoyages<'_>]) -> Result<()> {
+    let mut dots = Vec::new();
+    let mut sorted = Vec::new();
+    let mut means = Vec::new();
+    let mut legend = Vec::new();
+    let mut voyages = 0;
+    for (i, p) in pairs.iter().enumerate() {
+        let color = PALETTE[(i + 1) % PALETTE.len()];
+        let points: Vec<(f64, f64)> = p
+            .fixed_j
+            .iter()
+            .zip(p.adaptive_j)
+            .map(|(&f, &a)| (f, a))
+            .filter(|&q| finite(q))
+            .collect();
+        let mut differences: Vec<f64> = points.iter().map(|(f, a)| a - f).collect();
+        differences.sort_by(f64::total_cmp);
+        voyages = voyages.max(points.len());
+        let line = Pen {
+            color,
+            width: 2,
+            dash: Dash::Solid,
+        };
+        legend.push(LegendEntry::marker(
+            with_no_data(
+                format!(
+                    "vs {}: mean {:+.1}, 95 % CI [{:+.1}, {:+.1}], adaptive lower on {} of {}",
+                    p.versus,
+                    p.mean,
+                    p.ci95[0],
+                    p.ci95[1],
+                    p.wins,
+                    points.len()
+                ),
+                &points,
+            ),
+            Marker::Dot(color),
+        ));
+        sorted.push(Curve::new(
+            (1..)
+                .zip(&differences)
+                .map(|(k, &d)| (f64::from(k), d))
+                .collect(),
+            line,
+        ));
+        if p.mean.is_finite() {
+            let dashed = Pen {
+                dash: Dash::Dashed(12, 6),
+                ..line
+            };
+            means.push((dashed, p.mean));
+        }
+        dots.push((Marker::Dot(color), points));
+    }
+    let (jx, jy) = bounds_of(dots.iter().map(|(_, points)| points.as_slice()))
+        .ok_or_else(|| no_data(VOYAGES, pairs.is_empty()))?;
+    let j = DataRange {
+        lo: jx.lo.min(jy.lo),
+        hi: jx.hi.max(jy.hi),
+    };
+    let (ranks, d) = bounds_of(sorted.iter().map(|c| c.points.as_slice()))
+        .ok_or_else(|| no_data(VOYAGES, pairs.is_empty()))?;
+    let fig = VoyagesFigure {
+        title: format!("Adaptive against fixed gains over {voyages} voyages — {scenario}"),
+        legend,
+        dots,
+        j_range: padded(j, 0.04),
+        sorted,
+        means,
+        rank_range: (ranks.lo - 0.5)..(ranks.hi + 0.5),
+        difference_range: padded(include_zero(d), 0.05),
+    };
+    write_figure(dir, VOYAGES, &fig)
 }
 
 /// Writes the three figures of one or more closed-loop runs: trajectory, errors and rudder.

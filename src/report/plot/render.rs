@@ -252,6 +252,10 @@ where
                 + Rectangle::new([(-r, -r), (r, r)], BLACK.stroke_width(th.px(2)));
             area.draw(&square)?;
         }
+        Marker::Dot(color) => {
+            area.draw(&Circle::new(at.clone(), th.px(5), color.filled()))?;
+            area.draw(&Circle::new(at, th.px(5), WHITE.stroke_width(th.px(1))))?;
+        }
     }
     Ok(())
 }

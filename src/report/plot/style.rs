@@ -121,6 +121,8 @@ impl Theme {
 pub(super) enum Marker {
     Start,
     Waypoint,
+    /// One observation of a scatter, in its series' colour.
+    Dot(RGBColor),
 }
 
 #[derive(Debug, Clone)]
