@@ -332,8 +332,14 @@ fn finished_argument(
     };
     let text: String = if given.is_instance_of::<PyDict>() {
         py.import("json")?
-            .call_method1("dumps", (given,))?
-            .extract()?
+            .call_method1("dumps", (given,))
+            .and_then(|t| t.extract())
+            .map_err(|e| {
+                value_error(
+                    "finished",
+                    format!("a report as voyages() returns it, in JSON's types ({e})"),
+                )
+            })?
     } else if let Ok(path) = given.extract::<PathBuf>() {
         read_input(&path).map_err(|e| match e {
             e if e.is_usage() => value_error("finished", e),

@@ -192,7 +192,8 @@ def test_finished_from_another_run_is_refused_naming_the_setting(voyage, stopped
 
 
 def test_finished_that_is_no_report_is_refused(voyage, stopped_run, tmp_path):
-    for bad in (3, {"outcomes": []}, {**stopped_run, "outcomes": stopped_run["outcomes"] * 2}):
+    for bad in (3, {"outcomes": []}, {**stopped_run, "outcomes": stopped_run["outcomes"] * 2},
+                {**stopped_run, "voyages": np.arange(3)}):
         with pytest.raises(ValueError, match="^finished: "):
             detune.voyages(voyage, 2, voyage_seed=3, finished=bad, **SHORT)
     with pytest.raises(ValueError, match="^finished: cannot read .*nothing-here"):
