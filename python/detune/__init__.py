@@ -15,6 +15,7 @@ Ctrl-C during a call raises ``KeyboardInterrupt`` within a block of steps.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from os import PathLike
 from typing import Any, Callable, Dict, Mapping, Optional, Union
 
 import numpy as np
@@ -103,6 +104,7 @@ def tune(
     ensemble_statistic: Optional[str] = None,
     backend: str = "auto",
     threads: Optional[int] = None,
+    checkpoint: Union[None, str, PathLike[str]] = None,
     callback: Optional[Callable[[Dict[str, Any]], Any]] = None,
 ) -> TuneResult:
     """Tunes the ISMC gains of ``scenario`` with detune's differential evolution.
@@ -115,6 +117,10 @@ def tune(
     (``stop`` is then ``"stopped on request"``), an exception stops it and is re-raised.
     Ctrl-C raises ``KeyboardInterrupt`` with the generations that had finished as its
     ``report``, a ``TuneResult`` (``stop`` says which generation was abandoned).
+    ``checkpoint``, a file path, keeps the DE state there after every generation (as
+    ``detune tune`` keeps ``checkpoint.json``); where the file exists the call continues that
+    run, which must be of the same scenario, backend kind and DE settings (a larger
+    ``generations`` extends it), so a stopped or finished tune goes on where it was.
     """
     try:
         raw = tune_raw(
@@ -135,6 +141,7 @@ def tune(
             ensemble_statistic=ensemble_statistic,
             backend=backend,
             threads=threads,
+            checkpoint=checkpoint,
             callback=callback,
         )
     except KeyboardInterrupt as e:

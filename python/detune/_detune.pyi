@@ -84,6 +84,7 @@ def tune_raw(
     ensemble_statistic: Optional[str] = None,
     backend: str = "auto",
     threads: Optional[int] = None,
+    checkpoint: Optional[Union[str, PathLike[str]]] = None,
     callback: Optional[Callable[[Dict[str, Any]], Any]] = None,
 ) -> Dict[str, Any]: ...
 

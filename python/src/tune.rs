@@ -2,13 +2,16 @@
 //! line's options, a per-generation callback that can stop the run, and the reference re-runs
 //! of the best and the baseline gains.
 
+use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
 
 use detune::app::cli::{DeFlags, EnsembleFlags};
 use detune::app::config::{overlay_de, threads};
 use detune::de::{GenerationStats, Observer};
-use detune::experiment::tune::{reference_runs, start, tune, ReferenceRuns, TuneInputs, Tuned};
+use detune::experiment::tune::{
+    reference_runs, start, tune, ReferenceRuns, TuneInputs, TuneState, Tuned,
+};
 use detune::model::cost::CostSummary;
 use detune::numerics::cancel;
 use numpy::{PyArray1, PyArrayMethods};
@@ -112,7 +115,7 @@ fn history_dict<'py>(py: Python<'py>, history: &[GenerationStats]) -> PyResult<B
 
 /// Runs detune's DE on `scenario`; returns a dict that `detune.tune` wraps as a `TuneResult`.
 #[pyfunction]
-#[pyo3(signature = (scenario, *, pop = None, generations = None, f = None, cr = None, strategy = None, seed = None, init = None, baseline = true, stagnation = None, stagnation_tol = None, target_j = None, ensemble = None, ensemble_seed = None, ensemble_statistic = None, backend = "auto", threads = None, callback = None))]
+#[pyo3(signature = (scenario, *, pop = None, generations = None, f = None, cr = None, strategy = None, seed = None, init = None, baseline = true, stagnation = None, stagnation_tol = None, target_j = None, ensemble = None, ensemble_seed = None, ensemble_statistic = None, backend = "auto", threads = None, checkpoint = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's tune flags"
@@ -136,6 +139,7 @@ pub(crate) fn tune_raw<'py>(
     ensemble_statistic: Option<String>,
     backend: &str,
     threads: Option<usize>,
+    checkpoint: Option<PathBuf>,
     callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let flags = DeFlags {
@@ -169,6 +173,9 @@ pub(crate) fn tune_raw<'py>(
         backend: backend_argument(backend)?,
         threads: self::threads(threads).map_err(to_py)?,
     };
+    if let Some(path) = &checkpoint {
+        checkpoint_argument(path)?;
+    }
     let inputs = &inputs;
     let seen = Mutex::new(Vec::new());
     let backend = Mutex::new(String::new());
@@ -178,13 +185,25 @@ pub(crate) fn tune_raw<'py>(
         |reporter| {
             let mut evaluator = inputs.evaluator()?;
             *backend.lock().unwrap_or_else(|e| e.into_inner()) = evaluator.describe();
-            let optimizer = start(inputs, &evaluator.describe(), None)?;
+            // A checkpoint that exists is the run to continue; either way it is kept up to
+            // date after every generation, as `tune`'s checkpoint.json is.
+            let resume = match checkpoint.as_deref() {
+                Some(path) if path.is_file() => Some(TuneState::load(path)?),
+                _ => None,
+            };
+            let optimizer = start(inputs, &evaluator.describe(), resume)?;
             let mut observer = Forward {
                 reporter,
                 stop: false,
                 seen: &seen,
             };
-            let tuned = tune(inputs, optimizer, evaluator.as_mut(), &mut observer, None)?;
+            let tuned = tune(
+                inputs,
+                optimizer,
+                evaluator.as_mut(),
+                &mut observer,
+                checkpoint.as_deref(),
+            )?;
             let reference = reference_runs(&inputs.scenario, &tuned.result.best_genome)?;
             Ok((tuned, reference))
         },
@@ -244,6 +263,35 @@ pub(crate) fn tune_raw<'py>(
             Err(interrupt)
         }
         Err((e, _)) => Err(e),
+    }
+}
+
+/// A `checkpoint` keyword, checked before any generation runs: a file, or a new name in an
+/// existing folder.
+fn checkpoint_argument(path: &std::path::Path) -> PyResult<()> {
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    if path.exists() && !path.is_file() {
+        Err(crate::errors::value_error(
+            "checkpoint",
+            format!(
+                "{} is not a file (give a file's path; it need not exist)",
+                path.display()
+            ),
+        ))
+    } else if !folder.is_dir() {
+        Err(crate::errors::value_error(
+            "checkpoint",
+            format!(
+                "{}: its folder {} does not exist",
+                path.display(),
+                folder.display()
+            ),
+        ))
+    } else {
+        Ok(())
     }
 }
 

@@ -65,3 +65,31 @@ def test_the_paper_start_without_the_baseline(short):
     without = detune.tune(short, pop=8, generations=1, backend="cpu", baseline=False)
     assert with_baseline.history["best_J"][0] <= with_baseline.baseline["J"]
     assert without.history["best_J"][0] != with_baseline.history["best_J"][0]
+
+
+def test_a_checkpoint_continues_a_stopped_tune_to_the_straight_runs_result(tmp_path, short):
+    run = dict(pop=8, seed=3, backend="cpu", threads=1)
+    straight = detune.tune(short, generations=6, **run)
+    path = tmp_path / "state.json"
+    stopped = detune.tune(short, generations=6, checkpoint=path,
+                          callback=lambda s: s["generation"] >= 2, **run)
+    assert stopped.stop == "stopped on request" and stopped.generations == 2
+    assert path.is_file()
+    heard = []
+    resumed = detune.tune(short, generations=6, checkpoint=path, callback=heard.append, **run)
+    assert [h["generation"] for h in heard] == [3, 4, 5, 6]
+    assert resumed.best_gains.tolist() == straight.best_gains.tolist()
+    assert resumed.J == straight.J and resumed.evaluations == straight.evaluations
+    for key in ("best_J", "evaluations", "feasible"):
+        assert resumed.history[key].tolist() == straight.history[key].tolist(), key
+    # A finished run extends with more generations; another DE trajectory is refused.
+    longer = detune.tune(short, generations=8, checkpoint=path, **run)
+    assert longer.generations == 8 and len(longer.history["best_J"]) == 9
+    with pytest.raises(ValueError, match="seed"):
+        detune.tune(short, generations=8, checkpoint=path, **{**run, "seed": 4})
+    for bad in (tmp_path, tmp_path / "missing" / "state.json"):
+        with pytest.raises(ValueError, match="^checkpoint: "):
+            detune.tune(short, generations=8, checkpoint=bad, **run)
+    path.write_text("{}")
+    with pytest.raises(ValueError, match="not a DE checkpoint"):
+        detune.tune(short, generations=8, checkpoint=path, **run)
