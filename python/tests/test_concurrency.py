@@ -242,11 +242,12 @@ def test_the_voyages_in_stages_example_survives_ctrl_c_and_grows(tmp_path):
 
 TUNE_INTERRUPTED = textwrap.dedent(
     """
-    import math
+    import math, sys
     import detune
     sc = detune.Scenario("paper-circle", duration=600.0)
+    run = dict(pop=64, backend="cpu", threads=1, checkpoint=sys.argv[1])
     try:
-        detune.tune(sc, pop=64, generations=200, backend="cpu", threads=1,
+        detune.tune(sc, generations=200, **run,
                     callback=lambda s: print("generation", s["generation"], s["best_J"],
                                              flush=True))
         print("finished", flush=True)
@@ -255,17 +256,23 @@ TUNE_INTERRUPTED = textwrap.dedent(
         print("partial", type(r).__name__, r.generations, len(r.history["best_J"]), r.tuned_J,
               math.isfinite(r.J), len(r.best_gains), flush=True)
         print("stop", r.stop, flush=True)
+        # The checkpoint holds the last generation that finished: the run goes on from it.
+        more = detune.tune(sc, generations=r.generations + 1, **run)
+        n = len(r.history["best_J"])
+        print("continued", more.generations,
+              more.history["best_J"][:n].tolist() == r.history["best_J"].tolist(), flush=True)
     """
 )
 
 
-def test_ctrl_c_in_tune_keeps_the_generations_that_finished():
-    first, out = interrupted_child([sys.executable, "-c", TUNE_INTERRUPTED], heard=2)
+def test_ctrl_c_in_tune_keeps_the_generations_that_finished(tmp_path):
+    checkpoint = str(tmp_path / "tune.json")
+    first, out = interrupted_child([sys.executable, "-c", TUNE_INTERRUPTED, checkpoint], heard=2)
     heard = [line.split() for line in first]
     assert [h[:2] for h in heard] == [["generation", "0"], ["generation", "1"]], heard
     assert "\nrc 0\n" in out, out
     lines = {line.split(" ", 1)[0]: line.split(" ", 1)[1] for line in out.splitlines()
-             if line.startswith(("partial", "stop", "generation"))}
+             if line.startswith(("partial", "stop", "generation", "continued"))}
     assert "finished" not in out and "partial" in lines, out
     kind, generations, entries, tuned_j, finite, genes = lines["partial"].split()
     last_heard = [line.split() for line in out.splitlines() if line.startswith("generation")]
@@ -275,3 +282,4 @@ def test_ctrl_c_in_tune_keeps_the_generations_that_finished():
     assert int(entries) == int(generations) + 1 and float(tuned_j) == float(last[2]), out
     assert finite == "True" and genes == "6", out
     assert lines["stop"].startswith(("interrupted: generation", "stopped on request")), out
+    assert lines["continued"].split() == [str(int(generations) + 1), "True"], out
