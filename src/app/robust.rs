@@ -9,7 +9,7 @@ use crate::experiment::robust::{compare_out_of_sample, default_members, Place};
 use crate::experiment::tune::TuneInputs;
 use crate::numerics::error::Result;
 use crate::numerics::fs::write_atomic;
-use crate::report::tune::{robust_json, robust_table};
+use crate::report::tune::{robust_json, robust_table, write_robust_figure};
 
 /// Scores `best_genome` out of sample when the tune was robust (nothing otherwise), into the
 /// run folder `dir`, with each evaluator placed by `place`.
@@ -39,6 +39,9 @@ pub fn out_of_sample_report(
         &dir.join("robust.json"),
         robust_json(&comparison)?.as_bytes(),
     )?;
+    if !args.no_plots {
+        write_robust_figure(dir, &inputs.scenario.spec.name, &comparison)?;
+    }
     let text = robust_table(&comparison);
     if args.json {
         eprint!("{text}");

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
-use crate::report::plot::{ERRORS, FITNESS, GAINS, RUDDER, TRAJECTORY, VOYAGES};
+use crate::report::plot::{ERRORS, FITNESS, GAINS, ROBUST, RUDDER, TRAJECTORY, VOYAGES};
 
 /// The marker of a detune run folder.
 pub const MARKER: &str = ".detune-run";
@@ -197,7 +197,7 @@ impl RunFolder {
     }
 
     fn delete_own_files(&self) -> Result<()> {
-        let figures = [FITNESS, TRAJECTORY, ERRORS, RUDDER, GAINS, VOYAGES]
+        let figures = [FITNESS, TRAJECTORY, ERRORS, RUDDER, GAINS, VOYAGES, ROBUST]
             .into_iter()
             .flat_map(|f| [format!("{f}.png"), format!("{f}.svg")]);
         for name in DATA_FILES.iter().map(|s| s.to_string()).chain(figures) {

@@ -6,6 +6,7 @@
 
 pub mod adapt;
 pub mod bench;
+pub mod paired;
 pub mod robust;
 pub mod spec;
 pub mod tune;

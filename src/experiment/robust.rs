@@ -12,6 +12,7 @@ use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::{EnsembleSpec, Spread};
 use crate::scenario::Scenario;
 
+use super::paired::{paired, Paired};
 use super::tune::{gains_of, TuneInputs};
 
 /// How one gain vector fares over the out-of-sample ensemble.
@@ -29,6 +30,8 @@ pub struct OutOfSample {
     /// Spread of the last-third RMS |y_e| [m]; a run that never reaches its last third counts
     /// as infinite, so it lands in the tail instead of vanishing.
     pub rms_ye_last_third_m: Spread,
+    /// J on each fresh sea, in member order (the same seas for every gain vector).
+    pub member_j: Vec<f64>,
 }
 
 /// The comparison, as `robust.json` holds it.
@@ -42,6 +45,10 @@ pub struct RobustComparison {
     pub out_of_sample_seed: u64,
     /// One entry per gain vector.
     pub results: Vec<OutOfSample>,
+    /// Sea by sea: the robust-tuned gains against the single-scenario-tuned and the baseline,
+    /// and the single-scenario-tuned against the baseline (bootstrap seeded by the fresh
+    /// ensemble's seed).
+    pub paired: Vec<Paired>,
     /// Members of the tuning ensemble.
     pub tuning_members: usize,
     /// Its seed.
@@ -149,14 +156,27 @@ pub fn compare_out_of_sample(
                 feasible_fraction: per_member.iter().filter(|r| r[c].feasible).count() as f64
                     / members as f64,
                 rms_ye_last_third_m: Spread::of(&rms),
+                member_j: js,
             }
         })
-        .collect();
+        .collect::<Vec<_>>();
+    let pair = |a: usize, b: usize| {
+        let (x, y): (&OutOfSample, &OutOfSample) = (&results[a], &results[b]);
+        let d: Vec<f64> = x
+            .member_j
+            .iter()
+            .zip(&y.member_j)
+            .map(|(p, q)| p - q)
+            .collect();
+        paired(x.label, y.label, &d, fresh_seed)
+    };
+    let paired = vec![pair(0, 1), pair(0, 2), pair(1, 2)];
     Ok(RobustComparison {
         ensemble: ensemble.clone(),
         out_of_sample_members: members,
         out_of_sample_seed: fresh_seed,
         results,
+        paired,
         tuning_members: ensemble.members,
         tuning_seed: ensemble.seed,
     })

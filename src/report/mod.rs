@@ -14,3 +14,20 @@ pub mod plot;
 pub mod summary;
 pub mod tune;
 pub mod voyages;
+
+use crate::experiment::paired::Paired;
+
+/// The printed paired differences of `n` runs (voyages or seas), one line each, under their
+/// heading.
+pub fn paired_lines(paired: &[Paired], n: usize) -> String {
+    let mut text = String::from(
+        "paired J differences (negative: the first is better), 95 % bootstrap interval of the mean:\n",
+    );
+    for p in paired {
+        text.push_str(&format!(
+            "  {} - {}: mean {:+.3} [{:+.3}, {:+.3}], median {:+.3}; better on {} of {n}, worse on {}\n",
+            p.controller, p.versus, p.mean, p.ci95[0], p.ci95[1], p.median, p.wins, p.losses
+        ));
+    }
+    text
+}

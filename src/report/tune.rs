@@ -13,6 +13,7 @@ use crate::model::control::Gains;
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::report::csv::{history_rows, write_table, write_trajectory, HISTORY_HEADER};
+use crate::report::plot::{write_paired, PairedAbout, PairedRuns, ROBUST};
 use crate::report::summary::RunSummary;
 use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::Scenario;
@@ -156,6 +157,42 @@ pub fn robust_json(c: &RobustComparison) -> Result<String> {
         .map_err(|err| Error::Runtime(err.to_string()))
 }
 
+/// Writes `robust.png` and `robust.svg`: the robust-tuned J against the single-scenario-tuned
+/// and the baseline J on every fresh sea, and the sorted paired differences.
+pub fn write_robust_figure(dir: &Path, scenario: &str, c: &RobustComparison) -> Result<()> {
+    let robust = c
+        .results
+        .first()
+        .ok_or_else(|| Error::Runtime("the out-of-sample comparison has no results".into()))?;
+    let pairs: Vec<PairedRuns<'_>> = c
+        .results
+        .iter()
+        .skip(1)
+        .filter_map(|other| {
+            let p = c
+                .paired
+                .iter()
+                .find(|p| p.controller == robust.label && p.versus == other.label)?;
+            Some(PairedRuns {
+                versus: other.label,
+                versus_j: &other.member_j,
+                subject_j: &robust.member_j,
+                mean: p.mean,
+                ci95: p.ci95,
+                wins: p.wins,
+            })
+        })
+        .collect();
+    let about = PairedAbout {
+        stem: ROBUST,
+        scenario,
+        subject: robust.label,
+        others: "other",
+        runs: "fresh seas",
+    };
+    write_paired(dir, &about, &pairs)
+}
+
 /// The printed out-of-sample table.
 pub fn robust_table(c: &RobustComparison) -> String {
     let e: &EnsembleSpec = &c.ensemble;
@@ -187,6 +224,7 @@ pub fn robust_table(c: &RobustComparison) -> String {
             r.rms_ye_last_third_m.p90
         ));
     }
+    text.push_str(&super::paired_lines(&c.paired, c.out_of_sample_members));
     text
 }
 

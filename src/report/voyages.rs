@@ -8,7 +8,7 @@ use crate::experiment::voyages::{VoyagesReport, CONTROLLERS};
 use crate::numerics::error::{Error, Result};
 use crate::numerics::fs::write_atomic;
 use crate::report::csv::write_table;
-use crate::report::plot::{write_voyages, PairedVoyages};
+use crate::report::plot::{write_paired, PairedAbout, PairedRuns, VOYAGES};
 
 /// Where each controller stands in a voyage's runs ([`CONTROLLERS`] order).
 const DEPARTURE: usize = 1;
@@ -75,7 +75,7 @@ pub fn write_voyages_figure(dir: &Path, scenario: &str, report: &VoyagesReport) 
     };
     let adaptive = j(ADAPTIVE);
     let fixed: Vec<(usize, Vec<f64>)> = [DEPARTURE, ORACLE].iter().map(|&c| (c, j(c))).collect();
-    let pairs: Vec<PairedVoyages<'_>> = fixed
+    let pairs: Vec<PairedRuns<'_>> = fixed
         .iter()
         .map(|(c, fixed_j)| {
             let paired = report
@@ -88,17 +88,24 @@ pub fn write_voyages_figure(dir: &Path, scenario: &str, report: &VoyagesReport) 
                         CONTROLLERS[*c]
                     ))
                 })?;
-            Ok(PairedVoyages {
+            Ok(PairedRuns {
                 versus: CONTROLLERS[*c],
-                fixed_j,
-                adaptive_j: &adaptive,
+                versus_j: fixed_j,
+                subject_j: &adaptive,
                 mean: paired.mean,
                 ci95: paired.ci95,
                 wins: paired.wins,
             })
         })
         .collect::<Result<_>>()?;
-    write_voyages(dir, scenario, &pairs)
+    let about = PairedAbout {
+        stem: VOYAGES,
+        scenario,
+        subject: "adaptive",
+        others: "fixed",
+        runs: "voyages",
+    };
+    write_paired(dir, &about, &pairs)
 }
 
 /// The printed table: each controller over the voyages, then the paired differences.
@@ -138,13 +145,7 @@ pub fn voyages_table(dir: &Path, scenario: &str, report: &VoyagesReport) -> Stri
             c.mean_reversals_per_min
         ));
     }
-    text.push_str("paired J differences (negative: the first is better), 95 % bootstrap interval of the mean:\n");
-    for p in &report.paired {
-        text.push_str(&format!(
-            "  {} - {}: mean {:+.3} [{:+.3}, {:+.3}], median {:+.3}; better on {} of {n}, worse on {}\n",
-            p.controller, p.versus, p.mean, p.ci95[0], p.ci95[1], p.median, p.wins, p.losses
-        ));
-    }
+    text.push_str(&super::paired_lines(&report.paired, n));
     text.push_str(&format!(
         "re-tunes' horizons on {}\n",
         report.record.backend

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use detune::model::control::Gains;
 use detune::model::path::{PathSpec, TurnDirection};
 use detune::report::plot::{
-    self, FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, PairedVoyages, Series,
+    self, FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, PairedAbout, PairedRuns,
+    Series,
 };
 use detune::scenario::{Scenario, ScenarioSpec};
 use detune::sim::{simulate, SimParams, Trajectory, TrajectoryRow};
@@ -457,23 +458,30 @@ fn empty_and_nan_data_give_an_error_or_a_plot_never_a_panic() {
 }
 
 #[test]
-fn the_voyages_figure_draws_every_voyage_and_leaves_out_what_is_not_finite() {
-    let out = OutDir::new("voyages");
+fn the_paired_figure_draws_every_run_and_leaves_out_what_is_not_finite() {
+    let out = OutDir::new("paired");
     let dir = &out.path;
     let blank = blank_png_len(dir);
     let departure = [230.0, 310.0, 819.0, 205.0, 260.0];
     let oracle = [228.0, 305.0, 300.0, 861.0, f64::NAN];
     let adaptive = [226.0, 300.0, 254.0, 222.0, 270.0];
-    let pair = |versus, fixed_j| PairedVoyages {
+    let pair = |versus, versus_j| PairedRuns {
         versus,
-        fixed_j,
-        adaptive_j: &adaptive,
+        versus_j,
+        subject_j: &adaptive,
         mean: -24.2,
         ci95: [-44.0, -10.7],
         wins: 4,
     };
     let pairs = [pair("departure-tuned", &departure), pair("oracle", &oracle)];
-    plot::write_voyages(dir, "voyages", &pairs).expect("voyages figure");
+    let about = PairedAbout {
+        stem: plot::VOYAGES,
+        scenario: "voyages",
+        subject: "adaptive",
+        others: "fixed",
+        runs: "voyages",
+    };
+    plot::write_paired(dir, &about, &pairs).expect("voyages figure");
     let svg = check_figure(dir, plot::VOYAGES, blank);
     assert!(
         svg.contains(
@@ -481,30 +489,36 @@ fn the_voyages_figure_draws_every_voyage_and_leaves_out_what_is_not_finite() {
         ),
         "{svg}"
     );
+    assert!(
+        svg.contains("Adaptive against fixed gains over 5 voyages"),
+        "{svg}"
+    );
+    assert!(svg.contains("J adaptive − J fixed"), "{svg}");
     // The oracle's NaN voyage is neither drawn nor counted.
     assert!(svg.contains("adaptive lower on 4 of 4"), "{svg}");
     // Two circles (fill, rim) per dot: nine voyages drawn, and the two legend dots.
     assert_eq!(svg.matches("<circle").count(), 2 * (9 + 2), "{svg}");
 
     let none: [f64; 2] = [f64::NAN, f64::INFINITY];
-    let empty = [PairedVoyages {
+    let empty = [PairedRuns {
         versus: "departure-tuned",
-        fixed_j: &none,
-        adaptive_j: &none,
+        versus_j: &none,
+        subject_j: &none,
         mean: f64::NAN,
         ci95: [f64::NAN; 2],
         wins: 0,
     }];
-    let msg = runtime_message(plot::write_voyages(dir, "s", &empty));
+    let robust = PairedAbout {
+        stem: plot::ROBUST,
+        ..about
+    };
+    let msg = runtime_message(plot::write_paired(dir, &robust, &empty));
     assert!(
-        msg.contains("voyages") && msg.contains("nothing to draw"),
+        msg.contains("robust") && msg.contains("nothing to draw"),
         "{msg}"
     );
-    let msg = runtime_message(plot::write_voyages(dir, "s", &[]));
-    assert!(
-        msg.contains("voyages") && msg.contains("no series"),
-        "{msg}"
-    );
+    let msg = runtime_message(plot::write_paired(dir, &robust, &[]));
+    assert!(msg.contains("robust") && msg.contains("no series"), "{msg}");
 }
 
 /// The polylines of one colour in an SVG (`#RRGGBB`), each as its points in pixels.

@@ -297,7 +297,8 @@ fn bad_de_table_fields_are_usage_errors() {
 #[test]
 fn ensemble_tune_writes_the_out_of_sample_report() {
     let dir = temp_dir("ensemble");
-    let out = run(&small(&[
+    // With its figures, robust.png among them.
+    let mut args = small(&[
         "--generations",
         "1",
         "--ensemble",
@@ -306,7 +307,9 @@ fn ensemble_tune_writes_the_out_of_sample_report() {
         "3",
         "--out",
         dir.to_str().unwrap(),
-    ]));
+    ]);
+    args.retain(|a| a != "--no-plots");
+    let out = run(&args);
     assert!(
         out.status.success(),
         "{}",
@@ -325,7 +328,39 @@ fn ensemble_tune_writes_the_out_of_sample_report() {
         labels,
         ["robust-tuned", "single-scenario-tuned", "baseline"]
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("out of sample"));
+    // Each gain vector's J on each fresh sea, and the sea-by-sea differences from them.
+    let member_j = |r: usize| -> Vec<f64> {
+        report["results"][r]["member_j"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|j| j.as_f64().unwrap())
+            .collect()
+    };
+    let (robust, single) = (member_j(0), member_j(1));
+    assert_eq!(robust.len(), 3);
+    let mean = report["results"][0]["J"]["mean"].as_f64().unwrap();
+    assert!((robust.iter().sum::<f64>() / 3.0 - mean).abs() <= 1e-9 * mean.abs());
+    let paired = &report["paired"][0];
+    assert_eq!(
+        (paired["controller"].as_str(), paired["versus"].as_str()),
+        (Some("robust-tuned"), Some("single-scenario-tuned"))
+    );
+    let d: f64 = robust.iter().zip(&single).map(|(a, b)| a - b).sum::<f64>() / 3.0;
+    assert!((paired["mean"].as_f64().unwrap() - d).abs() <= 1e-9 * d.abs().max(1.0));
+    assert_eq!(report["paired"].as_array().unwrap().len(), 3);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("out of sample"), "{stdout}");
+    assert!(
+        stdout.contains("robust-tuned - single-scenario-tuned: mean"),
+        "{stdout}"
+    );
+    let svg = std::fs::read_to_string(dir.join("robust.svg")).unwrap();
+    assert!(
+        svg.contains("Robust-tuned against other gains over 3 fresh seas"),
+        "{svg}"
+    );
+    assert!(dir.join("robust.png").is_file());
     let bad = run(&small(&["--ensemble", "0"]));
     assert_eq!(bad.status.code(), Some(2));
     let bad = run(&small(&[

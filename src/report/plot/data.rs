@@ -73,20 +73,36 @@ pub enum GainAxis {
     Time,
 }
 
-/// The adaptive controller against one fixed controller over a run of voyages, voyage by
-/// voyage, with the paired statistics of the report.
+/// One controller (the figure's subject: the adaptive gains, the robust-tuned gains) against
+/// another over the same runs (voyages, seas), run by run, with the paired statistics of the
+/// report.
 #[derive(Debug, Clone, Copy)]
-pub struct PairedVoyages<'a> {
-    /// The fixed controller's name (`departure-tuned`, ...).
+pub struct PairedRuns<'a> {
+    /// The other controller's name (`departure-tuned`, `baseline`, ...).
     pub versus: &'a str,
-    /// Its J on each voyage.
-    pub fixed_j: &'a [f64],
-    /// The adaptive J on the same voyages, in the same order.
-    pub adaptive_j: &'a [f64],
-    /// Mean of adaptive − fixed, and its 95 % bootstrap interval.
+    /// Its J on each run.
+    pub versus_j: &'a [f64],
+    /// The subject's J on the same runs, in the same order.
+    pub subject_j: &'a [f64],
+    /// Mean of subject − other.
     pub mean: f64,
-    /// The interval of the mean.
+    /// The 95 % bootstrap interval of the mean.
     pub ci95: [f64; 2],
-    /// Voyages where the adaptive J is lower.
+    /// Runs where the subject's J is lower.
     pub wins: usize,
+}
+
+/// What a paired figure is about: its file, and the words its title, axes and legend use.
+#[derive(Debug, Clone, Copy)]
+pub struct PairedAbout<'a> {
+    /// The file stem ([`super::VOYAGES`], [`super::ROBUST`]).
+    pub stem: &'static str,
+    /// The scenario's name, for the title.
+    pub scenario: &'a str,
+    /// The controller every pair takes (`adaptive`, `robust-tuned`).
+    pub subject: &'a str,
+    /// What it is compared with, as a group (`fixed`, `other`).
+    pub others: &'a str,
+    /// What the runs are (`voyages`, `fresh seas`).
+    pub runs: &'a str,
 }

@@ -241,17 +241,19 @@ impl Figure for GainsFigure {
     }
 }
 
-/// The adaptive J against the fixed controllers' over drawn voyages: on the left each voyage
-/// as a dot (fixed J across, adaptive J up, below the diagonal the adaptive gains did better),
-/// on the right each comparison's differences sorted, with their mean.
-pub(super) struct VoyagesFigure {
+/// One controller's J against others' over the same runs: on the left each run as a dot (the
+/// other's J across, the subject's up, on equal ranges: below the diagonal the subject did
+/// better), on the right each comparison's differences sorted, with their mean.
+pub(super) struct PairedRunsFigure {
     pub(super) title: String,
     pub(super) legend: Vec<LegendEntry>,
-    /// One dot series per fixed controller.
+    /// Axis titles: the left panel's x and y, the right panel's x and y.
+    pub(super) descs: [String; 4],
+    /// One dot series per other controller.
     pub(super) dots: Vec<(Marker, Vec<(f64, f64)>)>,
-    /// The J range of both axes of the left panel (an equal scale, so the diagonal is one).
+    /// The J range of both axes of the left panel, so the diagonal is y = x.
     pub(super) j_range: Range<f64>,
-    /// Adaptive − fixed against rank, one curve per fixed controller.
+    /// Subject − other against rank, one curve per other controller.
     pub(super) sorted: Vec<Curve>,
     /// Each comparison's mean difference, drawn across the right panel in its pen.
     pub(super) means: Vec<(super::style::Pen, f64)>,
@@ -259,7 +261,7 @@ pub(super) struct VoyagesFigure {
     pub(super) difference_range: Range<f64>,
 }
 
-impl Figure for VoyagesFigure {
+impl Figure for PairedRunsFigure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, th: Theme) -> Drawn {
         let body = frame(root, th, &self.title, &self.legend)?;
         let (w, _) = body.dim_in_pixel();
@@ -273,11 +275,12 @@ impl Figure for VoyagesFigure {
             x_integer,
             same_step: false,
         };
+        let [left_x, left_y, right_x, right_y] = &self.descs;
         let j = self.j_range.clone();
         let mut chart = axes(
             &left,
             th,
-            &spec("J of the fixed gains", "J of the adaptive gains", false),
+            &spec(left_x, left_y, false),
             j.clone(),
             j.clone(),
         )?;
@@ -296,11 +299,7 @@ impl Figure for VoyagesFigure {
         let mut chart = axes(
             &right,
             th,
-            &spec(
-                "Voyages, ordered by the difference",
-                "J adaptive − J fixed",
-                true,
-            ),
+            &spec(right_x, right_y, true),
             ranks.clone(),
             self.difference_range.clone(),
         )?;

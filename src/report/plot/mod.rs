@@ -8,6 +8,7 @@
 //! | `rudder.*`      | Fig. 7 | rudder angle δ [deg] vs t [s] with the ±δ_max limits           |
 //! | `gains.*`       | Fig. 8 | k0..k5 vs DE generation (offline) or vs t [s] (online)         |
 //! | `voyages.*`     | —      | adaptive vs fixed J per voyage; sorted paired differences      |
+//! | `robust.*`      | —      | robust-tuned vs other J per fresh sea; the same two panels     |
 //!
 //! Every function takes a list of labelled series so that the hand-tuned baseline and the
 //! DE-tuned controller are overlaid in one figure. Series `i` gets colour `i` of the Okabe–Ito
@@ -42,10 +43,11 @@ use crate::model::path::PathSpec;
 use crate::numerics::error::{Error, Result};
 
 pub use data::{
-    FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, PairedVoyages, Series,
+    FitnessPoint, FitnessSeries, GainAxis, GainPoint, GainSeries, PairedAbout, PairedRuns, Series,
 };
 use figures::{
-    ErrorsFigure, FitnessFigure, GainsFigure, Panel, RudderFigure, TrajectoryFigure, VoyagesFigure,
+    ErrorsFigure, FitnessFigure, GainsFigure, PairedRunsFigure, Panel, RudderFigure,
+    TrajectoryFigure,
 };
 use prepare::{
     bounds_of, exact_span, finite, has_finite, include_zero, min_max_decimate, no_data, padded,
@@ -69,6 +71,8 @@ pub const RUDDER: &str = "rudder";
 pub const GAINS: &str = "gains";
 /// File stem of the voyages figure (`adapt --voyages`).
 pub const VOYAGES: &str = "voyages";
+/// File stem of a robust tune's out-of-sample figure.
+pub const ROBUST: &str = "robust";
 
 /// Writes `fitness.png` / `fitness.svg` (Fig. 4): best J per generation as a solid line, mean J
 /// dotted in the same colour. The J axis is logarithmic when every drawn value is positive and
@@ -327,31 +331,32 @@ pub fn write_gains(
     write_figure(dir, GAINS, &fig)
 }
 
-/// Writes `voyages.png` / `voyages.svg`: the adaptive gains against each fixed controller of
-/// `pairs` over a run of voyages. Left, one dot per voyage (the fixed J across, the adaptive J
-/// up, equal scales: below the diagonal the adaptive gains did better); right, each
-/// comparison's differences adaptive − fixed in ascending order, with their mean dashed, so
-/// both how many voyages favour re-tuning and how heavy the tail is can be seen. Pair `i` takes
-/// palette colour `i + 1`, the colour of the fixed controller it names in the other figures
-/// when `pairs` lists them in the report's order (departure-tuned, then the oracle).
-pub fn write_voyages(dir: &Path, scenario: &str, pairs: &[PairedVoyages<'_>]) -> Result<()> {
+/// Writes `<stem>.png` / `<stem>.svg` of `about`: the subject's J against each other
+/// controller of `pairs` over the same runs (`voyages.png` for `adapt --voyages`, `robust.png`
+/// for a robust tune's fresh seas). Left, one dot per run (the other's J across, the subject's
+/// up, equal ranges: below the diagonal the subject did better); right, each comparison's
+/// differences subject − other in ascending order, with their mean dashed, so both how many
+/// runs favour the subject and how heavy the tail is can be seen. Pair `i` takes palette
+/// colour `i + 1`.
+pub fn write_paired(dir: &Path, about: &PairedAbout<'_>, pairs: &[PairedRuns<'_>]) -> Result<()> {
+    let stem = about.stem;
     let mut dots = Vec::new();
     let mut sorted = Vec::new();
     let mut means = Vec::new();
     let mut legend = Vec::new();
-    let mut voyages = 0;
+    let mut runs = 0;
     for (i, p) in pairs.iter().enumerate() {
         let color = PALETTE[(i + 1) % PALETTE.len()];
         let points: Vec<(f64, f64)> = p
-            .fixed_j
+            .versus_j
             .iter()
-            .zip(p.adaptive_j)
-            .map(|(&f, &a)| (f, a))
+            .zip(p.subject_j)
+            .map(|(&v, &s)| (v, s))
             .filter(|&q| finite(q))
             .collect();
-        let mut differences: Vec<f64> = points.iter().map(|(f, a)| a - f).collect();
+        let mut differences: Vec<f64> = points.iter().map(|(v, s)| s - v).collect();
         differences.sort_by(f64::total_cmp);
-        voyages = voyages.max(points.len());
+        runs = runs.max(points.len());
         let line = Pen {
             color,
             width: 2,
@@ -360,11 +365,12 @@ pub fn write_voyages(dir: &Path, scenario: &str, pairs: &[PairedVoyages<'_>]) ->
         legend.push(LegendEntry::marker(
             with_no_data(
                 format!(
-                    "vs {}: mean {:+.1}, 95 % CI [{:+.1}, {:+.1}], adaptive lower on {} of {}",
+                    "vs {}: mean {:+.1}, 95 % CI [{:+.1}, {:+.1}], {} lower on {} of {}",
                     p.versus,
                     p.mean,
                     p.ci95[0],
                     p.ci95[1],
+                    about.subject,
                     p.wins,
                     points.len()
                 ),
@@ -389,16 +395,30 @@ pub fn write_voyages(dir: &Path, scenario: &str, pairs: &[PairedVoyages<'_>]) ->
         dots.push((Marker::Dot(color), points));
     }
     let (jx, jy) = bounds_of(dots.iter().map(|(_, points)| points.as_slice()))
-        .ok_or_else(|| no_data(VOYAGES, pairs.is_empty()))?;
+        .ok_or_else(|| no_data(stem, pairs.is_empty()))?;
     let j = DataRange {
         lo: jx.lo.min(jy.lo),
         hi: jx.hi.max(jy.hi),
     };
     let (ranks, d) = bounds_of(sorted.iter().map(|c| c.points.as_slice()))
-        .ok_or_else(|| no_data(VOYAGES, pairs.is_empty()))?;
-    let fig = VoyagesFigure {
-        title: format!("Adaptive against fixed gains over {voyages} voyages — {scenario}"),
+        .ok_or_else(|| no_data(stem, pairs.is_empty()))?;
+    let PairedAbout {
+        subject, others, ..
+    } = *about;
+    let fig = PairedRunsFigure {
+        title: format!(
+            "{} against {others} gains over {runs} {} — {}",
+            capitalised(subject),
+            about.runs,
+            about.scenario
+        ),
         legend,
+        descs: [
+            format!("J of the {others} gains"),
+            format!("J of the {subject} gains"),
+            format!("{}, ordered by the difference", capitalised(about.runs)),
+            format!("J {subject} − J {others}"),
+        ],
         dots,
         j_range: padded(j, 0.04),
         sorted,
@@ -406,7 +426,15 @@ pub fn write_voyages(dir: &Path, scenario: &str, pairs: &[PairedVoyages<'_>]) ->
         rank_range: (ranks.lo - 0.5)..(ranks.hi + 0.5),
         difference_range: padded(include_zero(d), 0.05),
     };
-    write_figure(dir, VOYAGES, &fig)
+    write_figure(dir, stem, &fig)
+}
+
+/// `text` with its first letter upper case, for a title or an axis.
+fn capitalised(text: &str) -> String {
+    let mut chars = text.chars();
+    chars
+        .next()
+        .map_or_else(String::new, |c| c.to_uppercase().chain(chars).collect())
 }
 
 /// Writes the three figures of one or more closed-loop runs: trajectory, errors and rudder.
