@@ -251,7 +251,7 @@ pub(super) struct PairedRunsFigure {
     pub(super) descs: [String; 4],
     /// One dot series per other controller.
     pub(super) dots: Vec<(Marker, Vec<(f64, f64)>)>,
-    /// The J range of both axes of the left panel, so the diagonal is y = x.
+    /// The J range both axes of the left panel show (the longer widened to an equal scale).
     pub(super) j_range: Range<f64>,
     /// Subject − other against rank, one curve per other controller.
     pub(super) sorted: Vec<Curve>,
@@ -276,20 +276,16 @@ impl Figure for PairedRunsFigure {
             same_step: false,
         };
         let [left_x, left_y, right_x, right_y] = &self.descs;
-        let j = self.j_range.clone();
-        let mut chart = axes(
-            &left,
-            th,
-            &spec(left_x, left_y, false),
-            j.clone(),
-            j.clone(),
-        )?;
-        draw_curve(
-            &mut chart,
-            th,
-            ZERO_PEN,
-            &[(j.start, j.start), (j.end, j.end)],
-        )?;
+        // A J is as long across as up, so the diagonal is at 45° and distances from it compare.
+        let left_spec = spec(left_x, left_y, false);
+        let (jx, jy) = equal_scale(
+            &self.j_range,
+            &self.j_range,
+            left_spec.plot_px(th, left.dim_in_pixel()),
+        );
+        let (lo, hi) = (jx.start.max(jy.start), jx.end.min(jy.end));
+        let mut chart = axes(&left, th, &left_spec, jx, jy)?;
+        draw_curve(&mut chart, th, ZERO_PEN, &[(lo, lo), (hi, hi)])?;
         for (marker, points) in &self.dots {
             for p in points {
                 draw_marker(chart.plotting_area(), th, *marker, *p)?;
