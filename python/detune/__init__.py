@@ -58,6 +58,7 @@ class TuneResult:
     J as the tuning backend scored it. ``history`` holds one array per statistic over
     generations 0..G (``generation``, ``best_J``, ``mean_feasible_J``, ``feasible``,
     ``best_feasible``, ``evaluations``, ``best_gains`` shaped ``(G + 1, 6)``, ``evaluate_s``).
+    ``out_of_sample`` is ``robust.json``'s object where ``tune(out_of_sample=M)`` asked for it.
     """
 
     best_gains: np.ndarray
@@ -73,6 +74,7 @@ class TuneResult:
     evaluations: int
     backend: str
     wall_s: float
+    out_of_sample: Optional[Dict[str, Any]] = None
 
 
 def simulate(scenario: Scenario, gains: Optional[Any] = None) -> Dict[str, Any]:
@@ -102,6 +104,7 @@ def tune(
     ensemble: Union[None, int, Mapping[str, Any]] = None,
     ensemble_seed: Optional[int] = None,
     ensemble_statistic: Optional[str] = None,
+    out_of_sample: Optional[int] = None,
     backend: str = "auto",
     threads: Optional[int] = None,
     checkpoint: Union[None, str, PathLike[str]] = None,
@@ -112,7 +115,10 @@ def tune(
     The options are ``detune tune``'s flags (``pop`` is ``--pop``, ``baseline=False`` is
     ``--no-baseline``, ...), laid over the scenario file's ``[de]`` table as the command line
     lays them. ``ensemble`` (a member count, or a dict of ``[ensemble]`` fields) makes it a
-    robust tune. ``callback`` is called after the initial population and after every
+    robust tune; ``out_of_sample=M`` then scores the robust-tuned gains, the gains a
+    single-scenario tune finds and the baseline on M fresh seas, as ``detune tune --ensemble``
+    does, into ``out_of_sample`` (``robust.json``'s object, with the sea-by-sea paired
+    differences). ``callback`` is called after the initial population and after every
     generation with a dict of that generation's statistics; a truthy return stops the run
     (``stop`` is then ``"stopped on request"``), an exception stops it and is re-raised.
     Ctrl-C raises ``KeyboardInterrupt`` with the generations that had finished as its
@@ -139,6 +145,7 @@ def tune(
             ensemble=ensemble,
             ensemble_seed=ensemble_seed,
             ensemble_statistic=ensemble_statistic,
+            out_of_sample=out_of_sample,
             backend=backend,
             threads=threads,
             checkpoint=checkpoint,

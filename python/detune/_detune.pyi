@@ -82,6 +82,7 @@ def tune_raw(
     ensemble: Union[None, int, Mapping[str, Any]] = None,
     ensemble_seed: Optional[int] = None,
     ensemble_statistic: Optional[str] = None,
+    out_of_sample: Optional[int] = None,
     backend: str = "auto",
     threads: Optional[int] = None,
     checkpoint: Optional[Union[str, PathLike[str]]] = None,

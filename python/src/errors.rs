@@ -32,6 +32,7 @@ const FLAG_ARGUMENTS: &[(&str, &str)] = &[
     ("--ensemble", "ensemble"),
     ("--ensemble-seed", "ensemble_seed"),
     ("--ensemble-statistic", "ensemble_statistic"),
+    ("--out-of-sample", "out_of_sample"),
     ("--retune-every", "retune_every"),
     ("--horizon", "horizon"),
     ("--model-mismatch", "model_mismatch"),

@@ -9,11 +9,13 @@ use std::time::Instant;
 use detune::app::cli::{DeFlags, EnsembleFlags};
 use detune::app::config::{overlay_de, threads};
 use detune::de::{GenerationStats, Observer};
+use detune::experiment::robust::compare_out_of_sample;
 use detune::experiment::tune::{
     reference_runs, start, tune, ReferenceRuns, TuneInputs, TuneState, Tuned,
 };
 use detune::model::cost::CostSummary;
 use detune::numerics::cancel;
+use detune::report::tune::robust_json;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
@@ -115,7 +117,7 @@ fn history_dict<'py>(py: Python<'py>, history: &[GenerationStats]) -> PyResult<B
 
 /// Runs detune's DE on `scenario`; returns a dict that `detune.tune` wraps as a `TuneResult`.
 #[pyfunction]
-#[pyo3(signature = (scenario, *, pop = None, generations = None, f = None, cr = None, strategy = None, seed = None, init = None, baseline = true, stagnation = None, stagnation_tol = None, target_j = None, ensemble = None, ensemble_seed = None, ensemble_statistic = None, backend = "auto", threads = None, checkpoint = None, callback = None))]
+#[pyo3(signature = (scenario, *, pop = None, generations = None, f = None, cr = None, strategy = None, seed = None, init = None, baseline = true, stagnation = None, stagnation_tol = None, target_j = None, ensemble = None, ensemble_seed = None, ensemble_statistic = None, out_of_sample = None, backend = "auto", threads = None, checkpoint = None, callback = None))]
 #[allow(
     clippy::too_many_arguments,
     reason = "the keyword arguments of the CLI's tune flags"
@@ -137,6 +139,7 @@ pub(crate) fn tune_raw<'py>(
     ensemble: Option<&Bound<'py, PyAny>>,
     ensemble_seed: Option<u64>,
     ensemble_statistic: Option<String>,
+    out_of_sample: Option<usize>,
     backend: &str,
     threads: Option<usize>,
     checkpoint: Option<PathBuf>,
@@ -176,6 +179,21 @@ pub(crate) fn tune_raw<'py>(
     if let Some(path) = &checkpoint {
         checkpoint_argument(path)?;
     }
+    match (out_of_sample, &inputs.ensemble) {
+        (Some(_), None) => {
+            return Err(crate::errors::value_error(
+                "out_of_sample",
+                "scores a robust tune's gains on fresh seas: give ensemble= too",
+            ))
+        }
+        (Some(m), Some(_)) if !(1..=4096).contains(&m) => {
+            return Err(crate::errors::value_error(
+                "out_of_sample",
+                format!("{m} is not 1 to 4096 members"),
+            ))
+        }
+        _ => {}
+    }
     let inputs = &inputs;
     let seen = Mutex::new(Vec::new());
     let backend = Mutex::new(String::new());
@@ -205,14 +223,29 @@ pub(crate) fn tune_raw<'py>(
                 checkpoint.as_deref(),
             )?;
             let reference = reference_runs(&inputs.scenario, &tuned.result.best_genome)?;
-            Ok((tuned, reference))
+            // `detune tune --ensemble`'s last step, where asked: robust.json's object.
+            let robust = match (out_of_sample, &inputs.ensemble) {
+                (Some(members), Some(e)) => Some(robust_json(&compare_out_of_sample(
+                    &inputs.scenario,
+                    e,
+                    &inputs.de,
+                    &tuned.result.best_genome,
+                    inputs.backend,
+                    inputs.threads,
+                    members,
+                    &mut |_, _, parts| Ok(parts),
+                    &|_| {},
+                )?)?),
+                _ => None,
+            };
+            Ok((tuned, reference, robust))
         },
         |py, stats| match &callback {
             Some(cb) => cb.call1((stats_dict(py, stats)?,))?.is_truthy(),
             None => Ok(false),
         },
     );
-    let finished = |tuned: &Tuned, reference: &ReferenceRuns| {
+    let finished = |tuned: &Tuned, reference: &ReferenceRuns, robust: Option<&str>| {
         let r = &tuned.result;
         let outcome = Outcome {
             best_genome: &r.best_genome,
@@ -223,16 +256,16 @@ pub(crate) fn tune_raw<'py>(
             evaluations: r.evaluations,
             backend: &tuned.backend,
             wall_s: tuned.wall_s,
+            out_of_sample: robust,
         };
         result_dict(py, &outcome, reference)
     };
     match ran {
-        Ok((tuned, reference)) => finished(&tuned, &reference),
+        Ok((tuned, reference, robust)) => finished(&tuned, &reference, robust.as_deref()),
         // Ctrl-C between generations stops the run there, with its result.
-        Err((interrupt, Some((tuned, reference)))) => {
-            interrupt
-                .value(py)
-                .setattr("report", finished(&tuned, &reference)?)?;
+        Err((interrupt, Some((tuned, reference, robust)))) => {
+            let partial = finished(&tuned, &reference, robust.as_deref())?;
+            interrupt.value(py).setattr("report", partial)?;
             Err(interrupt)
         }
         // Ctrl-C abandons the generation in flight: the run so far is the last one heard of
@@ -256,6 +289,7 @@ pub(crate) fn tune_raw<'py>(
                 evaluations: last.evaluations,
                 backend: &backend,
                 wall_s: started.elapsed().as_secs_f64(),
+                out_of_sample: None,
             };
             interrupt
                 .value(py)
@@ -306,6 +340,8 @@ struct Outcome<'a> {
     evaluations: u64,
     backend: &'a str,
     wall_s: f64,
+    /// `robust.json`'s object, where the out-of-sample scoring ran.
+    out_of_sample: Option<&'a str>,
 }
 
 /// The dict `detune.tune` wraps as a `TuneResult`.
@@ -331,5 +367,10 @@ fn result_dict<'py>(
     out.set_item("evaluations", r.evaluations)?;
     out.set_item("backend", r.backend)?;
     out.set_item("wall_s", r.wall_s)?;
+    let robust = match r.out_of_sample {
+        Some(text) => Some(py.import("json")?.call_method1("loads", (text,))?),
+        None => None,
+    };
+    out.set_item("out_of_sample", robust)?;
     Ok(out)
 }

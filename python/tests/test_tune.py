@@ -3,6 +3,8 @@ that sees every generation and can stop the run."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -58,6 +60,22 @@ def test_a_robust_tune(short):
     r = detune.tune(short, pop=8, generations=1, backend="cpu", ensemble=2)
     assert r.backend.startswith("ensemble of 2")
     assert r.evaluations == 16
+
+
+def test_out_of_sample_is_the_command_lines_robust_json(tmp_path, short):
+    cli = tmp_path / "run"
+    cli_json("tune", "--duration", str(SHORT_S), "--pop", "8", "--generations", "1",
+             "--backend", "cpu", "--ensemble", "2", "--out-of-sample", "3", "--json",
+             "--no-plots", "--out", str(cli))
+    r = detune.tune(short, pop=8, generations=1, backend="cpu", ensemble=2, out_of_sample=3)
+    assert r.out_of_sample == json.loads((cli / "robust.json").read_text())
+    assert len(r.out_of_sample["results"][0]["member_j"]) == 3
+    assert len(r.out_of_sample["paired"]) == 3
+    assert detune.tune(short, pop=8, generations=1, backend="cpu").out_of_sample is None
+    for bad, why in ((dict(out_of_sample=3), "give ensemble="),
+                     (dict(ensemble=2, out_of_sample=0), "0 is not 1 to 4096")):
+        with pytest.raises(ValueError, match=f"^out_of_sample: .*{why}"):
+            detune.tune(short, pop=8, generations=1, backend="cpu", **bad)
 
 
 def test_the_paper_start_without_the_baseline(short):
