@@ -170,6 +170,24 @@ fn a_stopped_run_of_voyages_resumes_to_the_report_of_one_never_stopped() {
     let drawn = contents(&part);
     assert_exit(&resume(&part, &[]), 0);
     assert_eq!(contents(&part), drawn);
+    // A folder that cannot take the figure (another process holds it) is reported all the same.
+    for figure in ["voyages.png", "voyages.svg"] {
+        std::fs::remove_file(part.join(figure)).unwrap();
+    }
+    let lock = std::fs::File::options()
+        .read(true)
+        .write(true)
+        .open(part.join(".detune-lock"))
+        .unwrap();
+    lock.try_lock().expect("the test takes the lock first");
+    let held = resume(&part, &["--json"]);
+    assert_exit(&held, 0);
+    let said = String::from_utf8_lossy(&held.stderr);
+    assert!(said.contains("note: voyages.png was not drawn"), "{said}");
+    let printed: Value = serde_json::from_slice(&held.stdout).unwrap();
+    assert_eq!(printed, read(&part));
+    assert!(!part.join("voyages.png").exists());
+    drop(lock);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -101,10 +101,14 @@ pub fn resume_voyages(
         return print_report(args, dir, &scenario, &report, json);
     }
     let report = inputs.finished_report(resumed.backend_was)?;
-    // A folder from before the figure existed gets it; no other file is touched.
+    // A folder from before the figure existed gets it; no other file is touched. One that
+    // cannot take it (read-only, held by another process) is still reported.
     if !args.no_plots && !dir.join(format!("{VOYAGES}.png")).is_file() {
-        let _held = RunFolder::resume(dir)?;
-        write_voyages_figure(dir, &scenario.spec.name, &report)?;
+        let drawn = RunFolder::resume(dir)
+            .and_then(|_held| write_voyages_figure(dir, &scenario.spec.name, &report));
+        if let Err(e) = drawn {
+            eprintln!("note: {VOYAGES}.png was not drawn: {e}");
+        }
     }
     print_report(args, dir, &scenario, &report, voyages_json(&report)?)
 }
