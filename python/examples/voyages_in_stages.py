@@ -54,6 +54,10 @@ def main() -> None:
             horizon=a.horizon, pop=a.pop, generations=a.generations,
             offline_generations=a.offline_generations, threads=a.threads, finished=finished,
             callback=lambda o: print(f"voyage {o['index']} finished", flush=True))
+    except ValueError as e:
+        # Most often a report of other settings: say so without a traceback.
+        raise SystemExit(f"error: {e}\n(the report is {a.report}: give the settings it was "
+                         "sailed with, or another --report)")
     except KeyboardInterrupt as e:
         kept = getattr(e, "report", None)
         if kept is not None:
