@@ -78,11 +78,8 @@ impl VoyagesInputs {
         differs("offline_de", &was.offline_de, &self.offline_de)?;
         let kind = was.backend_kind();
         if self.backend == Backend::Auto {
-            if let Some(b) = Backend::ALL
-                .iter()
-                .find(|b| **b != Backend::Auto && b.name() == kind)
-            {
-                self.backend = *b;
+            if let Ok(recorded) = kind.parse::<Backend>() {
+                self.backend = recorded;
             }
         }
         if self.backend.name() != kind {
