@@ -6,12 +6,12 @@
 # machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
 # into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
 # workgroups.txt (with rows-stderr.txt), statistics.txt, bench-cpu.txt, voyages.txt and
-# summary.txt. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP,
-# DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and DETUNE_CHECK_DURATION shrink it for a dry run
-# on lavapipe.
+# summary.txt, which ends with the kernel defaults chosen from the rows. DETUNE_CHECK_POPS,
+# DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and
+# DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
 #
-# Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 160 +
-# 11 × 15 + 25 + 65 + 45 s = 590 s) keep the worst case under 10 minutes, and one slow stage
+# Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 150 +
+# 12 × 15 + 25 + 65 + 45 s = 595 s) keep the worst case under 10 minutes, and one slow stage
 # cannot eat the rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -48,7 +48,7 @@ log "tests rc=$? ($(grep -E '^test result' "$out/tests.txt" | tail -1))"
 # 2. GPU throughput until it saturates: 300 s runs (3000 steps) so large batches are not launch
 # bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas.
 log "gpu sweep"
-timeout 160 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
+timeout 150 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_POPS:-64,1024,4096,16384,65536,262144,1048576}" \
   --ensemble "${DETUNE_CHECK_ENSEMBLE:-64,1024}" --json \
   > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
@@ -58,9 +58,11 @@ log "gpu sweep rc=$?"
 # changes results, at rounding level), labelled and appended to workgroups.txt; 15 s at most
 # (a 65 536-lane, 3000-step generation takes well under a second on an H100; a kernel setting
 # the driver has not compiled before adds its compile time). A setting that gives no row says
-# why in summary.txt, and its stderr is kept in rows-stderr.txt.
+# why in summary.txt, and its stderr is kept in rows-stderr.txt. Every row runs at workgroup 64
+# unless its setting is the size, so each setting meets the "workgroup 64" row at the same size
+# whatever default the vendor has.
 gpu_row() {
-  env "$2" timeout 15 "$bin/detune" bench --backend gpu \
+  env DETUNE_GPU_WORKGROUP_SIZE=64 "$2" timeout 15 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
     --ensemble none > "$out/row.txt" 2> "$out/row-stderr.txt"
   local rc=$?
@@ -107,7 +109,11 @@ gpu_row "leg held" DETUNE_GPU_LEG=held
 log "split in time"
 gpu_row "steps per dispatch 500" DETUNE_GPU_STEPS_PER_DISPATCH=500
 
-# 3f. What the driver says about each of those kernels (registers, spills, local memory, as far
+# 3f. The default again, last: how far the same kernel moves over the minute of rows between
+# (clocks, temperature), which the choice rule counts as noise.
+gpu_row "workgroup 64 again" DETUNE_GPU_WORKGROUP_SIZE=64
+
+# 3g. What the driver says about each of those kernels (registers, spills, local memory, as far
 # as it reports them through VK_KHR_pipeline_executable_properties), to find why a variant is
 # faster or the kernel short of the op-count ceiling.
 log "driver statistics"
@@ -129,11 +135,6 @@ DETUNE_VOYAGES=${DETUNE_CHECK_VOYAGES:-32} timeout 45 "$bin/integration" \
   voyages_batched_against_one_by_one --ignored --nocapture > "$out/voyages.txt" 2>&1
 log "voyages rc=$? ($(grep -E 'voyages (batched|of)' "$out/voyages.txt" | tail -1))"
 grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"
-# Each kernel setting against the default ("workgroup 64"), wall clock and kernel alone (the
-# last column, where the device has timestamps): the numbers to choose the defaults from.
-awk -F': ' 'NF >= 2 { split($2, f, " +"); rows[NR] = $1; wall[NR] = f[6]; kern[NR] = f[length(f)]
-  if ($1 == "workgroup 64") { w0 = f[6]; k0 = f[length(f)] } }
-  END { for (i = 1; i <= NR; i++) if (w0 > 0 && (i in rows))
-    printf "vs workgroup 64: %-24s wall %.3f, kernel %s\n", rows[i], wall[i] / w0,
-      (k0 > 0 && kern[i] > 0) ? sprintf("%.3f", kern[i] / k0) : "-" }' \
-  "$out/workgroups.txt" | tee -a "$out/summary.txt"
+# Each kernel setting against the default ("workgroup 64"), wall clock and kernel alone, and the
+# defaults chosen from them by the rule in scripts/device-choose.awk (docs/gpu.md §Workgroup size).
+awk -f scripts/device-choose.awk "$out/workgroups.txt" | tee -a "$out/summary.txt"

@@ -384,17 +384,28 @@ pub struct Kernel {
 /// limits), so a sweep on a real GPU needs no rebuild.
 pub const WORKGROUP_SIZE_ENV: &str = "DETUNE_GPU_WORKGROUP_SIZE";
 
-/// The workgroup size to build with: [`WORKGROUP_SIZE_ENV`] if set, else
-/// [`super::layout::WORKGROUP_SIZE`]; `limit` is the device's largest (the smaller of its
+/// The workgroup size to build with and where it came from: [`WORKGROUP_SIZE_ENV`] if set,
+/// else the measured default of the adapter's `vendor` ([`super::vendor::MEASURED_WORKGROUPS`]),
+/// else [`super::layout::WORKGROUP_SIZE`]; `limit` is the device's largest (the smaller of its
 /// invocations per workgroup and its x dimension).
-pub fn workgroup_size(limit: u32) -> Result<u32, GpuError> {
-    parse_workgroup_size(std::env::var(WORKGROUP_SIZE_ENV).ok().as_deref(), limit)
+pub fn workgroup_size(
+    limit: u32,
+    vendor: u32,
+) -> Result<(u32, super::vendor::WorkgroupOrigin), GpuError> {
+    match std::env::var(WORKGROUP_SIZE_ENV) {
+        Ok(text) => Ok((
+            parse_workgroup_size(&text, limit)?,
+            super::vendor::WorkgroupOrigin::Environment,
+        )),
+        Err(_) => Ok(super::vendor::default_workgroup_size(
+            vendor,
+            limit,
+            super::vendor::MEASURED_WORKGROUPS,
+        )),
+    }
 }
 
-fn parse_workgroup_size(text: Option<&str>, limit: u32) -> Result<u32, GpuError> {
-    let Some(text) = text else {
-        return Ok(super::layout::WORKGROUP_SIZE.min(limit));
-    };
+fn parse_workgroup_size(text: &str, limit: u32) -> Result<u32, GpuError> {
     text.trim()
         .parse::<u32>()
         .ok()
@@ -550,13 +561,10 @@ mod tests {
 
     #[test]
     fn workgroup_size_is_a_power_of_two_within_the_limit() {
-        assert_eq!(parse_workgroup_size(None, 1024).unwrap(), 64);
-        assert_eq!(parse_workgroup_size(None, 32).unwrap(), 32);
-        assert_eq!(parse_workgroup_size(Some(" 256 "), 1024).unwrap(), 256);
+        assert_eq!(parse_workgroup_size(" 256 ", 1024).unwrap(), 256);
+        assert_eq!(parse_workgroup_size("1", 1024).unwrap(), 1);
         for bad in ["0", "96", "2048", "x", "-64", ""] {
-            let e = parse_workgroup_size(Some(bad), 1024)
-                .unwrap_err()
-                .to_string();
+            let e = parse_workgroup_size(bad, 1024).unwrap_err().to_string();
             assert!(
                 e.contains("DETUNE_GPU_WORKGROUP_SIZE") && e.contains("1024"),
                 "{bad}: {e}"

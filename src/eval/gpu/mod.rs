@@ -18,6 +18,7 @@ mod error;
 pub mod horizon;
 pub mod kernel;
 pub mod layout;
+pub mod vendor;
 mod voyages;
 
 pub use context::{
@@ -48,6 +49,9 @@ pub struct AdapterSummary {
     pub device_type: String,
     /// Driver name and version, where the backend reports them.
     pub driver: String,
+    /// PCI vendor id (0x10de NVIDIA, 0x1002 AMD, 0x8086 Intel, 0x10005 Mesa's software
+    /// drivers), which picks the measured workgroup size ([`vendor`]).
+    pub vendor: u32,
 }
 
 impl AdapterSummary {
@@ -64,6 +68,7 @@ impl AdapterSummary {
             backend: format!("{:?}", info.backend),
             device_type: format!("{:?}", info.device_type),
             driver,
+            vendor: info.vendor,
         }
     }
 

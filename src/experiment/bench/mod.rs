@@ -264,6 +264,7 @@ fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
     Ok(GpuInfo {
         adapter: g.adapter().describe(),
         workgroup_size: g.context_mut().workgroup_size(),
+        workgroup_origin: g.context_mut().workgroup_origin().describe(),
         params_memory: g.context_mut().params_memory().name(),
         chatter_sum: options.chatter_sum.name(),
         rk4_sums: options.rk4_sums.name(),

@@ -113,8 +113,12 @@ pub struct BenchReport {
 pub struct GpuInfo {
     /// Name, backend and device type (`NVIDIA H100 80GB HBM3, Vulkan, DiscreteGpu`).
     pub adapter: String,
-    /// Invocations per workgroup (`DETUNE_GPU_WORKGROUP_SIZE` overrides the default 64).
+    /// Invocations per workgroup (`DETUNE_GPU_WORKGROUP_SIZE`, else the vendor's measured
+    /// default, else 64).
     pub workgroup_size: u32,
+    /// Where `workgroup_size` came from (`generic default: nothing measured for NVIDIA,
+    /// vendor 0x10de`).
+    pub workgroup_origin: String,
     /// Where the single-scenario rows read their params, `uniform` or `storage`
     /// (`DETUNE_GPU_PARAMS` forces one; ensembles of more members than a uniform holds use
     /// storage).
@@ -175,10 +179,11 @@ impl BenchReport {
         );
         if let Some(g) = &self.gpu {
             s += &format!(
-                "gpu: {}, workgroup size {}, params in {}, chattering window sum {}, rk4 sums \
-                 {}, leg {}, fma {}, kernel timestamps {}\n",
+                "gpu: {}, workgroup size {} ({}), params in {}, chattering window sum {}, rk4 \
+                 sums {}, leg {}, fma {}, kernel timestamps {}\n",
                 g.adapter,
                 g.workgroup_size,
+                g.workgroup_origin,
                 g.params_memory,
                 g.chatter_sum,
                 g.rk4_sums,

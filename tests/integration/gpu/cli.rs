@@ -27,7 +27,8 @@ fn adapt_cli_runs_its_horizons_on_the_gpu() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `detune bench --backend gpu` names the adapter and the workgroup size it measured with, has
+/// `detune bench --backend gpu` names the adapter and the workgroup size it measured with (and
+/// where that size came from), has
 /// a GPU row per population and a robust-tuning row, with the kernel's own time where the
 /// adapter has timestamp queries; `DETUNE_GPU_WORKGROUP_SIZE` picks the size,
 /// and a size that is not a power of two is an error naming the variable.
@@ -69,6 +70,16 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
             "{v}"
         );
         assert_eq!(v["gpu"]["workgroup_size"], want);
+        // Where the size came from: the variable, else the vendor's measured default or the
+        // generic one (lavapipe's vendor has no measurement).
+        let origin = v["gpu"]["workgroup_origin"].as_str().unwrap_or_default();
+        match size {
+            Some(_) => assert_eq!(origin, "DETUNE_GPU_WORKGROUP_SIZE", "{v}"),
+            None => assert!(
+                origin.starts_with("generic default") || origin.starts_with("measured default"),
+                "{v}"
+            ),
+        }
         assert!(v["gpu"]["fused_fma"].is_boolean(), "{v}");
         assert_eq!(v["gpu"]["params_memory"], "uniform", "{v}");
         let rows = v["rows"].as_array().expect("rows");

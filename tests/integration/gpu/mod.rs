@@ -12,13 +12,16 @@
 //! against the CPU, with the tolerances the other groups reuse), `robustness` (divergent lanes
 //! and bad input), `dispatch` (batch order, splitting, workgroup size and params memory change
 //! no result), `horizon` (lanes that start from a snapshot, seas that change), `cli` (the
-//! commands on the GPU), `portability` (the kernel translated for every wgpu backend, no GPU),
+//! commands on the GPU), `device_check` (the rule that picks kernel defaults from a device
+//! check, and the per-vendor table it feeds; no GPU), `portability` (the kernel translated for
+//! every wgpu backend, no GPU),
 //! `window` and `registers` (kernel variants that the device check compares), `statistics`
 //! (the Vulkan driver's own statistics of the kernel), `voyages` and `throughput` (a
 //! measurement, ignored by default). The adapter tests stay in this file.
 
 mod agreement;
 mod cli;
+mod device_check;
 mod dispatch;
 mod horizon;
 mod layout;

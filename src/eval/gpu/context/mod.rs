@@ -31,6 +31,7 @@ use super::kernel::{
     binding, ChatterSum, Kernel, KernelOptions, KernelVariant, LegLoads, ParamsMemory, Rk4Sums,
 };
 use super::layout::{DispatchInfo, Genome, LaneResult, Leg, Params, TraceRecord};
+use super::vendor::WorkgroupOrigin;
 use super::GpuError;
 
 /// Per-lane buffers sized for `capacity` lanes, and the bind group that uses them.
@@ -164,6 +165,8 @@ pub struct GpuContext {
     /// The `DispatchInfo` of every dispatch of a chunk, copied into `info` before each one, so
     /// a run split in time is still one submission.
     slices: Option<(usize, wgpu::Buffer)>,
+    /// Where the workgroup size came from (reports).
+    workgroup_origin: WorkgroupOrigin,
 }
 
 /// Timestamps around every compute pass, where the device has them: the kernel's own time,
@@ -217,16 +220,19 @@ impl KernelTimer {
 
 impl GpuContext {
     /// Compiles the kernel and uploads the scenarios: `params[s]` with its `MAX_LEGS` rows
-    /// `legs[s·MAX_LEGS..]`. The workgroup size is [`super::kernel::workgroup_size`]'s (the
-    /// default, or `DETUNE_GPU_WORKGROUP_SIZE`); the params go to a uniform binding when they
-    /// fit one ([`ParamsMemory::choose`], or `DETUNE_GPU_PARAMS`).
+    /// `legs[s·MAX_LEGS..]`. The workgroup size is [`super::kernel::workgroup_size`]'s
+    /// (`DETUNE_GPU_WORKGROUP_SIZE`, else the adapter vendor's measured default, else the
+    /// generic one); the params go to a uniform binding when they fit one
+    /// ([`ParamsMemory::choose`], or `DETUNE_GPU_PARAMS`).
     pub fn new(gpu: GpuDevice, params: &[Params], legs: &[Leg]) -> Result<GpuContext, GpuError> {
         let limits = gpu.device().limits();
         let size_limit = limits
             .max_compute_invocations_per_workgroup
             .min(limits.max_compute_workgroup_size_x);
-        let size = super::kernel::workgroup_size(size_limit)?;
-        Self::with_workgroup_size(gpu, params, legs, size)
+        let (size, origin) = super::kernel::workgroup_size(size_limit, gpu.summary().vendor)?;
+        let mut context = Self::with_workgroup_size(gpu, params, legs, size)?;
+        context.workgroup_origin = origin;
+        Ok(context)
     }
 
     /// As [`GpuContext::new`] with `workgroup_size` invocations per workgroup (a lane's result
@@ -327,6 +333,7 @@ impl GpuContext {
             steps_per_dispatch,
             states_placeholder,
             slices: None,
+            workgroup_origin: WorkgroupOrigin::Given,
         })
     }
 
@@ -360,6 +367,11 @@ impl GpuContext {
     /// Invocations per workgroup of the kernel.
     pub fn workgroup_size(&self) -> u32 {
         self.kernel.options.workgroup_size
+    }
+
+    /// Where [`GpuContext::workgroup_size`] came from.
+    pub fn workgroup_origin(&self) -> &WorkgroupOrigin {
+        &self.workgroup_origin
     }
 
     /// Where the kernel reads the params.
