@@ -193,3 +193,30 @@ def test_a_wrong_type_is_a_type_error_whose_traceback_names_the_argument(short, 
     with pytest.raises(TypeError) as raised:
         call(short)
     assert f"while processing '{argument}'" in getattr(raised.value, "__notes__", [])
+
+
+def test_every_flag_a_message_may_name_has_its_keyword():
+    """Messages come from the command line's checks and name its flags; python/src/errors.rs
+    renames each flag the API takes to the keyword that carries it. Each flag of that table is
+    still a flag of some command and each keyword is still declared, so renaming either one
+    cannot leave a message that names neither."""
+    import re
+
+    from conftest import REPO, run_cli
+
+    table = re.findall(
+        r'\("(--[a-z-]+)", "([a-z_]+)(?:=False)?"\)',
+        (REPO / "python" / "src" / "errors.rs").read_text(encoding="utf-8"),
+    )
+    assert len(table) >= 30, table
+    helps = "".join(
+        run_cli(*command, "--help").stdout
+        for command in [["tune"], ["compare"], ["simulate"], ["adapt"], ["bench"]]
+    )
+    declared = "".join(
+        (REPO / "python" / "detune" / name).read_text(encoding="utf-8")
+        for name in ["_detune.pyi", "__init__.py"]
+    )
+    for flag, keyword in table:
+        assert re.search(re.escape(flag) + r"(?![a-z-])", helps), f"{flag} is no flag"
+        assert re.search(rf"\b{keyword}\s*:", declared), f"{keyword} (for {flag}) is not declared"
