@@ -12,6 +12,10 @@ cd "$(dirname "$0")/.."
 bundle=.device
 rm -rf "$bundle"
 mkdir -p "$bundle/debs"
+# The commit the binaries are built from, taken before the build (a commit made meanwhile is not
+# in them); "-dirty" when the tree has changes the commit lacks.
+commit=$(git rev-parse HEAD)
+git diff --quiet HEAD -- || commit="$commit-dirty"
 
 cargo build --release --bin detune
 test_binary=$(cargo test --release --test integration --no-run --message-format=json 2>/dev/null \
@@ -22,7 +26,7 @@ for line in sys.stdin:
         print(m["executable"])')
 strip -o "$bundle/detune" target/release/detune
 strip -o "$bundle/integration" "$test_binary"
-git rev-parse HEAD > "$bundle/commit"
+echo "$commit" > "$bundle/commit"
 
 # The loader only (libvulkan1): the NVIDIA driver brings its own ICD.
 lists=$(mktemp -d)

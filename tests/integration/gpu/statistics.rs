@@ -134,9 +134,19 @@ impl StatisticsDevice {
             let queue = [vk::DeviceQueueCreateInfo::default()
                 .queue_family_index(compute)
                 .queue_priorities(&[1.0])];
+            // wgpu enables robustBufferAccess wherever the device has it (and robustBufferAccess2
+            // requires it), and on some drivers it changes the code generated for every buffer
+            // access, so the kernel is built with it too.
+            let core = vk::PhysicalDeviceFeatures::default().robust_buffer_access(
+                instance
+                    .get_physical_device_features(physical)
+                    .robust_buffer_access
+                    == vk::TRUE,
+            );
             let mut info = vk::DeviceCreateInfo::default()
                 .queue_create_infos(&queue)
-                .enabled_extension_names(&names);
+                .enabled_extension_names(&names)
+                .enabled_features(&core);
             if has_statistics {
                 info = info.push_next(&mut statistics);
             }
