@@ -137,4 +137,7 @@ log "voyages rc=$? ($(grep -E 'voyages (batched|of)' "$out/voyages.txt" | tail -
 grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"
 # Each kernel setting against the default ("workgroup 64"), wall clock and kernel alone, and the
 # defaults chosen from them by the rule in scripts/device-choose.awk (docs/gpu.md §Workgroup size).
-awk -f scripts/device-choose.awk "$out/workgroups.txt" | tee -a "$out/summary.txt"
+vendor=$(grep -o '"vendor": [0-9]*' "$out/bench-gpu.json" | head -1 | grep -o '[0-9]*$')
+card=$(grep -o '"adapter": "[^,"]*' "$out/bench-gpu.json" | head -1 | sed 's/^"adapter": "//')
+awk -v vendor="$vendor" -v card="$card" -f scripts/device-choose.awk "$out/workgroups.txt" \
+  | tee -a "$out/summary.txt"

@@ -8,8 +8,10 @@
 # - a setting replaces the default only when its rate exceeds the default's by more than that
 #   noise; among workgroup sizes that do, the fastest.
 #
-# Prints each row against the default, then one "choose" line per setting. Called by
-# scripts/device-check.sh; tested by tests/integration/gpu/device_check.rs.
+# Prints each row against the default, then one "choose" line per setting; with -v vendor=ID
+# -v card=NAME (the adapter's PCI vendor id and name, from bench-gpu.json) a chosen size comes
+# with its table entry. Called by scripts/device-check.sh; tested by
+# tests/integration/gpu/device_check.rs.
 BEGIN { FS = ": " }
 function abs(x) { return x < 0 ? -x : x }
 function max(a, b) { return a > b ? a : b }
@@ -72,6 +74,9 @@ END {
     printf "choose workgroup size: %s (%s %.3f x workgroup 64, noise %.1f %%): an entry of " \
       "src/eval/gpu/vendor.rs MEASURED_WORKGROUPS for this vendor\n", size, measure(best),
       ratio(best), 100 * noise(best)
+    if (vendor != "")
+      printf "  MeasuredWorkgroup { vendor: %#x, workgroup_size: %s, card: \"%s\", " \
+        "measured_in: \"docs/results/device/<this folder>\" },\n", vendor, size, card
   } else
     print "choose workgroup size: 64 (kept: no size beat it by more than the noise)"
   choose_one("params memory", "uniform", "params storage", "storage",

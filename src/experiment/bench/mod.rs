@@ -263,6 +263,7 @@ fn gpu_info(base: &Scenario) -> Result<GpuInfo> {
     let fused_fma = g.context_mut().device().fuses_fma()?;
     Ok(GpuInfo {
         adapter: g.adapter().describe(),
+        vendor: g.adapter().vendor,
         workgroup_size: g.context_mut().workgroup_size(),
         workgroup_origin: g.context_mut().workgroup_origin().describe(),
         params_memory: g.context_mut().params_memory().name(),

@@ -113,6 +113,9 @@ pub struct BenchReport {
 pub struct GpuInfo {
     /// Name, backend and device type (`NVIDIA H100 80GB HBM3, Vulkan, DiscreteGpu`).
     pub adapter: String,
+    /// The adapter's PCI vendor id (4318 = 0x10de NVIDIA), the key of the measured workgroup
+    /// sizes (`eval::gpu::vendor`).
+    pub vendor: u32,
     /// Invocations per workgroup (`DETUNE_GPU_WORKGROUP_SIZE`, else the vendor's measured
     /// default, else 64).
     pub workgroup_size: u32,

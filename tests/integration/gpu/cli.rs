@@ -81,6 +81,7 @@ fn gpu_bench_reports_its_adapter_and_workgroup_size() {
             ),
         }
         assert!(v["gpu"]["fused_fma"].is_boolean(), "{v}");
+        assert!(v["gpu"]["vendor"].is_u64(), "{v}");
         assert_eq!(v["gpu"]["params_memory"], "uniform", "{v}");
         let rows = v["rows"].as_array().expect("rows");
         assert!(rows

@@ -18,18 +18,22 @@ fn row(label: &str, wall: f64, spread_pct: f64, kernel: Option<f64>) -> String {
 
 /// What the choice rule prints for `rows`; `None` (noted) where there is no awk.
 fn choose(rows: &str) -> Option<String> {
+    choose_for(rows, &[])
+}
+
+/// As [`choose`] with awk variables (`vendor=4318`) set.
+fn choose_for(rows: &str, variables: &[&str]) -> Option<String> {
     static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let dir = crate::common::temp_dir(&format!("device-choose-{call}"));
     let file = dir.join("workgroups.txt");
     std::fs::write(&file, rows).expect("write rows");
     let script = crate::common::repo_root().join("scripts/device-choose.awk");
-    let out = match std::process::Command::new("awk")
-        .arg("-f")
-        .arg(&script)
-        .arg(&file)
-        .output()
-    {
+    let mut awk = std::process::Command::new("awk");
+    for v in variables {
+        awk.arg("-v").arg(v);
+    }
+    let out = match awk.arg("-f").arg(&script).arg(&file).output() {
         Ok(out) => out,
         Err(e) => {
             crate::common::note(&format!("no awk ({e}): the choice rule is not run"));
@@ -69,6 +73,15 @@ fn the_workgroup_size_is_chosen_only_beyond_the_noise() {
     let Some(printed) = choose(&rows) else { return };
     assert!(
         choice(&printed, "workgroup size").starts_with("256 (kernel 1.167 x workgroup 64"),
+        "{printed}"
+    );
+    // Given the adapter, the line to add to the vendor table.
+    let printed =
+        choose_for(&rows, &["vendor=4318", "card=NVIDIA H100 80GB HBM3"]).expect("awk ran before");
+    assert!(
+        printed.contains(
+            "MeasuredWorkgroup { vendor: 0x10de, workgroup_size: 256, card: \"NVIDIA H100 80GB HBM3\""
+        ),
         "{printed}"
     );
     // 4 % is inside the 5 % floor.
@@ -151,7 +164,7 @@ fn the_other_settings_follow_the_same_rule() {
 }
 
 /// An entry of the vendor table is backed by the device-check output it cites: the rule chose
-/// that size there, on that card.
+/// that size there, on that card of that vendor.
 fn check_measured(entry: &MeasuredWorkgroup, root: &Path) -> Result<(), String> {
     let size = entry.workgroup_size;
     if !size.is_power_of_two() || size > 1024 {
@@ -178,6 +191,12 @@ fn check_measured(entry: &MeasuredWorkgroup, root: &Path) -> Result<(), String> 
             entry.measured_in, entry.card
         ));
     }
+    if bench["gpu"]["vendor"].as_u64() != Some(u64::from(entry.vendor)) {
+        return Err(format!(
+            "{}/bench-gpu.json has vendor {}, not {:#x}",
+            entry.measured_in, bench["gpu"]["vendor"], entry.vendor
+        ));
+    }
     Ok(())
 }
 
@@ -202,7 +221,7 @@ fn vendor_defaults_cite_their_measurements() {
     .expect("write");
     std::fs::write(
         dir.join("bench-gpu.json"),
-        r#"{"gpu": {"adapter": "NVIDIA H100 80GB HBM3, Vulkan, DiscreteGpu"}}"#,
+        r#"{"gpu": {"adapter": "NVIDIA H100 80GB HBM3, Vulkan, DiscreteGpu", "vendor": 4318}}"#,
     )
     .expect("write");
     let parent = dir.parent().expect("temp parent");
@@ -225,6 +244,10 @@ fn vendor_defaults_cite_their_measurements() {
         },
         MeasuredWorkgroup {
             card: "NVIDIA A100",
+            ..cited
+        },
+        MeasuredWorkgroup {
+            vendor: 0x1002,
             ..cited
         },
         MeasuredWorkgroup {
