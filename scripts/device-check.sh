@@ -4,11 +4,14 @@
 # integration tests, DETUNE_REQUIRE_GPU=1, so a missing adapter fails), then throughput from
 # 64 lanes until it saturates, plain and robust-tuning batches, with the CPU backends of the same
 # machine at two sizes for the ratio. Reads the GPU's name, never changes its settings. Writes
-# into $OUT (default /tmp/detune-device): gpu.txt, tests.txt, bench-gpu.json/.txt,
-# workgroups.txt (with rows-stderr.txt), statistics.txt, bench-cpu.txt, voyages.txt and
-# summary.txt, which ends with the kernel defaults chosen from the rows. DETUNE_CHECK_POPS,
-# DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP, DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and
-# DETUNE_CHECK_DURATION shrink it for a dry run on lavapipe.
+# gpu.txt, tests.txt, bench-gpu.json/.txt, workgroups.txt (with rows-stderr.txt),
+# statistics.txt, bench-cpu.txt, voyages.txt and summary.txt, which ends with the kernel defaults
+# chosen from the rows. They are written to a folder of their own and, after every stage, packed
+# into $OUT (default /tmp/detune-device) as device-check.tar.gz beside a copy of summary.txt: the
+# device machine returns at most 8 files, and a stage cut off by the time limit still leaves
+# every earlier one in the archive. DETUNE_CHECK_POPS, DETUNE_CHECK_ENSEMBLE, DETUNE_CHECK_WG_POP,
+# DETUNE_CHECK_CPU_POPS, DETUNE_CHECK_VOYAGES and DETUNE_CHECK_DURATION shrink it for a dry run
+# on lavapipe.
 #
 # Budget: about 4 minutes on an H100 machine after its start; the stage timeouts (130 + 150 +
 # 12 × 15 + 25 + 65 + 45 s = 595 s) keep the worst case under 10 minutes, and one slow stage
@@ -16,9 +19,15 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-/tmp/detune-device}
+work=$(mktemp -d /tmp/detune-device-check.XXXXXX)
 mkdir -p "$out"
 bin=.device
-log() { echo "[$(date -u +%H:%M:%S)] $*" | tee -a "$out/summary.txt"; }
+pack() {
+  tar -czf "$out/device-check.tar.gz.part" -C "$work" . &&
+    mv "$out/device-check.tar.gz.part" "$out/device-check.tar.gz"
+  cp "$work/summary.txt" "$out/summary.txt"
+}
+log() { echo "[$(date -u +%H:%M:%S)] $*" | tee -a "$work/summary.txt"; pack; }
 
 log "commit $(cat "$bin/commit" 2>/dev/null || echo unknown)"
 if ! ldconfig -p | grep -q libvulkan.so.1; then
@@ -35,15 +44,15 @@ export DETUNE_REPO=$PWD DETUNE_BIN=$PWD/$bin/detune
 # The copy here has no git history: bench names the carried binary's commit from this.
 export DETUNE_COMMIT=$(cat "$bin/commit" 2>/dev/null)
 { nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv 2>&1
-  nproc; } > "$out/gpu.txt"
-log "gpu: $(head -2 "$out/gpu.txt" | tail -1); VK_DRIVER_FILES=${VK_DRIVER_FILES:-unset}"
+  nproc; } > "$work/gpu.txt"
+log "gpu: $(head -2 "$work/gpu.txt" | tail -1); VK_DRIVER_FILES=${VK_DRIVER_FILES:-unset}"
 
 # 1. Agreement: every GPU test (fresh runs, trajectories, horizons, sea changes, ensembles) and
 # the DE-on-GPU comparison, against the CPU f32 and f64 paths.
 log "tests"
 DETUNE_REQUIRE_GPU=1 timeout 130 "$bin/integration" gpu:: ensemble:: --test-threads 2 --nocapture \
-  > "$out/tests.txt" 2>&1
-log "tests rc=$? ($(grep -E '^test result' "$out/tests.txt" | tail -1))"
+  > "$work/tests.txt" 2>&1
+log "tests rc=$? ($(grep -E '^test result' "$work/tests.txt" | tail -1))"
 
 # 2. GPU throughput until it saturates: 300 s runs (3000 steps) so large batches are not launch
 # bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas.
@@ -51,7 +60,7 @@ log "gpu sweep"
 timeout 150 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_POPS:-64,1024,4096,16384,65536,262144,1048576}" \
   --ensemble "${DETUNE_CHECK_ENSEMBLE:-64,1024}" --json \
-  > "$out/bench-gpu.json" 2> "$out/bench-gpu.txt"
+  > "$work/bench-gpu.json" 2> "$work/bench-gpu.txt"
 log "gpu sweep rc=$?"
 
 # One GPU row at the sweep size under a kernel setting (VAR=VALUE; only the running window sum
@@ -64,17 +73,18 @@ log "gpu sweep rc=$?"
 gpu_row() {
   env DETUNE_GPU_WORKGROUP_SIZE=64 "$2" timeout 15 "$bin/detune" bench --backend gpu \
     --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 --pop "${DETUNE_CHECK_WG_POP:-65536}" \
-    --ensemble none > "$out/row.txt" 2> "$out/row-stderr.txt"
+    --ensemble none > "$work/row.txt" 2> "$work/row-stderr.txt"
   local rc=$?
-  { echo "== $1 ($2): rc $rc"; cat "$out/row-stderr.txt"; } >> "$out/rows-stderr.txt"
-  if grep -qE "^gpu " "$out/row.txt"; then
-    grep -E "^gpu " "$out/row.txt" | sed "s/^/$1: /" | tee -a "$out/workgroups.txt"
+  { echo "== $1 ($2): rc $rc"; cat "$work/row-stderr.txt"; } >> "$work/rows-stderr.txt"
+  if grep -qE "^gpu " "$work/row.txt"; then
+    grep -E "^gpu " "$work/row.txt" | sed "s/^/$1: /" | tee -a "$work/workgroups.txt"
   else
     local why="rc $rc"
     [ "$rc" = 124 ] && why="past 15 s"
-    log "$1: no row ($why): $(grep -v '^\s*$' "$out/row-stderr.txt" | tail -1)"
+    log "$1: no row ($why): $(grep -v '^\s*$' "$work/row-stderr.txt" | tail -1)"
   fi
-  rm -f "$out/row.txt" "$out/row-stderr.txt"
+  rm -f "$work/row.txt" "$work/row-stderr.txt"
+  pack
 }
 
 # 3. Workgroup size by measurement: the same 65 536 lanes at 32 to 512 invocations per group.
@@ -117,13 +127,13 @@ gpu_row "workgroup 64 again" DETUNE_GPU_WORKGROUP_SIZE=64
 # as it reports them through VK_KHR_pipeline_executable_properties), to find why a variant is
 # faster or the kernel short of the op-count ceiling.
 log "driver statistics"
-timeout 25 "$bin/integration" gpu::statistics --ignored --nocapture > "$out/statistics.txt" 2>&1
-log "driver statistics rc=$? ($(grep -c '^driver statistics' "$out/statistics.txt") kernels)"
+timeout 25 "$bin/integration" gpu::statistics --ignored --nocapture > "$work/statistics.txt" 2>&1
+log "driver statistics rc=$? ($(grep -c '^driver statistics' "$work/statistics.txt") kernels)"
 
 # 4. The CPU backends of the same machine (all cores), for the GPU/CPU ratio.
 log "cpu rows"
 timeout 65 "$bin/detune" bench --backend cpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
-  --pop "${DETUNE_CHECK_CPU_POPS:-1024,16384}" --ensemble 64 > "$out/bench-cpu.txt" 2>&1
+  --pop "${DETUNE_CHECK_CPU_POPS:-1024,16384}" --ensemble 64 > "$work/bench-cpu.txt" 2>&1
 log "cpu rows rc=$?"
 
 # 5. adapt --voyages: 32 voyages' re-tunes batched in one dispatch per generation against the
@@ -132,12 +142,13 @@ log "cpu rows rc=$?"
 # voyage as those this stage's 45 s were sized for.
 log "voyages batched"
 DETUNE_VOYAGES=${DETUNE_CHECK_VOYAGES:-32} timeout 45 "$bin/integration" \
-  voyages_batched_against_one_by_one --ignored --nocapture > "$out/voyages.txt" 2>&1
-log "voyages rc=$? ($(grep -E 'voyages (batched|of)' "$out/voyages.txt" | tail -1))"
-grep -E "instance-steps/s" "$out/bench-gpu.txt" | tee -a "$out/summary.txt"
+  voyages_batched_against_one_by_one --ignored --nocapture > "$work/voyages.txt" 2>&1
+log "voyages rc=$? ($(grep -E 'voyages (batched|of)' "$work/voyages.txt" | tail -1))"
+grep -E "instance-steps/s" "$work/bench-gpu.txt" | tee -a "$work/summary.txt"
 # Each kernel setting against the default ("workgroup 64"), wall clock and kernel alone, and the
 # defaults chosen from them by the rule in scripts/device-choose.awk (docs/gpu.md §Workgroup size).
-vendor=$(grep -o '"vendor": [0-9]*' "$out/bench-gpu.json" | head -1 | grep -o '[0-9]*$')
-card=$(grep -o '"adapter": "[^,"]*' "$out/bench-gpu.json" | head -1 | sed 's/^"adapter": "//')
-awk -v vendor="$vendor" -v card="$card" -f scripts/device-choose.awk "$out/workgroups.txt" \
-  | tee -a "$out/summary.txt"
+vendor=$(grep -o '"vendor": [0-9]*' "$work/bench-gpu.json" | head -1 | grep -o '[0-9]*$')
+card=$(grep -o '"adapter": "[^,"]*' "$work/bench-gpu.json" | head -1 | sed 's/^"adapter": "//')
+awk -v vendor="$vendor" -v card="$card" -f scripts/device-choose.awk "$work/workgroups.txt" \
+  | tee -a "$work/summary.txt"
+log "done; every file is in $out/device-check.tar.gz (here also in $work)"
