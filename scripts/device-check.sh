@@ -53,6 +53,9 @@ log "tests"
 DETUNE_REQUIRE_GPU=1 timeout 130 "$bin/integration" gpu:: ensemble:: --test-threads 2 --nocapture \
   > "$work/tests.txt" 2>&1
 log "tests rc=$? ($(grep -E '^test result' "$work/tests.txt" | tail -1))"
+# The fresh-run agreement and whether the device fuses fma, for the summary (issue: the GPU vs
+# CPU f32 maximum on a device that fuses).
+grep -A3 "^gpu agreement on" "$work/tests.txt" | tee -a "$work/summary.txt"
 
 # 2. GPU throughput until it saturates: 300 s runs (3000 steps) so large batches are not launch
 # bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas.
