@@ -57,6 +57,17 @@ fn choice<'a>(printed: &'a str, what: &str) -> &'a str {
         .unwrap_or_else(|| panic!("no {head:?} line in\n{printed}"))
 }
 
+/// What the rule prints for `rows`, which must keep workgroup 64.
+#[track_caller]
+fn keeps_64(rows: &[String]) -> String {
+    let printed = choose(&rows.concat()).expect("awk ran before");
+    assert!(
+        choice(&printed, "workgroup size").starts_with("64 (kept"),
+        "{printed}"
+    );
+    printed
+}
+
 /// A size faster than 64 by more than 5 % and the spreads is chosen, the fastest of those;
 /// a smaller gain, or one the repeat of the default shows to be noise, keeps 64.
 #[test]
@@ -85,36 +96,19 @@ fn the_workgroup_size_is_chosen_only_beyond_the_noise() {
         "{printed}"
     );
     // 4 % is inside the 5 % floor.
-    let small = [
+    keeps_64(&[
         base.clone(),
         row("workgroup 128", 1.0e10, 1.0, Some(1.248e10)),
-    ]
-    .concat();
-    let printed = choose(&small).expect("awk ran before");
-    assert!(
-        choice(&printed, "workgroup size").starts_with("64 (kept"),
-        "{printed}"
-    );
+    ]);
     // 8 % against a default that moved 10 % between its two measurements.
-    let drifting = [
+    let printed = keeps_64(&[
         base.clone(),
         row("workgroup 128", 1.0e10, 1.0, Some(1.296e10)),
         row("workgroup 64 again", 1.0e10, 1.0, Some(1.32e10)),
-    ]
-    .concat();
-    let printed = choose(&drifting).expect("awk ran before");
-    assert!(
-        choice(&printed, "workgroup size").starts_with("64 (kept"),
-        "{printed}"
-    );
+    ]);
     assert!(printed.contains("differs by 10.0 %"), "{printed}");
     // 8 % with a 9 % spread in the faster row.
-    let spread = [base, row("workgroup 128", 1.0e10, 9.0, Some(1.296e10))].concat();
-    let printed = choose(&spread).expect("awk ran before");
-    assert!(
-        choice(&printed, "workgroup size").starts_with("64 (kept"),
-        "{printed}"
-    );
+    keeps_64(&[base, row("workgroup 128", 1.0e10, 9.0, Some(1.296e10))]);
 }
 
 /// Without timestamps the wall-clock rates decide; a slower setting is kept out and said to be
@@ -134,25 +128,20 @@ fn the_other_settings_follow_the_same_rule() {
     ]
     .concat();
     let Some(printed) = choose(&rows) else { return };
-    assert!(
-        choice(&printed, "workgroup size").starts_with("128 (wall 1.200"),
-        "{printed}"
-    );
-    assert!(
-        choice(&printed, "params memory").starts_with("uniform (kept: storage is slower, 0.800"),
-        "{printed}"
-    );
+    for (what, starts) in [
+        ("workgroup size", "128 (wall 1.200"),
+        ("params memory", "uniform (kept: storage is slower, 0.800"),
+        ("rk4 sums", "end (kept: early 1.020"),
+        ("leg loads", "held (wall 1.100"),
+    ] {
+        assert!(
+            choice(&printed, what).starts_with(starts),
+            "{what}: {printed}"
+        );
+    }
     let window = choice(&printed, "window sum");
     assert!(
         window.starts_with("running (wall 1.300") && window.contains("regenerated"),
-        "{printed}"
-    );
-    assert!(
-        choice(&printed, "rk4 sums").starts_with("end (kept: early 1.020"),
-        "{printed}"
-    );
-    assert!(
-        choice(&printed, "leg loads").starts_with("held (wall 1.100"),
         "{printed}"
     );
     assert!(
