@@ -81,7 +81,14 @@ impl RunFolder {
                  marker), so --force will not delete anything in it; choose another folder"
             )));
         }
-        std::fs::create_dir_all(path).map_err(|e| Error::io(path, e))?;
+        // A folder that cannot be made (a parent that is a file, no permission, a read-only
+        // or virtual file system) is a bad --out, whether typed or the default under runs/.
+        std::fs::create_dir_all(path).map_err(|e| {
+            Error::Invalid(format!(
+                "--out {shown}: the run folder cannot be created ({e}); choose a folder that \
+                 can be written with --out"
+            ))
+        })?;
         let folder = Self::lock(path, "--out")?;
         if occupied {
             folder.delete_own_files()?;

@@ -67,13 +67,15 @@ fn a_foreign_folder_is_never_written() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `--out` naming a file, or the root folder, is exit 2 naming `--out`, even with `--force`.
+/// `--out` naming a file, a folder that cannot be made (inside a file), or the root folder, is
+/// exit 2 naming `--out`, even with `--force`.
 #[test]
 fn a_file_or_the_root_is_refused() {
     let dir = temp_dir("file-out");
     let file = dir.join("a-file");
     std::fs::write(&file, "x").unwrap();
-    for target in [file.as_path(), Path::new("/")] {
+    let inside_file = file.join("run");
+    for target in [file.as_path(), inside_file.as_path(), Path::new("/")] {
         for extra in [&[][..], &["--force"][..]] {
             let out = simulate_into(target, extra);
             assert_eq!(
