@@ -73,7 +73,10 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
         return Err(Error::field(
             "--resume",
             shown,
-            format!("a run folder holding {CHECKPOINT} and config.toml"),
+            format!(
+                "a tune's run folder, holding {CHECKPOINT} and config.toml (an `adapt --voyages` \
+                 folder continues with `detune adapt --resume DIR`)"
+            ),
         ));
     }
     let state = TuneState::load(&checkpoint)?;

@@ -317,6 +317,13 @@ fn adapt_resume_refuses_what_would_change_the_run() {
         "one voyage",
         &["--resume", "rerun-adapt.py"],
     );
+    // The other way round: a tune's resume given a folder of voyages names the command that
+    // continues it.
+    assert_refused_naming(
+        &detune(&["tune", "--resume", part.to_str().unwrap()]),
+        "tune --resume of voyages",
+        &["--resume", "detune adapt --resume DIR"],
+    );
     let missing = dir.join("missing");
     assert_refused_naming(
         &resume(&missing, &[]),
