@@ -602,3 +602,71 @@ fn mpi_without_the_feature_says_how_to_build_it() {
     assert!(!dir.join("run").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Ctrl-C during `bench` ends the measuring after the row in flight: the rows measured before
+/// it are printed (here as JSON, `interrupted` true) and the exit code is 130, so minutes of
+/// measuring are not lost to one keystroke.
+#[test]
+fn an_interrupted_bench_prints_the_rows_it_measured() {
+    use std::io::{BufRead, BufReader};
+    // Four CPU rows of NP 64 over 600 s, one timed generation each: well over a second in all
+    // even in a release build, so the signal lands after the first row and before the last.
+    let mut child = std::process::Command::new(crate::common::detune_bin())
+        .args([
+            "bench",
+            "--backend",
+            "cpu",
+            "--pop",
+            "64,65,66,67",
+            "--duration",
+            "600",
+            "--reps",
+            "1",
+            "--threads",
+            "1",
+            "--ensemble",
+            "none",
+            "--json",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start detune");
+    // stderr is read to its end on a thread of its own: a closed pipe would make detune's
+    // progress lines fail.
+    let stderr = child.stderr.take().expect("stderr");
+    let (lines, heard) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stderr)
+            .lines()
+            .map_while(std::io::Result::ok)
+        {
+            let _ = lines.send(line);
+        }
+    });
+    let mut progress = Vec::new();
+    while let Ok(line) = heard.recv() {
+        let first_row = line.starts_with("cpu-f64 NP 64 ");
+        progress.push(line);
+        if first_row {
+            crate::common::send_signal(&child, "INT");
+            break;
+        }
+    }
+    let out = child.wait_with_output().expect("wait for detune");
+    reader.join().expect("stderr reader");
+    progress.extend(heard.try_iter());
+    assert_eq!(out.status.code(), Some(130), "{progress:?}");
+    assert!(
+        progress.iter().any(|l| l.contains("interrupted (SIGINT)")),
+        "{progress:?}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("the JSON report");
+    assert_eq!(v["interrupted"], true, "{v}");
+    let rows = v["rows"].as_array().expect("rows");
+    assert!(!rows.is_empty() && rows.len() < 4, "{} rows", rows.len());
+    assert_eq!(rows[0]["pop"], 64);
+    assert!(rows
+        .iter()
+        .all(|r| r["instance_steps_per_s"].as_f64().unwrap() > 0.0));
+}

@@ -1,10 +1,10 @@
 //! `detune bench`: validates the flags, runs [`crate::experiment::bench::run`] with progress on stderr, and
-//! prints the table or the JSON report on stdout.
+//! prints the table or the JSON report on stdout, also of the rows measured before a Ctrl-C.
 
 use crate::app::cli::BenchArgs;
 use crate::app::commands::print_stdout;
 use crate::experiment::bench::{run, BenchConfig};
-use crate::numerics::error::Result;
+use crate::numerics::error::{Error, Result};
 
 /// Runs `detune bench`.
 pub fn bench_command(args: &BenchArgs) -> Result<()> {
@@ -12,12 +12,25 @@ pub fn bench_command(args: &BenchArgs) -> Result<()> {
         return crate::app::cluster::bench(args);
     }
     let cfg = config(args)?.with_ensembles(&args.ensemble, args.ensemble_pop)?;
+    // Ctrl-C ends the measuring after the row in flight; the rows measured are still printed.
+    crate::app::signals::install()?;
     let report = run(&cfg, &mut |line| eprintln!("{line}"))?;
     if args.json {
-        print_stdout(&(report.to_json()? + "\n"))
+        print_stdout(&(report.to_json()? + "\n"))?;
     } else {
-        print_stdout(&report.table())
+        print_stdout(&report.table())?;
     }
+    if report.interrupted {
+        let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
+        return Err(Error::Interrupted {
+            code,
+            message: format!(
+                "interrupted ({name}): the bench stopped after {} rows, printed above",
+                report.rows.len()
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The bench's flags checked, without the robust-tuning rows (`bench --mpi` has none).

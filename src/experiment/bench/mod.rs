@@ -41,9 +41,8 @@ pub use timing::de_overhead_us;
 pub use timing::{random_batch, row_batch};
 
 use crate::eval::Backend;
-#[cfg(not(feature = "gpu"))]
-use crate::numerics::error::Error;
-use crate::numerics::error::Result;
+use crate::numerics::cancel;
+use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::EnsembleSpec;
 use crate::scenario::Scenario;
 use config::{ENSEMBLE_SEED, SCALAR_REFERENCE_POP, SCALING_POP, SEED};
@@ -99,27 +98,32 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     ));
 
     let needs_scalar = backends.iter().any(|b| *b != Backend::CpuScalar);
-    let scalar_reference = if needs_scalar {
+    let mut scalar_reference = None;
+    if needs_scalar && !cancel::requested() {
         let duration = cfg.duration_s.unwrap_or(FULL_DURATION_S);
         let sc = scenario(duration)?;
         let genomes = random_batch(&sc, SCALAR_REFERENCE_POP, SEED);
         let mut eval = Backend::CpuScalar.batch(&sc, threads)?;
-        let samples = time_generations(eval.as_mut(), &genomes, Some(3))?.wall;
+        let samples = match time_generations(eval.as_mut(), &genomes, Some(3)) {
+            Ok(timed) => timed.wall,
+            // Abandoned by a stop request: no reference, and no row after it.
+            Err(Error::Cancelled) => Vec::new(),
+            Err(e) => return Err(e),
+        };
         let (median, _, _) = stats(&samples);
-        let r = ScalarReference {
+        scalar_reference = (median > 0.0).then(|| ScalarReference {
             pop: SCALAR_REFERENCE_POP,
             threads,
             duration_s: duration,
             instance_steps_per_s: (SCALAR_REFERENCE_POP * sc.steps()) as f64 / median,
-        };
-        log(&format!(
-            "scalar f64 reference: {:.3e} instance-steps/s (NP {}, {} threads)",
-            r.instance_steps_per_s, r.pop, r.threads
-        ));
-        Some(r)
-    } else {
-        None
-    };
+        });
+        if let Some(r) = &scalar_reference {
+            log(&format!(
+                "scalar f64 reference: {:.3e} instance-steps/s (NP {}, {} threads)",
+                r.instance_steps_per_s, r.pop, r.threads
+            ));
+        }
+    }
 
     let scaling_pop = cfg
         .pops
@@ -137,7 +141,13 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         scalar_reference,
     };
     let mut rows: Vec<BenchRow> = Vec::new();
-    for &pop in &cfg.pops {
+    // A stop request (Ctrl-C) ends the measuring after the row in flight, or abandons that row
+    // when it outlasts the grace; the rows measured so far are the report.
+    let mut interrupted = cancel::requested();
+    'measuring: for &pop in &cfg.pops {
+        if interrupted {
+            break;
+        }
         let duration = cfg
             .duration_s
             .unwrap_or_else(|| default_duration_s(pop, dt));
@@ -153,7 +163,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
             }
             for &t in &thread_counts {
                 let mut eval = b.batch(&sc, t)?;
-                let row = measure.row(
+                let measured = measure.row(
                     b,
                     eval.as_mut(),
                     &genomes,
@@ -162,18 +172,29 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
                     duration,
                     t,
                     de_us,
-                )?;
+                );
+                let Some(row) = unless_cancelled(measured)? else {
+                    interrupted = true;
+                    break 'measuring;
+                };
                 log(&format!(
                     "{} NP {} {} threads: {:.3e} instance-steps/s, {:.3} s/generation",
                     row.backend, pop, t, row.instance_steps_per_s, row.generation_s
                 ));
                 rows.push(row);
+                interrupted = cancel::requested();
+                if interrupted {
+                    break 'measuring;
+                }
             }
         }
     }
     // Robust tuning: NP candidates × members seas per generation, as `tune --ensemble` batches
     // them.
-    for &members in &cfg.ensembles {
+    'robust: for &members in &cfg.ensembles {
+        if interrupted {
+            break;
+        }
         let pop = cfg.ensemble_pop;
         let duration = cfg
             .duration_s
@@ -187,21 +208,30 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
                 continue;
             };
             let mut eval = eval?;
-            let row = measure.row(
+            let steps = sc.steps();
+            let measured = measure.row(
                 b,
                 eval.as_mut(),
                 &genomes,
                 members,
-                sc.steps(),
+                steps,
                 duration,
                 threads,
                 de_us,
-            )?;
+            );
+            let Some(row) = unless_cancelled(measured)? else {
+                interrupted = true;
+                break 'robust;
+            };
             log(&format!(
                 "{} NP {} x {} members {} threads: {:.3e} instance-steps/s, {:.3} s/generation",
                 row.backend, pop, members, threads, row.instance_steps_per_s, row.generation_s
             ));
             rows.push(row);
+            interrupted = cancel::requested();
+            if interrupted {
+                break 'robust;
+            }
         }
     }
     // Thread scaling: the all-threads row over the one-thread row of the same backend and NP.
@@ -250,7 +280,17 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         op_counts,
         flops_per_step,
         notes,
+        interrupted,
     })
+}
+
+/// A measured row, or `None` when a stop request abandoned its batch.
+fn unless_cancelled(measured: Result<BenchRow>) -> Result<Option<BenchRow>> {
+    match measured {
+        Ok(row) => Ok(Some(row)),
+        Err(Error::Cancelled) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// The GPU's adapter, kernel settings and fma rounding, from a backend started

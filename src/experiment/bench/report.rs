@@ -106,6 +106,9 @@ pub struct BenchReport {
     pub flops_per_step: [f64; 2],
     /// Backends skipped, and why.
     pub notes: Vec<String>,
+    /// True when a stop request (Ctrl-C, SIGTERM) ended the measuring: `rows` are those
+    /// finished before it, and the rows after them were not measured.
+    pub interrupted: bool,
 }
 
 /// The adapter of the `gpu` rows.
@@ -243,6 +246,10 @@ impl BenchReport {
                 r.kernel_instance_steps_per_s
                     .map_or(format!("{:>11}", "-"), |k| format!("{k:>11.3e}")),
             );
+        }
+        if self.interrupted {
+            s += "interrupted: a stop request ended the bench after these rows; the rest were not \
+                  measured\n";
         }
         s += "\n";
         if let Some(r) = &self.scalar_reference {
