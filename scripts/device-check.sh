@@ -58,7 +58,8 @@ log "tests rc=$? ($(grep -E '^test result' "$work/tests.txt" | tail -1))"
 grep -A3 "^gpu agreement on" "$work/tests.txt" | tee -a "$work/summary.txt"
 
 # 2. GPU throughput until it saturates: 300 s runs (3000 steps) so large batches are not launch
-# bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas.
+# bound; robust-tuning batches of 64 candidates × 64 and × 1024 seas. Cut off by its timeout
+# (SIGTERM), bench still writes the rows it finished (`interrupted` true in the JSON).
 log "gpu sweep"
 timeout 150 "$bin/detune" bench --backend gpu --duration "${DETUNE_CHECK_DURATION:-300}" --reps 3 \
   --pop "${DETUNE_CHECK_POPS:-64,1024,4096,16384,65536,262144,1048576}" \
