@@ -53,10 +53,10 @@ pub fn tune(args: &TuneArgs, compare: bool) -> Result<()> {
             let backends = stats.lock().map(|s| s.backends.clone()).unwrap_or_default();
             if jobs.is_empty() {
                 for (rank, backend) in backends.iter().enumerate() {
-                    eprintln!("rank {rank}: {backend}");
+                    crate::numerics::say!("rank {rank}: {backend}");
                 }
                 if backends.iter().any(|b| *b != backends[0]) {
-                    eprintln!(
+                    crate::numerics::say!(
                         "note: the ranks run different backends, adapters or thread counts; f32 \
                      results may then differ in the last bits between runs with other placements"
                     );
@@ -177,7 +177,7 @@ fn earlier_jobs(path: &std::path::Path) -> Option<Vec<serde_json::Value>> {
         Ok(text) => text,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return None,
         Err(e) => {
-            eprintln!(
+            crate::numerics::say!(
                 "note: {} cannot be read ({e}); the earlier jobs' ranks are not kept",
                 path.display()
             );
@@ -194,7 +194,7 @@ fn earlier_jobs(path: &std::path::Path) -> Option<Vec<serde_json::Value>> {
             Some(earlier)
         }
         _ => {
-            eprintln!(
+            crate::numerics::say!(
                 "note: {} is not a cluster.json detune wrote; the earlier jobs' ranks are not kept",
                 path.display()
             );
@@ -242,7 +242,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             duration_s: cfg.duration_s.unwrap_or(FULL_DURATION_S),
             reps: cfg.reps.unwrap_or(5),
         };
-        run_cluster(&mpi, &bench, &mut |line| eprintln!("{line}"))
+        run_cluster(&mpi, &bench, &mut |line| crate::numerics::say!("{line}"))
     })();
     mpi.release_workers();
     let report = measured?;

@@ -95,7 +95,7 @@ pub fn experiment_or(args: &ScenarioArgs, default: &str) -> Result<(Scenario, Fi
     };
     let sc = Scenario::resolve(spec, ship, base.as_deref())?;
     for note in &sc.notes {
-        eprintln!("note: {note}");
+        crate::numerics::say!("note: {note}");
     }
     Ok((sc, tables))
 }

@@ -14,9 +14,4 @@ pub mod run_folder;
 pub mod signals;
 pub mod voyages_folder;
 
-/// Writes `text` and a newline to stderr in one write, so that the lines of ranks which share
-/// mpirun's stderr do not interleave within a line (`eprintln!` writes its pieces one by one).
-pub fn say_whole(text: &str) {
-    use std::io::Write;
-    let _ = std::io::stderr().write_all(format!("{text}\n").as_bytes());
-}
+pub use crate::numerics::say_whole;

@@ -67,7 +67,7 @@ impl Observer for Progress {
                 bar.set_position(s.generation as u64);
                 bar.set_message(msg);
             }
-            None => eprintln!("gen {:>3}/{} {msg}", s.generation, self.total),
+            None => crate::numerics::say!("gen {:>3}/{} {msg}", s.generation, self.total),
         }
     }
 }

@@ -81,7 +81,7 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
     }
     let state = TuneState::load(&checkpoint)?;
     if !state.is_verified() {
-        eprintln!(
+        crate::numerics::say!(
             "note: {} predates checkpoint checksums, so it cannot be verified unchanged",
             checkpoint.display()
         );
@@ -104,7 +104,7 @@ pub fn resume_from(dir: &Path, args: &TuneArgs) -> Result<Resumed> {
         )));
     }
     if de.generations != saved.generations {
-        eprintln!(
+        crate::numerics::say!(
             "resume: --generations {} {} the run in {shown} (it was started for {})",
             de.generations,
             if de.generations > saved.generations {
@@ -150,7 +150,7 @@ pub fn check_backend(state: &mut TuneState, describe: &str) -> Result<()> {
     let was = tuned_kind(state);
     let now = kind_of(describe);
     if was == LEGACY_ENSEMBLE_KIND {
-        eprintln!(
+        crate::numerics::say!(
             "note: this robust run's checkpoint does not say which backend scored it (it \
              predates that record); it continues on {now}, and its checkpoints record that"
         );

@@ -33,7 +33,7 @@ pub fn out_of_sample_report(
         inputs.threads,
         members,
         place,
-        &|line| eprintln!("{line}"),
+        &|line| crate::numerics::say!("{line}"),
     )?;
     write_atomic(
         &dir.join("robust.json"),
@@ -44,7 +44,7 @@ pub fn out_of_sample_report(
     }
     let text = robust_table(&comparison);
     if args.json {
-        eprint!("{text}");
+        crate::numerics::say!("{}", text.trim_end_matches('\n'));
         Ok(())
     } else {
         print_stdout(&text)

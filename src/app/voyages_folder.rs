@@ -209,7 +209,7 @@ pub fn sail(
     };
     crate::app::signals::install()?;
     let (s, off) = (&inputs.settings, &inputs.offline_de);
-    eprintln!(
+    crate::numerics::say!(
         "adapt: {} voyages of {} (seed {}), each: departure and oracle tunes NP {} x G {}, \
          re-tunes every {} s over {} s NP {} x G {}, model mismatch {}, {}",
         inputs.voyages.count,
@@ -230,7 +230,7 @@ pub fn sail(
             sc,
             inputs,
             &horizons,
-            &logging(&|line| eprintln!("  {line}")),
+            &logging(&|line| crate::numerics::say!("  {line}")),
         ),
     };
     let mut report = match sailed {

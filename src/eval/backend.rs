@@ -300,9 +300,9 @@ fn auto<T>(gpu: impl FnOnce() -> Result<T>, cpu: impl FnOnce() -> Result<T>) -> 
     match gpu::real_adapter() {
         Ok(()) => match gpu() {
             Ok(backend) => return Ok(backend),
-            Err(e) => eprintln!("note: {e}; using the CPU backend (f64)"),
+            Err(e) => crate::numerics::say!("note: {e}; using the CPU backend (f64)"),
         },
-        Err(Some(reason)) => eprintln!("note: {reason}; using the CPU backend (f64)"),
+        Err(Some(reason)) => crate::numerics::say!("note: {reason}; using the CPU backend (f64)"),
         Err(None) => {}
     }
     cpu()

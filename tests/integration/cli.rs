@@ -670,3 +670,40 @@ fn an_interrupted_bench_prints_the_rows_it_measured() {
         .iter()
         .all(|r| r["instance_steps_per_s"].as_f64().unwrap() > 0.0));
 }
+
+/// A closed stderr (`detune tune 2>&1 | head -2`) ends no run: the progress lines that cannot
+/// be written are dropped, and the run finishes and writes its folder.
+#[test]
+fn a_closed_stderr_does_not_stop_a_run() {
+    use std::io::{BufRead, BufReader};
+    let dir = temp_dir("closed-stderr");
+    let run = dir.join("run");
+    let mut child = std::process::Command::new(crate::common::detune_bin())
+        .args([
+            "tune",
+            "--backend",
+            "cpu",
+            "--pop",
+            "8",
+            "--generations",
+            "5",
+            "--duration",
+            "60",
+            "--no-plots",
+            "--out",
+            run.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start detune");
+    let mut first = String::new();
+    BufReader::new(child.stderr.take().expect("stderr"))
+        .read_line(&mut first)
+        .expect("a first line");
+    // The reader is gone: every later write to stderr meets a closed pipe.
+    let status = child.wait().expect("wait for detune");
+    assert_eq!(status.code(), Some(0), "after {first:?}");
+    assert!(run.join("summary.json").is_file() && run.join("history.csv").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -30,7 +30,7 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
     let (sc, tables) = experiment_or(&args.scenario, "paper-circle-changing")?;
     check_de_table(&tables)?;
     if tables.de.is_some() {
-        eprintln!(
+        crate::numerics::say!(
             "note: the scenario file's [de] table is tune's and adapt does not read it: the \
              re-tunes take --pop, --generations and the other DE flags, the departure and \
              oracle tunes NP 60 x --offline-generations"
@@ -93,9 +93,9 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         &mut *horizon,
         fixed,
         &offline_de,
-        Watch::logging(&|line| eprintln!("{line}")),
+        Watch::logging(&|line| crate::numerics::say!("{line}")),
         |r| {
-            eprintln!(
+            crate::numerics::say!(
                 "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
                 r.t_s,
                 r.horizon_j,

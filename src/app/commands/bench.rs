@@ -14,7 +14,7 @@ pub fn bench_command(args: &BenchArgs) -> Result<()> {
     let cfg = config(args)?.with_ensembles(&args.ensemble, args.ensemble_pop)?;
     // Ctrl-C ends the measuring after the row in flight; the rows measured are still printed.
     crate::app::signals::install()?;
-    let report = run(&cfg, &mut |line| eprintln!("{line}"))?;
+    let report = run(&cfg, &mut |line| crate::numerics::say!("{line}"))?;
     if args.json {
         print_stdout(&(report.to_json()? + "\n"))?;
     } else {

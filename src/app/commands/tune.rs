@@ -86,7 +86,7 @@ pub fn tune_with(args: &TuneArgs, compare: bool, distribute: Distribute<'_>) -> 
     );
     keep_experiment(&dir, sc, config, args.resume.is_none())?;
     let mut evaluator = distribute("tune", &inputs, &dir, parts)?.into_evaluator()?;
-    eprintln!(
+    crate::numerics::say!(
         "{command}: {} on {}: NP {} x G {}, {} steps per run, backend {}; run folder {}",
         settings.strategy,
         sc.spec.name,

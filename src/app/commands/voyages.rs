@@ -75,7 +75,7 @@ pub fn resume_voyages(
     )?;
     let (count, left) = (inputs.voyages.count, inputs.to_sail().len());
     if left == 0 {
-        eprintln!(
+        crate::numerics::say!(
             "resume: all {count} voyages of {} finished, nothing to sail: their report",
             dir.display()
         );
@@ -84,7 +84,7 @@ pub fn resume_voyages(
             Some(had) => format!(" (extended from {had})"),
             None => String::new(),
         };
-        eprintln!(
+        crate::numerics::say!(
             "resume: {} of {count} voyages{extended} of {} finished, {left} to sail",
             count - left,
             dir.display()
@@ -107,7 +107,7 @@ pub fn resume_voyages(
         let drawn = RunFolder::resume(dir)
             .and_then(|_held| write_voyages_figure(dir, &scenario.spec.name, &report));
         if let Err(e) = drawn {
-            eprintln!("note: {VOYAGES}.png was not drawn: {e}");
+            crate::numerics::say!("note: {VOYAGES}.png was not drawn: {e}");
         }
     }
     print_report(args, dir, &scenario, &report, voyages_json(&report)?)
