@@ -257,6 +257,38 @@ fn command_files_are_thin() {
     );
 }
 
+/// Nothing in the crate prints with `eprintln!`, `eprint!`, `println!` or `print!`: they panic
+/// when the reader of the pipe has gone (`detune tune 2>&1 | head`), which would end the run.
+/// Lines for stderr go through `numerics::say!`, results through `app::commands::print_stdout`.
+#[test]
+fn nothing_prints_with_the_panicking_macros() {
+    let mut files = Vec::new();
+    rust_files(&repo_root().join("src"), &mut files);
+    rust_files(&repo_root().join("python/src"), &mut files);
+    let mut found = Vec::new();
+    for f in &files {
+        let code = strip_comments(&std::fs::read_to_string(f).expect("read"));
+        for (n, line) in code.lines().enumerate() {
+            let printing = ["eprintln!", "eprint!", "println!", "print!"]
+                .iter()
+                .any(|m| {
+                    line.match_indices(m).any(|(at, _)| {
+                        let before = line[..at].chars().next_back();
+                        !before.is_some_and(|c| c.is_alphanumeric() || c == '_')
+                    })
+                });
+            if printing {
+                found.push(format!("{}:{}: {}", f.display(), n + 1, line.trim()));
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "printing macros that panic on a closed pipe:\n{}",
+        found.join("\n")
+    );
+}
+
 /// What the Python face may not reach: the physics and the loop that integrates it, and the
 /// backends' own types (a face chooses a backend through the registry, `eval::Backend`).
 const BELOW_A_FACE: &[&str] = &[
