@@ -217,6 +217,8 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             .map(drop)
             .map_err(|e| Error::Runtime(format!("rank {}: {e}", mpi.rank())));
     }
+    // Ctrl-C (mpirun passes it to every rank) ends the measuring after the row in flight.
+    crate::app::signals::install()?;
     let measured = (|| {
         let cfg = crate::app::commands::bench::config(args)?
             .with_ensembles(&args.ensemble, args.ensemble_pop)?;
@@ -247,10 +249,11 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     mpi.release_workers();
     let report = measured?;
     if args.json {
-        crate::app::commands::print_stdout(&(report.to_json()? + "\n"))
+        crate::app::commands::print_stdout(&(report.to_json()? + "\n"))?;
     } else {
-        crate::app::commands::print_stdout(&report.table())
+        crate::app::commands::print_stdout(&report.table())?;
     }
+    crate::app::commands::bench::stopped_after(report.interrupted, report.rows.len())
 }
 
 /// Without the `mpi` feature, `--mpi` says how to get it.

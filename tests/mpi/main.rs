@@ -487,3 +487,66 @@ fn bench_over_two_ranks_reports_the_exchange_each_ranks_rate_and_the_efficiency(
         assert!(vs_rank > 0.0 && vs_process > 0.0, "{row}");
     }
 }
+
+/// SIGTERM to the ranks of `bench --mpi` (as Slurm sends it) ends the measuring after the row
+/// in flight: the leader prints the rows measured (`interrupted` true in the JSON) and says so.
+#[test]
+fn an_interrupted_cluster_bench_prints_the_rows_it_measured() {
+    use std::io::{BufRead, BufReader};
+    let args = [
+        "bench",
+        "--mpi",
+        "--backend",
+        "cpu-f64",
+        "--threads",
+        "1",
+        "--pop",
+        "64,65,66,67",
+        "--ensemble",
+        "none",
+        "--duration",
+        "600",
+        "--reps",
+        "1",
+        "--json",
+    ];
+    let mut child = Command::new("mpirun")
+        .args(["--oversubscribe", "--bind-to", "none", "-n", "2", DETUNE])
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("mpirun");
+    let stderr = child.stderr.take().expect("stderr");
+    let (lines, heard) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stderr)
+            .lines()
+            .map_while(std::io::Result::ok)
+        {
+            let _ = lines.send(line);
+        }
+    });
+    let mut progress = Vec::new();
+    while let Ok(line) = heard.recv_timeout(Duration::from_secs(120)) {
+        let first_row = line.starts_with("NP 64 x 1 seas");
+        progress.push(line);
+        if first_row {
+            terminate_ranks(&format!("{DETUNE} bench --mpi"), &child, 2);
+            break;
+        }
+    }
+    let done = child.wait_with_output().expect("wait for mpirun");
+    reader.join().expect("stderr reader");
+    progress.extend(heard.try_iter());
+    let report: Value = serde_json::from_slice(&done.stdout).expect("JSON on stdout");
+    assert_eq!(report["interrupted"], true, "{progress:?}");
+    let rows = report["rows"].as_array().unwrap();
+    assert!(!rows.is_empty() && rows.len() < 4, "{progress:?}");
+    assert_eq!(rows[0]["pop"].as_u64(), Some(64));
+    assert!(!done.status.success(), "{progress:?}");
+    assert!(
+        progress.iter().any(|l| l.contains("interrupted (SIGTERM)")),
+        "{progress:?}"
+    );
+}

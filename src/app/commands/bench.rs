@@ -20,17 +20,21 @@ pub fn bench_command(args: &BenchArgs) -> Result<()> {
     } else {
         print_stdout(&report.table())?;
     }
-    if report.interrupted {
-        let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
-        return Err(Error::Interrupted {
-            code,
-            message: format!(
-                "interrupted ({name}): the bench stopped after {} rows, printed above",
-                report.rows.len()
-            ),
-        });
+    stopped_after(report.interrupted, report.rows.len())
+}
+
+/// The exit of a bench that a stop request ended after `rows` rows (printed already), or `Ok`.
+pub fn stopped_after(interrupted: bool, rows: usize) -> Result<()> {
+    if !interrupted {
+        return Ok(());
     }
-    Ok(())
+    let (name, code) = crate::app::signals::received().unwrap_or(("a stop request", 130));
+    Err(Error::Interrupted {
+        code,
+        message: format!(
+            "interrupted ({name}): the bench stopped after {rows} rows, printed above"
+        ),
+    })
 }
 
 /// The bench's flags checked, without the robust-tuning rows (`bench --mpi` has none).

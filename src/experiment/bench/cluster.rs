@@ -14,7 +14,8 @@ use super::timing::{row_batch, scenario, stats};
 use crate::eval::cluster::{lead, Job, Mpi, RankStats};
 use crate::eval::shares::Weights;
 use crate::eval::{Backend, Counted, Evaluator};
-use crate::numerics::error::Result;
+use crate::numerics::cancel;
+use crate::numerics::error::{Error, Result};
 use crate::scenario::ensemble::EnsembleSpec;
 
 /// One population (over the scenario alone, or over an ensemble of seas) measured over the
@@ -74,6 +75,9 @@ pub struct ClusterReport {
     pub device: super::Device,
     /// The rows.
     pub rows: Vec<ClusterRow>,
+    /// True when a stop request (Ctrl-C, SIGTERM) ended the measuring: `rows` are those
+    /// finished before it.
+    pub interrupted: bool,
 }
 
 impl ClusterReport {
@@ -112,6 +116,12 @@ impl ClusterReport {
                 r.bytes_per_generation,
                 per_rank.join(" ")
             ));
+        }
+        if self.interrupted {
+            text.push_str(
+                "interrupted: a stop request ended the bench after these rows; the rest were \
+                 not measured\n",
+            );
         }
         text.push_str(
             "vs 1 rank: the cluster's rate over ranks x the leader's alone with one rank's \
@@ -170,20 +180,35 @@ pub fn run_cluster(
             (bench.ensemble_pop, Some(spec))
         }));
     let mut rows = Vec::new();
+    // A stop request ends the measuring after the row in flight (or the batch it abandons,
+    // which every rank finishes together); the rows measured so far are the report.
+    let mut interrupted = cancel::requested();
     for (pop, ensemble) in cases {
-        let row = measure(mpi, bench, threads, pop, ensemble.as_ref())?;
+        if interrupted {
+            break;
+        }
+        let row = match measure(mpi, bench, threads, pop, ensemble.as_ref()) {
+            Ok(row) => row,
+            Err(Error::Cancelled) => {
+                interrupted = true;
+                break;
+            }
+            Err(e) => return Err(e),
+        };
         log(&format!(
             "NP {pop} x {} seas: {} ranks x {threads} threads: {:.4} s per generation, exchange \
              {:.2e} s, efficiency {:.3} against one rank",
             row.seas, row.ranks, row.generation_s, row.exchange_s, row.efficiency_vs_one_rank
         ));
         rows.push(row);
+        interrupted = cancel::requested();
     }
     Ok(ClusterReport {
         date,
         commit: super::commit(),
         device: super::device(),
         rows,
+        interrupted,
     })
 }
 
