@@ -214,6 +214,19 @@ def test_finished_must_have_sailed_with_the_fixed_gains_given(tmp_path, voyage, 
                        **SHORT)
 
 
+def test_finished_from_before_backends_were_recorded_needs_the_backend_named(voyage,
+                                                                           stopped_run):
+    """A report written before reports recorded their backend (2026-12-21) continues on the
+    backend given (by default `cpu`), which it cannot check; `auto` has nothing to take and is
+    refused, naming the backend."""
+    old = {k: v for k, v in stopped_run.items() if k != "backend"}
+    with pytest.raises(ValueError, match="^finished: .*backend.*not recorded"):
+        detune.voyages(voyage, 2, voyage_seed=3, finished=old, backend="auto", **SHORT)
+    r = detune.voyages(voyage, 2, voyage_seed=3, finished=old, **SHORT)
+    assert [o["index"] for o in r["outcomes"]] == [0, 1]
+    assert r["backend"].startswith("not recorded") and "resumed on cpu-f64" in r["backend"]
+
+
 @pytest.fixture(scope="module")
 def stopped_run(voyage):
     """Two voyages of seed 3 stopped after the first."""

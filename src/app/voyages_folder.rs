@@ -131,7 +131,14 @@ pub fn voyages_from(
         Some(given) => given,
     };
     let now = Backend::from(choice);
-    if now.name() != kind {
+    if !was.backend_recorded() {
+        crate::numerics::say!(
+            "note: {REPORT} does not record the backend its voyages re-tuned on ({}); the \
+             voyages left sail on {}, as --backend says",
+            was.backend,
+            now.name()
+        );
+    } else if now.name() != kind {
         return Err(Error::Invalid(format!(
             "--backend: the run's voyages re-tuned on {kind}; {} would give the voyages left \
              another precision than those it finished: resume with a {kind} backend",

@@ -278,6 +278,42 @@ fn an_older_folder_resumes_with_its_scenario_named() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A report written before runs of voyages recorded their backend (before 2026-12-21: no
+/// `backend`, no `sail_s`) resumes once `--backend` names what it sailed on, which the report
+/// cannot check; without it the resume is refused, naming `--backend`.
+#[test]
+fn a_report_from_before_backends_were_recorded_resumes_on_the_backend_named() {
+    let dir = temp_dir("voyages-resume-unrecorded");
+    let (whole, part) = (dir.join("whole"), dir.join("part"));
+    assert_exit(&voyages("2", &whole, &[]), 0);
+    stopped_copy(&whole, &part, &[0]);
+    let mut v = read(&part);
+    v.as_object_mut().unwrap().remove("backend");
+    for o in v["outcomes"].as_array_mut().unwrap() {
+        o.as_object_mut().unwrap().remove("sail_s");
+    }
+    std::fs::write(part.join("voyages.json"), v.to_string()).unwrap();
+    assert_refused_naming(
+        &resume(&part, &[]),
+        "unrecorded backend",
+        &["--backend", "not recorded"],
+    );
+    let out = resume(&part, &["--backend", "cpu"]);
+    assert_exit(&out, 0);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("does not record"), "{stderr}");
+    let (mut got, mut want) = (untimed(&part), untimed(&whole));
+    let backend = got["backend"].as_str().unwrap_or_default().to_string();
+    assert!(
+        backend.contains("not recorded") && backend.ends_with(want["backend"].as_str().unwrap()),
+        "{backend}"
+    );
+    got["backend"] = Value::Null;
+    want["backend"] = Value::Null;
+    assert_eq!(got, want);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// With `--resume`, a flag that defines the run, a backend of another precision, a folder
 /// that is not an `adapt --voyages` run, one whose files disagree or whose report is damaged
 /// are each refused with exit 2, naming the flag or the file, and change nothing.

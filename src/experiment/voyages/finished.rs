@@ -47,6 +47,12 @@ impl VoyagesRecord {
     pub fn backend_kind(&self) -> &str {
         kind_of(&self.backend)
     }
+
+    /// False for a report written before reports recorded their backend
+    /// ([`super::UNRECORDED_BACKEND`]): a continuation cannot check the backend it is given.
+    pub fn backend_recorded(&self) -> bool {
+        self.backend != super::UNRECORDED_BACKEND
+    }
 }
 
 impl VoyagesInputs {
@@ -77,12 +83,19 @@ impl VoyagesInputs {
         differs("settings", &settings, &self.settings)?;
         differs("offline_de", &was.offline_de, &self.offline_de)?;
         let kind = was.backend_kind();
+        if !was.backend_recorded() && self.backend == Backend::Auto {
+            return Err(format!(
+                "a report that records the backend its voyages re-tuned on, or a backend \
+                 named for the voyages left: this report's is {}",
+                was.backend
+            ));
+        }
         if self.backend == Backend::Auto {
             if let Ok(recorded) = kind.parse::<Backend>() {
                 self.backend = recorded;
             }
         }
-        if self.backend.name() != kind {
+        if was.backend_recorded() && self.backend.name() != kind {
             return Err(format!(
                 "a run on this run's backend: its voyages re-tuned on {kind}, and {} would give \
                  the voyages left another precision",

@@ -116,10 +116,23 @@ pub struct VoyagesRecord {
     pub settings: AdaptSettings,
     /// The fixed tunes' DE budget.
     pub offline_de: DeSettings,
-    /// Where the re-tunes' horizons ran, as the backend described itself.
+    /// Where the re-tunes' horizons ran, as the backend described itself;
+    /// [`UNRECORDED_BACKEND`] in a report written before it was recorded.
+    #[serde(default = "unrecorded_backend")]
     pub backend: String,
     /// Every voyage that finished, in index order.
     pub outcomes: Vec<VoyageOutcome>,
+}
+
+/// The backend of a report written before reports recorded it (2026-12-21). Its voyages
+/// re-tuned on the CPU in f64 or f32, which the report cannot tell apart, so a continuation
+/// sails on the backend its caller names. No backend's name is in it, so that
+/// [`crate::eval::backend::kind_of`] finds none.
+pub const UNRECORDED_BACKEND: &str = "not recorded (a report from before 2026-12-21, when runs of \
+                                      voyages re-tuned on the CPU in f64 or f32)";
+
+fn unrecorded_backend() -> String {
+    UNRECORDED_BACKEND.to_string()
 }
 
 /// What `adapt --voyages` reports: the run and its voyages, then the statistics over them.
