@@ -608,10 +608,9 @@ fn mpi_without_the_feature_says_how_to_build_it() {
 /// measuring are not lost to one keystroke.
 #[test]
 fn an_interrupted_bench_prints_the_rows_it_measured() {
-    use std::io::{BufRead, BufReader};
     // Four CPU rows of NP 64 over 600 s, one timed generation each: well over a second in all
     // even in a release build, so the signal lands after the first row and before the last.
-    let mut child = std::process::Command::new(crate::common::detune_bin())
+    let child = std::process::Command::new(crate::common::detune_bin())
         .args([
             "bench",
             "--backend",
@@ -632,30 +631,11 @@ fn an_interrupted_bench_prints_the_rows_it_measured() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("start detune");
-    // stderr is read to its end on a thread of its own: a closed pipe would make detune's
-    // progress lines fail.
-    let stderr = child.stderr.take().expect("stderr");
-    let (lines, heard) = std::sync::mpsc::channel();
-    let reader = std::thread::spawn(move || {
-        for line in BufReader::new(stderr)
-            .lines()
-            .map_while(std::io::Result::ok)
-        {
-            let _ = lines.send(line);
-        }
-    });
-    let mut progress = Vec::new();
-    while let Ok(line) = heard.recv() {
-        let first_row = line.starts_with("cpu-f64 NP 64 ");
-        progress.push(line);
-        if first_row {
-            crate::common::send_signal(&child, "INT");
-            break;
-        }
-    }
-    let out = child.wait_with_output().expect("wait for detune");
-    reader.join().expect("stderr reader");
-    progress.extend(heard.try_iter());
+    let (progress, out) = crate::signal_at_line::signal_at_line(
+        child,
+        |line| line.starts_with("cpu-f64 NP 64 "),
+        |child| crate::common::send_signal(child, "INT"),
+    );
     assert_eq!(out.status.code(), Some(130), "{progress:?}");
     assert!(
         progress.iter().any(|l| l.contains("interrupted (SIGINT)")),

@@ -19,6 +19,8 @@ mod mutation;
 mod physics;
 mod plots;
 mod run_folder;
+#[path = "../shared/signal_at_line.rs"]
+mod signal_at_line;
 mod tune;
 mod validation;
 mod voyages;

@@ -10,6 +10,8 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+#[path = "../shared/signal_at_line.rs"]
+mod signal_at_line;
 mod voyages;
 
 const DETUNE: &str = env!("CARGO_BIN_EXE_detune");
@@ -425,15 +427,25 @@ fn a_signal_to_the_job_stops_it_at_a_checkpoint_that_resumes() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn bench_over_two_ranks_reports_the_exchange_each_ranks_rate_and_the_efficiency() {
-    let args: Vec<String> = [
+/// `bench --mpi` on cpu-f64 with one thread a rank and JSON out, then `extra`.
+fn cluster_bench(extra: &[&str]) -> Vec<String> {
+    let mut args = [
         "bench",
         "--mpi",
         "--backend",
         "cpu-f64",
         "--threads",
         "1",
+        "--json",
+    ]
+    .to_vec();
+    args.extend(extra);
+    args.iter().map(|s| s.to_string()).collect()
+}
+
+#[test]
+fn bench_over_two_ranks_reports_the_exchange_each_ranks_rate_and_the_efficiency() {
+    let args = cluster_bench(&[
         "--pop",
         "16,33",
         "--ensemble",
@@ -444,11 +456,7 @@ fn bench_over_two_ranks_reports_the_exchange_each_ranks_rate_and_the_efficiency(
         "20",
         "--reps",
         "2",
-        "--json",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    ]);
     let run = mpirun(&[(2, &[])], &args);
     ok(&run);
     let report: Value = serde_json::from_slice(&run.stdout).expect("JSON on stdout");
@@ -492,14 +500,7 @@ fn bench_over_two_ranks_reports_the_exchange_each_ranks_rate_and_the_efficiency(
 /// in flight: the leader prints the rows measured (`interrupted` true in the JSON) and says so.
 #[test]
 fn an_interrupted_cluster_bench_prints_the_rows_it_measured() {
-    use std::io::{BufRead, BufReader};
-    let args = [
-        "bench",
-        "--mpi",
-        "--backend",
-        "cpu-f64",
-        "--threads",
-        "1",
+    let args = cluster_bench(&[
         "--pop",
         "64,65,66,67",
         "--ensemble",
@@ -508,37 +509,19 @@ fn an_interrupted_cluster_bench_prints_the_rows_it_measured() {
         "600",
         "--reps",
         "1",
-        "--json",
-    ];
-    let mut child = Command::new("mpirun")
+    ]);
+    let child = Command::new("mpirun")
         .args(["--oversubscribe", "--bind-to", "none", "-n", "2", DETUNE])
         .args(args)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("mpirun");
-    let stderr = child.stderr.take().expect("stderr");
-    let (lines, heard) = std::sync::mpsc::channel();
-    let reader = std::thread::spawn(move || {
-        for line in BufReader::new(stderr)
-            .lines()
-            .map_while(std::io::Result::ok)
-        {
-            let _ = lines.send(line);
-        }
-    });
-    let mut progress = Vec::new();
-    while let Ok(line) = heard.recv_timeout(Duration::from_secs(120)) {
-        let first_row = line.starts_with("NP 64 x 1 seas");
-        progress.push(line);
-        if first_row {
-            terminate_ranks(&format!("{DETUNE} bench --mpi"), &child, 2);
-            break;
-        }
-    }
-    let done = child.wait_with_output().expect("wait for mpirun");
-    reader.join().expect("stderr reader");
-    progress.extend(heard.try_iter());
+    let (progress, done) = signal_at_line::signal_at_line(
+        child,
+        |line| line.starts_with("NP 64 x 1 seas"),
+        |child| terminate_ranks(&format!("{DETUNE} bench --mpi"), child, 2),
+    );
     let report: Value = serde_json::from_slice(&done.stdout).expect("JSON on stdout");
     assert_eq!(report["interrupted"], true, "{progress:?}");
     let rows = report["rows"].as_array().unwrap();
