@@ -208,13 +208,12 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
                 continue;
             };
             let mut eval = eval?;
-            let steps = sc.steps();
             let measured = measure.row(
                 b,
                 eval.as_mut(),
                 &genomes,
                 members,
-                steps,
+                sc.steps(),
                 duration,
                 threads,
                 de_us,
