@@ -14,11 +14,10 @@ use crate::app::cli::{BackendChoice, ScenarioArgs};
 use crate::app::config::{experiment_or, DEFAULT_SCENARIO};
 use crate::app::resume::CONFIG;
 use crate::app::run_folder::RunFolder;
-use crate::eval::backend::kind_of;
 use crate::eval::Backend;
 use crate::experiment::adapt::FixedGains;
 use crate::experiment::spec::ExperimentSpec;
-use crate::experiment::voyages::finished::resumed_backend;
+use crate::experiment::voyages::finished::{resumed_backend, BackendRefusal};
 use crate::experiment::voyages::{
     logging, sail_inputs, VoyagesInputs, VoyagesRecord, VoyagesReport,
 };
@@ -120,17 +119,23 @@ pub fn voyages_from(
             .map_err(|e| refuse(format!("a readable {FIXED_GAINS} ({e})")))?,
         _ => Vec::new(),
     };
-    let kind = kind_of(&was.backend).to_string();
-    let choice = match backend {
-        None | Some(BackendChoice::Auto) => BackendChoice::of_kind(&kind).ok_or_else(|| {
-            refuse(format!(
+    let asked = backend.map_or(Backend::Auto, Backend::from);
+    let now = match was.backend_to_continue_on(asked) {
+        Ok(now) => now,
+        Err(BackendRefusal::Unnamed) => {
+            return Err(refuse(format!(
                 "a report whose backend names its kind (`{}`): give --backend",
                 was.backend
-            ))
-        })?,
-        Some(given) => given,
+            )))
+        }
+        Err(BackendRefusal::OtherKind { recorded }) => {
+            return Err(Error::Invalid(format!(
+                "--backend: the run's voyages re-tuned on {recorded}; {} would give the voyages \
+                 left another precision than those it finished: resume with a {recorded} backend",
+                asked.name()
+            )))
+        }
     };
-    let now = Backend::from(choice);
     if !was.backend_recorded() {
         crate::numerics::say!(
             "note: {REPORT} does not record the backend its voyages re-tuned on ({}); the \
@@ -138,12 +143,6 @@ pub fn voyages_from(
             was.backend,
             now.name()
         );
-    } else if now.name() != kind {
-        return Err(Error::Invalid(format!(
-            "--backend: the run's voyages re-tuned on {kind}; {} would give the voyages left \
-             another precision than those it finished: resume with a {kind} backend",
-            now.name()
-        )));
     }
     let mut settings = was.settings;
     settings.threads = crate::app::config::threads(threads)?;

@@ -53,6 +53,41 @@ impl VoyagesRecord {
     pub fn backend_recorded(&self) -> bool {
         self.backend != super::UNRECORDED_BACKEND
     }
+
+    /// The backend the voyages left re-tune on when `asked` is asked for, so that one report
+    /// never mixes two precisions: for [`Backend::Auto`] the kind the finished voyages
+    /// re-tuned on; otherwise `asked`, which must be that kind, unless the report records none
+    /// (then it cannot be checked). Each face words the refusal for its own flag or argument.
+    pub fn backend_to_continue_on(&self, asked: Backend) -> Result<Backend, BackendRefusal> {
+        let kind = self.backend_kind();
+        if asked == Backend::Auto {
+            return match kind.parse::<Backend>() {
+                Ok(recorded) if self.backend_recorded() && recorded != Backend::Auto => {
+                    Ok(recorded)
+                }
+                _ => Err(BackendRefusal::Unnamed),
+            };
+        }
+        if self.backend_recorded() && asked.name() != kind {
+            return Err(BackendRefusal::OtherKind {
+                recorded: kind.to_string(),
+            });
+        }
+        Ok(asked)
+    }
+}
+
+/// Why a continued run cannot re-tune on the backend asked for.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BackendRefusal {
+    /// `auto` was asked and the report names no backend kind to take (one written before
+    /// reports recorded it, or a description without a kind): the caller must name one.
+    Unnamed,
+    /// Another kind than the one the finished voyages re-tuned on.
+    OtherKind {
+        /// The recorded kind (`cpu-f64`, ...).
+        recorded: String,
+    },
 }
 
 impl VoyagesInputs {
@@ -82,26 +117,23 @@ impl VoyagesInputs {
         differs("departure", &was.departure, &self.departure)?;
         differs("settings", &settings, &self.settings)?;
         differs("offline_de", &was.offline_de, &self.offline_de)?;
-        let kind = was.backend_kind();
-        if !was.backend_recorded() && self.backend == Backend::Auto {
-            return Err(format!(
-                "a report that records the backend its voyages re-tuned on, or a backend \
-                 named for the voyages left: this report's is {}",
-                was.backend
-            ));
-        }
-        if self.backend == Backend::Auto {
-            if let Ok(recorded) = kind.parse::<Backend>() {
-                self.backend = recorded;
+        self.backend = match was.backend_to_continue_on(self.backend) {
+            Ok(backend) => backend,
+            Err(BackendRefusal::Unnamed) => {
+                return Err(format!(
+                    "a report that records the backend its voyages re-tuned on, or a backend \
+                     named for the voyages left: this report's is {}",
+                    was.backend
+                ))
             }
-        }
-        if was.backend_recorded() && self.backend.name() != kind {
-            return Err(format!(
-                "a run on this run's backend: its voyages re-tuned on {kind}, and {} would give \
-                 the voyages left another precision",
-                self.backend.name()
-            ));
-        }
+            Err(BackendRefusal::OtherKind { recorded }) => {
+                return Err(format!(
+                    "a run on this run's backend: its voyages re-tuned on {recorded}, and {} \
+                     would give the voyages left another precision",
+                    self.backend.name()
+                ))
+            }
+        };
         was.check_outcomes("report")?;
         // Gains given for a voyage must be those it finished with.
         for o in &was.outcomes {
