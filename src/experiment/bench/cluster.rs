@@ -15,7 +15,7 @@ use crate::eval::cluster::{lead, Job, Mpi, RankStats};
 use crate::eval::shares::Weights;
 use crate::eval::{Backend, Counted, Evaluator};
 use crate::numerics::cancel;
-use crate::numerics::error::{Error, Result};
+use crate::numerics::error::Result;
 use crate::scenario::ensemble::EnsembleSpec;
 
 /// One population (over the scenario alone, or over an ensemble of seas) measured over the
@@ -187,13 +187,11 @@ pub fn run_cluster(
         if interrupted {
             break;
         }
-        let row = match measure(mpi, bench, threads, pop, ensemble.as_ref()) {
-            Ok(row) => row,
-            Err(Error::Cancelled) => {
-                interrupted = true;
-                break;
-            }
-            Err(e) => return Err(e),
+        let Some(row) =
+            super::unless_cancelled(measure(mpi, bench, threads, pop, ensemble.as_ref()))?
+        else {
+            interrupted = true;
+            break;
         };
         log(&format!(
             "NP {pop} x {} seas: {} ranks x {threads} threads: {:.4} s per generation, exchange \

@@ -104,12 +104,9 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         let sc = scenario(duration)?;
         let genomes = random_batch(&sc, SCALAR_REFERENCE_POP, SEED);
         let mut eval = Backend::CpuScalar.batch(&sc, threads)?;
-        let samples = match time_generations(eval.as_mut(), &genomes, Some(3)) {
-            Ok(timed) => timed.wall,
-            // Abandoned by a stop request: no reference, and no row after it.
-            Err(Error::Cancelled) => Vec::new(),
-            Err(e) => return Err(e),
-        };
+        // Abandoned by a stop request: no reference, and no row after it.
+        let samples = unless_cancelled(time_generations(eval.as_mut(), &genomes, Some(3)))?
+            .map_or_else(Vec::new, |timed| timed.wall);
         let (median, _, _) = stats(&samples);
         scalar_reference = (median > 0.0).then(|| ScalarReference {
             pop: SCALAR_REFERENCE_POP,
@@ -283,10 +280,10 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     })
 }
 
-/// A measured row, or `None` when a stop request abandoned its batch.
-fn unless_cancelled(measured: Result<BenchRow>) -> Result<Option<BenchRow>> {
+/// A measurement, or `None` when a stop request abandoned its batch.
+fn unless_cancelled<T>(measured: Result<T>) -> Result<Option<T>> {
     match measured {
-        Ok(row) => Ok(Some(row)),
+        Ok(m) => Ok(Some(m)),
         Err(Error::Cancelled) => Ok(None),
         Err(e) => Err(e),
     }
