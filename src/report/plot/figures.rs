@@ -25,13 +25,9 @@ impl Figure for FitnessFigure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, th: Theme) -> Drawn {
         let body = frame(root, th, &self.title, &self.legend)?;
         let spec = AxesSpec {
-            x_desc: "Generation",
-            y_desc: "Cost J",
-            x_labels: true,
-            compact: false,
             y_log: self.log,
             x_integer: true,
-            same_step: false,
+            ..AxesSpec::new("Generation", "Cost J")
         };
         let x = self.x_range.clone();
         if self.log {
@@ -70,13 +66,8 @@ impl Figure for TrajectoryFigure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, th: Theme) -> Drawn {
         let body = frame(root, th, &self.title, &self.legend)?;
         let spec = AxesSpec {
-            x_desc: "East y [m]",
-            y_desc: "North x [m]",
-            x_labels: true,
-            compact: false,
-            y_log: false,
-            x_integer: false,
             same_step: true,
+            ..AxesSpec::new("East y [m]", "North x [m]")
         };
         let (east, north) = equal_scale(
             &self.east,
@@ -156,13 +147,8 @@ impl Figure for ErrorsFigure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, th: Theme) -> Drawn {
         let body = frame(root, th, &self.title, &self.legend)?;
         let spec = |x_labels| AxesSpec {
-            x_desc: "Time t [s]",
-            y_desc: "",
             x_labels,
-            compact: false,
-            y_log: false,
-            x_integer: false,
-            same_step: false,
+            ..AxesSpec::new("Time t [s]", "")
         };
         // Equal plot heights: the lower panel also holds the time axis labels.
         let (_, h) = body.dim_in_pixel();
@@ -186,15 +172,7 @@ pub(super) struct RudderFigure {
 impl Figure for RudderFigure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, th: Theme) -> Drawn {
         let body = frame(root, th, &self.title, &self.legend)?;
-        let spec = AxesSpec {
-            x_desc: "Time t [s]",
-            y_desc: "",
-            x_labels: true,
-            compact: false,
-            y_log: false,
-            x_integer: false,
-            same_step: false,
-        };
+        let spec = AxesSpec::new("Time t [s]", "");
         let limit = self.max_rudder_deg;
         self.panel.draw(&body, th, &self.t, spec, |chart| {
             draw_hline(chart, th, LIMIT_PEN, &self.t, limit)?;
@@ -217,13 +195,10 @@ impl Figure for GainsFigure {
         let body = frame(root, th, &self.title, &self.legend)?;
         let (w, h) = body.dim_in_pixel();
         let spec = |x_labels| AxesSpec {
-            x_desc: self.x_desc,
-            y_desc: "",
             x_labels,
             compact: true,
-            y_log: false,
             x_integer: self.integer_x,
-            same_step: false,
+            ..AxesSpec::new(self.x_desc, "")
         };
         let extra = spec(true).bottom(th) - spec(false).bottom(th);
         let (upper, lower) = body.split_vertically(h.saturating_sub(extra) / 2);
@@ -267,13 +242,8 @@ impl Figure for PairedRunsFigure {
         let (w, _) = body.dim_in_pixel();
         let (left, right) = body.split_horizontally(w / 2);
         let spec = |x_desc, y_desc, x_integer| AxesSpec {
-            x_desc,
-            y_desc,
-            x_labels: true,
-            compact: false,
-            y_log: false,
             x_integer,
-            same_step: false,
+            ..AxesSpec::new(x_desc, y_desc)
         };
         let [left_x, left_y, right_x, right_y] = &self.descs;
         // A J is as long across as up, so the diagonal is at 45° and distances from it compare.

@@ -275,7 +275,21 @@ pub(super) struct AxesSpec<'s> {
     pub(super) same_step: bool,
 }
 
-impl AxesSpec<'_> {
+impl<'s> AxesSpec<'s> {
+    /// Axes titled `x_desc` and `y_desc`, with x labels, full size, linear, continuous x and
+    /// each axis its own tick step: what most panels use, the rest set apart with `..`.
+    pub(super) fn new(x_desc: &'s str, y_desc: &'s str) -> Self {
+        AxesSpec {
+            x_desc,
+            y_desc,
+            x_labels: true,
+            compact: false,
+            y_log: false,
+            x_integer: false,
+            same_step: false,
+        }
+    }
+
     fn left(&self, th: Theme) -> u32 {
         th.px(if self.compact { 74 } else { 86 })
     }
