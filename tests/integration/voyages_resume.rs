@@ -2,7 +2,7 @@
 //! alone and ends with the report of a run never stopped, or extends to more voyages; every
 //! flag that would change the run is refused, and so is a folder that is not such a run.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
@@ -95,6 +95,16 @@ fn stopped_copy(from: &Path, to: &Path, kept: &[u64]) {
         .retain(|o| kept.contains(&o["index"].as_u64().unwrap()));
     v["interrupted"] = Value::Bool(true);
     std::fs::write(to.join("voyages.json"), v.to_string()).unwrap();
+}
+
+/// A temporary folder holding `whole`, a finished run of two voyages, and `part`, its copy
+/// as a run stopped with only voyage `kept` finished would have left it.
+fn two_voyages_stopped(tag: &str, kept: u64) -> (PathBuf, PathBuf, PathBuf) {
+    let dir = temp_dir(tag);
+    let (whole, part) = (dir.join("whole"), dir.join("part"));
+    assert_exit(&voyages("2", &whole, &[]), 0);
+    stopped_copy(&whole, &part, &[kept]);
+    (dir, whole, part)
 }
 
 fn indices(dir: &Path) -> Vec<u64> {
@@ -255,10 +265,7 @@ fn a_resumed_run_sails_with_the_gains_fixed_from_another() {
 /// the flag, and so is `--scenario` beside a folder's own `config.toml`.
 #[test]
 fn an_older_folder_resumes_with_its_scenario_named() {
-    let dir = temp_dir("voyages-resume-older");
-    let (whole, part) = (dir.join("whole"), dir.join("part"));
-    assert_exit(&voyages("2", &whole, &[]), 0);
-    stopped_copy(&whole, &part, &[0]);
+    let (dir, whole, part) = two_voyages_stopped("voyages-resume-older", 0);
     let named = dir.join("sailed.toml");
     std::fs::rename(part.join("config.toml"), &named).unwrap();
     let named_text = named.to_str().unwrap();
@@ -283,10 +290,7 @@ fn an_older_folder_resumes_with_its_scenario_named() {
 /// cannot check; without it the resume is refused, naming `--backend`.
 #[test]
 fn a_report_from_before_backends_were_recorded_resumes_on_the_backend_named() {
-    let dir = temp_dir("voyages-resume-unrecorded");
-    let (whole, part) = (dir.join("whole"), dir.join("part"));
-    assert_exit(&voyages("2", &whole, &[]), 0);
-    stopped_copy(&whole, &part, &[0]);
+    let (dir, whole, part) = two_voyages_stopped("voyages-resume-unrecorded", 0);
     let mut v = read(&part);
     v.as_object_mut().unwrap().remove("backend");
     for o in v["outcomes"].as_array_mut().unwrap() {
@@ -319,10 +323,7 @@ fn a_report_from_before_backends_were_recorded_resumes_on_the_backend_named() {
 /// are each refused with exit 2, naming the flag or the file, and change nothing.
 #[test]
 fn adapt_resume_refuses_what_would_change_the_run() {
-    let dir = temp_dir("voyages-resume-refused");
-    let (whole, part) = (dir.join("whole"), dir.join("part"));
-    assert_exit(&voyages("2", &whole, &[]), 0);
-    stopped_copy(&whole, &part, &[1]);
+    let (dir, whole, part) = two_voyages_stopped("voyages-resume-refused", 1);
     let before = std::fs::read(part.join("voyages.json")).unwrap();
     for (flags, needles) in [
         (vec!["--horizon", "80"], vec!["--resume", "--horizon"]),
