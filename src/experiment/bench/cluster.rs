@@ -118,10 +118,7 @@ impl ClusterReport {
             ));
         }
         if self.interrupted {
-            text.push_str(
-                "interrupted: a stop request ended the bench after these rows; the rest were \
-                 not measured\n",
-            );
+            text.push_str(super::report::INTERRUPTED_LINE);
         }
         text.push_str(
             "vs 1 rank: the cluster's rate over ranks x the leader's alone with one rank's \

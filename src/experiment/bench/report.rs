@@ -6,6 +6,10 @@ use serde::Serialize;
 use super::opcount::OpCounts;
 use crate::numerics::error::{Error, Result};
 
+/// The table's line under the rows of a bench a stop request ended (plain and cluster).
+pub(super) const INTERRUPTED_LINE: &str =
+    "interrupted: a stop request ended the bench after these rows; the rest were not measured\n";
+
 /// One measured backend × population × thread count.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchRow {
@@ -248,8 +252,7 @@ impl BenchReport {
             );
         }
         if self.interrupted {
-            s += "interrupted: a stop request ended the bench after these rows; the rest were not \
-                  measured\n";
+            s += INTERRUPTED_LINE;
         }
         s += "\n";
         if let Some(r) = &self.scalar_reference {
