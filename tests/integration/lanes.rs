@@ -434,6 +434,11 @@ fn bench_reports_rows_and_rejects_bad_flags() {
         assert!(!v[key].is_null(), "missing {key}");
     }
     assert!(v["device"]["cores"].as_u64().unwrap() >= 1);
+    // A figure names its machine: whether the CPU runs AVX-512, and on x86 Linux its family.
+    assert!(v["device"]["avx512"].is_boolean(), "{}", v["device"]);
+    if cfg!(all(target_arch = "x86_64", target_os = "linux")) {
+        assert!(v["device"]["family"].as_u64().is_some(), "{}", v["device"]);
+    }
     let commit = v["commit"].as_str().unwrap();
     if std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join(".git")

@@ -3,19 +3,61 @@
 
 use super::report::Device;
 
-/// CPU model from `/proc/cpuinfo` and the cores available.
+/// The CPU from `/proc/cpuinfo` (a virtual machine often masks its model name, "AMD EPYC", but
+/// passes family and model through, which tell a Zen 3 from a Zen 4), whether it runs AVX-512,
+/// and the cores available.
 pub fn device() -> Device {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|text| {
-            text.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|s| s.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |name: &str| {
+        cpuinfo
+            .lines()
+            .take_while(|l| !l.trim().is_empty())
+            .find(|l| l.split(':').next().is_some_and(|k| k.trim() == name))
+            .and_then(|l| l.split_once(':'))
+            .map(|(_, v)| v.trim().to_string())
+    };
+    let cpu = field("model name").unwrap_or_else(|| "unknown CPU".into());
+    let family = field("cpu family").and_then(|v| v.parse().ok());
+    let model = field("model").and_then(|v| v.parse().ok());
+    let vendor = field("vendor_id").unwrap_or_default();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    Device { cpu, cores }
+    Device {
+        cpu,
+        cores,
+        family,
+        model,
+        core: family.zip(model).and_then(|(f, m)| amd_core(&vendor, f, m)),
+        avx512: avx512(),
+    }
+}
+
+/// The core of an AMD family and model, after AMD's revision guides and processor programming
+/// references (family 17h Zen to Zen 2, 19h Zen 3 and Zen 4, 1Ah Zen 5); `None` elsewhere,
+/// where the model name says enough or nothing known is claimed.
+fn amd_core(vendor: &str, family: u32, model: u32) -> Option<&'static str> {
+    if vendor != "AuthenticAMD" {
+        return None;
+    }
+    match (family, model) {
+        (0x17, 0x00..=0x2f) => Some("Zen or Zen+"),
+        (0x17, 0x30..=0xff) => Some("Zen 2"),
+        (0x19, 0x00..=0x0f | 0x20..=0x5f) => Some("Zen 3"),
+        (0x19, 0x10..=0x1f | 0x60..=0x7f | 0xa0..=0xaf) => Some("Zen 4"),
+        (0x1a, _) => Some("Zen 5"),
+        _ => None,
+    }
+}
+
+/// Whether this CPU runs AVX-512 (the foundation subset) at all, whatever this build uses.
+fn avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// The commit of the binary: `DETUNE_COMMIT` where set (a binary carried to a machine without
@@ -108,6 +150,19 @@ pub(super) fn target_features() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn amd_families_name_their_core() {
+        let amd = "AuthenticAMD";
+        assert_eq!(amd_core(amd, 25, 1), Some("Zen 3"));
+        assert_eq!(amd_core(amd, 25, 0x11), Some("Zen 4"));
+        assert_eq!(amd_core(amd, 25, 0x61), Some("Zen 4"));
+        assert_eq!(amd_core(amd, 25, 0x21), Some("Zen 3"));
+        assert_eq!(amd_core(amd, 23, 0x31), Some("Zen 2"));
+        assert_eq!(amd_core(amd, 26, 2), Some("Zen 5"));
+        assert_eq!(amd_core(amd, 25, 0x90), None);
+        assert_eq!(amd_core("GenuineIntel", 6, 143), None);
+    }
 
     #[test]
     fn utc_dates_follow_the_gregorian_calendar() {

@@ -170,6 +170,27 @@ pub struct Device {
     pub cpu: String,
     /// Logical cores available to this process.
     pub cores: usize,
+    /// CPU family and model (`/proc/cpuinfo`), where given.
+    pub family: Option<u32>,
+    /// See `family`.
+    pub model: Option<u32>,
+    /// The core these name, where known (AMD: "Zen 3", "Zen 4", …).
+    pub core: Option<&'static str>,
+    /// Whether the CPU runs AVX-512 (this build may not use it: `target_features` says).
+    pub avx512: bool,
+}
+
+impl Device {
+    /// The CPU as a report names it: model name, core or family/model, AVX-512, cores.
+    pub fn describe(&self) -> String {
+        let id = match (self.core, self.family, self.model) {
+            (Some(core), Some(f), Some(m)) => format!("{core}, family {f} model {m}, "),
+            (None, Some(f), Some(m)) => format!("family {f} model {m}, "),
+            _ => String::new(),
+        };
+        let avx512 = if self.avx512 { "with" } else { "no" };
+        format!("{} ({id}{avx512} AVX-512, {} cores)", self.cpu, self.cores)
+    }
 }
 
 impl BenchReport {
@@ -184,8 +205,12 @@ impl BenchReport {
         let mut s = String::new();
         let d = &self.device;
         s += &format!(
-            "detune bench — {} ({} cores), {} build, {}, commit {}, {}\n",
-            d.cpu, d.cores, self.profile, self.target_features, self.commit, self.date
+            "detune bench — {}, {} build, {}, commit {}, {}\n",
+            d.describe(),
+            self.profile,
+            self.target_features,
+            self.commit,
+            self.date
         );
         if let Some(g) = &self.gpu {
             s += &format!(
