@@ -22,13 +22,18 @@ out, rounds = sys.argv[1], int(sys.argv[2])
 def rates(tag, r):
     d = json.load(open(f"{out}/{tag}-{r}.json"))
     return {(x["backend"], x["pop"], x["threads"]): x["instance_steps_per_s"] for x in d["rows"]}, d["device"]
-ratios = {}
+ratios, absolute = {}, {}
 for r in range(1, rounds + 1):
-    (o, dev), (n, _) = rates("old", r), rates("new", r)
+    (o, _), (n, dev) = rates("old", r), rates("new", r)
     for k in o:
         if k in n:
             ratios.setdefault(k, []).append(n[k] / o[k])
-print("device:", dev)
+            absolute.setdefault(k, ([], []))
+            absolute[k][0].append(o[k])
+            absolute[k][1].append(n[k])
+print("device (new binary's report):", dev)
 for k, v in sorted(ratios.items()):
+    o, n = absolute[k]
     print(f"{k[0]:10} NP {k[1]:6} threads {k[2]}: new/old median {statistics.median(v):.3f} (runs {', '.join(f'{x:.3f}' for x in v)})")
+    print(f"{'':10}    {'':6}         {'':1}  instance-steps/s: old median {statistics.median(o):.3e} ({min(o):.2e} - {max(o):.2e}), new median {statistics.median(n):.3e} ({min(n):.2e} - {max(n):.2e})")
 PY
