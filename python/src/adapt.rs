@@ -20,6 +20,7 @@ use detune::report::adapt::adapt_summary_json;
 use detune::report::csv::trajectory_columns;
 use detune::report::voyages::voyages_json;
 use numpy::PyArray1;
+use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -101,7 +102,9 @@ fn gains_argument(gains: Option<&Bound<'_, PyAny>>, argument: &str) -> PyResult<
 /// Re-tunes the scenario's voyage online and compares it with the baseline, departure-tuned
 /// and oracle gains; returns `{"summary": ..., "trajectories": {...}}`. `callback` hears of
 /// every re-tune (as `summary["retunes"]` lists them); a truthy answer ends the voyage at the
-/// next re-tune.
+/// next re-tune. Ctrl-C in the re-tunes raises `KeyboardInterrupt` with the voyage so far as
+/// `report`; in the fixed tunes, with `fixed_gains`, the keywords that give the gains of the
+/// tunes that had ended.
 #[pyfunction]
 #[pyo3(signature = (scenario, *, retune_every = None, horizon = None, pop = None, generations = None, seed = None, model_mismatch = None, bumpless = true, anchor_departure = true, departure_gains = None, offline_gains = None, offline_generations = None, backend = "cpu", threads = None, callback = None))]
 #[allow(
@@ -149,17 +152,23 @@ pub(crate) fn adapt<'py>(
     let backend = backend_argument(backend)?;
     let callback = callback_argument(callback)?;
     let settings = &settings;
+    let known = Mutex::new(fixed);
+    let known = &known;
     let ran = run_keeping_partial(
         py,
         move |reporter: Reporter<RetuneRecord>| {
             let mut horizon = backend.horizon(sc, settings.threads)?;
+            let watch = Watch {
+                tuned: &|now| *known.lock().unwrap_or_else(|e| e.into_inner()) = *now,
+                ..Watch::QUIET
+            };
             let c = compare_adaptive(
                 sc,
                 settings,
                 &mut *horizon,
                 fixed,
                 &offline_de,
-                Watch::QUIET,
+                watch,
                 |r| heard(&reporter, r.clone()),
             )?;
             Ok((adapt_summary_json(sc, settings, &c)?, c))
@@ -173,6 +182,22 @@ pub(crate) fn adapt<'py>(
         Err((interrupt, Some((summary, comparison)))) => {
             let partial = adapt_result(py, &summary, &comparison)?;
             interrupt.value(py).setattr("report", partial)?;
+            Err(interrupt)
+        }
+        // Ctrl-C in the fixed tunes: the gains of those that had ended go with the interrupt,
+        // as the keywords that give them next time (`adapt(scenario, **e.fixed_gains)`).
+        Err((interrupt, None)) if interrupt.is_instance_of::<PyKeyboardInterrupt>(py) => {
+            let known = *known.lock().unwrap_or_else(|e| e.into_inner());
+            let tuned = PyDict::new(py);
+            for (keyword, now, given) in [
+                ("departure_gains", known.departure, fixed.departure),
+                ("offline_gains", known.oracle, fixed.oracle),
+            ] {
+                if let (Some(g), None) = (now, given) {
+                    tuned.set_item(keyword, PyArray1::from_slice(py, g.as_genome()))?;
+                }
+            }
+            interrupt.value(py).setattr("fixed_gains", tuned)?;
             Err(interrupt)
         }
         Err((e, None)) => Err(e),

@@ -218,6 +218,55 @@ def test_ctrl_c_in_adapt_ends_the_voyage_there_and_keeps_what_it_gives():
     assert adaptive_end <= stopped_at and baseline_end >= 599.9, out
 
 
+ADAPT_ORACLE_INTERRUPTED = textwrap.dedent(
+    """
+    import os, signal, threading, time
+    import numpy as np
+    import detune
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    sc = detune.Scenario("paper-circle", duration=200.0)
+    short = dict(retune_every=100.0, horizon=60.0, pop=6, generations=2,
+                 offline_generations=20, threads=1)
+    # One fixed tune alone (the oracle's gains given), timed, so the interrupt can aim between
+    # the departure tune's end and the oracle's: at one and a half tunes.
+    started = time.monotonic()
+    straight = detune.adapt(sc, offline_gains=sc.baseline_gains, **short)
+    one_tune = time.monotonic() - started
+    for attempt in range(3):
+        timer = threading.Timer(1.5 * one_tune, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        try:
+            detune.adapt(sc, **short)
+            print("finished", flush=True)
+            break
+        except KeyboardInterrupt as e:
+            kept = getattr(e, "fixed_gains", None)
+            print("kept", None if kept is None else sorted(kept), flush=True)
+            if kept and "departure_gains" in kept:
+                tuned = np.asarray(straight["summary"]["departure_gains"])
+                print("same", np.array_equal(kept["departure_gains"], tuned), flush=True)
+                again = detune.adapt(sc, offline_gains=sc.baseline_gains, **kept, **short)
+                print("again", again["summary"]["departure_gains"] == list(tuned), flush=True)
+                break
+        finally:
+            timer.cancel()
+    """
+)
+
+
+def test_ctrl_c_in_the_oracle_tune_keeps_the_departure_gains_as_keywords():
+    done = subprocess.run([sys.executable, "-c", ADAPT_ORACLE_INTERRUPTED], capture_output=True,
+                          text=True, timeout=600, check=False)
+    out = done.stdout
+    assert done.returncode == 0, done.stderr
+    # Interrupted in the departure tune nothing had ended (an empty dict); in the oracle's the
+    # departure tune's gains come as the keyword that gives them, the very gains it tuned.
+    kept = [line for line in out.splitlines() if line.startswith("kept")]
+    assert kept and all(k in ("kept []", "kept ['departure_gains']") for k in kept), out
+    assert kept[-1] == "kept ['departure_gains']", out
+    assert "same True" in out and "again True" in out, out
+
+
 def test_the_voyages_in_stages_example_survives_ctrl_c_and_grows(tmp_path):
     example = Path(__file__).parent.parent / "examples" / "voyages_in_stages.py"
     report = tmp_path / "voyages.json"

@@ -129,6 +129,16 @@ pub fn parse_gains_flag(flag: &str, text: &str) -> Result<Gains> {
     Ok(k)
 }
 
+/// `gains` as the text [`parse_gains_flag`] reads back to the same numbers, to the last bit.
+pub fn gains_flag_text(gains: &Gains) -> String {
+    gains
+        .as_genome()
+        .iter()
+        .map(f64::to_string)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
 /// DE settings: the scenario's `[de]` table (or the defaults) with the flags on top.
 pub fn de_settings(file: Option<DeSettings>, args: &TuneArgs) -> Result<DeSettings> {
     overlay_de(file.unwrap_or_default(), &args.de)

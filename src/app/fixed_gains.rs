@@ -1,11 +1,13 @@
-//! `adapt --voyages --fixed-from DIR`: the departure and oracle gains of an earlier run of the
-//! same voyages, read back from its `voyages.json`, so a sweep of the re-tuning settings tunes
-//! them once (docs/adapt.md).
+//! The departure and oracle gains kept for a later run, so they are tuned once: from an earlier
+//! run of the same voyages (`adapt --voyages --fixed-from DIR`, its `voyages.json`), and, for
+//! one voyage, printed as the flags that give them as each fixed tune ends (docs/adapt.md).
 
+use std::cell::Cell;
 use std::path::Path;
 
 use serde_json::Value;
 
+use crate::app::config::{gains_flag_text, parse_gains_flag};
 use crate::de::DeSettings;
 use crate::experiment::adapt::{AdaptSettings, FixedGains};
 use crate::model::control::Gains;
@@ -66,4 +68,80 @@ pub fn fixed_from(
         }
     }
     Ok(fixed)
+}
+
+/// The gains of `--departure-gains` and `--offline-gains`, where given.
+pub fn fixed_gains_flags(departure: Option<&str>, oracle: Option<&str>) -> Result<FixedGains> {
+    Ok(FixedGains {
+        departure: departure
+            .map(|t| parse_gains_flag("--departure-gains", t))
+            .transpose()?,
+        oracle: oracle
+            .map(|t| parse_gains_flag("--offline-gains", t))
+            .transpose()?,
+    })
+}
+
+/// One voyage's fixed tunes as they end: each tune's gains printed as the flag that gives them
+/// (`--departure-gains`, `--offline-gains`), and kept, so that a run stopped in the oracle's
+/// tune repeats the departure tune's flag in its message instead of losing minutes of tuning.
+pub struct TunedAsFlags {
+    known: Cell<FixedGains>,
+    given: FixedGains,
+}
+
+impl TunedAsFlags {
+    /// Before the fixed tunes, `given` the gains passed as flags (those are not tuned).
+    pub fn new(given: FixedGains) -> Self {
+        TunedAsFlags {
+            known: Cell::new(given),
+            given,
+        }
+    }
+
+    /// Hears the gains known after a fixed tune ([`crate::experiment::adapt::Watch::tuned`]).
+    pub fn hear(&self, now: &FixedGains) {
+        let was = self.known.replace(*now);
+        for (tune, flag, before, after) in [
+            (
+                "departure",
+                "--departure-gains",
+                was.departure,
+                now.departure,
+            ),
+            ("oracle", "--offline-gains", was.oracle, now.oracle),
+        ] {
+            if let (None, Some(g)) = (before, after) {
+                crate::numerics::say!(
+                    "adapt: {tune} tune done: {flag} {} gives these gains without tuning",
+                    gains_flag_text(&g)
+                );
+            }
+        }
+    }
+
+    /// `e`, a stop before the voyage sailed, with the flags of the tunes that had ended.
+    pub fn interrupted(&self, e: Error) -> Error {
+        let known = self.known.get();
+        let flags: Vec<String> = [
+            ("--departure-gains", known.departure, self.given.departure),
+            ("--offline-gains", known.oracle, self.given.oracle),
+        ]
+        .into_iter()
+        .filter_map(|(flag, now, given)| match (now, given) {
+            (Some(g), None) => Some(format!("{flag} {}", gains_flag_text(&g))),
+            _ => None,
+        })
+        .collect();
+        match e {
+            Error::Interrupted { code, message } if !flags.is_empty() => Error::Interrupted {
+                code,
+                message: format!(
+                    "{message}; the same command with {} does not tune those gains again",
+                    flags.join(" ")
+                ),
+            },
+            other => other,
+        }
+    }
 }

@@ -697,6 +697,10 @@ pub struct Watch<'a> {
     /// Polled before every generation of the fixed tunes; `false` abandons the comparison
     /// with [`Error::Cancelled`].
     pub going: &'a dyn Fn() -> bool,
+    /// Hears the fixed gains known so far, given or tuned, each time a fixed tune ends: a
+    /// comparison abandoned in the oracle's tune still leaves the departure tune's gains with
+    /// the caller, to give next time instead of tuning them again.
+    pub tuned: &'a dyn Fn(&FixedGains),
 }
 
 impl Watch<'_> {
@@ -704,13 +708,14 @@ impl Watch<'_> {
     pub const QUIET: Watch<'static> = Watch {
         log: &|_| {},
         going: &|| true,
+        tuned: &|_| {},
     };
 
     /// Prints with `log` and never stops.
     pub fn logging(log: &dyn Fn(&str)) -> Watch<'_> {
         Watch {
             log,
-            going: &|| true,
+            ..Watch::QUIET
         }
     }
 }
@@ -741,6 +746,7 @@ pub fn compare_adaptive(
     }
     let voyage = Voyage::<f64>::new(sc)?;
     let baseline_gains = sc.spec.controller.baseline_gains;
+    let mut known = fixed;
     let departure_gains = match fixed.departure {
         Some(g) => g,
         None => {
@@ -748,13 +754,16 @@ pub fn compare_adaptive(
                 "adapt: departure tune on the sea known at departure, held for the whole voyage \
                  {budget}"
             ));
-            tune_on_model(
+            let g = tune_on_model(
                 sc,
                 settings,
                 offline_de,
                 Foresight::DepartureHeld,
                 watch.going,
-            )?
+            )?;
+            known.departure = Some(g);
+            (watch.tuned)(&known);
+            g
         }
     };
     let oracle_gains = match fixed.oracle {
@@ -763,13 +772,16 @@ pub fn compare_adaptive(
             log(&format!(
                 "adapt: oracle tune on the whole voyage, its sea changes foreseen {budget}"
             ));
-            tune_on_model(
+            let g = tune_on_model(
                 sc,
                 settings,
                 offline_de,
                 Foresight::WholeVoyage,
                 watch.going,
-            )?
+            )?;
+            known.oracle = Some(g);
+            (watch.tuned)(&known);
+            g
         }
     };
     log(&format!(

@@ -354,6 +354,65 @@ fn adapt_stopped_before_its_voyage_leaves_no_folder() {
     crate::common::assert_stopped_in_port("adapt-stopped", &args, "before the voyage sailed");
 }
 
+/// Ctrl-C in the oracle's tune still loses no tuning: the message names the departure tune's
+/// gains as the `--departure-gains` flag, and that text gives, to the last bit, the gains a run
+/// never stopped tunes and sails with.
+#[test]
+fn adapt_stopped_in_its_oracle_tune_names_the_departure_gains() {
+    let dir = crate::common::temp_dir("adapt-oracle-stopped");
+    let run = dir.join("run");
+    let baseline = detune::scenario::ControllerSpec::default()
+        .baseline_gains
+        .map(|g| format!("{g:e}"))
+        .join(",");
+    let short = [
+        "adapt",
+        "--duration",
+        "200",
+        "--offline-generations",
+        "20",
+        "--threads",
+        "2",
+        "--no-plots",
+    ];
+    let mut args = short.to_vec();
+    args.extend(["--out", run.to_str().unwrap()]);
+    let (lines, out) = crate::signal_at_line::signal_at_line(
+        crate::common::spawn_detune(&args),
+        |line| line.starts_with("adapt: oracle tune on"),
+        |child| crate::common::send_signal(child, "INT"),
+    );
+    assert_eq!(out.status.code(), Some(130), "{lines:?}");
+    let said = lines.last().expect("a message");
+    assert!(said.contains("before the voyage sailed"), "{said}");
+    let flag = said
+        .split("--departure-gains ")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .unwrap_or_else(|| panic!("no --departure-gains in {said}"));
+    assert!(!said.contains("--offline-gains"), "{said}");
+    assert!(!run.exists(), "the empty run folder is still there");
+
+    let straight = dir.join("straight");
+    let mut args = short.to_vec();
+    args.extend(["--offline-gains", &baseline, "--json", "--out"]);
+    args.push(straight.to_str().unwrap());
+    let out = crate::common::detune(&args);
+    let tuned: Vec<f64> = crate::common::json_stdout(&out)["departure_gains"]
+        .as_array()
+        .expect("departure_gains")
+        .iter()
+        .map(|k| k.as_f64().unwrap())
+        .collect();
+    let printed: Vec<f64> = flag.split(',').map(|k| k.parse().unwrap()).collect();
+    assert_eq!(
+        printed.iter().map(|k| k.to_bits()).collect::<Vec<_>>(),
+        tuned.iter().map(|k| k.to_bits()).collect::<Vec<_>>(),
+        "{flag}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// An interrupted `adapt` writes what it has — the re-tunes so far in `gains.csv` and
 /// `summary.json` (which says where it stopped), the voyage up to there in `trajectory.csv` —
 /// says so on stderr, and exits with the signal's code.
@@ -615,7 +674,9 @@ fn adapt_bumpless_is_reported_and_changes_the_voyage() {
 }
 
 /// The caller's `going` is polled before every generation of the fixed tunes, and its first
-/// `false` abandons the comparison there: no further generation, no re-tune.
+/// `false` abandons the comparison there: no further generation, no re-tune. `tuned` has heard
+/// the gains of every fixed tune that had ended (the departure tune's when stopped in the
+/// oracle's), and they are the gains the comparison would have used.
 #[test]
 fn a_watch_abandons_the_fixed_tunes_between_generations() {
     use std::cell::Cell;
@@ -639,9 +700,11 @@ fn a_watch_abandons_the_fixed_tunes_between_generations() {
             polls.set(polls.get() + 1);
             polls.get() <= allowed
         };
+        let heard = Cell::new(None);
         let watch = Watch {
-            log: &|_| {},
             going: &going,
+            tuned: &|known| heard.set(Some(*known)),
+            ..Watch::QUIET
         };
         let mut horizon = Backend::CpuF64.horizon(&sc, 2).unwrap();
         let retunes = Cell::new(0);
@@ -651,18 +714,28 @@ fn a_watch_abandons_the_fixed_tunes_between_generations() {
         });
         assert!(matches!(result, Err(Error::Cancelled)), "{result:?}");
         assert_eq!(retunes.get(), 0);
-        polls.get()
+        (polls.get(), heard.get())
     };
-    // Two generations of the departure tune, then the stop.
-    assert_eq!(compare(FixedGains::default(), 2), 3);
-    // The departure tune's six generations, the oracle's first, then the stop.
-    assert_eq!(compare(FixedGains::default(), 7), 8);
-    // Given departure gains, the oracle's tune is the first polled.
+    // Two generations of the departure tune, then the stop: no tune had ended.
+    assert_eq!(compare(FixedGains::default(), 2), (3, None));
+    // The departure tune's six generations, the oracle's first, then the stop: the departure
+    // tune's gains were heard, and they are the gains it gives when run alone.
+    let (polls, heard) = compare(FixedGains::default(), 7);
+    assert_eq!(polls, 8);
+    let departure = detune::experiment::adapt::tune_departure(&sc, &settings, &de).unwrap();
+    assert_eq!(
+        heard,
+        Some(FixedGains {
+            departure: Some(departure),
+            oracle: None
+        })
+    );
+    // Given departure gains, the oracle's tune is the first polled, and nothing had ended.
     let given = FixedGains {
         departure: Some(sc.spec.controller.baseline_gains),
         oracle: None,
     };
-    assert_eq!(compare(given, 0), 1);
+    assert_eq!(compare(given, 0), (1, None));
 }
 
 /// Anchoring is the default and needs the departure gains: `adapt` without them refuses it,

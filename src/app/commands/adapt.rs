@@ -6,13 +6,12 @@ use std::ops::ControlFlow;
 use super::print_stdout;
 use super::voyages::SailElsewhere;
 use crate::app::cli::AdaptArgs;
-use crate::app::config::{
-    check_de_table, default_run_dir, experiment_or, parse_gains_flag, RetuneChoices,
-};
+use crate::app::config::{check_de_table, default_run_dir, experiment_or, RetuneChoices};
+use crate::app::fixed_gains::{fixed_gains_flags, TunedAsFlags};
 use crate::app::resume::keep_experiment;
 use crate::app::run_folder::RunFolder;
 use crate::eval::Backend;
-use crate::experiment::adapt::{compare_adaptive, FixedGains, Watch};
+use crate::experiment::adapt::{compare_adaptive, Watch};
 use crate::experiment::spec::ExperimentSpec;
 use crate::numerics::error::Result;
 use crate::report::adapt::{adapt_table, write_adapt_figures, write_adapt_files};
@@ -47,18 +46,10 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         offline_generations: args.offline_generations,
     }
     .settle(&sc)?;
-    let fixed = FixedGains {
-        departure: args
-            .departure_gains
-            .as_deref()
-            .map(|t| parse_gains_flag("--departure-gains", t))
-            .transpose()?,
-        oracle: args
-            .offline_gains
-            .as_deref()
-            .map(|t| parse_gains_flag("--offline-gains", t))
-            .transpose()?,
-    };
+    let fixed = fixed_gains_flags(
+        args.departure_gains.as_deref(),
+        args.offline_gains.as_deref(),
+    )?;
     if let Some(count) = args.voyages {
         return super::voyages::adapt_voyages(
             args,
@@ -87,13 +78,19 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         .unwrap_or_else(|| default_run_dir("adapt", &sc.spec.name, settings.de.seed));
     let folder = RunFolder::create(&dir, args.force, false)?;
     crate::app::signals::install()?;
+    let tuned = TunedAsFlags::new(fixed);
+    let watch = Watch {
+        log: &|line| crate::numerics::say!("{line}"),
+        going: &|| crate::app::signals::received().is_none(),
+        tuned: &|known| tuned.hear(known),
+    };
     let comparison = compare_adaptive(
         &sc,
         &settings,
         &mut *horizon,
         fixed,
         &offline_de,
-        Watch::logging(&|line| crate::numerics::say!("{line}")),
+        watch,
         |r| {
             crate::numerics::say!(
                 "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
@@ -117,8 +114,9 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
     );
     let comparison = match comparison {
         Ok(c) => c,
-        // Stopped or failed in the fixed tunes, before the voyage: nothing to keep.
-        Err(e) => return Err(folder.give_up(e, "before the voyage sailed")),
+        // Stopped or failed in the fixed tunes, before the voyage: nothing to write, but the
+        // tunes that ended are named as flags.
+        Err(e) => return Err(tuned.interrupted(folder.give_up(e, "before the voyage sailed"))),
     };
     let dir = folder.path();
     let experiment = ExperimentSpec::of(sc.spec.clone(), None, None);

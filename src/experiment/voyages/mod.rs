@@ -445,8 +445,8 @@ fn one_voyage(
         fixed,
         &fixed_de,
         Watch {
-            log: &|_| {},
             going,
+            ..Watch::QUIET
         },
         |_| {
             if going() {
