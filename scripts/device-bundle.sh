@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Prepares what `scripts/device-check.sh` needs on a GPU machine that cannot download anything:
 # the release `detune` binary and the release integration-test binary (stripped, so both fit the
-# transfer limit), and the Debian packages of the Vulkan loader in case the machine lacks it.
+# transfer limit), and the Debian packages of the Vulkan and GL loaders in case the machine lacks them.
 # Everything goes to .device/ (ignored by git); carry that folder to the machine.
 #
 #   bash scripts/device-bundle.sh        # here, once
@@ -28,14 +28,18 @@ strip -o "$bundle/detune" target/release/detune
 strip -o "$bundle/integration" "$test_binary"
 echo "$commit" > "$bundle/commit"
 
-# The loader only (libvulkan1): the NVIDIA driver brings its own ICD.
+# The Vulkan loader, and the GL vendor-neutral dispatch libraries: the NVIDIA driver brings its
+# ICD (libGLX_nvidia.so.0), which needs libGLdispatch.so.0 (libglvnd0) and which a machine with
+# the driver's files mounted but no GL stack lacks. These are the loaders the device machine's
+# notes name for Vulkan there; device-check.sh unpacks only those whose libraries are missing.
 lists=$(mktemp -d)
 mkdir -p "$lists/partial"
 apt_opts=(-oAPT::Architecture=amd64 -oAPT::Architectures=amd64 "-oDir::State::Lists=$lists")
-if apt-get "${apt_opts[@]}" update -qq && (cd "$bundle/debs" && apt-get "${apt_opts[@]}" download libvulkan1); then
+loaders=(libvulkan1 libglvnd0 libglx0 libegl1 libgl1 libopengl0 libgles2)
+if apt-get "${apt_opts[@]}" update -qq && (cd "$bundle/debs" && apt-get "${apt_opts[@]}" download "${loaders[@]}"); then
   :
 else
-  echo "note: could not download libvulkan1; the check then relies on the machine's loader" >&2
+  echo "note: could not download ${loaders[*]}; the check then relies on the machine's loaders" >&2
 fi
 rm -rf "$lists"
 

@@ -30,10 +30,20 @@ pack() {
 log() { echo "[$(date -u +%H:%M:%S)] $*" | tee -a "$work/summary.txt"; pack; }
 
 log "commit $(cat "$bin/commit" 2>/dev/null || echo unknown)"
-if ! ldconfig -p | grep -q libvulkan.so.1; then
-  for deb in "$bin"/debs/*.deb; do [ -e "$deb" ] && dpkg -x "$deb" /; done
-  ldconfig
-fi
+# A carried loader package is unpacked only where the machine lacks one of its libraries, so a
+# machine's own (newer) loader is never replaced.
+unpacked=
+for deb in "$bin"/debs/*.deb; do
+  [ -e "$deb" ] || continue
+  for so in $(dpkg -c "$deb" | awk '{print $6}' | grep -E '\.so\.[0-9]+$' | xargs -r -n1 basename); do
+    if ! ldconfig -p | grep -q "^[[:space:]]*$so "; then
+      dpkg -x "$deb" / && unpacked="$unpacked $(basename "$deb" .deb)"
+      break
+    fi
+  done
+done
+[ -n "$unpacked" ] && ldconfig
+log "loaders unpacked:${unpacked:- none (the machine has them)}"
 for icd in /usr/share/vulkan/icd.d/nvidia_icd.json /etc/vulkan/icd.d/nvidia_icd.json \
            /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json; do
   if [ -e "$icd" ]; then export VK_DRIVER_FILES=$icd; break; fi
