@@ -28,14 +28,16 @@ strip -o "$bundle/detune" target/release/detune
 strip -o "$bundle/integration" "$test_binary"
 echo "$commit" > "$bundle/commit"
 
-# The Vulkan loader, and the GL vendor-neutral dispatch libraries: the NVIDIA driver brings its
-# ICD (libGLX_nvidia.so.0), which needs libGLdispatch.so.0 (libglvnd0) and which a machine with
-# the driver's files mounted but no GL stack lacks. These are the loaders the device machine's
-# notes name for Vulkan there; device-check.sh unpacks only those whose libraries are missing.
+# The Vulkan loader, the GL vendor-neutral dispatch libraries and the two X libraries: the NVIDIA
+# driver brings its Vulkan ICD (libGLX_nvidia.so.0), which links libGLdispatch.so.0 (libglvnd0)
+# and, in many driver releases, libX11.so.6 and libXext.so.6 (with libX11's own needs), which a
+# machine with the driver's files mounted but no GL or X stack lacks: the loader then skips the
+# ICD and finds no GPU. device-check.sh unpacks only those whose libraries are missing.
 lists=$(mktemp -d)
 mkdir -p "$lists/partial"
 apt_opts=(-oAPT::Architecture=amd64 -oAPT::Architectures=amd64 "-oDir::State::Lists=$lists")
-loaders=(libvulkan1 libglvnd0 libglx0 libegl1 libgl1 libopengl0 libgles2)
+loaders=(libvulkan1 libglvnd0 libglx0 libegl1 libgl1 libopengl0 libgles2
+         libx11-6 libxext6 libxcb1 libxau6 libxdmcp6 libbsd0 libmd0)
 if apt-get "${apt_opts[@]}" update -qq && (cd "$bundle/debs" && apt-get "${apt_opts[@]}" download "${loaders[@]}"); then
   :
 else
