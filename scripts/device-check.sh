@@ -60,9 +60,12 @@ log "gpu: $(head -2 "$work/gpu.txt" | tail -1); VK_DRIVER_FILES=${VK_DRIVER_FILE
 # 1. Agreement: every GPU test (fresh runs, trajectories, horizons, sea changes, ensembles) and
 # the DE-on-GPU comparison, against the CPU f32 and f64 paths.
 log "tests"
-DETUNE_REQUIRE_GPU=1 timeout 130 "$bin/integration" gpu:: ensemble:: --test-threads 2 --nocapture \
-  > "$work/tests.txt" 2>&1
+# The Vulkan loader's own errors go into tests.txt too (VK_LOADER_DEBUG=error), and the first
+# few into the summary: a driver it could not open (a library missing) names itself there.
+VK_LOADER_DEBUG=error DETUNE_REQUIRE_GPU=1 timeout 130 "$bin/integration" gpu:: ensemble:: \
+  --test-threads 2 --nocapture > "$work/tests.txt" 2>&1
 log "tests rc=$? ($(grep -E '^test result' "$work/tests.txt" | tail -1))"
+grep -m 5 -E "^ERROR:|Loader Message" "$work/tests.txt" | tee -a "$work/summary.txt"
 # The fresh-run agreement and whether the device fuses fma, for the summary (issue: the GPU vs
 # CPU f32 maximum on a device that fuses).
 grep -A3 "^gpu agreement on" "$work/tests.txt" | tee -a "$work/summary.txt"
