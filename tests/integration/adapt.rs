@@ -257,16 +257,21 @@ pub(crate) const SHORT_VOYAGE: [&str; 14] = [
     "2",
 ];
 
+/// The scenario's baseline gains as the text of `--departure-gains` or `--offline-gains`.
+pub(crate) fn baseline_gains_flag() -> String {
+    detune::scenario::ControllerSpec::default()
+        .baseline_gains
+        .map(|g| format!("{g:e}"))
+        .join(",")
+}
+
 /// [`short_adapt`] with `extra` flags.
 pub(crate) fn short_adapt_with(
     backend: &str,
     extra: &[&str],
 ) -> (std::process::Output, std::path::PathBuf) {
     let dir = crate::common::temp_dir(&format!("adapt-{backend}-{}", extra.join("")));
-    let baseline = detune::scenario::ControllerSpec::default()
-        .baseline_gains
-        .map(|g| format!("{g:e}"))
-        .join(",");
+    let baseline = baseline_gains_flag();
     let mut args = vec!["adapt", "--backend", backend];
     args.extend(SHORT_VOYAGE);
     args.extend([
@@ -361,10 +366,7 @@ fn adapt_stopped_before_its_voyage_leaves_no_folder() {
 fn adapt_stopped_in_its_oracle_tune_names_the_departure_gains() {
     let dir = crate::common::temp_dir("adapt-oracle-stopped");
     let run = dir.join("run");
-    let baseline = detune::scenario::ControllerSpec::default()
-        .baseline_gains
-        .map(|g| format!("{g:e}"))
-        .join(",");
+    let baseline = baseline_gains_flag();
     let short = [
         "adapt",
         "--duration",
@@ -421,10 +423,7 @@ fn an_interrupted_adapt_writes_the_voyage_so_far() {
     use std::io::{BufRead, BufReader};
     let dir = crate::common::temp_dir("adapt-interrupted");
     let run = dir.join("run");
-    let baseline = detune::scenario::ControllerSpec::default()
-        .baseline_gains
-        .map(|g| format!("{g:e}"))
-        .join(",");
+    let baseline = baseline_gains_flag();
     let mut child = std::process::Command::new(crate::common::detune_bin())
         .args(["adapt", "--scenario", "paper-circle", "--duration", "1500"])
         .args(["--retune-every", "25", "--horizon", "100", "--pop", "8"])

@@ -341,10 +341,7 @@ fn adapt_resume_refuses_what_would_change_the_run() {
     assert_eq!(std::fs::read(part.join("voyages.json")).unwrap(), before);
 
     let one = dir.join("one");
-    let baseline = detune::scenario::ControllerSpec::default()
-        .baseline_gains
-        .map(|g| g.to_string())
-        .join(",");
+    let baseline = crate::adapt::baseline_gains_flag();
     let mut single = VOYAGES.to_vec();
     single.extend(["--offline-gains", &baseline, "--departure-gains", &baseline]);
     single.extend(["--out", one.to_str().unwrap()]);
