@@ -710,14 +710,6 @@ impl Watch<'_> {
         going: &|| true,
         tuned: &|_| {},
     };
-
-    /// Prints with `log` and never stops.
-    pub fn logging(log: &dyn Fn(&str)) -> Watch<'_> {
-        Watch {
-            log,
-            ..Watch::QUIET
-        }
-    }
 }
 
 /// Runs the adaptive voyage on `horizon` and three fixed controllers beside it: the baseline;
@@ -725,8 +717,8 @@ impl Watch<'_> {
 /// a captain could have had); and gains tuned with the same budget on the optimiser's model of
 /// the whole voyage, its sea changes foreseen (an oracle). Both tunes use the adaptive voyage's
 /// model, mismatch included, so no controller knows the plant better than another. Gains given
-/// in `fixed` are used instead of tuning. `watch` hears what is being done and may abandon the
-/// fixed tunes; `progress` hears of every re-tune and may end the adaptive voyage early, as in
+/// in `fixed` are used instead of tuning. `watch` hears what is being done and each fixed
+/// tune's gains as it ends, and may abandon the fixed tunes; `progress` hears of every re-tune and may end the adaptive voyage early, as in
 /// [`adapt`] (the fixed controllers still sail the whole voyage).
 pub fn compare_adaptive(
     sc: &Scenario,
