@@ -3,6 +3,7 @@ binary the Python results are compared with."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import subprocess
@@ -18,6 +19,14 @@ REPO = Path(__file__).resolve().parents[2]
 
 #: A run long enough to settle and to count track-bound violations (t_D is clamped to it).
 SHORT_S = 300.0
+
+
+def optional(module: str) -> Any:
+    """An optional test dependency; `.ci/run` installs them all and sets
+    DETUNE_REQUIRE_OPTIONAL=1, so a missing one fails there instead of skipping."""
+    if os.environ.get("DETUNE_REQUIRE_OPTIONAL") == "1":
+        return importlib.import_module(module)
+    return pytest.importorskip(module)
 
 
 def detune_bin() -> Path:

@@ -3,24 +3,13 @@ batch_fitness, both through one detune batch per generation, ranked in Deb's ord
 
 from __future__ import annotations
 
-import importlib
-import os
-
 import numpy as np
 import pytest
 
 import detune
 from detune.adapters import INFEASIBLE_OFFSET, PygmoProblem, ScipyObjective, deb_scalar, ordered
 
-from conftest import random_gains
-
-
-def optional(module: str):
-    """An optional test dependency; `.ci/run` installs them all and sets
-    DETUNE_REQUIRE_OPTIONAL=1, so a missing one fails there instead of skipping."""
-    if os.environ.get("DETUNE_REQUIRE_OPTIONAL") == "1":
-        return importlib.import_module(module)
-    return pytest.importorskip(module)
+from conftest import optional, random_gains
 
 
 def test_deb_scalar_keeps_debs_order():

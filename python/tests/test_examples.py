@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import List
 
 import detune
+from conftest import optional
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -27,6 +28,7 @@ def test_every_example_is_tested_here():
 
 
 def test_plot_trajectory_draws_the_tuned_and_the_baseline_runs(tmp_path):
+    optional("matplotlib")
     out = run_example("plot_trajectory.py", ["--pop", "8", "--generations", "2", "--backend",
                                              "cpu", "--out", "tuned.png"], tmp_path)
     assert "figure tuned.png" in out, out
@@ -35,6 +37,7 @@ def test_plot_trajectory_draws_the_tuned_and_the_baseline_runs(tmp_path):
 
 
 def test_scipy_vs_detune_reports_both_optimisers_at_the_same_budget(tmp_path):
+    optional("scipy")
     out = run_example("scipy_vs_detune.py", ["--duration", "100", "--pop", "12",
                                              "--generations", "3"], tmp_path)
     lines = {line.split()[0]: line.split() for line in out.splitlines()
