@@ -89,7 +89,13 @@ impl ClusterReport {
 
     /// The table.
     pub fn table(&self) -> String {
-        let mut text = String::from(
+        let mut text = format!(
+            "detune bench --mpi — leader on {}, commit {}, {}\n",
+            self.device.describe(),
+            self.commit,
+            self.date
+        );
+        text.push_str(
             "   NP  seas ranks x threads  generation s  exchange s  inst-step/s  vs 1 rank  \
              vs 1 process  bytes/gen  per rank inst-step/s\n",
         );
