@@ -22,6 +22,11 @@ if [ -n "${OUT_JSON:-}" ]; then printf '%s\n' "$json" > "$OUT_JSON"; fi
 python3 - "$json" <<'PY'
 import json, sys
 report = json.loads(sys.argv[1])
+d = report["device"]
+if d.get("family") is not None:
+    core = f"{d['core']}, " if d.get("core") else ""
+    print(f"leader's CPU: {core}family {d['family']} model {d['model']}, "
+          f"{'with' if d.get('avx512') else 'no'} AVX-512")
 print(f"{'NP':>5} {'seas':>5} {'generation s':>13} {'exchange ms':>12} {'one rank s':>11} "
       f"{'one process s':>14} {'vs 1 rank':>10} {'vs 1 process':>13}")
 for r in report["rows"]:
