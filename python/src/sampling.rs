@@ -1,11 +1,25 @@
 //! Gain vectors drawn as detune draws them: DE's random start, and the batch `detune bench`
 //! times (so a Python benchmark scores the very same candidates).
 
+use detune::de::MAX_POP;
 use detune::experiment::bench::{random_batch, row_batch};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::scenario::PyScenario;
+
+/// `count`, the rows asked for as `argument`, checked against DE's population ceiling: more
+/// would be an allocation the process cannot survive rather than an error.
+fn row_count(argument: &str, count: usize) -> PyResult<usize> {
+    if count > MAX_POP {
+        return Err(PyValueError::new_err(format!(
+            "{argument} = {count} is out of range: allowed 0 to {MAX_POP} rows (DE's largest \
+             population)"
+        )));
+    }
+    Ok(count)
+}
 
 fn rows<'py>(py: Python<'py>, genes: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let n = genes.len() / detune::eval::GENES;
@@ -22,7 +36,10 @@ pub(crate) fn random_gains<'py>(
     n: usize,
     seed: u64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    rows(py, random_batch(&scenario.scenario, n, seed))
+    rows(
+        py,
+        random_batch(&scenario.scenario, row_count("n", n)?, seed),
+    )
 }
 
 /// The `(pop, 6)` batch `detune bench` times in its row of NP `pop`.
@@ -32,5 +49,5 @@ pub(crate) fn bench_gains<'py>(
     scenario: &PyScenario,
     pop: usize,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    rows(py, row_batch(&scenario.scenario, pop))
+    rows(py, row_batch(&scenario.scenario, row_count("pop", pop)?))
 }

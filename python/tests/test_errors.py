@@ -195,6 +195,37 @@ def test_a_wrong_type_is_a_type_error_whose_traceback_names_the_argument(short, 
     assert f"while processing '{argument}'" in getattr(raised.value, "__notes__", [])
 
 
+@pytest.mark.parametrize(
+    "call, named",
+    [
+        (lambda sc: detune.random_gains(sc, 10**11), "n = 100000000000 is out of range"),
+        (lambda sc: detune.bench_gains(sc, 2**62), f"pop = {2**62} is out of range"),
+    ],
+)
+def test_more_rows_than_des_largest_population_are_refused(short, call, named):
+    # Before, the allocation failed and aborted the interpreter (or the row count overflowed).
+    with pytest.raises(ValueError, match=named) as raised:
+        call(short)
+    assert "allowed 0 to 16777216 rows" in str(raised.value)
+
+
+@pytest.mark.parametrize(
+    "call, argument",
+    [
+        (lambda sc: detune.random_gains(sc, -1), "n"),
+        (lambda sc: detune.tune(sc, pop=-8), "pop"),
+        (lambda sc: detune.voyages(sc, -2), "count"),
+        (lambda sc: detune.Evaluator(sc, threads=-1), "threads"),
+    ],
+)
+def test_a_negative_count_is_refused_with_a_note_naming_the_argument(short, call, argument):
+    # A count is unsigned: the conversion refuses a negative one ("can't convert negative int
+    # to unsigned") and the binding's note names the keyword, as for a wrong type.
+    with pytest.raises(OverflowError) as raised:
+        call(short)
+    assert f"while processing '{argument}'" in getattr(raised.value, "__notes__", [])
+
+
 def test_every_flag_a_message_may_name_has_its_keyword():
     """Messages come from the command line's checks and name its flags; python/src/errors.rs
     renames each flag the API takes to the keyword that carries it. Each flag of that table is
