@@ -210,6 +210,20 @@ def test_more_rows_than_des_largest_population_are_refused(short, call, named):
 
 
 @pytest.mark.parametrize(
+    "call, named",
+    [
+        (lambda sc: detune.tune(sc, pop=8193, ensemble=4096), "pop = 8193 is out of range"),
+        (lambda sc: detune.Evaluator(sc, backend="cpu", ensemble=4096).evaluate(
+            np.tile(sc.baseline_gains, (8193, 1))), "rows = 8193 is out of range"),
+    ],
+)
+def test_a_batch_of_more_runs_than_it_can_hold_is_refused_before_it_runs(short, call, named):
+    with pytest.raises(ValueError, match=named) as raised:
+        call(short)
+    assert "at most 8192 with 4096 ensemble members" in str(raised.value)
+
+
+@pytest.mark.parametrize(
     "call, argument",
     [
         (lambda sc: detune.random_gains(sc, -1), "n"),

@@ -247,7 +247,7 @@ pub struct EnsembleFlags {
     /// Aggregate of J over the ensemble: mean, worst, worst-decile (default mean).
     #[arg(long)]
     pub ensemble_statistic: Option<String>,
-    /// Members of the fresh out-of-sample ensemble (default max(4 N, 32)).
+    /// Members of the fresh out-of-sample ensemble (default max(4 N, 32), at most 4096).
     #[arg(long, value_parser = whole::<usize>, allow_negative_numbers = true)]
     pub out_of_sample: Option<usize>,
 }

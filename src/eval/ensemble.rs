@@ -9,6 +9,31 @@ use crate::scenario::ensemble::Aggregate;
 
 use super::{Evaluator, MemberEvaluator, GENES};
 
+/// The most (member, row) runs one ensemble batch holds. Every run's [`CostSummary`] is kept
+/// until its row's members are aggregated, so the batch's memory grows with rows × members:
+/// without a ceiling a typo (NP 1 000 000 × 4096 seas) grows until the system kills the
+/// process. 2^25 runs hold about 6 GiB of results (192 bytes each, measured as ≈ 200 bytes of
+/// resident memory a run).
+pub const MAX_ENSEMBLE_RUNS: usize = 1 << 25;
+
+/// Refuses `rows` rows (named `rows_name`: the flag or argument that sets them) of `members`
+/// members each beyond [`MAX_ENSEMBLE_RUNS`] runs.
+pub fn check_ensemble_runs(rows_name: &str, rows: usize, members: usize) -> Result<()> {
+    if rows.saturating_mul(members) <= MAX_ENSEMBLE_RUNS {
+        return Ok(());
+    }
+    Err(Error::field(
+        rows_name,
+        rows,
+        format!(
+            "at most {} with {members} ensemble members (rows x members at most {MAX_ENSEMBLE_RUNS} \
+             runs a batch: each run's result, {} bytes, is held until its row is aggregated)",
+            MAX_ENSEMBLE_RUNS / members.max(1),
+            std::mem::size_of::<CostSummary>()
+        ),
+    ))
+}
+
 /// How an ensemble's aggregate over `members` describes itself (in reports and checkpoints).
 pub fn describe(members: &dyn MemberEvaluator) -> String {
     format!(
@@ -38,6 +63,7 @@ impl EnsembleEvaluator {
     /// Every member's results for `genomes`: `[member][row]`.
     pub fn member_results(&mut self, genomes: &[f64]) -> Result<Vec<Vec<CostSummary>>> {
         let rows = genomes.len() / GENES;
+        check_ensemble_runs("rows", rows, self.members.members())?;
         let results = self.members.evaluate_members(genomes)?;
         if results.len() != self.members.members() || results.iter().any(|m| m.len() != rows) {
             return Err(Error::Runtime(format!(

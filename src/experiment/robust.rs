@@ -55,9 +55,11 @@ pub struct RobustComparison {
     pub tuning_seed: u64,
 }
 
-/// The default size of the fresh ensemble: max(4 N, 32).
+/// The default size of the fresh ensemble: max(4 N, 32), at most 4096 (the largest fresh
+/// ensemble: a tuning ensemble of more than 1024 seas would otherwise tune to the end and then
+/// be refused its verdict).
 pub fn default_members(tuning: &EnsembleSpec) -> usize {
-    (4 * tuning.members).max(32)
+    (4 * tuning.members).clamp(32, 4096)
 }
 
 /// Where an experiment's evaluators run: `place(job, inputs, parts)` returns the evaluator to
@@ -180,4 +182,24 @@ pub fn compare_out_of_sample(
         tuning_members: ensemble.members,
         tuning_seed: ensemble.seed,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_fresh_ensemble_is_four_times_the_tuning_one_within_its_range() {
+        let with = |members| EnsembleSpec {
+            members,
+            ..EnsembleSpec::default()
+        };
+        assert_eq!(default_members(&with(1)), 32);
+        assert_eq!(default_members(&with(16)), 64);
+        assert_eq!(default_members(&with(1024)), 4096);
+        // Beyond 1024 tuning seas the verdict would otherwise be refused after the whole tune.
+        assert_eq!(default_members(&with(4096)), 4096);
+        let fresh = with(default_members(&with(4096)));
+        assert!(fresh.validate().is_ok());
+    }
 }

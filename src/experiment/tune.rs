@@ -57,6 +57,9 @@ impl TuneInputs {
     /// [`TuneInputs::evaluator`] before its members' results are combined, for a front end
     /// that places the parts elsewhere (the cluster splits an ensemble's (member, row) runs).
     pub fn parts(&self) -> Result<TuneEvaluator> {
+        if let Some(ensemble) = &self.ensemble {
+            crate::eval::ensemble::check_ensemble_runs("--pop", self.de.pop, ensemble.members)?;
+        }
         let e = self
             .backend
             .tune(&self.scenario, self.ensemble.as_ref(), self.threads)?;

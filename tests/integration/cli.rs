@@ -118,6 +118,23 @@ fn bad_flags_name_the_flag_and_range() {
         &["--baseline"],
     );
     assert_usage_error(&["frobnicate"], &["frobnicate"]);
+    // NP x seas beyond what a generation's batch holds: refused before the tune writes its
+    // folder (before, NP 1 000 000 x 4096 seas grew to the machine's memory and was killed).
+    assert_usage_error(
+        &[
+            "tune",
+            "--ensemble",
+            "4096",
+            "--pop",
+            "8193",
+            "--out",
+            "/nonexistent/run",
+        ],
+        &[
+            "--pop = 8193 is out of range",
+            "at most 8192 with 4096 ensemble members",
+        ],
+    );
 }
 
 #[test]

@@ -483,6 +483,12 @@ fn bench_reports_rows_and_rejects_bad_flags() {
         (vec!["bench", "--ensemble", "0"], "--ensemble"),
         (vec!["bench", "--ensemble", "8,x"], "--ensemble"),
         (vec!["bench", "--ensemble-pop", "2"], "--ensemble-pop"),
+        // Rows x members beyond what a batch holds (each run's result is kept until its row
+        // is combined): refused before anything runs, not grown until the system kills it.
+        (
+            vec!["bench", "--ensemble", "4096", "--ensemble-pop", "8193"],
+            "--ensemble-pop = 8193 is out of range: allowed at most 8192 with 4096",
+        ),
     ] {
         let out = detune(&args);
         let err = String::from_utf8_lossy(&out.stderr);

@@ -168,6 +168,9 @@ impl BenchConfig {
                 format!("[4, {MAX_BENCH_POP}]"),
             ));
         }
+        for &members in &self.ensembles {
+            crate::eval::ensemble::check_ensemble_runs("--ensemble-pop", pop, members)?;
+        }
         self.ensemble_pop = pop;
         Ok(self)
     }
