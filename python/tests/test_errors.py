@@ -196,31 +196,25 @@ def test_a_wrong_type_is_a_type_error_whose_traceback_names_the_argument(short, 
 
 
 @pytest.mark.parametrize(
-    "call, named",
+    "call, named, allowed",
     [
-        (lambda sc: detune.random_gains(sc, 10**11), "n = 100000000000 is out of range"),
-        (lambda sc: detune.bench_gains(sc, 2**62), f"pop = {2**62} is out of range"),
-    ],
-)
-def test_more_rows_than_des_largest_population_are_refused(short, call, named):
-    # Before, the allocation failed and aborted the interpreter (or the row count overflowed).
-    with pytest.raises(ValueError, match=named) as raised:
-        call(short)
-    assert "allowed 0 to 16777216 rows" in str(raised.value)
-
-
-@pytest.mark.parametrize(
-    "call, named",
-    [
-        (lambda sc: detune.tune(sc, pop=8193, ensemble=4096), "pop = 8193 is out of range"),
+        # Before, the allocation failed and aborted the interpreter (or the count overflowed).
+        (lambda sc: detune.random_gains(sc, 10**11), "n = 100000000000 is out of range",
+         "allowed 0 to 16777216 rows"),
+        (lambda sc: detune.bench_gains(sc, 2**62), f"pop = {2**62} is out of range",
+         "allowed 0 to 16777216 rows"),
+        # Before, the batch grew until the system killed the process.
+        (lambda sc: detune.tune(sc, pop=8193, ensemble=4096), "pop = 8193 is out of range",
+         "at most 8192 with 4096 ensemble members"),
         (lambda sc: detune.Evaluator(sc, backend="cpu", ensemble=4096).evaluate(
-            np.tile(sc.baseline_gains, (8193, 1))), "rows = 8193 is out of range"),
+            np.tile(sc.baseline_gains, (8193, 1))), "rows = 8193 is out of range",
+         "at most 8192 with 4096 ensemble members"),
     ],
 )
-def test_a_batch_of_more_runs_than_it_can_hold_is_refused_before_it_runs(short, call, named):
+def test_a_size_beyond_what_memory_holds_is_refused_before_it_runs(short, call, named, allowed):
     with pytest.raises(ValueError, match=named) as raised:
         call(short)
-    assert "at most 8192 with 4096 ensemble members" in str(raised.value)
+    assert allowed in str(raised.value)
 
 
 @pytest.mark.parametrize(
