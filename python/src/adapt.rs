@@ -187,13 +187,16 @@ pub(crate) fn adapt<'py>(
         // Ctrl-C in the fixed tunes: the gains of those that had ended go with the interrupt,
         // as the keywords that give them next time (`adapt(scenario, **e.fixed_gains)`).
         Err((interrupt, None)) if interrupt.is_instance_of::<PyKeyboardInterrupt>(py) => {
-            let known = *known.lock().unwrap_or_else(|e| e.into_inner());
+            let ended = known
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .added_since(&fixed);
             let tuned = PyDict::new(py);
-            for (keyword, now, given) in [
-                ("departure_gains", known.departure, fixed.departure),
-                ("offline_gains", known.oracle, fixed.oracle),
+            for (keyword, g) in [
+                ("departure_gains", ended.departure),
+                ("offline_gains", ended.oracle),
             ] {
-                if let (Some(g), None) = (now, given) {
+                if let Some(g) = g {
                     tuned.set_item(keyword, PyArray1::from_slice(py, g.as_genome()))?;
                 }
             }

@@ -102,37 +102,19 @@ impl TunedAsFlags {
     /// Hears the gains known after a fixed tune ([`crate::experiment::adapt::Watch::tuned`]).
     pub fn hear(&self, now: &FixedGains) {
         let was = self.known.replace(*now);
-        for (tune, flag, before, after) in [
-            (
-                "departure",
-                "--departure-gains",
-                was.departure,
-                now.departure,
-            ),
-            ("oracle", "--offline-gains", was.oracle, now.oracle),
-        ] {
-            if let (None, Some(g)) = (before, after) {
-                crate::numerics::say!(
-                    "adapt: {tune} tune done: {flag} {} gives these gains without tuning",
-                    gains_flag_text(&g)
-                );
-            }
+        for (tune, flag, g) in as_flags(&now.added_since(&was)) {
+            crate::numerics::say!(
+                "adapt: {tune} tune done: {flag} {} gives these gains without tuning",
+                gains_flag_text(&g)
+            );
         }
     }
 
     /// `e`, a stop before the voyage sailed, with the flags of the tunes that had ended.
     pub fn interrupted(&self, e: Error) -> Error {
-        let known = self.known.get();
-        let flags: Vec<String> = [
-            ("--departure-gains", known.departure, self.given.departure),
-            ("--offline-gains", known.oracle, self.given.oracle),
-        ]
-        .into_iter()
-        .filter_map(|(flag, now, given)| match (now, given) {
-            (Some(g), None) => Some(format!("{flag} {}", gains_flag_text(&g))),
-            _ => None,
-        })
-        .collect();
+        let flags: Vec<String> = as_flags(&self.known.get().added_since(&self.given))
+            .map(|(_, flag, g)| format!("{flag} {}", gains_flag_text(&g)))
+            .collect();
         match e {
             Error::Interrupted { code, message } if !flags.is_empty() => Error::Interrupted {
                 code,
@@ -144,4 +126,14 @@ impl TunedAsFlags {
             other => other,
         }
     }
+}
+
+/// Each gain vector `gains` holds, with its tune's name and the flag that gives it.
+fn as_flags(gains: &FixedGains) -> impl Iterator<Item = (&'static str, &'static str, Gains)> {
+    [
+        ("departure", "--departure-gains", gains.departure),
+        ("oracle", "--offline-gains", gains.oracle),
+    ]
+    .into_iter()
+    .filter_map(|(tune, flag, g)| g.map(|g| (tune, flag, g)))
 }

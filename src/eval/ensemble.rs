@@ -26,8 +26,9 @@ pub fn check_ensemble_runs(rows_name: &str, rows: usize, members: usize) -> Resu
         rows_name,
         rows,
         format!(
-            "at most {} with {members} ensemble members (rows x members at most {MAX_ENSEMBLE_RUNS} \
-             runs a batch: each run's result, {} bytes, is held until its row is aggregated)",
+            "at most {} with {members} ensemble members (rows x members at most \
+             {MAX_ENSEMBLE_RUNS} runs a batch: each run's result, {} bytes, is held until its \
+             row is aggregated)",
             MAX_ENSEMBLE_RUNS / members.max(1),
             std::mem::size_of::<CostSummary>()
         ),

@@ -594,6 +594,17 @@ pub struct FixedGains {
     pub oracle: Option<Gains>,
 }
 
+impl FixedGains {
+    /// The gains `self` holds that `before` did not: the fixed tunes that ended in between
+    /// (`before` the gains given, or those known at an earlier [`Watch::tuned`]).
+    pub fn added_since(&self, before: &FixedGains) -> FixedGains {
+        FixedGains {
+            departure: self.departure.filter(|_| before.departure.is_none()),
+            oracle: self.oracle.filter(|_| before.oracle.is_none()),
+        }
+    }
+}
+
 /// The adaptive voyage beside three fixed controllers.
 #[derive(Debug, Clone)]
 pub struct AdaptComparison {
@@ -718,8 +729,9 @@ impl Watch<'_> {
 /// the whole voyage, its sea changes foreseen (an oracle). Both tunes use the adaptive voyage's
 /// model, mismatch included, so no controller knows the plant better than another. Gains given
 /// in `fixed` are used instead of tuning. `watch` hears what is being done and each fixed
-/// tune's gains as it ends, and may abandon the fixed tunes; `progress` hears of every re-tune and may end the adaptive voyage early, as in
-/// [`adapt`] (the fixed controllers still sail the whole voyage).
+/// tune's gains as it ends, and may abandon the fixed tunes; `progress` hears of every re-tune
+/// and may end the adaptive voyage early, as in [`adapt`] (the fixed controllers still sail the
+/// whole voyage).
 pub fn compare_adaptive(
     sc: &Scenario,
     settings: &AdaptSettings,
