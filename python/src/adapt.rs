@@ -318,7 +318,9 @@ pub(crate) fn voyages<'py>(
             let mut report = match &backend_was {
                 Some(was) if inputs.to_sail().is_empty() => inputs.finished_report(was.clone())?,
                 _ => {
-                    let horizons = inputs.backend.voyages(&inputs.left_to_sail(sc)?)?;
+                    let horizons = inputs
+                        .backend
+                        .voyages(&inputs.left_to_sail(sc)?, inputs.settings.de.pop)?;
                     // The voyages finish on threads of their own; each waits for its own answer.
                     let reporter = Mutex::new(reporter);
                     sail_inputs(sc, &inputs, &horizons, &|o| {

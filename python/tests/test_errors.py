@@ -209,6 +209,11 @@ def test_a_wrong_type_is_a_type_error_whose_traceback_names_the_argument(short, 
         (lambda sc: detune.Evaluator(sc, backend="cpu", ensemble=4096).evaluate(
             np.tile(sc.baseline_gains, (8193, 1))), "rows = 8193 is out of range",
          "at most 8192 with 4096 ensemble members"),
+        # Every voyage's generation is one GPU batch (before: accepted, and it grew as above).
+        pytest.param(
+            lambda sc: detune.voyages(sc, 1024, pop=40000, backend="gpu"),
+            "pop = 40000 is out of range", "at most 32768 with 1024 voyages",
+            id="voyages-on-one-gpu"),
     ],
 )
 def test_a_size_beyond_what_memory_holds_is_refused_before_it_runs(short, call, named, allowed):

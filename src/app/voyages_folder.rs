@@ -206,7 +206,11 @@ pub fn sail(
     // The backend opens (a GPU compiles its kernel for every voyage) before the run folder
     // is touched, so a backend that cannot start leaves nothing behind.
     let place = match elsewhere {
-        None => Place::Here(inputs.backend.voyages(&inputs.left_to_sail(sc)?)?),
+        None => Place::Here(
+            inputs
+                .backend
+                .voyages(&inputs.left_to_sail(sc)?, inputs.settings.de.pop)?,
+        ),
         Some(sail) => Place::Elsewhere(sail),
     };
     let folder = match resumed {

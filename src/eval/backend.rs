@@ -209,15 +209,29 @@ impl VoyageHorizons {
 }
 
 impl Backend {
-    /// The horizon evaluators of `voyages`, each voyage re-tuning on its own thread: CPU
-    /// backends give each voyage its own; the GPU (or `auto` finding one) batches them all.
-    pub fn voyages(self, voyages: &[Scenario]) -> Result<VoyageHorizons> {
+    /// The horizon evaluators of `voyages`, each voyage re-tuning on its own thread with `pop`
+    /// candidates a generation: CPU backends give each voyage its own; the GPU (or `auto`
+    /// finding one) batches them all, so `voyages.len() × pop` lanes are checked against
+    /// [`super::MAX_BATCH_RUNS`] before the device opens (`auto` then falls back to the CPU).
+    pub fn voyages(self, voyages: &[Scenario], pop: usize) -> Result<VoyageHorizons> {
+        let batched = || {
+            super::check_batch_runs(
+                "--pop",
+                pop,
+                voyages.len(),
+                "voyages",
+                &format!(
+                    "voyages x NP at most {} lanes a batch: a generation of every voyage is \
+                     one GPU batch, each lane's result held on the host until it returns; a \
+                     CPU backend re-tunes each voyage on its own",
+                    super::MAX_BATCH_RUNS
+                ),
+            )?;
+            gpu::voyages(voyages)
+        };
         match self {
-            Backend::Gpu => gpu::voyages(voyages),
-            Backend::Auto => auto(
-                || gpu::voyages(voyages),
-                || Ok(VoyageHorizons::PerVoyage(Backend::CpuF64)),
-            ),
+            Backend::Gpu => batched(),
+            Backend::Auto => auto(batched, || Ok(VoyageHorizons::PerVoyage(Backend::CpuF64))),
             cpu => Ok(VoyageHorizons::PerVoyage(cpu)),
         }
     }

@@ -9,30 +9,22 @@ use crate::scenario::ensemble::Aggregate;
 
 use super::{Evaluator, MemberEvaluator, GENES};
 
-/// The most (member, row) runs one ensemble batch holds. Every run's [`CostSummary`] is kept
-/// until its row's members are aggregated, so the batch's memory grows with rows × members:
-/// without a ceiling a typo (NP 1 000 000 × 4096 seas) grows until the system kills the
-/// process. 2^25 runs hold about 6 GiB of results (192 bytes each, measured as ≈ 200 bytes of
-/// resident memory a run).
-pub const MAX_ENSEMBLE_RUNS: usize = 1 << 25;
-
 /// Refuses `rows` rows (named `rows_name`: the flag or argument that sets them) of `members`
-/// members each beyond [`MAX_ENSEMBLE_RUNS`] runs.
+/// members each beyond [`super::MAX_BATCH_RUNS`] runs: every run's result is held until its
+/// row's members are aggregated.
 pub fn check_ensemble_runs(rows_name: &str, rows: usize, members: usize) -> Result<()> {
-    if rows.saturating_mul(members) <= MAX_ENSEMBLE_RUNS {
-        return Ok(());
-    }
-    Err(Error::field(
+    super::check_batch_runs(
         rows_name,
         rows,
-        format!(
-            "at most {} with {members} ensemble members (rows x members at most \
-             {MAX_ENSEMBLE_RUNS} runs a batch: each run's result, {} bytes, is held until its \
-             row is aggregated)",
-            MAX_ENSEMBLE_RUNS / members.max(1),
+        members,
+        "ensemble members",
+        &format!(
+            "rows x members at most {} runs a batch: each run's result, {} bytes, is held until \
+             its row is aggregated",
+            super::MAX_BATCH_RUNS,
             std::mem::size_of::<CostSummary>()
         ),
-    ))
+    )
 }
 
 /// How an ensemble's aggregate over `members` describes itself (in reports and checkpoints).

@@ -27,6 +27,37 @@ pub use horizon::HorizonEvaluator;
 /// Number of genes of an ISMC genome (k0..k5).
 pub const GENES: usize = 6;
 
+/// The most runs one batch holds where a batch multiplies the population: a robust tune's NP
+/// rows × its ensemble's members, or every voyage's generation batched on one GPU (voyages ×
+/// NP lanes). Every run's result is held on the host until the batch is combined, so without a
+/// ceiling a typo (NP 1 000 000 × 4096 seas) grows until the system kills the process. 2^25
+/// runs hold about 6 GiB of results (192 bytes each, measured as ≈ 200 bytes of resident
+/// memory a run).
+pub const MAX_BATCH_RUNS: usize = 1 << 25;
+
+/// Refuses `rows` rows (named `rows_name`: the flag or argument that sets them) of `per_row`
+/// runs each (`per_row_what`: what those runs are, e.g. "ensemble members") beyond
+/// [`MAX_BATCH_RUNS`], naming the largest `rows` allowed and `why`.
+pub fn check_batch_runs(
+    rows_name: &str,
+    rows: usize,
+    per_row: usize,
+    per_row_what: &str,
+    why: &str,
+) -> Result<()> {
+    if rows.saturating_mul(per_row) <= MAX_BATCH_RUNS {
+        return Ok(());
+    }
+    Err(Error::field(
+        rows_name,
+        rows,
+        format!(
+            "at most {} with {per_row} {per_row_what} ({why})",
+            MAX_BATCH_RUNS / per_row.max(1)
+        ),
+    ))
+}
+
 /// Evaluates a batch of candidate genomes. `Send`, so a front end can run a batch on a
 /// thread of its own while its caller stays responsive (the Python face polls for Ctrl-C).
 pub trait Evaluator: Send {

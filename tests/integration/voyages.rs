@@ -90,7 +90,7 @@ impl ThreeVoyages {
         let departure = EnsembleSpec::default();
         let (settings, offline) = short_retuning(threads);
         let drawn = voyages.draw(&base, &departure).unwrap();
-        let horizons = Backend::CpuF64.voyages(&drawn).unwrap();
+        let horizons = Backend::CpuF64.voyages(&drawn, settings.de.pop).unwrap();
         ThreeVoyages {
             base,
             voyages,
@@ -410,7 +410,7 @@ fn shares_of_the_voyages_sail_and_summarise_as_the_whole_run() {
     };
     let sail = |chosen: &[usize]| {
         let ours: Vec<_> = chosen.iter().map(|&i| drawn[i].clone()).collect();
-        let horizons = Backend::CpuF64.voyages(&ours).unwrap();
+        let horizons = Backend::CpuF64.voyages(&ours, settings.de.pop).unwrap();
         fleet.sail(drawn, chosen, &horizons, &quiet).unwrap()
     };
     let share = sail(&[2, 0]);

@@ -212,7 +212,7 @@ fn take_part(
         let drawn = job.voyages.draw(&sc, &job.departure)?;
         let chosen = share_of(mpi.rank(), mpi.size(), &job.to_sail());
         let ours: Vec<_> = chosen.iter().map(|&i| drawn[i].clone()).collect();
-        let horizons = job.backend.voyages(&ours)?;
+        let horizons = job.backend.voyages(&ours, job.settings.de.pop)?;
         Ok((job, drawn, chosen, horizons))
     });
     let ready = all_ready(&match &opened {
