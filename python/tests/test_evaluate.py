@@ -10,7 +10,7 @@ import pytest
 
 import detune
 
-from conftest import SHORT_S, cli_json, gains_flag, random_gains, run_cli
+from conftest import REPO, SHORT_S, cli_json, gains_flag, random_gains, run_cli
 
 
 def test_the_same_bits_as_the_tune_evaluator(tmp_path, short, cpu):
@@ -147,3 +147,29 @@ def test_random_gains_are_detunes_draws(short):
     assert not np.array_equal(g, detune.random_gains(short, 50, seed=4))
     bench = detune.bench_gains(short, 64)
     assert np.array_equal(bench, detune.random_gains(short, 64, seed=2021 ^ 64))
+
+
+def test_a_polyline_switching_ahead_scores_as_the_command_line_does(tmp_path):
+    """The example route switches its legs 300 m before each waypoint (`[path] switch_ahead_m`);
+    Python reads the field from the file, keeps it in to_toml, and scores as the CLI does, and
+    switching at the waypoints instead scores differently (the first switch, 2.7 km along the
+    first leg against the current, comes after 300 s)."""
+    route_s = 600.0
+    example = REPO / "examples" / "waypoints.toml"
+    ahead = detune.Scenario(example, duration=route_s)
+    assert "switch_ahead_m = 300.0" in ahead.to_toml()
+    at_waypoints = tmp_path / "at-waypoints.toml"
+    at_waypoints.write_text(
+        example.read_text().replace("switch_ahead_m = 300.0", "switch_ahead_m = 0.0", 1))
+    at_waypoints_sc = detune.Scenario(at_waypoints, duration=route_s)
+    assert "switch_ahead_m" not in at_waypoints_sc.to_toml()
+    for scenario, path in [(ahead, example), (at_waypoints_sc, at_waypoints)]:
+        got = detune.Evaluator(scenario, backend="cpu").evaluate(scenario.baseline_gains)
+        ref = cli_json("simulate", "--json", "--baseline", "--scenario", str(path),
+                       "--duration", str(route_s))
+        # The CPU backend's SIMD lanes against the scalar reference, as above.
+        assert abs(got["J"][0] - ref["J"]) <= 1e-9 * ref["J"], path
+    ahead_j = detune.Evaluator(ahead, backend="cpu").evaluate(ahead.baseline_gains)["J"][0]
+    at_j = detune.Evaluator(at_waypoints_sc, backend="cpu").evaluate(
+        at_waypoints_sc.baseline_gains)["J"][0]
+    assert ahead_j != at_j

@@ -11,8 +11,9 @@
 //!   so it is wrapped to (−π, π] by construction.
 //!
 //! A polyline switches to its next leg, between integration steps only, when the along-track
-//! distance passes the end of the active leg; past the last waypoint the last leg extends as a
-//! straight line.
+//! distance passes the end of the active leg, or a chosen distance before it (`switch_ahead_m`,
+//! so the ship starts its turn before the waypoint, as a wheel-over point does); past the last
+//! waypoint the last leg extends as a straight line.
 
 use serde::{Deserialize, Serialize};
 
@@ -62,7 +63,17 @@ pub enum PathSpec {
     Polyline {
         /// At least two waypoints; consecutive waypoints must differ.
         waypoints_m: Vec<[f64; 2]>,
+        /// How far before each waypoint, along the track, the next leg takes over [m]: 0 (the
+        /// default) switches at the waypoint; a ship that needs room to turn starts its turn
+        /// earlier with more. Left out of a written file when 0, so files written before it
+        /// existed read and write back the same.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        switch_ahead_m: f64,
     },
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The `[path]` table as written: every field of every kind optional, so what is missing, of
@@ -81,6 +92,7 @@ struct PathTable {
     heading_deg: Option<f64>,
     #[serde(default, deserialize_with = "crate::numerics::exact::optional_rows")]
     waypoints_m: Option<Vec<[f64; 2]>>,
+    switch_ahead_m: Option<f64>,
 }
 
 impl TryFrom<PathTable> for PathSpec {
@@ -105,6 +117,12 @@ impl TryFrom<PathTable> for PathSpec {
             ("heading_deg", t.heading_deg.is_some()),
             ("waypoints_m", t.waypoints_m.is_some()),
         ];
+        if t.switch_ahead_m.is_some() && kind != "polyline" {
+            return Err(format!(
+                "path.switch_ahead_m is not a field of a {kind} path (only a polyline switches \
+                 legs)"
+            ));
+        }
         for (field, given) in present {
             let belongs = needs.split([',', ' ']).any(|w| w == field);
             if given && !belongs {
@@ -140,6 +158,7 @@ impl TryFrom<PathTable> for PathSpec {
             },
             _ => PathSpec::Polyline {
                 waypoints_m: t.waypoints_m.unwrap_or_default(),
+                switch_ahead_m: t.switch_ahead_m.unwrap_or_default(),
             },
         })
     }
@@ -209,7 +228,10 @@ impl PathSpec {
                     length: f(f64::INFINITY.min(1e30)),
                 }])
             }
-            PathSpec::Polyline { waypoints_m } => {
+            PathSpec::Polyline {
+                waypoints_m,
+                switch_ahead_m,
+            } => {
                 if waypoints_m.len() < 2 || waypoints_m.len() > MAX_LEGS + 1 {
                     return Err(Error::field(
                         "path.waypoints_m",
@@ -218,6 +240,8 @@ impl PathSpec {
                     ));
                 }
                 let mut legs = Vec::with_capacity(waypoints_m.len() - 1);
+                // The shortest leg that switches, and the index of its first waypoint.
+                let (mut shortest_switching, mut shortest_leg) = (f64::INFINITY, 0);
                 for (i, pair) in waypoints_m.windows(2).enumerate() {
                     finite2(&format!("path.waypoints_m[{i}]"), pair[0])?;
                     finite2(&format!("path.waypoints_m[{}]", i + 1), pair[1])?;
@@ -231,11 +255,37 @@ impl PathSpec {
                         ));
                     }
                     let is_last = i + 2 == waypoints_m.len();
+                    if !is_last && length < shortest_switching {
+                        (shortest_switching, shortest_leg) = (length, i);
+                    }
                     legs.push(Leg::Line {
                         origin: [f(pair[0][0]), f(pair[0][1])],
                         tangent: [f(d[0] / length), f(d[1] / length)],
-                        length: f(if is_last { 1e30 } else { length }),
+                        length: f(if is_last {
+                            1e30
+                        } else {
+                            length - switch_ahead_m
+                        }),
                     });
+                }
+                // Shorter than every leg that switches, so each switching point lies past its
+                // leg's start and no leg is passed over as soon as it is entered.
+                let ahead_ok = switch_ahead_m.is_finite()
+                    && *switch_ahead_m >= 0.0
+                    && (*switch_ahead_m == 0.0
+                        || (shortest_switching.is_finite()
+                            && *switch_ahead_m < shortest_switching));
+                if !ahead_ok {
+                    let allowed = if shortest_switching.is_finite() {
+                        format!(
+                            "[0, {shortest_switching}) m: less than the shortest leg before the \
+                             last (path.waypoints_m[{shortest_leg}] to [{}])",
+                            shortest_leg + 1
+                        )
+                    } else {
+                        "0 m: a single leg never switches".to_string()
+                    };
+                    return Err(Error::field("path.switch_ahead_m", switch_ahead_m, allowed));
                 }
                 Ok(legs)
             }
@@ -429,11 +479,45 @@ mod tests {
     fn polyline_switches_after_the_leg_end_only() {
         let spec = PathSpec::Polyline {
             waypoints_m: vec![[0.0, 0.0], [1000.0, 0.0], [1000.0, 1000.0]],
+            switch_ahead_m: 0.0,
         };
         let legs = spec.legs::<f64>().unwrap();
         assert_eq!(next_leg(&legs, 0, 999.0), 0);
         assert_eq!(next_leg(&legs, 0, 1000.5), 1);
         assert_eq!(next_leg(&legs, 1, 1e9), 1, "the last leg extends");
+    }
+
+    #[test]
+    fn polyline_switches_ahead_of_the_waypoint_when_asked() {
+        let with_ahead = |switch_ahead_m: f64| PathSpec::Polyline {
+            waypoints_m: vec![[0.0, 0.0], [1000.0, 0.0], [1000.0, 400.0], [0.0, 400.0]],
+            switch_ahead_m,
+        };
+        let legs = with_ahead(300.0).legs::<f64>().unwrap();
+        assert_eq!(next_leg(&legs, 0, 699.0), 0);
+        assert_eq!(next_leg(&legs, 0, 700.5), 1);
+        assert_eq!(next_leg(&legs, 1, 99.0), 1);
+        assert_eq!(next_leg(&legs, 1, 100.5), 2);
+        assert_eq!(next_leg(&legs, 2, 1e9), 2, "the last leg extends");
+        // The errors are still measured from the leg's own line.
+        let e = path_errors(&legs[0], 800.0, 10.0, 1.0, 0.0);
+        assert!((e.y_e - 10.0).abs() < 1e-12 && (e.along - 800.0).abs() < 1e-12);
+
+        for bad in [-1.0, 400.0, 1e9, f64::NAN, f64::INFINITY] {
+            let err = with_ahead(bad).legs::<f64>().unwrap_err().to_string();
+            assert!(
+                err.contains("path.switch_ahead_m")
+                    && err.contains("[0, 400) m")
+                    && err.contains("(path.waypoints_m[1] to [2])"),
+                "{bad}: {err}"
+            );
+        }
+        let one_leg = PathSpec::Polyline {
+            waypoints_m: vec![[0.0, 0.0], [1000.0, 0.0]],
+            switch_ahead_m: 10.0,
+        };
+        let err = one_leg.legs::<f64>().unwrap_err().to_string();
+        assert!(err.contains("a single leg never switches"), "{err}");
     }
 }
 

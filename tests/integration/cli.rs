@@ -87,6 +87,24 @@ fn simulate_out_writes_summary_and_trajectory() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert!(json["J"].as_f64().unwrap() > 0.0);
+    // The folder holds the scenario it ran (its --duration included), so the run is repeated
+    // from the folder alone, to the same summary.
+    let again = detune(&[
+        "simulate",
+        "--gains",
+        "0.0015,8,0.005,0.002,0.4,20",
+        "--scenario",
+        dir.join("config.toml").to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let repeated: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert_eq!(repeated["J"], json["J"]);
+    assert_eq!(repeated["duration_s"], 60.0);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -133,6 +151,26 @@ fn bad_flags_name_the_flag_and_range() {
         &[
             "--pop = 8193 is out of range",
             "at most 8192 with 4096 ensemble members",
+        ],
+    );
+    // The same for the voyages one GPU batch holds: every voyage's generation is one batch,
+    // voyages x NP lanes (before, 1024 voyages at NP 40 000 were accepted).
+    #[cfg(feature = "gpu")]
+    assert_usage_error(
+        &[
+            "adapt",
+            "--voyages",
+            "1024",
+            "--pop",
+            "40000",
+            "--backend",
+            "gpu",
+            "--out",
+            "/nonexistent/run",
+        ],
+        &[
+            "--pop = 40000 is out of range",
+            "at most 32768 with 1024 voyages",
         ],
     );
 }
@@ -194,6 +232,28 @@ fn missing_and_malformed_files_are_clear() {
     assert_usage_error(
         &["simulate", "--scenario", &window],
         &["cost.chatter_window_steps"],
+    );
+    // A polyline switches legs at most its shortest switching leg ahead, and only a polyline
+    // switches legs at all.
+    let ahead = write(
+        "ahead.toml",
+        "name = \"t\"\n[path]\nkind = \"polyline\"\nwaypoints_m = [[0.0, 0.0], [800.0, 0.0], \
+         [800.0, 900.0], [0.0, 900.0]]\nswitch_ahead_m = 800.0\n",
+    );
+    assert_usage_error(
+        &["simulate", "--scenario", &ahead],
+        &[
+            "path.switch_ahead_m = 800 is out of range",
+            "[0, 800) m: less than the shortest leg before the last (path.waypoints_m[0] to [1])",
+        ],
+    );
+    let circle_ahead = write(
+        "circle-ahead.toml",
+        &format!("{base}switch_ahead_m = 100.0\n"),
+    );
+    assert_usage_error(
+        &["simulate", "--scenario", &circle_ahead],
+        &["path.switch_ahead_m is not a field of a circle path"],
     );
     let ship = write("ship.toml", "name = \"x\"\n");
     assert_usage_error(
@@ -564,6 +624,28 @@ fn compare_and_maneuvers_run_from_the_command_line() {
     let overshoot = v["first_overshoot_deg"].as_f64().expect("first overshoot");
     assert!(overshoot > 0.0 && overshoot < 20.0, "{v}");
     assert!(zig.join("maneuver.csv").is_file() && zig.join("maneuver.json").is_file());
+    assert!(!zig.join("ship.toml").exists(), "a preset needs no copy");
+    // A ship from a file is kept beside the result, so the folder alone repeats the trial.
+    let shown = detune(&["show", "ship", "kvlcc2"]);
+    let ship = dir.join("my-tanker.toml");
+    std::fs::write(&ship, &shown.stdout).unwrap();
+    let own = dir.join("own-ship");
+    let trial = |ship: &std::path::Path, out: Option<&std::path::Path>| {
+        let mut args = vec![
+            "maneuver",
+            "zigzag",
+            "--json",
+            "--ship",
+            ship.to_str().unwrap(),
+        ];
+        if let Some(out) = out {
+            args.extend(["--out", out.to_str().unwrap()]);
+        }
+        crate::common::json_stdout(&detune(&args))
+    };
+    let first = trial(&ship, Some(&own));
+    std::fs::remove_file(&ship).unwrap();
+    assert_eq!(trial(&own.join("ship.toml"), None), first);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

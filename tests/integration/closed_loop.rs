@@ -171,3 +171,45 @@ fn malformed_batches_are_rejected() {
         .is_err());
     assert_eq!(counted.evaluations(), 0);
 }
+
+/// A polyline's next leg takes over `switch_ahead_m` before the waypoint (docs/model.md §3.4):
+/// on the example route, whose first leg runs 3000 m north, the baseline run leaves leg 0 in the
+/// step that carries it past 3000 m − R along the track, and not before; the example's own
+/// choice of R (300 m) steers it closer to its legs than switching at the waypoints.
+#[test]
+fn a_polyline_switches_legs_the_chosen_distance_ahead() {
+    use detune::model::path::PathSpec;
+    use detune::scenario::{Scenario, ScenarioSpec};
+    let file = crate::common::repo_root().join("examples/waypoints.toml");
+    let example = ScenarioSpec::from_file(&file).unwrap();
+    let with_ahead = |ahead: f64| {
+        let mut spec = example.clone();
+        let PathSpec::Polyline { switch_ahead_m, .. } = &mut spec.path else {
+            panic!("the example is a polyline");
+        };
+        *switch_ahead_m = ahead;
+        Scenario::resolve(spec, None, None).unwrap()
+    };
+    let mut js = Vec::new();
+    for ahead in [0.0, 300.0, 1000.0] {
+        let sc = with_ahead(ahead);
+        let p = SimParams::<f64>::new(&sc).unwrap();
+        let g = sc.spec.controller.baseline_gains;
+        let mut run = Run::start(&p);
+        let mut before = run.state.x;
+        while run.leg == 0 {
+            before = run.state.x;
+            run.advance(&p, &g, 1, &mut NoSink);
+            assert!(run.going(&p), "R = {ahead}: the run ended on leg 0");
+        }
+        let switch_at = 3000.0 - ahead;
+        assert!(
+            before <= switch_at && run.state.x > switch_at,
+            "R = {ahead}: left leg 0 between x = {before} and {} m, not across {switch_at} m",
+            run.state.x
+        );
+        js.push(simulate(&p, &g, &mut NoSink).j);
+    }
+    println!("baseline J at R = 0, 300, 1000 m: {js:?}");
+    assert!(js[1] < 0.5 * js[0], "{js:?}");
+}

@@ -133,6 +133,7 @@ pub(crate) fn polyline_scenario(duration_s: f64) -> Scenario {
             [6000.0, 1500.0],
             [8000.0, 0.0],
         ],
+        switch_ahead_m: 0.0,
     };
     Scenario::resolve(spec, None, None).expect("valid scenario")
 }

@@ -251,18 +251,36 @@ fn online_gains_line_and_polyline_paths_are_drawn() {
     plot::write_trajectory(&dir.join("line"), "line", &spec.path, &series).expect("line path");
     check_figure(&dir.join("line"), plot::TRAJECTORY, blank);
 
-    spec.path = PathSpec::Polyline {
+    // A polyline switching at its waypoints, then 250 m ahead of them: where the next leg takes
+    // over is marked and named only when it is ahead.
+    let polyline = |switch_ahead_m| PathSpec::Polyline {
         waypoints_m: vec![[0.0, 0.0], [1500.0, 300.0], [2500.0, 1500.0]],
+        switch_ahead_m,
     };
-    let poly = run(&spec, &spec.controller.baseline_gains);
-    let series = [Series {
-        label: "ISMC",
-        traj: &poly,
-    }];
-    plot::write_trajectory(&dir.join("polyline"), "polyline", &spec.path, &series)
-        .expect("polyline path");
-    let svg = check_figure(&dir.join("polyline"), plot::TRAJECTORY, blank);
-    assert!(svg.contains("Waypoints"));
+    let mut polylines = Vec::new();
+    for (name, ahead, switches) in [
+        ("polyline", 0.0, None),
+        ("ahead", 250.0, Some("Leg switches (250 m ahead)")),
+    ] {
+        spec.path = polyline(ahead);
+        let traj = run(&spec, &spec.controller.baseline_gains);
+        let series = [Series {
+            label: "ISMC",
+            traj: &traj,
+        }];
+        plot::write_trajectory(&dir.join(name), name, &spec.path, &series).expect(name);
+        let svg = check_figure(&dir.join(name), plot::TRAJECTORY, blank);
+        assert!(svg.contains("Waypoints"));
+        match switches {
+            Some(label) => assert!(svg.contains(label), "{name}: {svg}"),
+            None => assert!(
+                !svg.contains("Leg switches"),
+                "{name}: no switches ahead to mark"
+            ),
+        }
+        polylines.push(traj);
+    }
+    let poly = polylines.swap_remove(0);
 
     let online = GainPoint::from_trajectory(&poly);
     plot::write_gains(

@@ -56,6 +56,8 @@ pub(super) struct TrajectoryFigure {
     pub(super) legend: Vec<LegendEntry>,
     pub(super) reference: Vec<(f64, f64)>,
     pub(super) waypoints: Vec<(f64, f64)>,
+    /// Where a polyline switching ahead of its waypoints takes its next leg.
+    pub(super) switches: Vec<(f64, f64)>,
     pub(super) curves: Vec<Curve>,
     pub(super) starts: Vec<(f64, f64)>,
     pub(super) east: Range<f64>,
@@ -78,6 +80,9 @@ impl Figure for TrajectoryFigure {
         draw_curve(&mut chart, th, REFERENCE_PEN, &self.reference)?;
         for w in &self.waypoints {
             draw_marker(chart.plotting_area(), th, Marker::Waypoint, *w)?;
+        }
+        for w in &self.switches {
+            draw_marker(chart.plotting_area(), th, Marker::LegSwitch, *w)?;
         }
         for c in &self.curves {
             draw_curve(&mut chart, th, c.pen, &c.points)?;

@@ -50,9 +50,9 @@ use figures::{
     TrajectoryFigure,
 };
 use prepare::{
-    bounds_of, exact_span, finite, has_finite, include_zero, min_max_decimate, no_data, padded,
-    reference_path, series_legend, thin, time_curves, with_no_data, Curve, DataRange, GAIN_LABELS,
-    MAX_TIME_POINTS, MAX_XY_POINTS,
+    bounds_of, exact_span, finite, has_finite, include_zero, leg_switches, min_max_decimate,
+    no_data, padded, reference_path, series_legend, thin, time_curves, with_no_data, Curve,
+    DataRange, GAIN_LABELS, MAX_TIME_POINTS, MAX_XY_POINTS,
 };
 use render::{fmt_plain, write_figure};
 use style::{
@@ -160,6 +160,7 @@ pub fn write_trajectory(
         return Err(no_data(TRAJECTORY, series.is_empty()));
     }
     let (reference, waypoints) = reference_path(path, &tracks)?;
+    let switches = leg_switches(path)?;
     let starts: Vec<(f64, f64)> = tracks
         .iter()
         .filter_map(|t| t.iter().copied().find(|p| finite(*p)))
@@ -168,6 +169,14 @@ pub fn write_trajectory(
     let mut legend = vec![LegendEntry::line("Reference path".into(), REFERENCE_PEN)];
     if !waypoints.is_empty() {
         legend.push(LegendEntry::marker("Waypoints".into(), Marker::Waypoint));
+    }
+    if let PathSpec::Polyline { switch_ahead_m, .. } = path {
+        if !switches.is_empty() {
+            legend.push(LegendEntry::marker(
+                format!("Leg switches ({switch_ahead_m} m ahead)"),
+                Marker::LegSwitch,
+            ));
+        }
     }
     let mut curves = Vec::new();
     for (i, (s, t)) in series.iter().zip(tracks).enumerate() {
@@ -187,6 +196,7 @@ pub fn write_trajectory(
         legend,
         reference,
         waypoints,
+        switches,
         curves,
         starts,
         east: padded(east, 0.04),

@@ -6,7 +6,7 @@ use std::ops::Range;
 
 use super::data::Series;
 use super::style::{series_pen, LegendEntry, Pen};
-use crate::model::path::PathSpec;
+use crate::model::path::{Leg, PathSpec};
 use crate::numerics::error::{Error, Result};
 
 /// Most points drawn per time series: about two per pixel column of the plot, which is what
@@ -222,6 +222,32 @@ pub(super) fn thin(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// Where a polyline that switches ahead of its waypoints (`switch_ahead_m` > 0) takes its next
+/// leg, in (east, north): the end of each leg but the last as the simulator switches it (its
+/// length already shortened by that distance). Empty otherwise.
+pub(super) fn leg_switches(path: &PathSpec) -> Result<Points> {
+    match path {
+        PathSpec::Polyline { switch_ahead_m, .. } if *switch_ahead_m > 0.0 => {}
+        _ => return Ok(Vec::new()),
+    }
+    let legs = path.legs::<f64>()?;
+    let switching = legs.split_last().map_or(&[][..], |(_, before)| before);
+    Ok(switching
+        .iter()
+        .filter_map(|leg| match *leg {
+            Leg::Line {
+                origin,
+                tangent,
+                length,
+            } => Some((
+                origin[1] + length * tangent[1],
+                origin[0] + length * tangent[0],
+            )),
+            Leg::Arc { .. } => None,
+        })
+        .collect())
+}
+
 /// The reference path in (east, north) and the polyline's waypoints.
 pub(super) fn reference_path(
     path: &PathSpec,
@@ -273,7 +299,7 @@ pub(super) fn reference_path(
                 Vec::new(),
             )
         }
-        PathSpec::Polyline { waypoints_m } => {
+        PathSpec::Polyline { waypoints_m, .. } => {
             let mut pts: Vec<(f64, f64)> = waypoints_m.iter().map(|w| (w[1], w[0])).collect();
             let marks = pts.clone();
             if let [.., a, b] = waypoints_m.as_slice() {
@@ -293,6 +319,25 @@ pub(super) fn reference_path(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn leg_switches_lie_on_each_switching_leg_its_distance_before_the_end() {
+        let path = |switch_ahead_m| PathSpec::Polyline {
+            waypoints_m: vec![[0.0, 0.0], [1000.0, 0.0], [1000.0, 400.0], [700.0, 800.0]],
+            switch_ahead_m,
+        };
+        assert!(leg_switches(&path(0.0)).unwrap().is_empty());
+        // (east, north): 100 m south of the first corner, 100 m west of the second.
+        let at = leg_switches(&path(100.0)).unwrap();
+        assert_eq!(at.len(), 2);
+        for (got, want) in at.iter().zip([(0.0, 900.0), (300.0, 1000.0)]) {
+            assert!(
+                (got.0 - want.0).abs() < 1e-9 && (got.1 - want.1).abs() < 1e-9,
+                "{at:?}"
+            );
+        }
+        assert!(leg_switches(&PathSpec::paper_circle()).unwrap().is_empty());
+    }
 
     #[test]
     fn min_max_decimation_keeps_extremes_and_gaps() {

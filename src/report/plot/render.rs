@@ -252,6 +252,12 @@ where
                 + Rectangle::new([(-r, -r), (r, r)], BLACK.stroke_width(th.px(2)));
             area.draw(&square)?;
         }
+        Marker::LegSwitch => {
+            let r = th.pxi(5);
+            let diamond = EmptyElement::at(at)
+                + Polygon::new(vec![(0, -r), (r, 0), (0, r), (-r, 0)], BLACK.filled());
+            area.draw(&diamond)?;
+        }
         Marker::Dot(color) => {
             area.draw(&Circle::new(at.clone(), th.px(5), color.filled()))?;
             area.draw(&Circle::new(at, th.px(5), WHITE.stroke_width(th.px(1))))?;

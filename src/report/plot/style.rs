@@ -121,6 +121,8 @@ impl Theme {
 pub(super) enum Marker {
     Start,
     Waypoint,
+    /// Where a polyline takes its next leg ahead of the waypoint.
+    LegSwitch,
     /// One observation of a scatter, in its series' colour.
     Dot(RGBColor),
 }

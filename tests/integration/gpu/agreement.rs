@@ -290,25 +290,29 @@ fn gpu_trajectories_follow_cpu_step_by_step() {
 }
 
 /// The paper scenario on a straight line and on a polyline (whose legs switch during the run),
-/// and the paper circle, as three scenarios of one context: each genome names its scenario.
+/// the same polyline switching 250 m before each waypoint, and the paper circle, as four
+/// scenarios of one context: each genome names its scenario.
 pub(super) fn path_scenarios() -> Vec<Scenario> {
     use detune::model::path::PathSpec;
+    let polyline = |switch_ahead_m| PathSpec::Polyline {
+        waypoints_m: vec![
+            [0.0, 200.0],
+            [700.0, 450.0],
+            [1400.0, 200.0],
+            [2100.0, 450.0],
+            [2800.0, 200.0],
+            [6000.0, 300.0],
+        ],
+        switch_ahead_m,
+    };
     let paths = [
         PathSpec::paper_circle(),
         PathSpec::Line {
             point_m: [0.0, 300.0],
             heading_deg: 10.0,
         },
-        PathSpec::Polyline {
-            waypoints_m: vec![
-                [0.0, 200.0],
-                [700.0, 450.0],
-                [1400.0, 200.0],
-                [2100.0, 450.0],
-                [2800.0, 200.0],
-                [6000.0, 300.0],
-            ],
-        },
+        polyline(0.0),
+        polyline(250.0),
     ];
     paths
         .into_iter()
@@ -384,7 +388,7 @@ fn several_scenarios_and_path_kinds_in_one_dispatch() {
             f32_rows.len() > steps,
             "scenario {lane}: the baseline ran away"
         );
-        if lane == 2 {
+        if lane >= 2 {
             let north = f32_rows[steps][0];
             assert!(
                 north > 1500.0,
@@ -404,7 +408,7 @@ fn several_scenarios_and_path_kinds_in_one_dispatch() {
         }
     }
 
-    let mut compared_in = [0; 3];
+    let mut compared_in = vec![0; scenarios.len()];
     for (s, sc) in scenarios.iter().enumerate() {
         let idx: Vec<usize> = (0..lanes.len()).filter(|&i| lanes[i].0 == s).collect();
         let flat: Vec<f64> = idx.iter().flat_map(|&i| lanes[i].1.clone()).collect();
@@ -448,9 +452,10 @@ fn several_scenarios_and_path_kinds_in_one_dispatch() {
         }
     }
     note(&format!(
-        "several scenarios: {} lanes in 3 scenarios, lanes that ran to the end compared per \
-         scenario (circle, line, polyline): {compared_in:?}",
-        lanes.len()
+        "several scenarios: {} lanes in {} scenarios, lanes that ran to the end compared per \
+         scenario (circle, line, polyline, polyline switching ahead): {compared_in:?}",
+        lanes.len(),
+        scenarios.len()
     ));
     assert!(
         compared_in.iter().all(|&n| n >= 3),
