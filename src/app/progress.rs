@@ -53,10 +53,17 @@ impl Observer for Progress {
         let mean = s
             .mean_feasible_j
             .map_or("n/a".to_string(), |m| format!("{m:.3}"));
+        // Among infeasible members DE keeps the smallest violation, whatever its J: shown, so
+        // that a best J rising while the violation falls reads as progress.
+        let infeasible = if s.best_feasible {
+            String::new()
+        } else {
+            format!(" (infeasible, violation {:.3} m)", s.best_violation)
+        };
         let msg = format!(
-            "best J {:.4}{} | mean J {mean} | feasible {}/{} | {:.0} evals/s ({:.2e} steps/s)",
+            "best J {:.4}{infeasible} | mean J {mean} | feasible {}/{} | {:.0} evals/s ({:.2e} \
+             steps/s)",
             s.best_j,
-            if s.best_feasible { "" } else { " (infeasible)" },
             s.feasible,
             s.population,
             rate,

@@ -946,3 +946,38 @@ fn assert_same_tune(resumed: &std::process::Output, straight: &std::process::Out
         assert_eq!(a[key], b[key], "{what}: {key}");
     }
 }
+
+/// When no member is feasible DE ranks by violation, so the best J may rise between
+/// generations: each progress line gives the best member's violation beside its J.
+#[test]
+fn progress_names_the_violation_of_an_infeasible_best() {
+    let dir = temp_dir("infeasible-progress");
+    let shown = detune(&["show", "scenario", "paper-circle"]);
+    let text = String::from_utf8(shown.stdout).unwrap();
+    assert!(text.contains("track_bound_m = 100.0"));
+    let file = dir.join("tight.toml");
+    std::fs::write(
+        &file,
+        text.replace("track_bound_m = 100.0", "track_bound_m = 1.0"),
+    )
+    .unwrap();
+    let out = run(&small(&[
+        "--scenario",
+        file.to_str().unwrap(),
+        "--generations",
+        "2",
+        "--out",
+        dir.join("run").to_str().unwrap(),
+    ]));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("gen ")).collect();
+    assert_eq!(lines.len(), 3, "{stderr}");
+    for line in lines {
+        assert!(
+            line.contains("(infeasible, violation ") && line.contains(" m) | mean J n/a"),
+            "{line}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
