@@ -211,11 +211,11 @@ pub fn adapt_table(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> String {
     let rtf: Vec<f64> = result.retunes.iter().map(|r| r.real_time_factor).collect();
     let opt = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.2}"));
     let mut text = format!(
-        "{} ({} s, dt {} s; sea change at {})\n{:<32}",
+        "{} ({} s, dt {} s; {})\n{:<32}",
         sc.spec.name,
         sc.run_length_s(),
         sc.spec.simulation.dt_s,
-        change.map_or("none".into(), |c| format!("{c} s")),
+        change.map_or("no sea change".into(), |c| format!("sea change at {c} s")),
         ""
     );
     for r in &c.runs {
@@ -258,7 +258,12 @@ pub fn adapt_table(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> String {
             Box::new(|r: &Showing| format!("{:.3}", r.cost.chatter_total_deg)),
         ),
     ];
+    // Without a sea change the rows about the change would be n/a in every column.
+    let about_the_change = |name: &str| name.contains("after change");
     for (name, f) in rows.iter() {
+        if change.is_none() && about_the_change(name) {
+            continue;
+        }
         text.push_str(&format!("{name:<32}"));
         for r in &c.runs {
             text.push_str(&format!(" {:>22}", f(r)));

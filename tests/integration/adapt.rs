@@ -183,6 +183,7 @@ fn f64_models_and_snapshots_cast_to_f32_as_the_f32_path_builds_them() {
     spec.ship = "kvlcc2".into();
     spec.path = PathSpec::Polyline {
         waypoints_m: vec![[0.0, 200.0], [700.0, 450.0], [1400.0, 200.0]],
+        switch_ahead_m: 120.0,
     };
     scenarios.push(Scenario::resolve(spec, None, None).unwrap());
     for sc in &scenarios {
@@ -911,4 +912,32 @@ pub(crate) fn rerun_adapt(
         crate::common::note("no python3: scripts/rerun-adapt.py is not run");
     }
     ran.ok()
+}
+
+/// A voyage whose sea never changes says so in the table's heading (it read "sea change at
+/// none") and leaves out the rows about the change (n/a in every column).
+#[test]
+fn a_voyage_without_a_sea_change_says_so() {
+    let dir = crate::common::temp_dir("adapt-no-change");
+    let baseline = baseline_gains_flag();
+    let run = dir.join("run");
+    let mut args = vec!["adapt"];
+    args.extend(SHORT_VOYAGE);
+    args.extend(["--offline-gains", &baseline, "--departure-gains", &baseline]);
+    args.extend(["--no-plots", "--out", run.to_str().unwrap()]);
+    let out = crate::common::detune(&args);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let heading = stdout.lines().next().unwrap_or_default();
+    assert_eq!(heading, "paper-circle (200 s, dt 0.1 s; no sea change)");
+    assert!(
+        !stdout.contains("after change"),
+        "rows with nothing to say: {stdout}"
+    );
+    assert!(stdout.contains("\nmax |rudder| [deg]"), "{stdout}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
