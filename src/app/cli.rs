@@ -71,8 +71,9 @@ pub struct SimulateArgs {
     /// Use the scenario's hand-tuned baseline gains (the default when --gains is absent).
     #[arg(long)]
     pub baseline: bool,
-    /// Write summary.json and trajectory.csv into this folder (new or empty, or a detune run
-    /// folder with --force).
+    /// Write summary.json, trajectory.csv, the figures and config.toml (the scenario as run,
+    /// which --scenario reads back) into this folder (new or empty, or a detune run folder with
+    /// --force).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Replace detune's files in an existing detune run folder given with --out.
@@ -283,8 +284,8 @@ pub struct ManeuverCommon {
     /// Propeller rate [rps]; default: the self-propulsion rate at the approach speed.
     #[arg(long, allow_negative_numbers = true)]
     pub rps: Option<f64>,
-    /// Write the time series (CSV) and the result (JSON) into this folder (new or empty, or
-    /// one detune wrote with --force).
+    /// Write the time series (CSV), the result (JSON) and, for a ship from a file, its copy
+    /// ship.toml into this folder (new or empty, or one detune wrote with --force).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Replace the run folder --out names if detune wrote it (only detune's files are

@@ -53,15 +53,33 @@ pub fn keep_experiment(
     mut experiment: ExperimentSpec,
     fresh: bool,
 ) -> Result<()> {
-    if !PRESET_NAMES.contains(&sc.spec.ship.as_str()) {
-        let text = toml::to_string(&sc.ship)
-            .map_err(|e| Error::Runtime(format!("cannot write the ship as TOML: {e}")))?;
-        write_atomic(&dir.join(SHIP_COPY), text.as_bytes())?;
-        if fresh {
-            experiment.scenario.ship = SHIP_COPY.to_string();
-        }
+    if keep_ship(dir, &sc.spec.ship, &sc.ship)? && fresh {
+        experiment.scenario.ship = SHIP_COPY.to_string();
     }
     write_atomic(&dir.join(CONFIG), experiment.to_toml()?.as_bytes())
+}
+
+/// Writes a fresh run's scenario alone (no `[ensemble]`, `[de]` or `[voyages]` table) into
+/// `dir` as [`keep_experiment`] does: the folder of a command that reads none of them.
+pub fn keep_scenario(dir: &Path, sc: &Scenario) -> Result<()> {
+    keep_experiment(
+        dir,
+        sc,
+        ExperimentSpec::of(sc.spec.clone(), None, None),
+        true,
+    )
+}
+
+/// Copies `ship`, named `given` (a preset's name or the file it came from), into `dir` as
+/// `ship.toml` when it came from a file; returns whether it did.
+pub fn keep_ship(dir: &Path, given: &str, ship: &ShipParams) -> Result<bool> {
+    if PRESET_NAMES.contains(&given) {
+        return Ok(false);
+    }
+    let text = toml::to_string(ship)
+        .map_err(|e| Error::Runtime(format!("cannot write the ship as TOML: {e}")))?;
+    write_atomic(&dir.join(SHIP_COPY), text.as_bytes())?;
+    Ok(true)
 }
 
 /// Loads the run in `dir` and checks the flags of `args` against it.

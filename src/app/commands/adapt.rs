@@ -8,11 +8,10 @@ use super::voyages::SailElsewhere;
 use crate::app::cli::AdaptArgs;
 use crate::app::config::{check_de_table, default_run_dir, experiment_or, RetuneChoices};
 use crate::app::fixed_gains::{fixed_gains_flags, TunedAsFlags};
-use crate::app::resume::keep_experiment;
+use crate::app::resume::keep_scenario;
 use crate::app::run_folder::RunFolder;
 use crate::eval::Backend;
 use crate::experiment::adapt::{compare_adaptive, Watch};
-use crate::experiment::spec::ExperimentSpec;
 use crate::numerics::error::Result;
 use crate::report::adapt::{adapt_table, write_adapt_figures, write_adapt_files};
 
@@ -119,8 +118,7 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
         Err(e) => return Err(tuned.interrupted(folder.give_up(e, "before the voyage sailed"))),
     };
     let dir = folder.path();
-    let experiment = ExperimentSpec::of(sc.spec.clone(), None, None);
-    keep_experiment(dir, &sc, experiment, true)?;
+    keep_scenario(dir, &sc)?;
     let json = write_adapt_files(dir, &sc, &settings, &comparison)?;
     if !args.no_plots {
         write_adapt_figures(dir, &sc, &comparison)?;

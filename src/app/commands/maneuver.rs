@@ -15,7 +15,7 @@ use crate::sim::maneuver::{
 
 /// Runs `detune maneuver turning|zigzag`.
 pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
-    let (common, json, series, table) = match cmd {
+    let (common, ship, json, series, table) = match cmd {
         ManeuverCommand::Turning(a) => {
             let ship = crate::scenario::load_ship(&a.common.ship, None)?;
             let mut opts = TurningOptions::for_ship(&ship);
@@ -62,7 +62,7 @@ pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
             );
             let json =
                 serde_json::to_string_pretty(r).map_err(|e| Error::Runtime(e.to_string()))?;
-            (&a.common, json, run.series, table)
+            (&a.common, ship, json, run.series, table)
         }
         ManeuverCommand::Zigzag(a) => {
             let ship = crate::scenario::load_ship(&a.common.ship, None)?;
@@ -106,13 +106,14 @@ pub fn maneuver_command(cmd: &ManeuverCommand) -> Result<()> {
             );
             let json =
                 serde_json::to_string_pretty(r).map_err(|e| Error::Runtime(e.to_string()))?;
-            (&a.common, json, run.series, table)
+            (&a.common, ship, json, run.series, table)
         }
     };
     if let Some(dir) = &common.out {
         let folder = RunFolder::create(dir, common.force, false)?;
         write_atomic(&folder.path().join("maneuver.json"), json.as_bytes())?;
         write_series(&series, &folder.path().join("maneuver.csv"))?;
+        crate::app::resume::keep_ship(folder.path(), &common.ship, &ship)?;
     }
     if common.json {
         print_stdout(&(json + "\n"))

@@ -32,6 +32,8 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
     if let Some(dir) = &args.out {
         let folder = RunFolder::create(dir, args.force, false)?;
         let dir = folder.path();
+        // The scenario as it ran (flags applied), so `--scenario DIR/config.toml` repeats it.
+        crate::app::resume::keep_scenario(dir, &sc)?;
         write_atomic(&dir.join("summary.json"), summary.to_json()?.as_bytes())?;
         write_trajectory(dir, "trajectory.csv", &trajectory)?;
         if !args.no_plots {
