@@ -28,10 +28,8 @@ for e in compare-paper compare-rudder robust adapt; do
   check "$out/$e-old/summary.json" "$out/$e-new/summary.json"
   for f in history.csv trajectory.csv baseline_trajectory.csv gains.csv; do
     [ -f "$out/$e-old/$f" ] || continue
-    if [ "$f" = history.csv ]; then # the last three columns are phase timings
-      cmp <(cut -d, -f1-13 "$out/$e-old/$f") <(cut -d, -f1-13 "$out/$e-new/$f") && echo "same: $e/$f" || { echo "DIFFERENT: $e/$f"; status=1; }
-    elif [ "$f" = gains.csv ]; then # wall_s and real_time_factor are timings
-      cmp <(cut -d, -f1-9 "$out/$e-old/$f") <(cut -d, -f1-9 "$out/$e-new/$f") && echo "same: $e/$f" || { echo "DIFFERENT: $e/$f"; status=1; }
+    if [ "$f" = history.csv ] || [ "$f" = gains.csv ]; then # phase times, wall_s: timings
+      cmp <(strip "$out/$e-old/$f") <(strip "$out/$e-new/$f") && echo "same: $e/$f" || { echo "DIFFERENT: $e/$f"; status=1; }
     else
       cmp "$out/$e-old/$f" "$out/$e-new/$f" && echo "same: $e/$f" || { echo "DIFFERENT: $e/$f"; status=1; }
     fi

@@ -39,6 +39,17 @@ impl Progress {
     }
 }
 
+/// "" for a feasible best, else " (infeasible, violation X m)": among infeasible members DE
+/// keeps the smallest violation whatever its J, so a best J that rises while the violation
+/// falls reads as progress only with the violation beside it.
+pub fn infeasible_note(feasible: bool, violation_m: f64) -> String {
+    if feasible {
+        String::new()
+    } else {
+        format!(" (infeasible, violation {violation_m:.3} m)")
+    }
+}
+
 impl Observer for Progress {
     fn stop_requested(&mut self) -> bool {
         crate::app::signals::received().is_some()
@@ -53,13 +64,7 @@ impl Observer for Progress {
         let mean = s
             .mean_feasible_j
             .map_or("n/a".to_string(), |m| format!("{m:.3}"));
-        // Among infeasible members DE keeps the smallest violation, whatever its J: shown, so
-        // that a best J rising while the violation falls reads as progress.
-        let infeasible = if s.best_feasible {
-            String::new()
-        } else {
-            format!(" (infeasible, violation {:.3} m)", s.best_violation)
-        };
+        let infeasible = infeasible_note(s.best_feasible, s.best_violation);
         let msg = format!(
             "best J {:.4}{infeasible} | mean J {mean} | feasible {}/{} | {:.0} evals/s ({:.2e} \
              steps/s)",

@@ -153,6 +153,10 @@ pub struct RetuneRecord {
     pub horizon_j: f64,
     /// Whether they were feasible over the horizon.
     pub horizon_feasible: bool,
+    /// Their constraint violation over the horizon [m] (docs/model.md §6.4; 0 when feasible).
+    /// Absent from run folders written before it was recorded, read back as 0.
+    #[serde(default)]
+    pub horizon_violation_m: f64,
     /// Wall time of the re-tune [s].
     pub wall_s: f64,
     /// Real-time factor T_r / wall time (> 1: faster than real time).
@@ -426,6 +430,7 @@ pub fn adapt_on(
             gains,
             horizon_j: result.best.j,
             horizon_feasible: result.best.feasible,
+            horizon_violation_m: result.best.violation,
             wall_s: wall,
             real_time_factor: settings.retune_every_s / wall.max(1e-9),
             evaluations: result.evaluations,

@@ -71,7 +71,7 @@ pub const HISTORY_HEADER: [&str; 16] = [
 ];
 
 /// Columns of `gains.csv`: one row per re-tune.
-pub const GAINS_HEADER: [&str; 11] = [
+pub const GAINS_HEADER: [&str; 12] = [
     "t_s",
     "k0",
     "k1",
@@ -81,6 +81,7 @@ pub const GAINS_HEADER: [&str; 11] = [
     "k5",
     "horizon_J",
     "horizon_feasible",
+    "horizon_violation_m",
     "wall_s",
     "real_time_factor",
 ];
@@ -247,7 +248,7 @@ pub fn history_rows(history: &[GenerationStats]) -> impl Iterator<Item = [String
 }
 
 /// The rows of `gains.csv`.
-pub fn gains_rows(retunes: &[RetuneRecord]) -> impl Iterator<Item = [String; 11]> + '_ {
+pub fn gains_rows(retunes: &[RetuneRecord]) -> impl Iterator<Item = [String; 12]> + '_ {
     retunes.iter().map(|r| {
         let g = r.gains;
         [
@@ -260,6 +261,7 @@ pub fn gains_rows(retunes: &[RetuneRecord]) -> impl Iterator<Item = [String; 11]
             format!("{:.6e}", g[5]),
             format!("{:.9e}", r.horizon_j),
             r.horizon_feasible.to_string(),
+            format!("{:.6e}", r.horizon_violation_m),
             format!("{:.4}", r.wall_s),
             format!("{:.2}", r.real_time_factor),
         ]

@@ -941,3 +941,57 @@ fn a_voyage_without_a_sea_change_says_so() {
     assert!(stdout.contains("\nmax |rudder| [deg]"), "{stdout}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A re-tune whose best gains break the track bound says by how much: the progress line names
+/// the violation, and `gains.csv` and `summary.json` record the same figure. The bound holds
+/// from t = 0 here, while the ship starts 828 m off the circle, so the first horizon cannot be
+/// feasible.
+#[test]
+fn an_infeasible_retune_names_its_violation() {
+    let dir = crate::common::temp_dir("adapt-infeasible-retune");
+    std::fs::create_dir_all(&dir).unwrap();
+    let shown = crate::common::detune(&["show", "scenario", "paper-circle"]);
+    let text = String::from_utf8_lossy(&shown.stdout).replace(
+        "track_bound_after_s = 400.0",
+        "track_bound_after_s = 0.0",
+    );
+    assert!(text.contains("track_bound_after_s = 0.0"), "{text}");
+    let scenario = dir.join("bound-from-start.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let baseline = baseline_gains_flag();
+    let run = dir.join("run");
+    let mut args = vec!["adapt", "--scenario", scenario.to_str().unwrap()];
+    args.extend(&SHORT_VOYAGE[2..]);
+    args.extend(["--offline-gains", &baseline, "--departure-gains", &baseline]);
+    args.extend(["--no-plots", "--out", run.to_str().unwrap()]);
+    let out = crate::common::detune(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let line = stderr
+        .lines()
+        .find(|l| l.contains("t     0.0 s: horizon J"))
+        .unwrap_or_else(|| panic!("no first re-tune line: {stderr}"));
+    let shown_violation: f64 = line
+        .split("(infeasible, violation ")
+        .nth(1)
+        .and_then(|rest| rest.split(" m)").next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no violation in {line}"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let first = &summary["retunes"][0];
+    assert_eq!(first["horizon_feasible"], false, "{first}");
+    let recorded = first["horizon_violation_m"].as_f64().unwrap();
+    assert!(recorded > 100.0, "the ship starts 828 m off: {recorded}");
+    assert!((shown_violation - recorded).abs() < 1e-3, "{line} vs {recorded}");
+    let gains = std::fs::read_to_string(run.join("gains.csv")).unwrap();
+    let header: Vec<&str> = gains.lines().next().unwrap().split(',').collect();
+    let column = header
+        .iter()
+        .position(|&c| c == "horizon_violation_m")
+        .expect("a violation column");
+    let row: Vec<&str> = gains.lines().nth(1).unwrap().split(',').collect();
+    let in_csv: f64 = row[column].parse().unwrap();
+    assert!((in_csv - recorded).abs() <= 1e-6 * recorded, "{in_csv} vs {recorded}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

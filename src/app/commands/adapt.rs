@@ -8,6 +8,7 @@ use super::voyages::SailElsewhere;
 use crate::app::cli::AdaptArgs;
 use crate::app::config::{check_de_table, default_run_dir, experiment_or, RetuneChoices};
 use crate::app::fixed_gains::{fixed_gains_flags, TunedAsFlags};
+use crate::app::progress::infeasible_note;
 use crate::app::resume::keep_scenario;
 use crate::app::run_folder::RunFolder;
 use crate::eval::Backend;
@@ -95,11 +96,7 @@ pub fn adapt_with(args: &AdaptArgs, elsewhere: Option<SailElsewhere<'_>>) -> Res
                 "  t {:7.1} s: horizon J {:10.4}{} in {:.2} s (real-time factor {:.0}) gains {}",
                 r.t_s,
                 r.horizon_j,
-                if r.horizon_feasible {
-                    ""
-                } else {
-                    " (infeasible)"
-                },
+                infeasible_note(r.horizon_feasible, r.horizon_violation_m),
                 r.wall_s,
                 r.real_time_factor,
                 r.gains
