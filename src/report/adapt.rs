@@ -223,7 +223,7 @@ pub fn adapt_table(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> String {
     }
     text.push('\n');
     type Cell = Box<dyn Fn(&Showing) -> String>;
-    let rows: [(&str, Cell); 9] = [
+    let mut rows: Vec<(&str, Cell)> = vec![
         ("J", Box::new(|r: &Showing| format!("{:.4}", r.cost.j))),
         (
             "feasible",
@@ -237,14 +237,19 @@ pub fn adapt_table(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> String {
             "max |y_e| last third [m]",
             Box::new(move |r: &Showing| opt(r.cost.max_ye_last_third_m)),
         ),
-        (
+    ];
+    // Without a sea change these would be n/a in every column.
+    if change.is_some() {
+        rows.push((
             "settling after change [s]",
             Box::new(move |r: &Showing| opt(r.settling_after_change_s)),
-        ),
-        (
+        ));
+        rows.push((
             "RMS |y_e| after change [m]",
             Box::new(move |r: &Showing| opt(r.rms_ye_after_change_m)),
-        ),
+        ));
+    }
+    rows.extend::<[(&str, Cell); 3]>([
         (
             "max |rudder| [deg]",
             Box::new(|r: &Showing| format!("{:.2}", r.cost.max_rudder_deg)),
@@ -257,13 +262,8 @@ pub fn adapt_table(dir: &Path, sc: &Scenario, c: &AdaptComparison) -> String {
             "chattering sum M [deg]",
             Box::new(|r: &Showing| format!("{:.3}", r.cost.chatter_total_deg)),
         ),
-    ];
-    // Without a sea change the rows about the change would be n/a in every column.
-    let about_the_change = |name: &str| name.contains("after change");
+    ]);
     for (name, f) in rows.iter() {
-        if change.is_none() && about_the_change(name) {
-            continue;
-        }
         text.push_str(&format!("{name:<32}"));
         for r in &c.runs {
             text.push_str(&format!(" {:>22}", f(r)));

@@ -951,10 +951,8 @@ fn an_infeasible_retune_names_its_violation() {
     let dir = crate::common::temp_dir("adapt-infeasible-retune");
     std::fs::create_dir_all(&dir).unwrap();
     let shown = crate::common::detune(&["show", "scenario", "paper-circle"]);
-    let text = String::from_utf8_lossy(&shown.stdout).replace(
-        "track_bound_after_s = 400.0",
-        "track_bound_after_s = 0.0",
-    );
+    let text = String::from_utf8_lossy(&shown.stdout)
+        .replace("track_bound_after_s = 400.0", "track_bound_after_s = 0.0");
     assert!(text.contains("track_bound_after_s = 0.0"), "{text}");
     let scenario = dir.join("bound-from-start.toml");
     std::fs::write(&scenario, text).unwrap();
@@ -983,7 +981,10 @@ fn an_infeasible_retune_names_its_violation() {
     assert_eq!(first["horizon_feasible"], false, "{first}");
     let recorded = first["horizon_violation_m"].as_f64().unwrap();
     assert!(recorded > 100.0, "the ship starts 828 m off: {recorded}");
-    assert!((shown_violation - recorded).abs() < 1e-3, "{line} vs {recorded}");
+    assert!(
+        (shown_violation - recorded).abs() < 1e-3,
+        "{line} vs {recorded}"
+    );
     let gains = std::fs::read_to_string(run.join("gains.csv")).unwrap();
     let header: Vec<&str> = gains.lines().next().unwrap().split(',').collect();
     let column = header
@@ -992,6 +993,9 @@ fn an_infeasible_retune_names_its_violation() {
         .expect("a violation column");
     let row: Vec<&str> = gains.lines().nth(1).unwrap().split(',').collect();
     let in_csv: f64 = row[column].parse().unwrap();
-    assert!((in_csv - recorded).abs() <= 1e-6 * recorded, "{in_csv} vs {recorded}");
+    assert!(
+        (in_csv - recorded).abs() <= 1e-6 * recorded,
+        "{in_csv} vs {recorded}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
