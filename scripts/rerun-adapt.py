@@ -16,7 +16,8 @@ file records (the CPU in f64 for a file that records none, as every such committ
 unless EXTRA names another.
 
 Prints the command, then `same: DIR` when the results (timings left out) are equal, or
-`DIFFERENT: DIR` with what differs; exits 1 then.
+`DIFFERENT: DIR` with what differs; exits 1 then. What today's binary records and DIR's did not
+yet (e.g. each re-tune's `horizon_violation_m`) is named and left out of the comparison.
 """
 import argparse
 import json
@@ -109,6 +110,23 @@ def comparable(report):
     return clean
 
 
+def drop_newer_keys(old, new, path="", dropped=None):
+    """`new` without the keys `old` lacks, at every depth: what a binary did not record yet
+    cannot be compared. Returns the dotted names of those dropped (a list's items as `[]`)."""
+    dropped = set() if dropped is None else dropped
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key in list(new):
+            if key not in old:
+                dropped.add(path + key)
+                del new[key]
+            else:
+                drop_newer_keys(old[key], new[key], f"{path}{key}.", dropped)
+    elif isinstance(old, list) and isinstance(new, list):
+        for was, now in zip(old, new):
+            drop_newer_keys(was, now, f"{path[:-1]}[].", dropped)
+    return dropped
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -161,6 +179,9 @@ def main():
         sys.exit(f"FAILED (exit {child.returncode}): {folder}\n{stderr[-2000:]}")
     again = json.load(open(os.path.join(out, name)))
     a, b = comparable(report), comparable(again)
+    newer = drop_newer_keys(a, b)
+    if newer:
+        print("recorded since the folder was written, not compared: " + ", ".join(sorted(newer)))
     if a == b:
         print(f"same: {folder}")
         return

@@ -890,6 +890,24 @@ fn an_adapt_folder_sails_again_from_its_config() {
             out.status.success() && said.contains("same:"),
             "{said}{why}"
         );
+        // A folder from before the re-tunes recorded their violation still compares, the
+        // field named as not compared.
+        let summary_path = first.join("summary.json");
+        let mut older: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+        for retune in older["retunes"].as_array_mut().unwrap() {
+            retune.as_object_mut().unwrap().remove("horizon_violation_m");
+        }
+        std::fs::write(&summary_path, older.to_string()).unwrap();
+        let out = rerun_adapt(&first, &dir.join("rerun-older")).unwrap();
+        let said = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success()
+                && said.contains("not compared: retunes[].horizon_violation_m")
+                && said.contains("same:"),
+            "{said}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
