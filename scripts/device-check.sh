@@ -48,6 +48,22 @@ for icd in /usr/share/vulkan/icd.d/nvidia_icd.json /etc/vulkan/icd.d/nvidia_icd.
            /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json; do
   if [ -e "$icd" ]; then export VK_DRIVER_FILES=$icd; break; fi
 done
+# A container given the driver's libraries without its Vulkan manifest: the ICD is the driver's
+# libGLX_nvidia.so.0, so a manifest naming it is written here. Without that library (a
+# compute-only container) no Vulkan driver exists, which the summary then says.
+if [ -z "${VK_DRIVER_FILES:-}" ]; then
+  glx=$(ldconfig -p | awk '/libGLX_nvidia\.so\.0 /{print $NF; exit}')
+  [ -n "$glx" ] || glx=$(ls /usr/lib/x86_64-linux-gnu/libGLX_nvidia.so.0 \
+    /usr/local/nvidia/lib64/libGLX_nvidia.so.0 2>/dev/null | head -1)
+  if [ -n "$glx" ]; then
+    printf '{"file_format_version": "1.0.0", "ICD": {"library_path": "%s", "api_version": "1.3.0"}}\n' \
+      "$glx" > "$work/nvidia_icd.json"
+    export VK_DRIVER_FILES=$work/nvidia_icd.json
+    log "no NVIDIA Vulkan manifest: wrote one for $glx"
+  else
+    log "no NVIDIA Vulkan manifest and no libGLX_nvidia.so.0: on an NVIDIA machine the container has no Vulkan driver (a compute-only driver mount) and the GPU stages find no adapter"
+  fi
+fi
 export WGPU_BACKEND=vulkan
 # The test binary was built elsewhere: point it at this checkout and the carried binary.
 export DETUNE_REPO=$PWD DETUNE_BIN=$PWD/$bin/detune
