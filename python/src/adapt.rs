@@ -25,6 +25,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::blocking::{callback_argument, run_keeping_partial, tell, Reporter};
+use crate::counts::{self, count_or_none, seed_or_none};
 use crate::errors::value_error;
 use crate::evaluator::backend_argument;
 use crate::gains::gains_rows;
@@ -38,30 +39,30 @@ use crate::scenario::PyScenario;
 fn choices(
     retune_every: Option<f64>,
     horizon: Option<f64>,
-    pop: Option<usize>,
-    generations: Option<usize>,
-    seed: Option<u64>,
+    pop: Option<i128>,
+    generations: Option<i128>,
+    seed: Option<i128>,
     model_mismatch: Option<f64>,
     bumpless: bool,
     anchor_departure: bool,
-    offline_generations: Option<usize>,
-    threads: Option<usize>,
-) -> RetuneChoices {
-    RetuneChoices {
+    offline_generations: Option<i128>,
+    threads: Option<i128>,
+) -> PyResult<RetuneChoices> {
+    Ok(RetuneChoices {
         anchor_departure,
         retune_every,
         horizon,
         de: DeFlags {
-            pop,
-            generations,
-            seed,
+            pop: count_or_none("pop", pop)?,
+            generations: count_or_none("generations", generations)?,
+            seed: seed_or_none("seed", seed)?,
             ..DeFlags::default()
         },
         model_mismatch,
-        threads,
+        threads: count_or_none("threads", threads)?,
         bumpless,
-        offline_generations,
-    }
+        offline_generations: count_or_none("offline_generations", offline_generations)?,
+    })
 }
 
 /// Warns, as the command line notes, that the scenario file's `[de]` table is tune's and not
@@ -116,17 +117,17 @@ pub(crate) fn adapt<'py>(
     scenario: &PyScenario,
     retune_every: Option<f64>,
     horizon: Option<f64>,
-    pop: Option<usize>,
-    generations: Option<usize>,
-    seed: Option<u64>,
+    pop: Option<i128>,
+    generations: Option<i128>,
+    seed: Option<i128>,
     model_mismatch: Option<f64>,
     bumpless: bool,
     anchor_departure: bool,
     departure_gains: Option<&Bound<'py, PyAny>>,
     offline_gains: Option<&Bound<'py, PyAny>>,
-    offline_generations: Option<usize>,
+    offline_generations: Option<i128>,
     backend: &str,
-    threads: Option<usize>,
+    threads: Option<i128>,
     callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     warn_unread_de(py, scenario)?;
@@ -142,7 +143,7 @@ pub(crate) fn adapt<'py>(
         anchor_departure,
         offline_generations,
         threads,
-    )
+    )?
     .settle(sc)
     .map_err(crate::errors::to_py)?;
     let fixed = FixedGains {
@@ -250,21 +251,21 @@ fn adapt_result<'py>(
 pub(crate) fn voyages<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    count: usize,
-    voyage_seed: Option<u64>,
+    count: i128,
+    voyage_seed: Option<i128>,
     retune_every: Option<f64>,
     horizon: Option<f64>,
-    pop: Option<usize>,
-    generations: Option<usize>,
-    seed: Option<u64>,
+    pop: Option<i128>,
+    generations: Option<i128>,
+    seed: Option<i128>,
     model_mismatch: Option<f64>,
     bumpless: bool,
     anchor_departure: bool,
-    offline_generations: Option<usize>,
+    offline_generations: Option<i128>,
     fixed_from: Option<PathBuf>,
     finished: Option<&Bound<'py, PyAny>>,
     backend: &str,
-    threads: Option<usize>,
+    threads: Option<i128>,
     callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     warn_unread_de(py, scenario)?;
@@ -281,9 +282,13 @@ pub(crate) fn voyages<'py>(
         anchor_departure,
         offline_generations,
         threads,
-    )
+    )?
     .settle(sc)
     .map_err(to_py)?;
+    let (count, voyage_seed) = (
+        counts::count("count", count)?,
+        seed_or_none("voyage_seed", voyage_seed)?,
+    );
     let voyages = voyages_spec(scenario.voyages.clone(), count, voyage_seed).map_err(to_py)?;
     let departure = scenario.ensemble.clone().unwrap_or_default();
     let fixed = match &fixed_from {

@@ -17,6 +17,7 @@ use pyo3::types::PyDict;
 use serde_json::Value;
 
 use crate::blocking::run_released;
+use crate::counts::count_or_none;
 use crate::errors::to_py;
 use crate::gains::gains_rows;
 use crate::scenario::PyScenario;
@@ -104,11 +105,11 @@ impl PyEvaluator {
         py: Python<'_>,
         scenario: &PyScenario,
         backend: &str,
-        threads: Option<usize>,
+        threads: Option<i128>,
         ensemble: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let kind = backend_argument(backend)?;
-        let threads = self::threads(threads).map_err(to_py)?;
+        let threads = self::threads(count_or_none("threads", threads)?).map_err(to_py)?;
         let spec = ensemble_argument(scenario, ensemble, Default::default())?;
         let sc = &scenario.scenario;
         let inner = run_released(py, || match &spec {

@@ -4,6 +4,7 @@
 
 mod adapt;
 mod blocking;
+mod counts;
 mod errors;
 mod evaluator;
 mod gains;

@@ -7,6 +7,7 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+use crate::counts::{self, count};
 use crate::scenario::PyScenario;
 
 /// `count`, the rows asked for as `argument`, checked against DE's population ceiling: more
@@ -33,12 +34,13 @@ fn rows<'py>(py: Python<'py>, genes: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f
 pub(crate) fn random_gains<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    n: usize,
-    seed: u64,
+    n: i128,
+    seed: i128,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = row_count("n", count("n", n)?)?;
     rows(
         py,
-        random_batch(&scenario.scenario, row_count("n", n)?, seed),
+        random_batch(&scenario.scenario, n, counts::seed("seed", seed)?),
     )
 }
 
@@ -47,7 +49,8 @@ pub(crate) fn random_gains<'py>(
 pub(crate) fn bench_gains<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    pop: usize,
+    pop: i128,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    rows(py, row_batch(&scenario.scenario, row_count("pop", pop)?))
+    let pop = row_count("pop", count("pop", pop)?)?;
+    rows(py, row_batch(&scenario.scenario, pop))
 }

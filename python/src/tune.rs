@@ -22,6 +22,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::blocking::{callback_argument, run_keeping_partial, Reporter};
+use crate::counts::{count_or_none, seed_or_none};
 use crate::errors::to_py;
 use crate::evaluator::{backend_argument, ensemble_argument, result_arrays};
 use crate::scenario::PyScenario;
@@ -125,26 +126,37 @@ fn history_dict<'py>(py: Python<'py>, history: &[GenerationStats]) -> PyResult<B
 pub(crate) fn tune_raw<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    pop: Option<usize>,
-    generations: Option<usize>,
+    pop: Option<i128>,
+    generations: Option<i128>,
     f: Option<f64>,
     cr: Option<f64>,
     strategy: Option<String>,
-    seed: Option<u64>,
+    seed: Option<i128>,
     init: Option<String>,
     baseline: bool,
-    stagnation: Option<usize>,
+    stagnation: Option<i128>,
     stagnation_tol: Option<f64>,
     target_j: Option<f64>,
     ensemble: Option<&Bound<'py, PyAny>>,
-    ensemble_seed: Option<u64>,
+    ensemble_seed: Option<i128>,
     ensemble_statistic: Option<String>,
-    out_of_sample: Option<usize>,
+    out_of_sample: Option<i128>,
     backend: &str,
-    threads: Option<usize>,
+    threads: Option<i128>,
     checkpoint: Option<PathBuf>,
     callback: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let (pop, generations) = (
+        count_or_none("pop", pop)?,
+        count_or_none("generations", generations)?,
+    );
+    let (seed, ensemble_seed) = (
+        seed_or_none("seed", seed)?,
+        seed_or_none("ensemble_seed", ensemble_seed)?,
+    );
+    let stagnation = count_or_none("stagnation", stagnation)?;
+    let out_of_sample = count_or_none("out_of_sample", out_of_sample)?;
+    let threads = count_or_none("threads", threads)?;
     let flags = DeFlags {
         pop,
         generations,

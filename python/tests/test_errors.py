@@ -222,21 +222,37 @@ def test_a_size_beyond_what_memory_holds_is_refused_before_it_runs(short, call, 
     assert allowed in str(raised.value)
 
 
+U64_MAX = 2**64 - 1
+
+
 @pytest.mark.parametrize(
-    "call, argument",
+    "call, message",
     [
-        (lambda sc: detune.random_gains(sc, -1), "n"),
-        (lambda sc: detune.tune(sc, pop=-8), "pop"),
-        (lambda sc: detune.voyages(sc, -2), "count"),
-        (lambda sc: detune.Evaluator(sc, threads=-1), "threads"),
+        (lambda sc: detune.random_gains(sc, -1), f"n = -1 is out of range: allowed 0 to {U64_MAX}"),
+        (lambda sc: detune.random_gains(sc, 4, seed=-3), "seed = -3 is out of range"),
+        (lambda sc: detune.random_gains(sc, 4, seed=2**64),
+         f"seed = {2**64} is out of range: allowed 0 to {U64_MAX}"),
+        (lambda sc: detune.bench_gains(sc, -64), "pop = -64 is out of range"),
+        (lambda sc: detune.tune(sc, pop=-8), "pop = -8 is out of range"),
+        (lambda sc: detune.tune(sc, generations=2**70), f"generations = {2**70} is out of range"),
+        (lambda sc: detune.tune(sc, stagnation=-1), "stagnation = -1 is out of range"),
+        (lambda sc: detune.tune(sc, ensemble=4, ensemble_seed=-1), "ensemble_seed = -1 is out"),
+        (lambda sc: detune.tune(sc, threads=-2), "threads = -2 is out of range"),
+        (lambda sc: detune.tune(sc, ensemble=4, out_of_sample=-4), "out_of_sample = -4 is out"),
+        (lambda sc: detune.adapt(sc, offline_generations=-1), "offline_generations = -1 is out"),
+        (lambda sc: detune.adapt(sc, seed=-5), "seed = -5 is out of range"),
+        (lambda sc: detune.voyages(sc, -2), "count = -2 is out of range"),
+        (lambda sc: detune.voyages(sc, 2, voyage_seed=-1), "voyage_seed = -1 is out of range"),
+        (lambda sc: detune.voyages(sc, 2, pop=-6), "pop = -6 is out of range"),
+        (lambda sc: detune.Evaluator(sc, threads=-1), "threads = -1 is out of range"),
     ],
 )
-def test_a_negative_count_is_refused_with_a_note_naming_the_argument(short, call, argument):
-    # A count is unsigned: the conversion refuses a negative one ("can't convert negative int
-    # to unsigned") and the binding's note names the keyword, as for a wrong type.
-    with pytest.raises(OverflowError) as raised:
+def test_a_negative_or_oversized_count_or_seed_is_a_value_error_naming_it(short, call, message):
+    # PyO3's own conversion to an unsigned type raised OverflowError ("can't convert negative
+    # int to unsigned"), naming the keyword only in a note and only from Python 3.11.
+    with pytest.raises(ValueError) as raised:
         call(short)
-    assert f"while processing '{argument}'" in getattr(raised.value, "__notes__", [])
+    assert message in str(raised.value)
 
 
 def test_every_flag_a_message_may_name_has_its_keyword():
