@@ -896,7 +896,10 @@ fn an_adapt_folder_sails_again_from_its_config() {
         let mut older: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
         for retune in older["retunes"].as_array_mut().unwrap() {
-            retune.as_object_mut().unwrap().remove("horizon_violation_m");
+            retune
+                .as_object_mut()
+                .unwrap()
+                .remove("horizon_violation_m");
         }
         std::fs::write(&summary_path, older.to_string()).unwrap();
         let out = rerun_adapt(&first, &dir.join("rerun-older")).unwrap();

@@ -466,7 +466,26 @@ fn bench_reports_rows_and_rejects_bad_flags() {
             assert!(!r[key].is_null(), "row misses {key}: {r}");
         }
         assert!(r["instance_steps_per_s"].as_f64().unwrap() > 0.0);
+        // The ceiling is measured before and after the rows and the higher kept: every row's
+        // fraction is against the reported one, of its precision and thread count.
+        let precision = if r["backend"] == "cpu-f32" {
+            "f32"
+        } else {
+            "f64"
+        };
+        let one = if r["threads"] == 1 { "_1_thread" } else { "" };
+        let peak = v["ceiling"][format!("{precision}_gflops{one}")]
+            .as_f64()
+            .unwrap();
+        let fraction = r["gflops"].as_f64().unwrap() / peak;
+        assert!(
+            (r["ceiling_fraction"].as_f64().unwrap() - fraction).abs() <= 1e-12 * fraction,
+            "{r} against {}",
+            v["ceiling"]
+        );
     }
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("FMA peak after the rows"), "{said}");
     assert!(rows
         .iter()
         .any(|r| r["threads"] == 1 && r["backend"] == "cpu-f32" && r["pop"] == 16));

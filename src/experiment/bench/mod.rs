@@ -83,19 +83,13 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
 
     let op_counts = count_instance_step(&base)?;
     let flops_per_step = [op_counts.flops(false), op_counts.flops(true)];
-    let (f64_peak, f32_peak) = peak_gflops(threads)?;
-    let (f64_peak_1, f32_peak_1) = peak_gflops(1)?;
-    let ceiling = Ceiling {
-        f64_gflops: f64_peak,
-        f32_gflops: f32_peak,
-        f64_gflops_1_thread: f64_peak_1,
-        f32_gflops_1_thread: f32_peak_1,
-        kernel: "12 independent mul_add chains per thread (f64x4 / f32x8), FMA = 2 flops",
-    };
+    let mut ceiling = measure_ceiling(threads)?;
     log(&format!(
         "FMA peak: f64 {:.1} GFLOP/s, f32 {:.1} GFLOP/s on {threads} threads",
-        f64_peak, f32_peak
+        ceiling.f64_gflops, ceiling.f32_gflops
     ));
+    let (f64_peak, f32_peak) = (ceiling.f64_gflops, ceiling.f32_gflops);
+    let (f64_peak_1, f32_peak_1) = (ceiling.f64_gflops_1_thread, ceiling.f32_gflops_1_thread);
 
     let needs_scalar = backends.iter().any(|b| *b != Backend::CpuScalar);
     let mut scalar_reference = None;
@@ -230,6 +224,25 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
             }
         }
     }
+    // The ceiling again after the rows: a peak is what the machine can do, and a host that
+    // took a core from this guest for the first measurement's second or so (seen: a two-thread
+    // f64 peak equal to the one-thread one) only lowers it, so the higher of the two is kept
+    // and every row's fraction recomputed against it.
+    if !interrupted {
+        let again = measure_ceiling(threads)?;
+        log(&format!(
+            "FMA peak after the rows: f64 {:.1} GFLOP/s, f32 {:.1} GFLOP/s on {threads} threads \
+             (the higher of each is the ceiling)",
+            again.f64_gflops, again.f32_gflops
+        ));
+        ceiling = ceiling.max(&again);
+        for row in &mut rows {
+            let f32 = Backend::ALL
+                .iter()
+                .any(|b| b.name() == row.backend && b.is_f32());
+            row.ceiling_fraction = row.gflops / ceiling.peak(f32, row.threads == 1);
+        }
+    }
     // Thread scaling: the all-threads row over the one-thread row of the same backend and NP.
     let singles: Vec<(&'static str, usize, f64)> = rows
         .iter()
@@ -277,6 +290,20 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         flops_per_step,
         notes,
         interrupted,
+    })
+}
+
+/// The FMA peaks on `threads` threads and on one.
+fn measure_ceiling(threads: usize) -> Result<Ceiling> {
+    let (f64_gflops, f32_gflops) = peak_gflops(threads)?;
+    let (f64_gflops_1_thread, f32_gflops_1_thread) = peak_gflops(1)?;
+    Ok(Ceiling {
+        f64_gflops,
+        f32_gflops,
+        f64_gflops_1_thread,
+        f32_gflops_1_thread,
+        kernel: "12 independent mul_add chains per thread (f64x4 / f32x8), FMA = 2 flops; the \
+                 higher of the measurements before and after the rows",
     })
 }
 

@@ -79,6 +79,29 @@ pub struct Ceiling {
     pub kernel: &'static str,
 }
 
+impl Ceiling {
+    /// Each peak the higher of the two measurements.
+    pub fn max(&self, other: &Ceiling) -> Ceiling {
+        Ceiling {
+            f64_gflops: self.f64_gflops.max(other.f64_gflops),
+            f32_gflops: self.f32_gflops.max(other.f32_gflops),
+            f64_gflops_1_thread: self.f64_gflops_1_thread.max(other.f64_gflops_1_thread),
+            f32_gflops_1_thread: self.f32_gflops_1_thread.max(other.f32_gflops_1_thread),
+            kernel: self.kernel,
+        }
+    }
+
+    /// The peak a row of that precision and thread count is measured against.
+    pub fn peak(&self, f32: bool, one_thread: bool) -> f64 {
+        match (f32, one_thread) {
+            (false, false) => self.f64_gflops,
+            (false, true) => self.f64_gflops_1_thread,
+            (true, false) => self.f32_gflops,
+            (true, true) => self.f32_gflops_1_thread,
+        }
+    }
+}
+
 /// Everything one `detune bench` run measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
