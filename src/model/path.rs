@@ -270,12 +270,13 @@ impl PathSpec {
                 }
                 // Shorter than every leg that switches, so each switching point lies past its
                 // leg's start and no leg is passed over as soon as it is entered.
-                let ahead_ok = switch_ahead_m.is_finite()
-                    && *switch_ahead_m >= 0.0
-                    && (*switch_ahead_m == 0.0
-                        || (shortest_switching.is_finite()
-                            && *switch_ahead_m < shortest_switching));
-                if !ahead_ok {
+                // A single leg has no switching leg (the shortest is infinite): only 0 then.
+                let limit = if shortest_switching.is_finite() {
+                    shortest_switching
+                } else {
+                    0.0
+                };
+                if !(*switch_ahead_m == 0.0 || (0.0..limit).contains(switch_ahead_m)) {
                     let allowed = if shortest_switching.is_finite() {
                         format!(
                             "[0, {shortest_switching}) m: less than the shortest leg before the \

@@ -88,8 +88,6 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         "FMA peak: f64 {:.1} GFLOP/s, f32 {:.1} GFLOP/s on {threads} threads",
         ceiling.f64_gflops, ceiling.f32_gflops
     ));
-    let (f64_peak, f32_peak) = (ceiling.f64_gflops, ceiling.f32_gflops);
-    let (f64_peak_1, f32_peak_1) = (ceiling.f64_gflops_1_thread, ceiling.f32_gflops_1_thread);
 
     let needs_scalar = backends.iter().any(|b| *b != Backend::CpuScalar);
     let mut scalar_reference = None;
@@ -127,7 +125,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     let measure = Measure {
         reps: cfg.reps,
         flops_per_step,
-        peaks: [[f64_peak, f64_peak_1], [f32_peak, f32_peak_1]],
+        ceiling,
         threads,
         scalar_reference,
     };
@@ -237,9 +235,7 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
         ));
         ceiling = ceiling.max(&again);
         for row in &mut rows {
-            let f32 = Backend::ALL
-                .iter()
-                .any(|b| b.name() == row.backend && b.is_f32());
+            let f32 = row.backend.parse::<Backend>().is_ok_and(Backend::is_f32);
             row.ceiling_fraction = row.gflops / ceiling.peak(f32, row.threads == 1);
         }
     }

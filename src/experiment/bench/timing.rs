@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::host::peak_rss_mib;
-use super::report::{BenchRow, ScalarReference};
+use super::report::{BenchRow, Ceiling, ScalarReference};
 use crate::de::{DeSettings, Optimizer};
 use crate::eval::Backend;
 use crate::eval::{Counted, Evaluator, GENES};
@@ -149,8 +149,8 @@ pub(super) struct Measure {
     pub(super) reps: Option<usize>,
     /// Flops per instance-step, f64 and f32.
     pub(super) flops_per_step: [f64; 2],
-    /// [precision][all threads, one thread] FMA peaks [GFLOP/s].
-    pub(super) peaks: [[f64; 2]; 2],
+    /// The FMA peaks each row's fraction is against.
+    pub(super) ceiling: Ceiling,
     pub(super) threads: usize,
     pub(super) scalar_reference: Option<ScalarReference>,
 }
@@ -180,7 +180,7 @@ impl Measure {
         let rate = instance_steps / median;
         let kernel_s = timed.device.filter(|d| !d.is_empty()).map(|d| stats(&d).0);
         let precision = usize::from(backend.is_f32());
-        let peak = self.peaks[precision][usize::from(threads == 1)];
+        let peak = self.ceiling.peak(backend.is_f32(), threads == 1);
         let gflops = rate * self.flops_per_step[precision] / 1e9;
         Ok(BenchRow {
             backend: backend.name(),
