@@ -748,6 +748,9 @@ fn an_interrupted_bench_prints_the_rows_it_measured() {
     assert!(rows
         .iter()
         .all(|r| r["instance_steps_per_s"].as_f64().unwrap() > 0.0));
+    // A stopped bench does not measure its ceiling again, and does not claim to have.
+    let kernel = v["ceiling"]["kernel"].as_str().unwrap();
+    assert!(!kernel.contains("after the rows"), "{kernel}");
 }
 
 /// A closed stderr (`detune tune 2>&1 | head -2`) ends no run: the progress lines that cannot

@@ -486,6 +486,8 @@ fn bench_reports_rows_and_rejects_bad_flags() {
     }
     let said = String::from_utf8_lossy(&out.stderr);
     assert!(said.contains("FMA peak after the rows"), "{said}");
+    let kernel = v["ceiling"]["kernel"].as_str().unwrap();
+    assert!(kernel.contains("before and after the rows"), "{kernel}");
     assert!(rows
         .iter()
         .any(|r| r["threads"] == 1 && r["backend"] == "cpu-f32" && r["pop"] == 16));

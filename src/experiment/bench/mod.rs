@@ -233,7 +233,10 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
              (the higher of each is the ceiling)",
             again.f64_gflops, again.f32_gflops
         ));
-        ceiling = ceiling.max(&again);
+        ceiling = Ceiling {
+            kernel: CEILING_KERNEL_TWICE,
+            ..ceiling.max(&again)
+        };
         for row in &mut rows {
             let f32 = row.backend.parse::<Backend>().is_ok_and(Backend::is_f32);
             row.ceiling_fraction = row.gflops / ceiling.peak(f32, row.threads == 1);
@@ -289,6 +292,13 @@ pub fn run(cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport> 
     })
 }
 
+/// What the ceiling runs, and how a ceiling measured again after the rows reads.
+const CEILING_KERNEL: &str =
+    "12 independent mul_add chains per thread (f64x4 / f32x8), FMA = 2 flops";
+const CEILING_KERNEL_TWICE: &str = "12 independent mul_add chains per thread (f64x4 / f32x8), \
+                                    FMA = 2 flops; the higher of the measurements before and \
+                                    after the rows";
+
 /// The FMA peaks on `threads` threads and on one.
 fn measure_ceiling(threads: usize) -> Result<Ceiling> {
     let (f64_gflops, f32_gflops) = peak_gflops(threads)?;
@@ -298,8 +308,7 @@ fn measure_ceiling(threads: usize) -> Result<Ceiling> {
         f32_gflops,
         f64_gflops_1_thread,
         f32_gflops_1_thread,
-        kernel: "12 independent mul_add chains per thread (f64x4 / f32x8), FMA = 2 flops; the \
-                 higher of the measurements before and after the rows",
+        kernel: CEILING_KERNEL,
     })
 }
 
